@@ -1,0 +1,114 @@
+"""MaglevLinearPlant: the linearised MBSS of eq. (20) around an operating point, as an FMU.
+
+    dx' = A dx + B du,   dx = x - (y_op, 0, i_op),   du = e - e_op
+
+Same interface as MaglevPlant: the input and the outputs are absolute values (operating point +
+deviation), so every controller connects to either plant unchanged.  Stepping is exact for a held
+input: ``[Ad Bd; 0 1] = expm([[A, B], [0, 0]] h)``, cached per step size.  With
+``paper_matrices = true`` (the default) A and B are eq. (20) exactly as printed; with ``false`` they
+are the analytic Jacobian of eq. (9) at ``(y_op, 0, i_op, e_op)``.
+"""
+
+from __future__ import annotations
+
+import mbss_design
+import numpy as np
+import scipy.linalg
+from mbss_fmu_base import PARAMETER, Var
+from mbss_plant_core import PHYSICAL_VARIABLES, PLANT_IO_VARIABLES, START_VARIABLES, Fmi2Slave
+
+OPERATING_POINT_VARIABLES = (
+    Var("y_op", PARAMETER, "m", "Operating-point gap", 0.06),
+    Var("i_op", PARAMETER, "A", "Operating-point coil current", 0.8),
+    Var("e_op", PARAMETER, "V", "Operating-point coil voltage", 8.0),
+    Var("paper_matrices", PARAMETER, "",
+        "True: A, B exactly as printed in eq. (20); false: analytic Jacobian at the operating "
+        "point", True, kind="Boolean"),
+)
+_CACHE_SIZE = 8
+
+
+class MaglevLinearPlant(Fmi2Slave):
+    """Linearised MBSS plant (eq. 20), exact zero-order-hold stepping."""
+
+    description = "Magnetic ball suspension system, linearised model of eq. (20)"
+    VARIABLES = (PLANT_IO_VARIABLES + PHYSICAL_VARIABLES + START_VARIABLES
+                 + OPERATING_POINT_VARIABLES)
+
+    def __init__(self, **kwargs):
+        self.A = self.B = None
+        self.discretised = {}
+        super().__init__(**kwargs)
+
+    def initialise_model(self) -> None:
+        self.require_finite("y_op", "i_op", "e_op")
+        p = mbss_design.PhysicalParameters(M=self.M, K=self.K, R=self.R, L=self.L, g=self.g)
+        A, B, _ = mbss_design.plant_matrices(paper_matrices=bool(self.paper_matrices),
+                                             y_op=self.y_op, i_op=self.i_op, e_op=self.e_op, p=p)
+        self.A, self.B = A, B.reshape(3)
+        self.discretised = {}
+
+    def state_restored(self) -> None:
+        self.initialise_model()
+
+    def zoh(self, h):
+        """``(Ad, Bd)`` as nested tuples of floats for a held input over ``h`` seconds."""
+        hit = self.discretised.get(h)
+        if hit is None:
+            aug = np.zeros((4, 4))
+            aug[:3, :3], aug[:3, 3] = self.A, self.B
+            phi = scipy.linalg.expm(aug * h)
+            hit = (tuple(tuple(float(a) for a in row) for row in phi[:3, :3]),
+                   tuple(float(b) for b in phi[:3, 3]))
+            if len(self.discretised) >= _CACHE_SIZE:
+                self.discretised.pop(next(iter(self.discretised)))
+            self.discretised[h] = hit
+        return hit
+
+    def advance(self, x, e, tau):
+        (a0, a1, a2), bd = self.zoh(tau)
+        d = (x[0] - self.y_op, x[1], x[2] - self.i_op)
+        du = e - self.e_op
+        nd = [a0[0] * d[0] + a0[1] * d[1] + a0[2] * d[2] + bd[0] * du,
+              a1[0] * d[0] + a1[1] * d[1] + a1[2] * d[2] + bd[1] * du,
+              a2[0] * d[0] + a2[1] * d[1] + a2[2] * d[2] + bd[2] * du]
+        return (self.y_op + nd[0], nd[1], self.i_op + nd[2])
+
+    def free_flight(self, x, e, tau_max):
+        x_end = self.advance(x, e, tau_max)
+        if x_end[0] >= self.y_min:
+            return x_end, tau_max, False
+        lo, hi, x_hit = 0.0, tau_max, x
+        for _ in range(80):
+            mid = 0.5 * (lo + hi)
+            x_mid = self.advance_uncached(x, e, mid)
+            if x_mid[0] < self.y_min:
+                hi = mid
+            else:
+                lo, x_hit = mid, x_mid
+            if hi - lo <= 1e-15 * tau_max:
+                break
+        return x_hit, lo, True
+
+    def advance_uncached(self, x, e, tau):
+        saved = self.discretised
+        self.discretised = {}
+        try:
+            return self.advance(x, e, tau)
+        finally:
+            self.discretised = saved
+
+    def contact_current_ode(self, e):
+        a = float(self.A[2, 2])
+        b = (-a * self.i_op + float(self.A[2, 0]) * (self.y_min - self.y_op)
+             + float(self.B[2]) * (e - self.e_op))
+        return a, b
+
+    def release_interval(self):
+        a21, a23 = float(self.A[1, 0]), float(self.A[1, 2])
+        dy = self.y_min - self.y_op
+        # acceleration at the face: a21 dy + a23 (i - i_op) >= 0
+        if a23 == 0.0:
+            return (-np.inf, np.inf) if a21 * dy >= 0 else (np.inf, -np.inf)
+        threshold = self.i_op - a21 * dy / a23
+        return (-np.inf, threshold) if a23 < 0 else (threshold, np.inf)

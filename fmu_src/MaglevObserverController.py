@@ -1,0 +1,134 @@
+"""MaglevObserverController: full-order observer + state feedback of sec. III.b, as an FMU.
+
+    z' = (A + G C) z + B du - G dy,   z = x_hat - x_op,  dy = y - y_op,  du = e - e_op   (eq. 32)
+    e  = clip(e_op + K z, e_min, e_max)
+
+Only the gap ``y`` is measured.  The output depends on the estimate only (no direct
+feedthrough).  Over a communication step the measured ``y`` and the voltage actually applied (the
+output after the limits) are held, and the estimate is advanced exactly:
+``[Fd Hd; 0 I] = expm([[A + G C, [B, -G]], [0, 0]] h)``, cached per step size.  Defaults: the
+controller poles p and the observer poles q are both -5, -10, -20 (the paper's "apply steps
+i-iii"), giving G = [-33.8, -605.73, 28.32] with the paper matrices.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mbss_design
+import numpy as np
+import scipy.linalg
+from mbss_controller_core import COMMON_VARIABLES, Fmi2Slave, gain_variables, pole_variables
+from mbss_fmu_base import CALCULATED, INPUT, OUTPUT, PARAMETER, Var
+
+_CACHE_SIZE = 8
+
+
+class MaglevObserverController(Fmi2Slave):
+    """Luenberger observer on y with state feedback on the estimate (paper sec. III.b)."""
+
+    description = "MBSS full-order observer + state feedback (sec. III.b), measures y only"
+    VARIABLES = (
+        Var("y", INPUT, "m", "Measured gap", 0.06),
+        Var("e", OUTPUT, "V", "Coil voltage command (from the estimate)"),
+        Var("y_hat", OUTPUT, "m", "Estimated gap"),
+        Var("v_hat", OUTPUT, "m/s", "Estimated velocity"),
+        Var("i_hat", OUTPUT, "A", "Estimated coil current"),
+    ) + pole_variables("p", "closed-loop") + pole_variables("q", "observer") + (
+        Var("y_hat_start", PARAMETER, "m",
+            "Initial gap estimate (NaN, the default: the operating point y_op)", math.nan),
+        Var("v_hat_start", PARAMETER, "m/s", "Initial velocity estimate", 0.0),
+        Var("i_hat_start", PARAMETER, "A",
+            "Initial current estimate (NaN, the default: the operating point i_op)", math.nan),
+    ) + COMMON_VARIABLES + gain_variables("pole placement") + tuple(
+        Var(f"G{j + 1}", CALCULATED, unit, f"Observer gain on the output error, row {j + 1} "
+            "(eq. 32 convention: x_hat' = (A + G C) x_hat + B u - G y)")
+        for j, unit in enumerate(("1/s", "1/s2", "A/(m.s)"))
+    )
+    STATE = Fmi2Slave.STATE + ("z", "observer_gain")
+
+    def __init__(self, **kwargs):
+        self.z = (0.0, 0.0, 0.0)
+        self.observer_gain = (0.0, 0.0, 0.0)
+        self.discretised = {}
+        self.matrices = None
+        super().__init__(**kwargs)
+
+    @property
+    def G1(self):
+        return self.observer_gain[0]
+
+    @property
+    def G2(self):
+        return self.observer_gain[1]
+
+    @property
+    def G3(self):
+        return self.observer_gain[2]
+
+    @property
+    def y_hat(self):
+        return self.y_op + self.z[0]
+
+    @property
+    def v_hat(self):
+        return self.z[1]
+
+    @property
+    def i_hat(self):
+        return self.i_op + self.z[2]
+
+    @property
+    def e(self):
+        return self.control(*self.z)
+
+    def design(self) -> None:
+        A, B, C = self.plant_matrices()
+        try:
+            k = mbss_design.place_gain(A, B, (self.p1, self.p2, self.p3))
+            g = mbss_design.observer_gain(A, C, (self.q1, self.q2, self.q3))
+        except mbss_design.DesignError as exc:
+            raise ValueError(str(exc)) from None
+        self.gain = tuple(float(x) for x in k)
+        self.observer_gain = tuple(float(x) for x in g)
+        self.matrices = (A, B.reshape(3), C.reshape(3))
+        self.discretised = {}
+
+    def initialise(self) -> None:
+        super().initialise()
+        y0 = self.y_op if math.isnan(self.y_hat_start) else self.y_hat_start
+        i0 = self.i_op if math.isnan(self.i_hat_start) else self.i_hat_start
+        self.y_hat_start, self.i_hat_start = y0, i0
+        self.require_finite("y_hat_start", "v_hat_start", "i_hat_start", "y")
+        self.z = (y0 - self.y_op, float(self.v_hat_start), i0 - self.i_op)
+
+    def state_restored(self) -> None:
+        self.design()
+
+    def zoh(self, h):
+        """``(Fd, Hd)`` as nested tuples: ``z+ = Fd z + Hd [du, dy]`` over a held step ``h``."""
+        hit = self.discretised.get(h)
+        if hit is None:
+            A, B, C = self.matrices
+            G = np.array(self.observer_gain)
+            aug = np.zeros((5, 5))
+            aug[:3, :3] = A + np.outer(G, C)
+            aug[:3, 3], aug[:3, 4] = B, -G
+            phi = scipy.linalg.expm(aug * h)
+            hit = (tuple(tuple(float(a) for a in row) for row in phi[:3, :3]),
+                   tuple(tuple(float(b) for b in row) for row in phi[:3, 3:]))
+            if len(self.discretised) >= _CACHE_SIZE:
+                self.discretised.pop(next(iter(self.discretised)))
+            self.discretised[h] = hit
+        return hit
+
+    def step(self, t: float, h: float) -> None:
+        y = float(self.y)
+        if not math.isfinite(y):
+            raise ValueError(f"y must be a finite measurement, got {y!r}")
+        du, dy = self.e - self.e_op, y - self.y_op
+        (f0, f1, f2), (h0, h1, h2) = self.zoh(h)
+        z = self.z
+        self.z = (f0[0] * z[0] + f0[1] * z[1] + f0[2] * z[2] + h0[0] * du + h0[1] * dy,
+                  f1[0] * z[0] + f1[1] * z[1] + f1[2] * z[2] + h1[0] * du + h1[1] * dy,
+                  f2[0] * z[0] + f2[1] * z[1] + f2[2] * z[2] + h2[0] * du + h2[1] * dy)

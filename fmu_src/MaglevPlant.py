@@ -1,0 +1,133 @@
+"""MaglevPlant: the nonlinear magnetic ball suspension system of eq. (9), as an FMI 2.0 CS FMU.
+
+    y' = v,   v' = g - K i^2 / (M y^2),   i' = (y / L) (e - R i)
+
+The voltage ``e`` is held over each communication step.  ``do_step`` integrates the held-input
+ODE with an embedded Dormand-Prince 5(4) pair under error control (relative 1e-12 per
+substep), in plain Python floats: for a three-element state numpy would cost more than it saves.
+The accepted substep size is part of the FMU state, so a restored state continues bit-identically.
+"""
+
+from __future__ import annotations
+
+import math
+
+from mbss_fmu_base import PARAMETER, Var
+from mbss_plant_core import PHYSICAL_VARIABLES, PLANT_IO_VARIABLES, START_VARIABLES, Fmi2Slave
+
+# Dormand-Prince 5(4): nodes C, stage matrix A (row j gives stage j + 2), error weights E.
+_C = (1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0)
+_A = (
+    (1 / 5,),
+    (3 / 40, 9 / 40),
+    (44 / 45, -56 / 15, 32 / 9),
+    (19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729),
+    (9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656),
+    (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84),
+)
+_E = (-71 / 57600, 0.0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40)
+_ORDER = 5
+
+RTOL = 1e-12
+ATOL = (1e-15, 1e-15, 1e-15)
+_MAX_SUBSTEPS = 200_000
+
+
+class MaglevPlant(Fmi2Slave):
+    """Nonlinear MBSS plant (eq. 9) with a magnet-face stop at ``y_min``."""
+
+    description = "Magnetic ball suspension system, nonlinear model of eq. (9)"
+    VARIABLES = PLANT_IO_VARIABLES + PHYSICAL_VARIABLES + START_VARIABLES + (
+        Var("rtol", PARAMETER, "1", "Relative error tolerance of the internal integrator", RTOL),
+    )
+    STATE = Fmi2Slave.STATE + ("h_sub",)
+
+    def __init__(self, **kwargs):
+        self.h_sub = 0.0
+        super().__init__(**kwargs)
+
+    def initialise_model(self) -> None:
+        self.require_finite("rtol")
+        if not 1e-15 <= self.rtol <= 1e-3:
+            raise ValueError(f"rtol must be within [1e-15, 1e-3], got {self.rtol!r}")
+        self.h_sub = 0.0
+
+    # -- the equations ----------------------------------------------------------------------------
+
+    def f(self, y, v, i, e):
+        """Eq. (9) with the voltage held; returns ``(y', v', i')``."""
+        return v, self.g - self.K * i * i / (self.M * y * y), (y / self.L) * (e - self.R * i)
+
+    def contact_current_ode(self, e):
+        a = -self.R * self.y_min / self.L
+        return a, self.y_min * e / self.L
+
+    def release_interval(self):
+        i_release = self.y_min * math.sqrt(self.M * self.g / self.K)
+        return -i_release, i_release
+
+    # -- the integrator ---------------------------------------------------------------------------
+
+    def dp45(self, x, k1, h, e):
+        """One Dormand-Prince step of size ``h`` from ``x`` with first stage ``k1``.
+
+        Returns ``(x_new, k7, err)``: the 5th-order solution, its derivative (FSAL), and the
+        error estimate per component.
+        """
+        ks = [k1]
+        xs = x
+        for row in _A:
+            y = x[0] + h * sum(a * k[0] for a, k in zip(row, ks))
+            v = x[1] + h * sum(a * k[1] for a, k in zip(row, ks))
+            i = x[2] + h * sum(a * k[2] for a, k in zip(row, ks))
+            xs = (y, v, i)
+            ks.append(self.f(y, v, i, e))
+        err = tuple(h * sum(w * k[c] for w, k in zip(_E, ks)) for c in range(3))
+        return xs, ks[-1], err
+
+    def free_flight(self, x, e, tau_max):
+        """Integrate with error control over ``tau_max`` or until ``y`` falls below ``y_min``."""
+        t, rtol = 0.0, self.rtol
+        h = self.h_sub if self.h_sub > 0.0 else min(tau_max, 1e-3)
+        k1 = self.f(x[0], x[1], x[2], e)
+        for _ in range(_MAX_SUBSTEPS):
+            left = tau_max - t
+            if left <= 0.0:
+                return x, tau_max, False
+            last = h >= left
+            hs = left if last else h
+            x_new, k7, err = self.dp45(x, k1, hs, e)
+            norm = max(abs(err[c]) / (ATOL[c] + rtol * max(abs(x[c]), abs(x_new[c])))
+                       for c in range(3))
+            if not math.isfinite(norm):
+                norm = math.inf
+            factor = 5.0 if norm == 0.0 else min(5.0, max(0.2, 0.9 * norm ** (-1 / _ORDER)))
+            if norm > 1.0:
+                h = hs * min(factor, 0.5)
+                if h < 1e-14 * max(1.0, abs(tau_max)):
+                    raise ValueError(f"integration failed: step size underflow at state {x}")
+                continue
+            if x_new[0] < self.y_min:
+                tau, x_hit = self.locate_contact(x, k1, hs, e)
+                self.h_sub = h
+                return x_hit, t + tau, True
+            x, k1, t = x_new, k7, (tau_max if last else t + hs)
+            if not last or hs >= h:
+                h = hs * factor
+            self.h_sub = h
+        raise ValueError(f"integration failed: more than {_MAX_SUBSTEPS} substeps in one step")
+
+    def locate_contact(self, x, k1, hs, e):
+        """Bisect the substep ``[0, hs]`` for the instant at which ``y`` reaches ``y_min``."""
+        lo, hi = 0.0, hs
+        x_hit = x
+        for _ in range(80):
+            mid = 0.5 * (lo + hi)
+            x_mid, _, _ = self.dp45(x, k1, mid, e)
+            if x_mid[0] < self.y_min:
+                hi = mid
+            else:
+                lo, x_hit = mid, x_mid
+            if hi - lo <= 1e-15 * hs:
+                break
+        return lo, x_hit

@@ -1,0 +1,112 @@
+"""What the three controller FMUs share: operating point, physical parameters, voltage limits,
+the plant matrices their design uses, and the output law
+
+    e = clip(e_op + K1 (y - y_op) + K2 v + K3 (i - i_op), e_min, e_max)
+
+(the paper's convention ``u = K x``).  Gains are computed when initialisation ends, from the
+parameters then in force, so a user who changes poles or weights in any tool gets the matching
+design.  The class is imported by the FMU scripts under the name ``Fmi2Slave`` (see
+``mbss_fmu_base`` for why).
+"""
+
+from __future__ import annotations
+
+import math
+
+import mbss_design
+from mbss_fmu_base import CALCULATED, INPUT, PARAMETER, Var
+from mbss_fmu_base import Fmi2Slave as _Base
+
+__all__ = ["Fmi2Slave", "COMMON_VARIABLES", "STATE_INPUTS", "gain_variables", "pole_variables"]
+
+STATE_INPUTS = (
+    Var("y", INPUT, "m", "Measured gap", 0.06),
+    Var("v", INPUT, "m/s", "Measured ball velocity", 0.0),
+    Var("i", INPUT, "A", "Measured coil current", 0.8),
+)
+
+COMMON_VARIABLES = (
+    Var("y_op", PARAMETER, "m", "Operating-point gap (set point)", 0.06),
+    Var("i_op", PARAMETER, "A", "Operating-point coil current", 0.8),
+    Var("e_op", PARAMETER, "V", "Operating-point coil voltage", 8.0),
+    Var("paper_matrices", PARAMETER, "",
+        "True: design on A, B exactly as printed in eq. (20); false: on the analytic Jacobian "
+        "at the operating point", True, kind="Boolean"),
+    Var("M", PARAMETER, "kg", "Ball mass (used when paper_matrices = false)", 0.2),
+    Var("K", PARAMETER, "N.m2/A2", "Magnet force constant (used when paper_matrices = false)",
+        0.01),
+    Var("R", PARAMETER, "Ohm", "Coil resistance (used when paper_matrices = false)", 10.0),
+    Var("L", PARAMETER, "H", "Coil inductance constant (used when paper_matrices = false)", 0.5),
+    Var("g", PARAMETER, "m/s2", "Gravitational acceleration (used when paper_matrices = false)",
+        9.8),
+    Var("e_min", PARAMETER, "V", "Lower voltage limit (-INF: no limit)", -math.inf),
+    Var("e_max", PARAMETER, "V", "Upper voltage limit (+INF: no limit)", math.inf),
+)
+_GAIN_UNITS = ("V/m", "V.s/m", "V/A")
+
+
+def gain_variables(how: str):
+    """The calculated parameters K1..K3 with their units."""
+    return tuple(
+        Var(f"K{j + 1}", CALCULATED, unit,
+            f"State-feedback gain on {state} ({how}; u = K x convention)")
+        for j, (unit, state) in enumerate(zip(_GAIN_UNITS, ("y - y_op", "v", "i - i_op")))
+    )
+
+
+def pole_variables(prefix: str, what: str):
+    return tuple(Var(f"{prefix}{j + 1}", PARAMETER, "1/s", f"Desired {what} pole {j + 1} (real)",
+                     pole) for j, pole in enumerate((-5.0, -10.0, -20.0)))
+
+
+class Fmi2Slave(_Base):
+    """Controller base: the design is done by ``design()`` at the end of initialisation."""
+
+    STATE = ("gain",)
+
+    def __init__(self, **kwargs):
+        self.gain = (0.0, 0.0, 0.0)
+        super().__init__(**kwargs)
+        try:
+            self.design()
+        except Exception:  # noqa: BLE001 - defaults always design; keep instantiation total
+            self.gain = (0.0, 0.0, 0.0)
+
+    @property
+    def K1(self):
+        return self.gain[0]
+
+    @property
+    def K2(self):
+        return self.gain[1]
+
+    @property
+    def K3(self):
+        return self.gain[2]
+
+    def plant_matrices(self):
+        self.require_finite("y_op", "i_op", "e_op", "M", "K", "R", "L", "g")
+        p = mbss_design.PhysicalParameters(M=self.M, K=self.K, R=self.R, L=self.L, g=self.g)
+        return mbss_design.plant_matrices(paper_matrices=bool(self.paper_matrices),
+                                          y_op=self.y_op, i_op=self.i_op, e_op=self.e_op, p=p)
+
+    def check_limits(self):
+        for name in ("e_min", "e_max"):
+            if math.isnan(getattr(self, name)):
+                raise ValueError(f"{name} must be a number or +-INF, got nan")
+        if not self.e_min <= self.e_max:
+            raise ValueError(f"e_min must be <= e_max, got e_min = {self.e_min!r}, "
+                             f"e_max = {self.e_max!r}")
+
+    def initialise(self) -> None:
+        self.check_limits()
+        self.design()
+
+    def control(self, dy, dv, di):
+        """The output law for state deviations ``(dy, dv, di)``."""
+        k1, k2, k3 = self.gain
+        e = self.e_op + k1 * dy + k2 * dv + k3 * di
+        return min(max(e, self.e_min), self.e_max)
+
+    def design(self) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError

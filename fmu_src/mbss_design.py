@@ -1,0 +1,235 @@
+"""Design module shared by the MBSS FMUs: linearisation, pole placement, LQR, observer gain.
+
+Shipped inside every FMU that needs it (``resources/mbss_design.py``) and importable in-process
+for tests. Depends on numpy and scipy only (python-control is not needed at run time).
+
+Conventions are the paper's (see the README): the state is ``x = [y, v, i]`` (gap in m, positive
+away from the magnet; velocity in m/s; coil current in A), the input is the coil voltage ``e``
+in V, and
+
+* state feedback is ``u = K x`` with closed loop ``A + B K`` (so ``K = -place(A, B, p)``);
+* the observer is ``x_hat' = (A + G C) x_hat + B u - G y`` (so ``G = -place(A^T, C^T, q)^T``);
+* LQR gains are returned in the same output convention ``u = K x`` (``K = -lqr(A, B, Q, R)``),
+  which is minus the paper's printed LQR gain (the paper writes ``u* = -K x`` for LQR).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+import scipy.signal
+
+__all__ = [
+    "DesignError",
+    "PhysicalParameters",
+    "PAPER_A",
+    "PAPER_B",
+    "C_OUT",
+    "rhs",
+    "linearise",
+    "plant_matrices",
+    "ctrb",
+    "obsv",
+    "place_gain",
+    "observer_gain",
+    "lqr_gain",
+]
+
+#: Eq. (20) of the paper, exactly as printed (truncated values).
+PAPER_A = ((0.0, 1.0, 0.0), (296.29, 0.0, -22.2), (0.0, 0.0, -1.2))
+PAPER_B = (0.0, 0.0, 0.12)
+#: Measured output: the gap y (eq. 21).
+C_OUT = (1.0, 0.0, 0.0)
+
+
+class DesignError(ValueError):
+    """An impossible or ill-posed design; the message leads with the offending parameter."""
+
+
+@dataclass(frozen=True)
+class PhysicalParameters:
+    """Physical parameters of eq. (9) (defaults: the paper's).
+
+    M : ball mass [kg]; K : magnet constant [N m^2 / A^2]; R : coil resistance [ohm];
+    L : coil inductance constant [H]; g : gravitational acceleration [m/s^2].
+    """
+
+    M: float = 0.2
+    K: float = 0.01
+    R: float = 10.0
+    L: float = 0.5
+    g: float = 9.8
+
+    def validate(self) -> None:
+        for name in ("M", "K", "R", "L", "g"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise DesignError(f"{name} must be a finite positive number, got {value!r}")
+
+
+def rhs(x, e, p: PhysicalParameters):
+    """Right-hand side of eq. (9): ``(y', v', i')`` for state ``x = (y, v, i)`` and voltage ``e``.
+
+    Pure Python floats (no numpy) so that it is cheap inside ``do_step``.
+    """
+    y, v, i = x
+    return (v, p.g - p.K * i * i / (p.M * y * y), (y / p.L) * (e - p.R * i))
+
+
+def linearise(y_op: float, i_op: float, e_op: float, p: PhysicalParameters):
+    """Analytic Jacobian of eq. (9) at ``(y_op, 0, i_op, e_op)``.
+
+    Returns ``(A, B)`` as numpy arrays of shapes (3, 3) and (3, 1).
+    """
+    _require_finite(y_op=y_op, i_op=i_op, e_op=e_op)
+    if y_op <= 0:
+        raise DesignError(f"y_op must be positive (the gap to the magnet), got {y_op!r}")
+    p.validate()
+    A = np.array(
+        [
+            [0.0, 1.0, 0.0],
+            [2 * p.K * i_op**2 / (p.M * y_op**3), 0.0, -2 * p.K * i_op / (p.M * y_op**2)],
+            [(e_op - p.R * i_op) / p.L, 0.0, -p.R * y_op / p.L],
+        ]
+    )
+    B = np.array([[0.0], [0.0], [y_op / p.L]])
+    return A, B
+
+
+def plant_matrices(*, paper_matrices: bool, y_op: float, i_op: float, e_op: float,
+                   p: PhysicalParameters):
+    """``(A, B, C)`` used by an FMU: eq. (20) as printed, or the analytic linearisation."""
+    if paper_matrices:
+        A, B = np.array(PAPER_A), np.array(PAPER_B).reshape(3, 1)
+    else:
+        A, B = linearise(y_op, i_op, e_op, p)
+    return A, B, np.array(C_OUT).reshape(1, 3)
+
+
+def ctrb(A, B):
+    """Controllability matrix ``[B, A B, A^2 B]``."""
+    A, B = np.asarray(A, float), np.asarray(B, float).reshape(len(A), -1)
+    blocks = [B]
+    for _ in range(len(A) - 1):
+        blocks.append(A @ blocks[-1])
+    return np.hstack(blocks)
+
+
+def obsv(A, C):
+    """Observability matrix ``[C; C A; C A^2]``."""
+    return ctrb(np.asarray(A, float).T, np.asarray(C, float).reshape(-1, len(A)).T).T
+
+
+def place_gain(A, B, poles, *, names=("p1", "p2", "p3")):
+    """State-feedback gain ``K`` (row, length n) with ``eig(A + B K) = poles``.
+
+    Raises :class:`DesignError` naming the pole parameter for non-finite or complex poles
+    without their conjugate, a pole repeated more often than ``rank(B)``, or an uncontrollable
+    pair.
+    """
+    A, B = np.asarray(A, float), np.asarray(B, float).reshape(len(A), -1)
+    poles = _check_poles(poles, names)
+    _require_rank(ctrb(A, B), len(A), "(A, B) is not controllable", names)
+    rank_b = np.linalg.matrix_rank(B)
+    for j, pole in enumerate(poles):
+        count = sum(1 for q in poles if q == pole)
+        if count > rank_b:
+            raise DesignError(
+                f"{names[j]}: pole {pole} is repeated {count} times but rank(B) = {rank_b}; "
+                f"expected each pole at most {rank_b} time(s)"
+            )
+    result = scipy.signal.place_poles(A, B, poles)
+    return -np.asarray(result.gain_matrix).reshape(-1)
+
+
+def observer_gain(A, C, poles, *, names=("q1", "q2", "q3")):
+    """Observer gain ``G`` (column, length n) with ``eig(A + G C) = poles`` (eq. 32)."""
+    A, C = np.asarray(A, float), np.asarray(C, float).reshape(-1, len(A))
+    try:
+        k = place_gain(A.T, C.T, poles, names=names)
+    except DesignError as exc:
+        raise DesignError(str(exc).replace("(A, B) is not controllable",
+                                           "(A, C) is not observable")) from None
+    return k.reshape(-1)
+
+
+def lqr_gain(A, B, Q, Ru, *, q_names=("Q1", "Q2", "Q3"), r_name="Ru"):
+    """LQR gain in the ``u = K x`` convention, from the continuous algebraic Riccati equation.
+
+    ``Q`` is the 3x3 (or the diagonal as a length-3 sequence) state weight, ``Ru`` the scalar
+    input weight. Returns ``(K, S)`` with ``K = -Ru^-1 B^T S`` (length n) and ``S`` (n x n).
+    """
+    A, B = np.asarray(A, float), np.asarray(B, float).reshape(len(A), -1)
+    Qm = np.asarray(Q)
+    if Qm.ndim == 1:
+        for name, value in zip(q_names, Qm):
+            _require_real(name, value)
+        Qm = np.diag(Qm.astype(float))
+    elif np.iscomplexobj(Qm) or not np.all(np.isfinite(Qm)):
+        raise DesignError("Q must be a finite real matrix")
+    _require_real(r_name, Ru)
+    if not Ru > 0:
+        raise DesignError(f"{r_name} must be > 0 (input weight), got {Ru!r}")
+    if not np.allclose(Qm, Qm.T):
+        raise DesignError("Q must be symmetric")
+    eig_q = np.linalg.eigvalsh(Qm)
+    if eig_q.min() < -1e-12 * max(1.0, abs(eig_q).max()):
+        diag_neg = [q_names[j] for j in range(len(Qm)) if Qm[j, j] < 0]
+        who = ", ".join(diag_neg) if diag_neg else "Q"
+        raise DesignError(f"{who}: Q must be positive semi-definite, eigenvalues {eig_q.tolist()}")
+    _require_rank(ctrb(A, B), len(A), "(A, B) is not controllable", ("A", "B"))
+    try:
+        S = scipy.linalg.solve_continuous_are(A, B, Qm, np.array([[float(Ru)]]))
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise DesignError(
+            f"{', '.join(q_names)}: the Riccati equation has no stabilising solution "
+            f"((Q, A) must be detectable): {exc}"
+        ) from None
+    K = -(B.T @ S) / float(Ru)
+    closed = np.linalg.eigvals(A + B @ K)
+    if not np.all(closed.real < 0):
+        raise DesignError(
+            f"{', '.join(q_names)}: the LQR closed loop is not stable (eigenvalues {closed}); "
+            "expected (Q, A) detectable"
+        )
+    return K.reshape(-1), S
+
+
+def _check_poles(poles, names):
+    out = []
+    for name, pole in zip(names, poles):
+        if isinstance(pole, complex) or np.iscomplexobj(pole):
+            c = complex(pole)
+            if c.imag != 0 and not any(complex(q) == c.conjugate() for q in poles):
+                raise DesignError(f"{name}: complex pole {c} needs its conjugate among the poles")
+            if not (math.isfinite(c.real) and math.isfinite(c.imag)):
+                raise DesignError(f"{name} must be finite, got {pole!r}")
+            out.append(c if c.imag != 0 else c.real)
+            continue
+        _require_real(name, pole)
+        out.append(float(pole))
+    if len(out) != len(names):
+        raise DesignError(f"{', '.join(names)}: expected {len(names)} poles, got {len(poles)}")
+    return out
+
+
+def _require_rank(matrix, n, what, names):
+    rank = np.linalg.matrix_rank(matrix)
+    if rank < n:
+        raise DesignError(f"{', '.join(names)}: {what} (rank {rank} < {n}); "
+                          "check the operating point and physical parameters")
+
+
+def _require_real(name, value):
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise DesignError(f"{name} must be a real number, got {value!r}")
+    if not math.isfinite(value):
+        raise DesignError(f"{name} must be finite, got {value!r}")
+
+
+def _require_finite(**values):
+    for name, value in values.items():
+        _require_real(name, value)

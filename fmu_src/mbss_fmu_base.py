@@ -1,0 +1,262 @@
+"""Base class shared by the MBSS FMU slaves.
+
+pythonfmu 0.7.0's native loader finds the slave class in the FMU script with the regular
+expression ``class (\\w+)\\(\\s*Fmi2Slave\\s*\\)\\s*:``.  So that every slave can share this base
+(one variable table, one error policy, one FMU-state mechanism) the base class is *named*
+``Fmi2Slave`` and each script imports it under that name::
+
+    from mbss_fmu_base import Fmi2Slave, Var
+
+    class MaglevPlant(Fmi2Slave):
+        ...
+
+The error policy: no exception ever escapes a callback.  pythonfmu turns an escaping Python
+exception into ``fmi2Fatal`` and leaves the instance unusable, so every callback catches, logs the
+reason (status ``fmi2Error``, naming the variable) and degrades:
+
+* a failure in ``exitInitializationMode`` (an impossible design, a bad start value) cannot be
+  returned as ``fmi2Error`` by pythonfmu 0.7.0 without going fatal: the call returns ``fmi2OK``
+  with an ``fmi2Error`` log message, and the instance is *failed*: every later ``fmi2DoStep``
+  returns ``fmi2Discard`` and logs the reason again;
+* a failure in ``fmi2DoStep`` (a non-finite input, a diverging integration) returns
+  ``fmi2Discard`` and fails the instance;
+* a bad value reference in a get/set call logs an error; a get returns NaN for it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Real
+from pythonfmu import Fmi2Slave as _PythonFmuSlave
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+__all__ = ["Fmi2Slave", "Var", "PARAMETER", "INPUT", "OUTPUT", "CALCULATED"]
+
+PARAMETER = "parameter"
+INPUT = "input"
+OUTPUT = "output"
+CALCULATED = "calculatedParameter"
+
+
+@dataclass(frozen=True)
+class Var:
+    """One row of an FMU's variable table.
+
+    ``unit`` is an SI unit string (the build step writes it to the model description, which
+    pythonfmu cannot), ``start`` the default for parameters and inputs, ``depends`` the names of
+    the inputs an output depends on within a communication point (direct feedthrough).
+    """
+
+    name: str
+    causality: str
+    unit: str
+    description: str
+    start: float | bool | None = None
+    kind: str = "Real"
+    depends: tuple[str, ...] = ()
+
+
+_CAUSALITY = {
+    PARAMETER: (Fmi2Causality.parameter, Fmi2Variability.fixed, None),
+    INPUT: (Fmi2Causality.input, Fmi2Variability.continuous, None),
+    OUTPUT: (Fmi2Causality.output, Fmi2Variability.continuous, None),
+    CALCULATED: (Fmi2Causality.calculatedParameter, Fmi2Variability.fixed,
+                 Fmi2Initial.calculated),
+}
+
+
+class Fmi2Slave(_PythonFmuSlave):
+    """Common machinery: variable table, guarded callbacks, full FMU state.
+
+    Subclasses define ``VARIABLES`` (a tuple of :class:`Var`), ``STATE`` (names of the internal
+    attributes, beyond the registered variables, that make up the full state) and implement
+    ``initialise()`` (called at the end of initialisation; raise ``ValueError`` naming the
+    parameter on bad input) and ``step(t, h) -> None``.  Outputs that are computed on read
+    (direct feedthrough) are properties.
+    """
+
+    VARIABLES: tuple[Var, ...] = ()
+    STATE: tuple[str, ...] = ()
+    author = "mbss developers"
+    license = "MIT"
+    version = "0.1.0"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.failure = ""
+        self.initialised = False
+        self.units = {v.name: v.unit for v in self.VARIABLES}
+        self._getters = []
+        self._setters = []
+        for var in self.VARIABLES:
+            if var.start is not None:
+                setattr(self, var.name, var.start)
+            elif not hasattr(type(self), var.name):
+                setattr(self, var.name, False if var.kind == "Boolean" else 0.0)
+        for var in self.VARIABLES:
+            self._register(var)
+
+    # -- registration -----------------------------------------------------------------------
+
+    def _register(self, var: Var) -> None:
+        causality, variability, initial = _CAUSALITY[var.causality]
+        if var.kind == "Boolean":
+            variability = Fmi2Variability.discrete if var.causality == OUTPUT else variability
+            cls = Boolean
+        else:
+            cls = Real
+        name = var.name
+        setter = None
+        if var.causality in (PARAMETER, INPUT):
+            setter = self._make_setter(var)
+        sv = cls(name, causality=causality, variability=variability, initial=initial,
+                 description=var.description, getter=lambda n=name: getattr(self, n),
+                 setter=setter)
+        self.register_variable(sv)
+        self._getters.append(sv.getter)
+        self._setters.append(setter)
+
+    def _make_setter(self, var: Var):
+        name, fixed = var.name, var.causality == PARAMETER
+
+        def setter(value):
+            if fixed and self.initialised:
+                self.log(f"{name}: parameter is fixed after initialisation; "
+                         f"value {value!r} ignored", Fmi2Status.warning)
+                return
+            setattr(self, name, value)
+
+        return setter
+
+    # -- guarded FMI callbacks ----------------------------------------------------------------
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self.start_time = float(start_time)
+
+    def exit_initialization_mode(self):
+        try:
+            self.initialise()
+            self.initialised = True
+        except Exception as exc:  # noqa: BLE001 - nothing may escape into pythonfmu
+            self.fail(f"exitInitializationMode: {_reason(exc)}")
+            self.initialised = True
+
+    def do_step(self, current_time, step_size):
+        if self.failure:
+            self.log(f"doStep refused at t={current_time!r}: {self.failure}", Fmi2Status.error)
+            return False
+        try:
+            if not (step_size > 0 and math.isfinite(step_size)):
+                raise ValueError(f"step_size must be positive and finite, got {step_size!r}")
+            self.step(float(current_time), float(step_size))
+            return True
+        except Exception as exc:  # noqa: BLE001
+            self.fail(f"doStep at t={current_time!r}, h={step_size!r}: {_reason(exc)}")
+            return False
+
+    def fail(self, message: str) -> None:
+        """Enter the failed state: log with status error; every later doStep is discarded."""
+        self.failure = message
+        self.log(message, Fmi2Status.error)
+
+    def get_real(self, vrs):
+        out = []
+        for vr in vrs:
+            try:
+                out.append(float(self._getters[vr]()))
+            except Exception as exc:  # noqa: BLE001
+                self.log(f"getReal: value reference {vr!r}: {_reason(exc)}", Fmi2Status.error)
+                out.append(math.nan)
+        return out
+
+    def set_real(self, vrs, values):
+        for vr, value in zip(vrs, values):
+            try:
+                self._setters[vr](float(value))
+            except Exception as exc:  # noqa: BLE001
+                self.log(f"setReal: value reference {vr!r}: {_reason(exc)}", Fmi2Status.error)
+
+    def get_boolean(self, vrs):
+        out = []
+        for vr in vrs:
+            try:
+                out.append(bool(self._getters[vr]()))
+            except Exception as exc:  # noqa: BLE001
+                self.log(f"getBoolean: value reference {vr!r}: {_reason(exc)}",
+                         Fmi2Status.error)
+                out.append(False)
+        return out
+
+    def set_boolean(self, vrs, values):
+        for vr, value in zip(vrs, values):
+            try:
+                self._setters[vr](bool(value))
+            except Exception as exc:  # noqa: BLE001
+                self.log(f"setBoolean: value reference {vr!r}: {_reason(exc)}",
+                         Fmi2Status.error)
+
+    # -- full FMU state (registered variables *and* internal state) ---------------------------
+
+    def _state_names(self):
+        names = [v.name for v in self.VARIABLES if v.causality in (PARAMETER, INPUT)]
+        return names + ["failure", "initialised", *self.STATE]
+
+    def _get_fmu_state(self):
+        try:
+            return {name: _plain(getattr(self, name)) for name in self._state_names()}
+        except Exception as exc:  # noqa: BLE001
+            self.log(f"getFMUstate: {_reason(exc)}", Fmi2Status.error)
+            return {}
+
+    def _set_fmu_state(self, state):
+        try:
+            missing = [n for n in self._state_names() if n not in state]
+            if missing:
+                raise ValueError(f"state is missing {missing}; expected a state of "
+                                 f"{type(self).__name__}")
+            for name in self._state_names():
+                setattr(self, name, _restore(state[name]))
+            self.state_restored()
+        except Exception as exc:  # noqa: BLE001
+            self.fail(f"setFMUstate: {_reason(exc)}")
+
+    def state_restored(self) -> None:
+        """Hook: rebuild derived caches after a state was set (default: nothing)."""
+
+    # -- to implement --------------------------------------------------------------------------
+
+    def initialise(self) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def step(self, t: float, h: float) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    # -- helpers for subclasses ----------------------------------------------------------------
+
+    def require_finite(self, *names: str) -> None:
+        for name in names:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not math.isfinite(value):
+                raise ValueError(f"{name} must be a finite number, got {value!r}")
+
+
+def _reason(exc: BaseException) -> str:
+    text = str(exc)
+    return text if isinstance(exc, ValueError) and text else f"{type(exc).__name__}: {text}"
+
+
+def _plain(value):
+    """A JSON-friendly copy (pythonfmu serialises the state with json, floats round-trip)."""
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, bool) or value is None or isinstance(value, str):
+        return value
+    return float(value)
+
+
+def _restore(value):
+    if isinstance(value, list):
+        return tuple(_restore(v) for v in value)
+    return value

@@ -1,0 +1,41 @@
+"""Shared fixtures: the FMU sources on sys.path for in-process slaves, and the built FMUs."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+FMU_SRC = ROOT / "fmu_src"
+if str(FMU_SRC) not in sys.path:
+    # the FMU scripts import their shared modules by top-level name, as inside the FMU
+    sys.path.insert(0, str(FMU_SRC))
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+
+@pytest.fixture(scope="session")
+def built_fmus(tmp_path_factory) -> dict[str, Path]:
+    """``{model identifier: path}`` of the five FMUs, built once per test session.
+
+    With ``MBSS_FMU_DIR`` set, the FMUs already in that folder are used instead.
+    """
+    import build_fmu
+
+    given = os.environ.get("MBSS_FMU_DIR")
+    if given:
+        paths = {name: Path(given) / f"{name}.fmu" for name in build_fmu.FMUS}
+        missing = [str(p) for p in paths.values() if not p.is_file()]
+        if missing:
+            pytest.fail(f"MBSS_FMU_DIR={given} lacks {missing}; run python build_fmu.py")
+        return paths
+    return build_fmu.build_all(tmp_path_factory.mktemp("fmus"))
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(built_fmus) -> Path:
+    """The folder holding the five built FMUs."""
+    return next(iter(built_fmus.values())).parent

@@ -165,7 +165,7 @@ def lqr_gain(A, B, Q, Ru, *, q_names=("Q1", "Q2", "Q3"), r_name="Ru"):
     A, B = np.asarray(A, float), np.asarray(B, float).reshape(len(A), -1)
     Qm = np.asarray(Q)
     if Qm.ndim == 1:
-        for name, value in zip(q_names, Qm):
+        for name, value in zip(q_names, Q):
             _require_real(name, value)
         Qm = np.diag(Qm.astype(float))
     elif np.iscomplexobj(Qm) or not np.all(np.isfinite(Qm)):

@@ -233,7 +233,14 @@ class Fmi2Slave(_PythonFmuSlave):
     def step(self, t: float, h: float) -> None:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    # -- helpers for subclasses ----------------------------------------------------------------
+    # -- helpers for subclasses and in-process use ----------------------------------------------
+
+    def value_reference(self, name: str) -> int:
+        """The value reference of the variable ``name`` (as in the model description)."""
+        for vr, var in self.vars.items():
+            if var.name == name:
+                return vr
+        raise KeyError(f"{name}: no such variable in {type(self).__name__}")
 
     def require_finite(self, *names: str) -> None:
         for name in names:

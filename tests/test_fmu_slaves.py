@@ -1,0 +1,297 @@
+"""The FMU slave classes in-process (no build): physics, accuracy, contact, errors, state."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+from MaglevLinearPlant import MaglevLinearPlant
+from MaglevLQR import MaglevLQR
+from MaglevObserverController import MaglevObserverController
+from MaglevPlant import MaglevPlant
+from MaglevStateFeedback import MaglevStateFeedback
+from scipy.integrate import solve_ivp
+
+ALL = (MaglevPlant, MaglevLinearPlant, MaglevStateFeedback, MaglevObserverController, MaglevLQR)
+PAPER_K = (4268.074324324331, 242.6013513513518, -281.6666666666671)
+
+
+def make(cls, **params):
+    s = cls(instance_name=f"test-{cls.__name__}")
+    s.setup_experiment(0.0, None, None)
+    s.enter_initialization_mode()
+    for name, value in params.items():
+        setattr(s, name, value)
+    s.exit_initialization_mode()
+    return s
+
+
+def errors_logged(slave):
+    return [m.msg for m in slave.log_queue if m.status.name == "error"]
+
+
+def nonlinear_rhs(t, x, e):
+    y, v, i = x
+    return [v, 9.8 - 0.01 * i * i / (0.2 * y * y), (y / 0.5) * (e - 10.0 * i)]
+
+
+# -- accuracy of the nonlinear plant ---------------------------------------------------------
+
+def closed_loop_states(n=40, h=5e-3):
+    """States along the paper's nonlinear state-feedback transient, and the held voltages."""
+    x, out = np.array([0.065, 0.0, 0.8]), []
+    for _ in range(n):
+        e = 8 + PAPER_K[0] * (x[0] - 0.06) + PAPER_K[1] * x[1] + PAPER_K[2] * (x[2] - 0.8)
+        out.append((tuple(x), e))
+        x = solve_ivp(nonlinear_rhs, (0, h), x, args=(e,), rtol=1e-12, atol=1e-15,
+                      method="DOP853").y[:, -1]
+    return out
+
+
+@pytest.mark.parametrize("h", [1e-4, 5e-4, 1e-3, 5e-3, 1e-2, 2e-2])
+def test_plant_step_matches_exact_held_input_solution(h):
+    plant = make(MaglevPlant)
+    scale = np.array([1e-2, 1e-2, 1e-2])  # floor of the relative measure (v passes through 0)
+    worst = 0.0
+    for x0, e in closed_loop_states():
+        plant.x, plant.e = x0, e
+        assert plant.do_step(0.0, h)
+        exact = solve_ivp(nonlinear_rhs, (0, h), x0, args=(e,), method="DOP853",
+                          rtol=1e-12, atol=1e-16).y[:, -1]
+        rel = np.abs(np.array(plant.x) - exact) / np.maximum(np.abs(exact), scale)
+        worst = max(worst, rel.max())
+    assert worst <= 1e-9, f"h={h}: worst relative error {worst:.3g}"
+
+
+def test_plant_parameters_take_effect():
+    light, heavy = make(MaglevPlant, y_start=0.065), make(MaglevPlant, y_start=0.065, M=0.3)
+    for s in (light, heavy):
+        s.e = 8.0
+        s.do_step(0.0, 0.01)
+    assert heavy.y > light.y  # the heavier ball falls faster against the same magnet force
+
+
+# -- the linear plant is an exact ZOH ----------------------------------------------------------
+
+@pytest.mark.parametrize("paper", [True, False])
+def test_linear_plant_is_exact_zoh(paper):
+    plant = make(MaglevLinearPlant, y_start=0.065, paper_matrices=paper)
+    A = plant.A
+    aug = np.zeros((4, 4))
+    aug[:3, :3], aug[:3, 3] = A, plant.B
+    h = 1e-3
+    phi = scipy.linalg.expm(aug * h)
+    dx = np.array([0.005, 0.0, 0.0])
+    for k in range(200):
+        du = 0.3 * math.sin(0.1 * k)
+        plant.e = 8.0 + du
+        assert plant.do_step(k * h, h)
+        dx = phi[:3, :3] @ dx + phi[:3, 3] * du
+        np.testing.assert_allclose([plant.y - 0.06, plant.v, plant.i - 0.8], dx,
+                                   rtol=1e-12, atol=1e-15)
+    if paper:
+        np.testing.assert_array_equal(A, [[0, 1, 0], [296.29, 0, -22.2], [0, 0, -1.2]])
+    else:
+        assert A[1, 0] == pytest.approx(296.2962962962963, rel=1e-12)
+
+
+# -- contact at the magnet face ----------------------------------------------------------------
+
+@pytest.mark.parametrize("cls", [MaglevPlant, MaglevLinearPlant])
+def test_contact_holds_the_ball_and_releases(cls):
+    plant = make(cls, y_start=0.02, i_start=1.5, y_min=0.01)
+    plant.e = 15.0 if cls is MaglevPlant else 20.0
+    t, h = 0.0, 1e-3
+    for k in range(2000):
+        assert plant.do_step(k * h, h), errors_logged(plant)
+        assert all(math.isfinite(c) for c in plant.x)
+        assert plant.y >= plant.y_min
+        if plant.contact:
+            t = k * h
+            break
+    assert plant.contact and plant.y == plant.y_min and plant.v == 0.0
+    assert any("contact" in m.msg and m.status.name == "warning" for m in plant.log_queue)
+    for k in range(20):  # still pulled: held at the face
+        plant.do_step(t + k * h, h)
+        assert plant.contact and plant.y == plant.y_min
+    plant.e = 0.0  # the current decays (L / (R y_min) = 5 s), gravity wins: the ball leaves
+    for k in range(20000):
+        plant.do_step(t + (20 + k) * h, h)
+        if not plant.contact:
+            break
+    assert not plant.contact
+    for k in range(50):
+        plant.do_step(t + k * h, h)
+    assert plant.y > plant.y_min and plant.v > 0
+
+
+@pytest.mark.parametrize("cls", [MaglevPlant, MaglevLinearPlant])
+def test_start_below_magnet_face_is_an_error(cls):
+    plant = make(cls, y_start=0.001, y_min=0.005)
+    assert plant.failure.startswith("exitInitializationMode: y_start must be >= y_min")
+    assert errors_logged(plant)
+    assert plant.do_step(0.0, 1e-3) is False  # fmi2Discard, the reason logged again
+
+
+@pytest.mark.parametrize("name, value, match", [("y_min", 0.0, "y_min must be > 0"),
+                                                ("M", -1.0, "M must be > 0"),
+                                                ("i_start", math.nan, "i_start must be a finite number"),
+                                                ("rtol", 1.0, "rtol must be within")])
+def test_plant_bad_parameters_are_named(name, value, match):
+    plant = make(MaglevPlant, **{name: value})
+    assert match in plant.failure
+    assert not plant.do_step(0.0, 1e-3)
+
+
+@pytest.mark.parametrize("cls", [MaglevPlant, MaglevLinearPlant])
+def test_non_finite_input_is_discarded_not_crashed(cls):
+    plant = make(cls)
+    plant.e = math.nan
+    assert plant.do_step(0.0, 1e-3) is False
+    assert "e must be a finite voltage" in plant.failure
+    assert plant.do_step(1e-3, 1e-3) is False
+
+
+@pytest.mark.parametrize("h", [0.0, -1e-3, math.inf])
+def test_bad_step_size_is_discarded(h):
+    plant = make(MaglevPlant)
+    assert plant.do_step(0.0, h) is False
+    assert "step_size must be positive" in plant.failure
+
+
+# -- controllers --------------------------------------------------------------------------------
+
+def test_state_feedback_defaults_and_feedthrough():
+    c = make(MaglevStateFeedback)
+    assert pytest.approx(PAPER_K, rel=1e-12) == (c.K1, c.K2, c.K3)
+    c.y, c.v, c.i = 0.065, 0.01, 0.7
+    expected = 8 + PAPER_K[0] * 0.005 + PAPER_K[1] * 0.01 + PAPER_K[2] * -0.1
+    assert c.get_real([c.value_reference("e")])[0] == pytest.approx(expected, rel=1e-14)
+
+
+def test_voltage_limits_clip_the_output():
+    c = make(MaglevLQR, e_min=0.0, e_max=12.0)
+    c.y = 0.07
+    assert c.e == 12.0
+    c.y = 0.05
+    assert c.e == 0.0
+
+
+@pytest.mark.parametrize("cls, params, gains", [
+    (MaglevStateFeedback, {"p1": -6.0}, "K1"),
+    (MaglevLQR, {"Q1": 100.0}, "K1"),
+    (MaglevObserverController, {"q1": -30.0}, "G1"),
+    (MaglevStateFeedback, {"paper_matrices": False, "i_op": 0.84, "e_op": 8.4}, "K1"),
+])
+def test_controller_parameters_take_effect(cls, params, gains):
+    default, changed = make(cls), make(cls, **params)
+    assert getattr(changed, gains) != pytest.approx(getattr(default, gains), rel=1e-6)
+
+
+def test_lqr_defaults_are_the_paper_times_minus_1e3():
+    c = make(MaglevLQR)
+    assert pytest.approx((4095.9, 238.0, -286.9), abs=0.1) == (c.K1, c.K2, c.K3)
+
+
+def test_observer_estimate_is_exact_discretisation():
+    c = make(MaglevObserverController)
+    assert (c.y_hat, c.v_hat, c.i_hat) == (0.06, 0.0, 0.8)  # NaN starts mean the operating point
+    A = np.array([[0, 1, 0], [296.29, 0, -22.2], [0, 0, -1.2]])
+    B, Cm = np.array([0, 0, 0.12]), np.array([1.0, 0, 0])
+    G, K = np.array([c.G1, c.G2, c.G3]), np.array([c.K1, c.K2, c.K3])
+    np.testing.assert_allclose(np.sort(np.linalg.eigvals(A + np.outer(G, Cm)).real),
+                               [-20, -10, -5], atol=1e-8)
+    h, z = 1e-3, np.zeros(3)
+    aug = np.zeros((5, 5))
+    aug[:3, :3], aug[:3, 3], aug[:3, 4] = A + np.outer(G, Cm), B, -G
+    phi = scipy.linalg.expm(aug * h)
+    for k in range(100):
+        y = 0.065 - 0.00005 * k
+        du = K @ z
+        assert c.e == pytest.approx(8 + du, rel=1e-13)
+        c.y = y
+        c.do_step(k * h, h)
+        z = phi[:3, :3] @ z + phi[:3, 3] * du + phi[:3, 4] * (y - 0.06)
+        np.testing.assert_allclose([c.y_hat - 0.06, c.v_hat, c.i_hat - 0.8], z,
+                                   rtol=1e-11, atol=1e-14)
+
+
+def test_observer_uses_the_saturated_voltage():
+    free, limited = make(MaglevObserverController), make(MaglevObserverController, e_max=9.0)
+    for c in (free, limited):
+        c.y = 0.07
+        for k in range(50):
+            c.do_step(k * 1e-3, 1e-3)
+    assert limited.e <= 9.0
+    assert limited.i_hat < free.i_hat  # its model saw the voltage actually applied
+
+
+@pytest.mark.parametrize("cls, params, match", [
+    (MaglevStateFeedback, {"p1": -5.0, "p2": -5.0}, "p1: pole -5.0 is repeated 2 times"),
+    (MaglevStateFeedback, {"paper_matrices": False, "i_op": 0.0}, "(A, B) is not controllable"),
+    (MaglevStateFeedback, {"p3": math.nan}, "p3 must be finite"),
+    (MaglevObserverController, {"q2": -20.0}, "q2: pole -20.0 is repeated"),
+    (MaglevObserverController, {"y_hat_start": math.inf}, "y_hat_start must be a finite"),
+    (MaglevLQR, {"Ru": 0.0}, "Ru must be > 0"),
+    (MaglevLQR, {"Q2": -1.0}, "Q2: Q must be positive semi-definite"),
+    (MaglevLQR, {"e_min": 5.0, "e_max": 1.0}, "e_min must be <= e_max"),
+    (MaglevStateFeedback, {"paper_matrices": False, "y_op": -0.06}, "y_op must be positive"),
+])
+def test_impossible_designs_fail_with_a_named_reason(cls, params, match):
+    c = make(cls, **params)
+    assert match in c.failure
+    assert any(match in m for m in errors_logged(c))
+    assert c.do_step(0.0, 1e-3) is False
+
+
+def test_fixed_parameter_after_initialisation_is_ignored_with_a_warning():
+    c = make(MaglevStateFeedback)
+    vr = c.value_reference("p1")
+    c.set_real([vr], [-1.0])
+    assert c.p1 == -5.0
+    assert any("p1: parameter is fixed" in m.msg for m in c.log_queue)
+
+
+def test_bad_value_reference_is_logged_not_raised():
+    c = make(MaglevStateFeedback)
+    assert math.isnan(c.get_real([999])[0])
+    c.set_real([999], [1.0])
+    assert len(errors_logged(c)) == 2
+
+
+# -- FMU state ----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("cls", ALL)
+def test_state_round_trip_continues_bit_identically(cls):
+    s = make(cls, **({"y_start": 0.065} if "Plant" in cls.__name__ else {}))
+    drive(s, 0, 30)
+    saved = cls._fmu_state_from_bytes(cls._fmu_state_to_bytes(s._get_fmu_state()))
+    first = drive(s, 30, 60)
+    s._set_fmu_state(saved)
+    assert drive(s, 30, 60) == first
+    fresh = make(cls)
+    fresh._set_fmu_state(json.loads(json.dumps(saved)))
+    assert drive(fresh, 30, 60) == first
+
+
+def drive(s, k0, k1, h=1e-3):
+    trace = []
+    for k in range(k0, k1):
+        if isinstance(s, (MaglevPlant, MaglevLinearPlant)):
+            s.e = 8.0 + 0.5 * math.sin(k)
+        else:
+            s.y = 0.065 + 0.001 * math.sin(k)
+            if hasattr(s, "i") and not isinstance(s, MaglevObserverController):
+                s.v, s.i = 0.01, 0.8
+        assert s.do_step(k * h, h)
+        trace.append(tuple(s.get_real(list(range(len(s.vars))))[:8]))
+    return trace
+
+
+def test_corrupt_state_is_reported_not_raised():
+    s = make(MaglevPlant)
+    s._set_fmu_state({"x": [0.06, 0, 0.8]})
+    assert "setFMUstate: state is missing" in s.failure

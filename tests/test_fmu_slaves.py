@@ -138,7 +138,8 @@ def test_start_below_magnet_face_is_an_error(cls):
 
 @pytest.mark.parametrize("name, value, match", [("y_min", 0.0, "y_min must be > 0"),
                                                 ("M", -1.0, "M must be > 0"),
-                                                ("i_start", math.nan, "i_start must be a finite number"),
+                                                ("i_start", math.nan,
+                                                 "i_start must be a finite number"),
                                                 ("rtol", 1.0, "rtol must be within")])
 def test_plant_bad_parameters_are_named(name, value, match):
     plant = make(MaglevPlant, **{name: value})

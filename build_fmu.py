@@ -183,13 +183,38 @@ def _rewrite_model_description(path: Path, transform) -> None:
     os.replace(tmp, path)
 
 
+def markdown_tables() -> str:
+    """The README's table of every FMU variable (name, causality, unit, default, description)."""
+    lines = []
+    for name in FMUS:
+        cls = _slave_class(name)
+        module = sys.modules[cls.__module__]
+        intro = "\n\n".join((module.__doc__ or "").strip().split("\n\n")[:2])
+        lines += [f"### `{name}`", "", intro, "",
+                  "| variable | causality | unit | default | description |",
+                  "|---|---|---|---|---|"]
+        for var in cls.VARIABLES:
+            default = "" if var.start is None else repr(var.start).replace("inf", "INF")
+            if var.depends:
+                default = f"(feedthrough from {', '.join(var.depends)})"
+            lines.append(f"| `{var.name}` | {var.causality} | {var.unit or '-'} | {default} "
+                         f"| {var.description} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dest", default=str(DEFAULT_DEST),
                         help="folder to write the .fmu files to (default: dist/)")
     parser.add_argument("--only", nargs="+", metavar="NAME", choices=list(FMUS),
                         help="build only these FMUs")
+    parser.add_argument("--markdown", action="store_true",
+                        help="print the README's variable tables and exit (builds nothing)")
     args = parser.parse_args(argv)
+    if args.markdown:
+        print(markdown_tables())
+        return 0
     try:
         built = build_all(args.dest, args.only)
     except BuildError as exc:

@@ -72,18 +72,25 @@ class MaglevPlant(Fmi2Slave):
         """One Dormand-Prince step of size ``h`` from ``x`` with first stage ``k1``.
 
         Returns ``(x_new, k7, err)``: the 5th-order solution, its derivative (FSAL), and the
-        error estimate per component.
+        error estimate per component.  The stage loop is unrolled over the three components:
+        this is the plant's hot path.
         """
+        f, (y0, v0, i0) = self.f, x
         ks = [k1]
-        xs = x
         for row in _A:
-            y = x[0] + h * sum(a * k[0] for a, k in zip(row, ks))
-            v = x[1] + h * sum(a * k[1] for a, k in zip(row, ks))
-            i = x[2] + h * sum(a * k[2] for a, k in zip(row, ks))
-            xs = (y, v, i)
-            ks.append(self.f(y, v, i, e))
-        err = tuple(h * sum(w * k[c] for w, k in zip(_E, ks)) for c in range(3))
-        return xs, ks[-1], err
+            dy = dv = di = 0.0
+            for a, k in zip(row, ks):
+                dy += a * k[0]
+                dv += a * k[1]
+                di += a * k[2]
+            ks.append(f(y0 + h * dy, v0 + h * dv, i0 + h * di, e))
+        ey = ev = ei = 0.0
+        for w, k in zip(_E, ks):
+            ey += w * k[0]
+            ev += w * k[1]
+            ei += w * k[2]
+        # the last row of _A is the 5th-order weights: its stage point is the new state
+        return (y0 + h * dy, v0 + h * dv, i0 + h * di), ks[-1], (h * ey, h * ev, h * ei)
 
     def free_flight(self, x, e, tau_max):
         """Integrate with error control over ``tau_max`` or until ``y`` falls below ``y_min``."""
@@ -97,8 +104,9 @@ class MaglevPlant(Fmi2Slave):
             last = h >= left
             hs = left if last else h
             x_new, k7, err = self.dp45(x, k1, hs, e)
-            norm = max(abs(err[c]) / (ATOL[c] + rtol * max(abs(x[c]), abs(x_new[c])))
-                       for c in range(3))
+            norm = max(abs(err[0]) / (ATOL[0] + rtol * max(abs(x[0]), abs(x_new[0]))),
+                       abs(err[1]) / (ATOL[1] + rtol * max(abs(x[1]), abs(x_new[1]))),
+                       abs(err[2]) / (ATOL[2] + rtol * max(abs(x[2]), abs(x_new[2]))))
             if not math.isfinite(norm):
                 norm = math.inf
             factor = 5.0 if norm == 0.0 else min(5.0, max(0.2, 0.9 * norm ** (-1 / _ORDER)))

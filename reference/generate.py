@@ -1,0 +1,489 @@
+"""Independent reference generator for the mbss scenarios.
+
+Usage (one command, deterministic; run from the repository root)::
+
+    python -m reference.generate --all             # every harness/scenarios/*.toml
+    python -m reference.generate NAME [NAME ...]   # scenario stems (or paths to .toml files)
+    python -m reference.generate --all --check-only   # recompute, compare, write nothing;
+                                                      # exit status 1 if anything is stale
+
+This is a second implementation of CONTRACT.md, written without importing ``fmu_src`` or
+``harness`` (the scenario TOML files are read directly), so that a wrong equation in an FMU
+cannot agree with itself.
+
+What is computed
+----------------
+``<name>_ref.csv``
+    The exact sampled-data response under the scenario's master algorithm, on the grid
+    t_k = t0 + k h (k = 0..N): at t_k the plant outputs x_k and the controller outputs read at
+    t_k (e_k = the voltage held over [t_k, t_k + h]).  gauss-seidel: e_k = f(x_k); jacobi with a
+    feedthrough controller (state feedback, LQR): e_0 = f(x_0), e_k = f(x_{k-1}); the observer
+    controller has no feedthrough, so both algorithms coincide.  The row at t_N is recorded
+    without a step; the run ends at the first t_k with y > y_max (that row is the last one).
+    MaglevLinearPlant is stepped by its exact zero-order hold (expm of the augmented matrix);
+    MaglevPlant by ``solve_ivp`` (DOP853, rtol 1e-11, atol 1e-14) over every hold interval with
+    e held.  The observer estimate is always advanced exactly (expm), with y and e held.
+    Voltages are clipped to [e_min, e_max].  Contact (y <= y_min) is not modelled: reaching it
+    raises :class:`~reference.errors.ContactError`.
+``<name>_ct.csv``
+    The continuous-time loop (the paper's Simulink semantics: e(t) = f(x(t)), observer
+    continuous), one ``solve_ivp`` (DOP853, rtol 1e-11, atol 1e-14), evaluated at the same
+    stored time points, so the sampled-vs-continuous gap is known.
+``<name>_ref.opt``
+    The sidecar, format documented in :mod:`reference.opt` (``read_opt`` parses it).
+
+CSV files: columns ``time, y, v, i, e`` (+ ``y_hat, v_hat, i_hat`` for the observer), written by
+``fmpy.util.write_csv`` (so ``fmpy.util.read_csv`` reads them) with shortest repr-exact float
+literals.  The computation always runs on the full grid; to keep every file below 1 MB only
+every ``Stride``-th row is stored (always t0 and the last row); the stride is in the .opt.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import control
+import numpy as np
+import scipy
+import scipy.integrate
+from fmpy.util import read_csv, write_csv
+
+from reference import models
+from reference.errors import ContactError, DivergenceError, ReferenceGeneratorError
+from reference.models import INTERVAL_RTOL
+from reference.opt import format_opt, read_opt
+from reference.scenario import Scenario, load_scenario
+
+__all__ = [
+    "GENERATOR_VERSION",
+    "Reference",
+    "Trajectory",
+    "build_reference",
+    "check_files",
+    "evaluate_expect",
+    "main",
+    "render_files",
+    "simulate_continuous",
+    "simulate_sampled",
+    "with_horizon",
+    "write_files",
+]
+
+GENERATOR_VERSION = "mbss-reference 1.0"
+CT_RTOL = 1e-11
+CT_ATOL = 1e-14
+SIZE_LIMIT = 1_000_000  # bytes, per file
+SIZE_BUDGET = 500_000  # bytes; the stride is chosen so that each CSV stays below this
+STRIDES = (1, 2, 4, 5, 10, 20, 25, 50, 100, 200, 250, 500, 1000)
+# --check-only: a recomputed value may differ from the stored one (other BLAS / CPU) by at most
+# this fraction of the signal's check tolerance and still count as up to date.
+CHECK_FRACTION = 1e-3
+
+REPO = Path(__file__).resolve().parents[1]
+SCENARIO_DIR = REPO / "harness" / "scenarios"
+OUT_DIR = Path(__file__).resolve().parent
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A simulated run: ``data`` is a structured array (time first, then the signals)."""
+
+    data: np.ndarray
+    status: str  # "completed", "bound" or "contact"
+
+
+def _structured(rows: np.ndarray, names) -> np.ndarray:
+    out = np.empty(len(rows), dtype=[(n, np.float64) for n in ("time", *names)])
+    for j, n in enumerate(("time", *names)):
+        out[n] = rows[:, j]
+    return out
+
+
+def _check_state(sc: Scenario, t: float, x: np.ndarray, what: str) -> None:
+    if not np.all(np.isfinite(x)):
+        raise DivergenceError(f"scenario {sc.name!r}: {what} state non-finite at t = {t!r}: {x}; "
+                              "add a [bounds] y_max")
+    if x[0] <= sc.plant.y_min:
+        raise ContactError(f"scenario {sc.name!r}: {what} trajectory reaches the magnet face, "
+                           f"y = {float(x[0])!r} <= y_min = {sc.plant.y_min!r} at t = {t!r}; the "
+                           "reference models contact only as a hit from free flight of "
+                           f"MaglevPlant, not here ({sc.plant.fmu})")
+
+
+def simulate_sampled(sc: Scenario) -> Trajectory:
+    """The exact sampled-data loop of the harness (CONTRACT.md), on the full grid.
+
+    Columns: time, y, v, i, contact (0 or 1), then the controller outputs.
+    """
+    plant, ctrl = sc.plant, sc.controller
+    idx = list(ctrl.inputs)
+    delayed = sc.algorithm == "jacobi" and ctrl.feedthrough
+    s, z, xin_prev, contact = plant.initial_state(), ctrl.initial_state(), None, False
+    rows = np.empty((sc.n_steps + 1, 1 + len(sc.signals)))
+    status = "completed"
+    for k in range(sc.n_steps + 1):
+        t = sc.start_time + k * sc.step
+        x = plant.output(s)
+        if not contact:
+            _check_state(sc, t, x, "sampled")
+        xin = x[idx]
+        # jacobi: the e read at t_k was computed from the inputs set at t_{k-1}
+        e, extra = ctrl.output(z, xin_prev if delayed and k > 0 else xin)
+        rows[k, 0], rows[k, 1:4], rows[k, 4], rows[k, 5] = t, x, float(contact), e
+        rows[k, 6:] = extra
+        if contact or x[0] > sc.y_max:
+            status = "contact" if contact else "bound"
+            break
+        if k == sc.n_steps:
+            break
+        (s, contact), z, xin_prev = plant.step(s, e), ctrl.step(z, e, xin), xin
+    return Trajectory(_structured(rows[: k + 1], sc.signals), status)
+
+
+def _solve(sc: Scenario, rhs, span, w0, times, event, what: str):
+    """One solve_ivp of the continuous loop; ``event`` is made terminal."""
+
+    def terminal_event(t, w):
+        return event(t, w)
+
+    terminal_event.terminal = True
+    sol = scipy.integrate.solve_ivp(rhs, span, w0, method="DOP853", t_eval=times, rtol=CT_RTOL,
+                                    atol=CT_ATOL, events=terminal_event)
+    if not sol.success:
+        raise DivergenceError(f"scenario {sc.name!r}: continuous-time solve ({what}) failed: "
+                              f"{sol.message}")
+    return sol
+
+
+class _ContinuousLoop:
+    """The loop with e = f(x(t)): free flight (state [s, z]) and held at the face ([i, z])."""
+
+    def __init__(self, sc: Scenario):
+        self.sc, self.plant, self.ctrl = sc, sc.plant, sc.controller
+        self.idx, self.nz = list(sc.controller.inputs), 3 if sc.controller.observer else 0
+
+    def initial(self) -> np.ndarray:
+        z0 = self.ctrl.initial_state()
+        s0 = self.plant.initial_state()
+        return s0 if z0 is None else np.concatenate([s0, z0])
+
+    def free(self, w):  # w = [plant state (3), estimate (nz)] -> (x, e, extra)
+        x = self.plant.output(w[:3])
+        return (x, *self.ctrl.output(w[3:] if self.nz else None, x[self.idx]))
+
+    def held(self, w):  # w = [i, estimate (nz)]
+        x = np.array([self.plant.y_min, 0.0, w[0]])
+        return (x, *self.ctrl.output(w[1:] if self.nz else None, x[self.idx]))
+
+    def rhs_free(self, t, w):
+        x, e, _ = self.free(w)
+        ds = self.plant.deriv(w[:3], e)
+        return np.concatenate([ds, self.ctrl.deriv(w[3:], e, x[self.idx])]) if self.nz else ds
+
+    def rhs_held(self, t, w):
+        x, e, _ = self.held(w)
+        di = [self.plant.held_current_deriv(w[0], e)]
+        if self.nz:
+            return np.concatenate([di, self.ctrl.deriv(w[1:], e, x[self.idx])])
+        return np.array(di)
+
+    def face(self, t, w):
+        return self.plant.output(w[:3])[0] - self.plant.y_min
+
+    def release(self, t, w):
+        return abs(w[0]) - models.release_current(self.plant.params)
+
+
+def simulate_continuous(sc: Scenario, times: np.ndarray) -> np.ndarray:
+    """The continuous-time loop (e = f(x(t)), observer continuous) evaluated at ``times`` (s).
+
+    Free flight until y reaches y_min; from there the ball is held (y = y_min, v = 0) and only
+    the current (and the estimate) evolve, as in the plant FMU.  Same columns as
+    :func:`simulate_sampled`.
+    """
+    loop, name = _ContinuousLoop(sc), sc.name
+    w0 = loop.initial()
+    if len(times) == 1:
+        return _ct_rows(sc, loop, times, [w0[None, :]], 0)
+    sol = _solve(sc, loop.rhs_free, (times[0], times[-1]), w0, times, loop.face, "free flight")
+    if sol.status != 1:
+        return _ct_rows(sc, loop, times, [sol.y.T], 0)
+    t_c, w_c = float(sol.t_events[0][0]), sol.y_events[0][0]
+    if sc.plant.linear:
+        raise ContactError(f"scenario {name!r}: continuous-time ball reaches y_min at t = {t_c!r}"
+                           f"; contact of {sc.plant.fmu} is not modelled by the reference")
+    if loop.release(t_c, w_c) <= 0:
+        raise ContactError(f"scenario {name!r}: continuous-time ball touches the face at t = "
+                           f"{t_c!r} and is released at once: not modelled")
+    rest = times[len(sol.t):]
+    h0 = np.concatenate([[w_c[2]], w_c[3:]])
+    sol2 = _solve(sc, loop.rhs_held, (t_c, rest[-1]), h0, rest, loop.release, "held at the face")
+    if sol2.status == 1:
+        raise ContactError(f"scenario {name!r}: continuous-time ball released from the face at "
+                           f"t = {float(sol2.t_events[0][0])!r}: release is not modelled")
+    return _ct_rows(sc, loop, times, [sol.y.T, sol2.y.T], len(rest))
+
+
+def _ct_rows(sc: Scenario, loop: _ContinuousLoop, times, states, held_rows: int) -> np.ndarray:
+    rows = np.empty((len(times), 1 + len(sc.signals)))
+    n_free = len(times) - held_rows
+    for k, t in enumerate(times):
+        is_held = k >= n_free
+        x, e, extra = loop.held(states[1][k - n_free]) if is_held else loop.free(states[0][k])
+        if not is_held:
+            _check_state(sc, t, x, "continuous-time")
+        rows[k, 0], rows[k, 1:4], rows[k, 4], rows[k, 5] = t, x, float(is_held), e
+        rows[k, 6:] = extra
+    return _structured(rows, sc.signals)
+
+
+def stored_indices(n_rows: int, stride: int) -> np.ndarray:
+    """Every stride-th row of ``n_rows``, always including the first and the last."""
+    idx = np.arange(0, n_rows, stride)
+    return idx if idx[-1] == n_rows - 1 else np.append(idx, n_rows - 1)
+
+
+def choose_stride(data: np.ndarray, budget: int = SIZE_BUDGET) -> int:
+    """Smallest stride in STRIDES whose CSV (as write_csv formats it) stays below ``budget``.
+
+    Both files are estimated from ``data`` (the sampled run); the ct file has values of the same
+    kind, and SIZE_LIMIT is checked again on the rendered files before anything is written.
+    """
+    names = data.dtype.names
+    header = len(",".join(f'"{n}"' for n in names)) + 1
+    row_len = np.array([sum(len(str(r[n])) for n in names) + len(names) for r in data])
+    for stride in STRIDES:
+        if header + int(row_len[stored_indices(len(data), stride)].sum()) <= budget:
+            return stride
+    return STRIDES[-1]
+
+
+@dataclass(frozen=True)
+class Reference:
+    """Everything generated for one scenario (stored rows only)."""
+
+    scenario: Scenario
+    ref: np.ndarray
+    ct: np.ndarray
+    status: str
+    steps: int  # communication steps done on the full grid
+    stride: int
+
+    @property
+    def signals(self) -> tuple[str, ...]:
+        """The stored columns besides time."""
+        return self.ref.dtype.names[1:]
+
+    def opt_fields(self) -> dict:
+        sc, ref = self.scenario, self.ref
+        signals = {}
+        for name in self.signals:
+            rtol, atol = sc.check[name]
+            span = float(np.max(ref[name]) - np.min(ref[name]))
+            signals[name] = {"rtol": rtol, "atol": atol, "range": span, "tol": atol + rtol * span}
+        return {
+            "StartTime": sc.start_time, "StopTime": sc.stop_time, "StepSize": sc.step,
+            "RelTol": min(INTERVAL_RTOL, CT_RTOL), "Algorithm": sc.algorithm,
+            "Plant": sc.plant.fmu, "Controller": sc.controller.fmu, "Status": self.status,
+            "EndTime": float(ref["time"][-1]), "Steps": self.steps, "Stride": self.stride,
+            "Rows": len(ref), "Signals": list(self.signals), "signals": signals,
+            "ScenarioSha256": sc.sha256, "Generator": GENERATOR_VERSION,
+            "Libraries": f"numpy {np.__version__} scipy {scipy.__version__} "
+                         f"control {control.__version__}",
+        }
+
+
+def build_reference(sc: Scenario, *, stride: int | None = None) -> Reference:
+    """Simulate the sampled loop on the full grid, pick the stored rows, solve the ct loop there.
+
+    The ``contact`` column is kept only when the ball reaches the magnet face in either run.
+    """
+    run = simulate_sampled(sc)
+    stride = choose_stride(run.data) if stride is None else stride
+    ref = run.data[stored_indices(len(run.data), stride)]
+    ct = simulate_continuous(sc, ref["time"])
+    if not (np.any(ref["contact"]) or np.any(ct["contact"])):
+        names = [n for n in ref.dtype.names if n != "contact"]
+        ref, ct = _columns(ref, names), _columns(ct, names)
+    return Reference(sc, ref, ct, run.status, len(run.data) - 1, stride)
+
+
+def _columns(data: np.ndarray, names: list[str]) -> np.ndarray:
+    out = np.empty(len(data), dtype=[(n, np.float64) for n in names])
+    for n in names:
+        out[n] = data[n]
+    return out
+
+
+def with_horizon(sc: Scenario, stop_time: float) -> Scenario:
+    """The same scenario ending at ``stop_time`` (same grid; for tests and quick looks)."""
+    from dataclasses import replace
+
+    return replace(sc, stop_time=stop_time, n_steps=round((stop_time - sc.start_time) / sc.step))
+
+
+def _csv_bytes(data: np.ndarray) -> bytes:
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "out.csv"
+        write_csv(path, data)
+        return path.read_bytes()
+
+
+def render_files(reference: Reference) -> dict[str, bytes]:
+    """File name -> content of the three files of one scenario."""
+    name = reference.scenario.name
+    return {
+        f"{name}_ref.csv": _csv_bytes(reference.ref),
+        f"{name}_ct.csv": _csv_bytes(reference.ct),
+        f"{name}_ref.opt": format_opt(reference.opt_fields()).encode("utf-8"),
+    }
+
+
+def write_files(files: dict[str, bytes], out_dir: Path) -> None:
+    """Write each file atomically (temporary file in ``out_dir``, then os.replace)."""
+    for fname, content in files.items():
+        if len(content) >= SIZE_LIMIT:
+            raise ReferenceGeneratorError(f"{fname}: {len(content)} bytes >= {SIZE_LIMIT}")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    staged = []
+    try:
+        for fname, content in files.items():
+            fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=f".{fname}.", suffix=".tmp")
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(content)
+            os.chmod(tmp, 0o644)  # mkstemp creates 0600; these are ordinary repository files
+            staged.append((tmp, out_dir / fname))
+        for tmp, final in staged:
+            os.replace(tmp, final)
+    finally:
+        for tmp, _ in staged:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+
+
+def check_files(files: dict[str, bytes], out_dir: Path, reference: Reference) -> list[str]:
+    """Problems (empty list: up to date) comparing freshly rendered files with the stored ones."""
+    problems = []
+    for fname, content in files.items():
+        path = out_dir / fname
+        if not path.exists():
+            problems.append(f"{fname}: missing")
+        elif path.read_bytes() != content:
+            problems += _compare(fname, path, content, reference)
+    return problems
+
+
+def _compare(fname: str, path: Path, content: bytes, reference: Reference) -> list[str]:
+    """Tolerant comparison for files that are not byte-identical (another platform's rounding)."""
+    fresh = reference.opt_fields()
+    if fname.endswith(".opt"):
+        stored = read_opt(path)
+        keys = [k for k in fresh if k not in ("Libraries", "signals")]
+        diff = [k for k in keys if stored.get(k) != fresh[k]]
+        return [f"{fname}: {k} is {stored.get(k)!r}, expected {fresh[k]!r}" for k in diff]
+    new = reference.ref if fname.endswith("_ref.csv") else reference.ct
+    old = read_csv(path)
+    if old.dtype.names != new.dtype.names or len(old) != len(new):
+        return [f"{fname}: columns/rows {old.dtype.names}/{len(old)}, expected "
+                f"{new.dtype.names}/{len(new)}"]
+    if not np.array_equal(old["time"], new["time"]):
+        return [f"{fname}: time column differs"]
+    problems = []
+    for name in new.dtype.names[1:]:
+        dev = float(np.max(np.abs(old[name] - new[name])))
+        allowed = CHECK_FRACTION * fresh["signals"][name]["tol"]
+        if not dev <= allowed:
+            problems.append(f"{fname}: {name} deviates by {dev:.3g} > {allowed:.3g}")
+    return problems
+
+
+def evaluate_expect(reference: Reference) -> list[str]:
+    """Problems of the scenario's [expect] table measured on the reference (empty: as expected)."""
+    exp, ref = reference.scenario.expect, reference.ref
+    if not exp:
+        return []
+    end = float(ref["time"][-1])
+    if exp["outcome"] == "crosses_bound":
+        by = exp.get("by", np.inf)
+        if reference.status not in ("bound", "contact") or end > by:
+            return [f"expect crosses_bound by {by}: status {reference.status} at t = {end}"]
+        return []
+    signal = exp.get("signal", "y")
+    final, value, atol = float(ref[signal][-1]), exp.get("value"), exp.get("atol", 0.0)
+    if reference.status != "completed" or value is None or not abs(final - value) <= atol:
+        return [f"expect settles {signal} = {value} +- {atol}: reference status "
+                f"{reference.status}, final {signal} = {final!r} at t = {end}"]
+    return []
+
+
+def _scenario_paths(names: list[str], scenario_dir: Path) -> list[Path]:
+    if not names:
+        paths = sorted(scenario_dir.glob("*.toml"))
+        if not paths:
+            raise ReferenceGeneratorError(f"{scenario_dir}: no scenario files (*.toml)")
+        return paths
+    paths = [Path(n) if n.endswith(".toml") else scenario_dir / f"{n}.toml" for n in names]
+    for p in paths:
+        if not p.exists():
+            raise ReferenceGeneratorError(f"scenario {p.stem!r}: file {p} does not exist")
+    return paths
+
+
+def _run_one(path: Path, out_dir: Path, check_only: bool) -> bool:
+    """Generate (or check) one scenario, print one line; True if fine."""
+    t_start = time.perf_counter()
+    reference = build_reference(load_scenario(path))
+    files = render_files(reference)
+    wall = time.perf_counter() - t_start
+    sizes = " ".join(f"{f.split('_')[-1]}={len(c) / 1e3:.0f}kB" for f, c in files.items())
+    ref, ct = reference.ref, reference.ct
+    print(f"{path.stem}: {len(ref)} rows (stride {reference.stride}, {reference.status} at "
+          f"t={ref['time'][-1]:g}), {wall:.1f} s, {sizes}, final y ref={float(ref['y'][-1])!r} "
+          f"ct={float(ct['y'][-1])!r}")
+    for problem in evaluate_expect(reference):
+        print(f"  NOTE {path.stem}: {problem}")
+    if check_only:
+        problems = check_files(files, out_dir, reference)
+        for problem in problems:
+            print(f"  STALE {problem}")
+        print(f"  {path.stem}: {'STALE' if problems else 'up to date'}")
+        return not problems
+    write_files(files, out_dir)
+    return True
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m reference.generate",
+                                     description=__doc__.split("\n\n")[0])
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument("--all", action="store_true", help="every scenario (default)")
+    which.add_argument("names", nargs="*", default=[], metavar="NAME",
+                       help="scenario stems or .toml paths")
+    parser.add_argument("--check-only", action="store_true",
+                        help="recompute and compare with the stored files; write nothing")
+    parser.add_argument("--scenario-dir", type=Path, default=SCENARIO_DIR)
+    parser.add_argument("--out-dir", type=Path, default=OUT_DIR)
+    args = parser.parse_args(argv)
+    try:
+        paths = _scenario_paths(args.names, args.scenario_dir)
+    except ReferenceGeneratorError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    ok = True
+    for path in paths:
+        try:
+            ok &= _run_one(path, args.out_dir, args.check_only)
+        except ReferenceGeneratorError as exc:
+            print(f"error: {path.stem}: {exc}", file=sys.stderr)
+            ok = False
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

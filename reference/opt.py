@@ -1,0 +1,104 @@
+"""The ``<scenario>_ref.opt`` sidecar: write and read.
+
+Format (FMI Cross-Check style: one ``Key, value`` per line, no comments)::
+
+    StartTime, 0.0                  # s, the scenario's start_time
+    StopTime, 50.0                  # s, the scenario's stop_time (the run may end earlier)
+    StepSize, 0.001                 # s, communication step h
+    RelTol, 1e-11                   # rtol of the solve_ivp integrations behind the files
+    Algorithm, gauss-seidel         # or jacobi
+    Plant, MaglevPlant
+    Controller, MaglevStateFeedback
+    Status, completed               # or bound (the run ended at the first t_k with y > y_max)
+    EndTime, 50.0                   # s, time of the last row
+    Steps, 50000                    # communication steps done (rows on the full grid - 1)
+    Stride, 10                      # stored rows: every Stride-th grid point, plus the last one
+    Rows, 5001                      # rows stored in _ref.csv and _ct.csv
+    Signals, y v i e                # compared columns (besides time), space separated
+    rtol.y, 1e-07                   # per signal: tolerance relative to the signal's range
+    atol.y, 0.0                     #   absolute part
+    range.y, 0.063                  #   max - min of the stored reference
+    tol.y, 6.3e-09                  #   = atol + rtol * range, what a checker compares against
+    ...                             # (the four lines repeat for every signal)
+    ScenarioSha256, 3f5c...         # sha256 of the scenario file's bytes: stale if it differs
+    Generator, mbss-reference 1.0
+    Libraries, numpy 2.4.6 scipy 1.17.1 control 0.10.2   # informational only
+
+(The ``# ...`` annotations above are documentation, not part of the file.)
+"""
+
+from __future__ import annotations
+
+from os import PathLike
+
+__all__ = ["SIGNAL_FIELDS", "format_opt", "read_opt"]
+
+SIGNAL_FIELDS = ("rtol", "atol", "range", "tol")
+_FLOAT_KEYS = {"StartTime", "StopTime", "StepSize", "RelTol", "EndTime"}
+_INT_KEYS = {"Steps", "Stride", "Rows"}
+
+
+def format_opt(fields: dict) -> str:
+    """Render the sidecar text from a dict shaped like the one :func:`read_opt` returns."""
+    lines = []
+    for key, value in fields.items():
+        if key == "signals":
+            continue
+        if key == "Signals":
+            value = " ".join(value)
+        lines.append(f"{key}, {_literal(value)}")
+        if key == "Signals":
+            for name in fields["Signals"]:
+                lines += [f"{f}.{name}, {_literal(fields['signals'][name][f])}"
+                          for f in SIGNAL_FIELDS]
+    return "\n".join(lines) + "\n"
+
+
+def _literal(value) -> str:
+    return repr(float(value)) if isinstance(value, float) else str(value)
+
+
+def read_opt(path: str | PathLike) -> dict:
+    """Parse a ``_ref.opt`` sidecar.
+
+    Returns
+    -------
+    dict
+        Top-level keys as in the file, typed: floats for the times, tolerances and RelTol, ints
+        for Steps / Stride / Rows, ``Signals`` as a list of names, strings otherwise; plus
+        ``signals``: ``{name: {"rtol", "atol", "range", "tol"}}`` (floats).
+
+    Raises
+    ------
+    ValueError
+        Naming the file and line when a line is not ``Key, value`` or a value does not parse.
+    """
+    fields: dict = {}
+    signals: dict[str, dict[str, float]] = {}
+    with open(path, encoding="utf-8") as fh:
+        for number, line in enumerate(fh, start=1):
+            if not line.strip():
+                continue
+            key, sep, value = (part.strip() for part in line.partition(","))
+            if not sep or not key:
+                raise ValueError(f"{path}:{number}: expected 'Key, value', got {line.rstrip()!r}")
+            try:
+                _store(fields, signals, key, value)
+            except ValueError as exc:
+                raise ValueError(f"{path}:{number}: {key}: {exc}") from exc
+    fields["signals"] = signals
+    return fields
+
+
+def _store(fields: dict, signals: dict, key: str, value: str) -> None:
+    head, dot, name = key.partition(".")
+    if dot and head in SIGNAL_FIELDS:
+        signals.setdefault(name, {})[head] = float(value)
+    elif key in _FLOAT_KEYS:
+        fields[key] = float(value)
+    elif key in _INT_KEYS:
+        fields[key] = int(value)
+    elif key == "Signals":
+        fields[key] = value.split()
+    else:
+        fields[key] = value

@@ -1,0 +1,360 @@
+"""Scenario TOML files (CONTRACT.md schema) -> a :class:`Scenario` the generator can simulate.
+
+Read with :mod:`tomllib` directly; nothing from ``harness`` is imported.  Parameters a scenario
+omits take the FMU's documented default (:data:`reference.models.FMU_PARAMETERS`).  Every error
+is a :class:`~reference.errors.ScenarioError` whose message starts with the scenario name and
+the offending table/key.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10 (pyproject allows it)
+    import tomli as tomllib
+
+import numpy as np
+
+from reference import models
+from reference.errors import DivergenceError, ScenarioError
+
+__all__ = [
+    "ALGORITHMS",
+    "CONTROLLER_FMUS",
+    "PLANT_FMUS",
+    "PLANT_OUTPUTS",
+    "Controller",
+    "Plant",
+    "Scenario",
+    "load_scenario",
+    "parse_scenario",
+]
+
+ALGORITHMS = ("gauss-seidel", "jacobi")
+PLANT_FMUS = ("MaglevPlant", "MaglevLinearPlant")
+CONTROLLER_FMUS = ("MaglevStateFeedback", "MaglevObserverController", "MaglevLQR")
+PLANT_OUTPUTS = ("y", "v", "i")
+_TOP_KEYS = {"description", "start_time", "stop_time", "step", "algorithm", "plant", "controller",
+             "connections", "bounds", "expect", "check"}
+# [check] defaults: rtol relative to each signal's range (CONTRACT.md, issue #4).
+_DEFAULT_RTOL = {"MaglevLinearPlant": 1e-9, "MaglevPlant": 1e-7}
+_UNBOUNDED = {"e_min", "e_max"}
+
+
+@dataclass(frozen=True, eq=False)
+class Plant:
+    """One plant FMU, stepped exactly over a hold interval h (s).
+
+    Internal state ``s`` (3,): the absolute state for MaglevPlant, the deviation dx for
+    MaglevLinearPlant; :meth:`output` always returns the absolute (y, v, i).
+    """
+
+    fmu: str
+    params: dict
+    h: float
+    linear: bool = field(init=False)
+    A: np.ndarray | None = field(init=False, default=None)
+    B: np.ndarray | None = field(init=False, default=None)
+    Ad: np.ndarray | None = field(init=False, default=None)
+    Bd: np.ndarray | None = field(init=False, default=None)
+    x_op: np.ndarray = field(init=False)
+
+    def __post_init__(self):
+        p = self.params
+        set_ = object.__setattr__  # frozen dataclass: derived fields are set once, here
+        set_(self, "linear", self.fmu == "MaglevLinearPlant")
+        set_(self, "_f", models.maglev_rhs(p))
+        if self.linear:
+            A, B = models.plant_matrices(p)
+            Ad, Bd = models.zoh(A, B, self.h)
+            for name, value in (("A", A), ("B", B[:, 0]), ("Ad", Ad), ("Bd", Bd[:, 0])):
+                set_(self, name, value)
+            set_(self, "x_op", np.array([p["y_op"], 0.0, p["i_op"]]))
+        else:
+            set_(self, "x_op", np.zeros(3))
+
+    @property
+    def y_min(self) -> float:
+        return self.params["y_min"]
+
+    def initial_state(self) -> np.ndarray:
+        p = self.params
+        return np.array([p["y_start"], p["v_start"], p["i_start"]]) - self.x_op
+
+    def output(self, s: np.ndarray) -> np.ndarray:
+        return self.x_op + s if self.linear else s
+
+    def step(self, s: np.ndarray, e: float) -> tuple[np.ndarray, bool]:
+        """Advance one hold interval with e (V) held; returns (state, contact at the end)."""
+        if self.linear:
+            return self.Ad @ s + self.Bd * (e - self.params["e_op"]), False
+        try:
+            x = models.advance_nonlinear(self._f, s, e, self.h)
+            if x[0] > self.y_min + models.CONTACT_MARGIN:
+                return x, False
+        except DivergenceError:
+            pass  # e.g. the free flight ran through the face towards the y = 0 singularity
+        return models.advance_with_contact(self._f, s, e, self.h, self.params)
+
+    def deriv(self, s: np.ndarray, e: float) -> np.ndarray:
+        if self.linear:
+            return self.A @ s + self.B * (e - self.params["e_op"])
+        return self._f(0.0, s, e)
+
+    def held_current_deriv(self, i: float, e: float) -> float:
+        """i' (A/s) while the ball is held at the face (nonlinear plant only)."""
+        p = self.params
+        return (p["y_min"] / p["L"]) * (e - p["R"] * i)
+
+
+@dataclass(frozen=True, eq=False)
+class Controller:
+    """One controller FMU: gains designed on its own (A, B); ``inputs`` index plant outputs.
+
+    Uniform interface for both kinds: ``output(z, xin) -> (e, extra)`` where ``extra`` is
+    () or (y_hat, v_hat, i_hat); ``step(z, e, xin) -> z``; ``deriv(z, e, xin) -> z'``.  ``z`` is
+    the observer's deviation estimate (3,), None for the static controllers.
+    """
+
+    fmu: str
+    params: dict
+    h: float
+    inputs: tuple[int, ...]
+    observer: bool = field(init=False)
+    K: np.ndarray = field(init=False)
+    G: np.ndarray | None = field(init=False, default=None)
+
+    def __post_init__(self):
+        p, who = self.params, f"controller {self.fmu}"
+        set_ = object.__setattr__
+        A, B = models.plant_matrices(p)
+        set_(self, "observer", self.fmu == "MaglevObserverController")
+        set_(self, "_A", A)
+        set_(self, "_B", B[:, 0])
+        set_(self, "x_op", np.array([p["y_op"], 0.0, p["i_op"]]))
+        if self.fmu == "MaglevLQR":
+            Q = np.diag([p["Q1"], p["Q2"], p["Q3"]])
+            set_(self, "K", models.lqr_gain(A, B, Q, p["Ru"], who=who))
+        else:
+            set_(self, "K", models.place_gain(A, B, [p["p1"], p["p2"], p["p3"]], who=who))
+        if self.observer:
+            G = models.observer_gain(A, models.C_OUT, [p["q1"], p["q2"], p["q3"]], who=who)
+            Phi, Gam = models.observer_zoh(A, B, models.C_OUT, G, self.h)
+            set_(self, "G", G)
+            set_(self, "_Ao", A + np.outer(G, models.C_OUT.ravel()))
+            set_(self, "_Phi", Phi)
+            set_(self, "_Gam", Gam)
+
+    @property
+    def feedthrough(self) -> bool:
+        return not self.observer
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        return ("e", "y_hat", "v_hat", "i_hat") if self.observer else ("e",)
+
+    def initial_state(self) -> np.ndarray | None:
+        if not self.observer:
+            return None
+        p = self.params
+        return np.array([p["y_hat_start"], p["v_hat_start"], p["i_hat_start"]]) - self.x_op
+
+    def _voltage(self, dx: np.ndarray) -> float:
+        p = self.params
+        return models.clip_voltage(p["e_op"] + float(self.K @ dx), p["e_min"], p["e_max"])
+
+    def output(self, z, xin) -> tuple[float, tuple]:
+        if self.observer:
+            return self._voltage(z), tuple(self.x_op + z)
+        return self._voltage(xin - self.x_op), ()
+
+    def step(self, z, e: float, xin):
+        if not self.observer:
+            return None
+        p = self.params
+        return self._Phi @ z + self._Gam @ np.array([e - p["e_op"], xin[0] - p["y_op"]])
+
+    def deriv(self, z, e: float, xin):
+        if not self.observer:
+            return None
+        p = self.params
+        return self._Ao @ z + self._B * (e - p["e_op"]) - self.G * (xin[0] - p["y_op"])
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A parsed scenario: grid t_k = start_time + k step, k = 0..n_steps."""
+
+    name: str
+    source: str
+    sha256: str
+    description: str
+    start_time: float
+    stop_time: float
+    step: float
+    n_steps: int
+    algorithm: str
+    plant: Plant
+    controller: Controller
+    y_max: float
+    check: dict  # signal -> (rtol, atol)
+    expect: dict
+
+    @property
+    def signals(self) -> tuple[str, ...]:
+        """Every recorded signal, in the harness's column order (contact may be dropped later)."""
+        return PLANT_OUTPUTS + ("contact",) + self.controller.output_names
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and parse one scenario file; the name is the file stem."""
+    path = Path(path)
+    raw = path.read_bytes()
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise ScenarioError(f"{path}: not a valid TOML file: {exc}") from exc
+    return parse_scenario(data, name=path.stem, sha256=hashlib.sha256(raw).hexdigest(),
+                          source=str(path))
+
+
+def parse_scenario(data: dict, *, name: str, sha256: str = "", source: str = "") -> Scenario:
+    """Validate a scenario dict (the TOML document) and build its plant and controller."""
+    who = f"scenario {name!r}"
+    unknown = sorted(set(data) - _TOP_KEYS)
+    if unknown:
+        raise ScenarioError(f"{who}: unknown top-level key(s) {unknown}; expected "
+                            f"{sorted(_TOP_KEYS)}")
+    t0 = _number(data.get("start_time", 0.0), f"{who}: start_time")
+    stop = _number(_required(data, "stop_time", who), f"{who}: stop_time")
+    h = _number(_required(data, "step", who), f"{who}: step")
+    if not h > 0 or not stop > t0:
+        raise ScenarioError(f"{who}: step must be > 0 and stop_time > start_time, got "
+                            f"step={h}, start_time={t0}, stop_time={stop}")
+    algorithm = data.get("algorithm", "gauss-seidel")
+    if algorithm not in ALGORITHMS:
+        raise ScenarioError(f"{who}: algorithm {algorithm!r} is unknown; expected one of "
+                            f"{list(ALGORITHMS)}")
+    plant_fmu, plant_params = _component(data, "plant", PLANT_FMUS, who)
+    ctrl_fmu, ctrl_params = _component(data, "controller", CONTROLLER_FMUS, who)
+    inputs = _connections(data.get("connections", {}), ctrl_fmu, who)
+    plant = Plant(plant_fmu, plant_params, h)
+    controller = Controller(ctrl_fmu, ctrl_params, h, inputs)
+    signals = PLANT_OUTPUTS + ("contact",) + controller.output_names
+    return Scenario(
+        name=name, source=source or name, sha256=sha256,
+        description=str(data.get("description", "")), start_time=t0, stop_time=stop, step=h,
+        n_steps=round((stop - t0) / h), algorithm=algorithm, plant=plant, controller=controller,
+        y_max=_bounds(data.get("bounds", {}), who),
+        check=_check(data.get("check", {}), signals, _DEFAULT_RTOL[plant_fmu], who),
+        expect=_expect(data.get("expect", {}), signals, who),
+    )
+
+
+def _required(table: dict, key: str, who: str):
+    if key not in table:
+        raise ScenarioError(f"{who}: {key} is required")
+    return table[key]
+
+
+def _number(value, who: str, *, allow_inf: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ScenarioError(f"{who} must be a number, got {value!r}")
+    value = float(value)
+    if math.isnan(value) or (math.isinf(value) and not allow_inf):
+        raise ScenarioError(f"{who} must be finite, got {value!r}")
+    return value
+
+
+def _component(data: dict, role: str, fmus: tuple[str, ...], who: str) -> tuple[str, dict]:
+    table = data.get(role)
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{who}: [{role}] table is required")
+    fmu = table.get("fmu")
+    if fmu not in fmus:
+        raise ScenarioError(f"{who}: [{role}] fmu {fmu!r} is unknown; expected one of {list(fmus)}")
+    extra = sorted(set(table) - {"fmu", "parameters"})
+    if extra:
+        raise ScenarioError(f"{who}: [{role}] unknown key(s) {extra}; expected fmu, parameters")
+    return fmu, _parameters(fmu, table.get("parameters", {}), f"{who}: [{role}.parameters]")
+
+
+def _parameters(fmu: str, given: dict, who: str) -> dict:
+    defaults = models.FMU_PARAMETERS[fmu]
+    params = dict(defaults)
+    for key, value in given.items():
+        if key not in defaults:
+            raise ScenarioError(f"{who}: {key!r} is not a parameter of {fmu}; expected one of "
+                                f"{sorted(defaults)}")
+        if key == "paper_matrices":
+            if not isinstance(value, bool):
+                raise ScenarioError(f"{who}: paper_matrices must be true or false, got {value!r}")
+            params[key] = value
+        else:
+            params[key] = _number(value, f"{who}: {key}", allow_inf=key in _UNBOUNDED)
+    if fmu == "MaglevObserverController":
+        # The estimate starts at the operating point unless set (CONTRACT.md).
+        if params["y_hat_start"] is None:
+            params["y_hat_start"] = params["y_op"]
+        if params["i_hat_start"] is None:
+            params["i_hat_start"] = params["i_op"]
+    return params
+
+
+def _connections(table: dict, ctrl_fmu: str, who: str) -> tuple[int, ...]:
+    """Plant-output index feeding each controller input (default: same name)."""
+    ctrl_inputs = ("y",) if ctrl_fmu == "MaglevObserverController" else PLANT_OUTPUTS
+    mapping = {f"controller.{n}": f"plant.{n}" for n in ctrl_inputs}
+    mapping["plant.e"] = "controller.e"
+    for key, value in table.items():
+        if key not in mapping:
+            raise ScenarioError(f"{who}: [connections] input {key!r} is unknown; expected one of "
+                                f"{sorted(mapping)}")
+        allowed = ["controller.e"] if key == "plant.e" else [f"plant.{n}" for n in PLANT_OUTPUTS]
+        if value not in allowed:
+            raise ScenarioError(f"{who}: [connections] {key} = {value!r} is not supported; "
+                                f"expected one of {allowed}")
+        mapping[key] = value
+    return tuple(PLANT_OUTPUTS.index(mapping[f"controller.{n}"][len("plant."):])
+                 for n in ctrl_inputs)
+
+
+def _bounds(table: dict, who: str) -> float:
+    extra = sorted(set(table) - {"y_max"})
+    if extra:
+        raise ScenarioError(f"{who}: [bounds] unknown key(s) {extra}; expected y_max")
+    return _number(table.get("y_max", math.inf), f"{who}: [bounds] y_max", allow_inf=True)
+
+
+def _check(table: dict, signals, default_rtol: float, who: str) -> dict:
+    """Per-signal (rtol, atol); ``[check]`` rtol/atol apply to all, ``[check.<signal>]`` to one."""
+    rtol = _number(table.get("rtol", default_rtol), f"{who}: [check] rtol")
+    atol = _number(table.get("atol", 0.0), f"{who}: [check] atol")
+    result = {s: (rtol, atol) for s in signals}
+    for key, value in table.items():
+        if key in ("rtol", "atol"):
+            continue
+        if key not in signals or not isinstance(value, dict) or set(value) - {"rtol", "atol"}:
+            raise ScenarioError(f"{who}: [check] key {key!r} is not rtol, atol or a table "
+                                f"[check.<signal>] with rtol/atol for a signal in {list(signals)}")
+        result[key] = (_number(value.get("rtol", rtol), f"{who}: [check.{key}] rtol"),
+                       _number(value.get("atol", atol), f"{who}: [check.{key}] atol"))
+    return result
+
+
+def _expect(table: dict, signals, who: str) -> dict:
+    if not table:
+        return {}
+    outcome = table.get("outcome")
+    if outcome not in ("settles", "crosses_bound"):
+        raise ScenarioError(f"{who}: [expect] outcome {outcome!r} is unknown; expected "
+                            "'settles' or 'crosses_bound'")
+    if outcome == "settles" and table.get("signal", "y") not in signals:
+        raise ScenarioError(f"{who}: [expect] signal {table.get('signal')!r} is not one of "
+                            f"{list(signals)}")
+    return dict(table)

@@ -23,16 +23,31 @@ What is computed
     MaglevLinearPlant is stepped by its exact zero-order hold (expm of the augmented matrix);
     MaglevPlant by ``solve_ivp`` (DOP853, rtol 1e-11, atol 1e-14) over every hold interval with
     e held.  The observer estimate is always advanced exactly (expm), with y and e held.
-    Voltages are clipped to [e_min, e_max].  Contact (y <= y_min) is not modelled: reaching it
-    raises :class:`~reference.errors.ContactError`.
+    Voltages are clipped to [e_min, e_max].  Contact as in MaglevPlant: an interval that ends
+    within 0.1 mm of the magnet face (or whose free flight fails) is integrated again with a
+    terminal event at y = y_min; from the hit on the ball is held (y = y_min, v = 0) and the
+    current follows its exact held ODE; the row at that t_k is the last one (status contact).
+    Not modelled, and raising :class:`~reference.errors.ContactError`: release from the face
+    within the same interval, and contact of MaglevLinearPlant.
 ``<name>_ct.csv``
     The continuous-time loop (the paper's Simulink semantics: e(t) = f(x(t)), observer
     continuous), one ``solve_ivp`` (DOP853, rtol 1e-11, atol 1e-14), evaluated at the same
-    stored time points, so the sampled-vs-continuous gap is known.
+    stored time points, so the sampled-vs-continuous gap is known.  If the continuous ball
+    reaches the face first it is held there the same way (a release raises ContactError).
 ``<name>_ref.opt``
-    The sidecar, format documented in :mod:`reference.opt` (``read_opt`` parses it).
+    The sidecar, FMI Cross-Check style, one ``Key, value`` per line (details and an example in
+    :mod:`reference.opt`; ``reference.read_opt(path) -> dict`` parses it): ``StartTime``,
+    ``StopTime``, ``StepSize``, ``RelTol`` (of the solve_ivp integrations), ``Algorithm``,
+    ``Plant``, ``Controller``, ``Status`` (completed / bound / contact), ``EndTime`` (time of the
+    last row), ``Steps`` (communication steps done), ``Stride`` and ``Rows`` (stored grid),
+    ``Signals``, then per signal ``rtol.<s>``, ``atol.<s>`` (from the scenario's [check]: default
+    rtol 1e-9 for MaglevLinearPlant, 1e-7 for MaglevPlant, relative to the signal's range),
+    ``range.<s>`` (max - min of the stored reference) and ``tol.<s>`` = atol + rtol * range;
+    ``ScenarioSha256`` (of the scenario file: a mismatch means the reference is stale),
+    ``Generator`` (version) and ``Libraries`` (informational).
 
-CSV files: columns ``time, y, v, i, e`` (+ ``y_hat, v_hat, i_hat`` for the observer), written by
+CSV files: columns ``time, y, v, i, e`` (+ ``y_hat, v_hat, i_hat`` for the observer; + ``contact``
+(0/1, after ``i`` as in the harness) only when the ball reaches the magnet face), written by
 ``fmpy.util.write_csv`` (so ``fmpy.util.read_csv`` reads them) with shortest repr-exact float
 literals.  The computation always runs on the full grid; to keep every file below 1 MB only
 every ``Stride``-th row is stored (always t0 and the last row); the stride is in the .opt.

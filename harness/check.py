@@ -1,0 +1,180 @@
+"""Check co-simulation traces against the independent references in ``reference/``.
+
+Every signal of the reference is compared two ways, at the reference's stored points:
+
+* **tight**: ``max |trace - reference| <= atol + rtol * range`` with the per-signal tolerances of
+  the ``<scenario>_ref.opt`` sidecar (at most 1e-9 of the range for linear pairs, 1e-7 for
+  nonlinear pairs);
+* **band**: the FMI Cross-Check band method of ``fmpy.util`` (``validate_signal``, the method
+  behind ``validate_result``): zero outliers.
+
+A missing signal, a trace that ends before the reference (or after it), a time grid that does not
+match the reference's, a different end status, or a stale reference (the scenario file changed
+since it was generated) is a named failure, never skipped.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from harness.result import SimulationResult
+
+__all__ = ["REFERENCE_DIR", "ScenarioCheck", "SignalCheck", "check_result", "format_table",
+           "reference_paths"]
+
+REFERENCE_DIR = Path(__file__).resolve().parents[1] / "reference"
+_END_STATUS = {"completed": "ok", "bound": "bound", "contact": "contact"}
+
+
+@dataclass(frozen=True)
+class SignalCheck:
+    """One signal's comparison. Errors in the signal's unit; ``max_rel`` is relative to the
+    reference's range."""
+
+    signal: str
+    max_abs: float
+    max_rel: float
+    tol: float
+    band_outliers: int
+    passed: bool
+
+
+@dataclass
+class ScenarioCheck:
+    """All signals of one scenario, and the problems that are not one signal's."""
+
+    scenario: str
+    signals: list[SignalCheck] = field(default_factory=list)
+    problems: list[str] = field(default_factory=list)
+
+    @property
+    def passed(self) -> bool:
+        return not self.problems and bool(self.signals) and all(s.passed for s in self.signals)
+
+
+def reference_paths(scenario: str, ref_dir: Path = REFERENCE_DIR) -> dict[str, Path]:
+    """``{"ref", "ct", "opt"}`` paths of a scenario's reference files."""
+    return {"ref": ref_dir / f"{scenario}_ref.csv", "ct": ref_dir / f"{scenario}_ct.csv",
+            "opt": ref_dir / f"{scenario}_ref.opt"}
+
+
+def check_result(result: SimulationResult, *, ref_dir: Path = REFERENCE_DIR,
+                 scenario_file: Path | None = None, rtol: float | None = None) -> ScenarioCheck:
+    """Compare ``result`` with ``reference/<scenario>_ref.csv`` under its sidecar's tolerances.
+
+    ``rtol`` overrides the sidecar's relative tolerance for every signal (for studies).
+    """
+    from fmpy.util import read_csv
+
+    from reference.opt import read_opt
+
+    check = ScenarioCheck(result.scenario)
+    paths = reference_paths(result.scenario, ref_dir)
+    missing = [str(p) for p in (paths["ref"], paths["opt"]) if not p.is_file()]
+    if missing:
+        check.problems.append(f"{result.scenario}: no reference file {missing[0]}; "
+                              "run python -m reference.generate")
+        return check
+    opt, ref = read_opt(paths["opt"]), read_csv(str(paths["ref"]))
+    _check_provenance(check, opt, result, scenario_file)
+    rows = _matching_rows(check, result, ref, opt)
+    if rows is None:
+        return check
+    rows, shared = rows
+    ref = ref[shared]
+    for name in opt["Signals"]:
+        if name not in result.names:
+            check.problems.append(f"{name}: signal missing from the trace "
+                                  f"(trace has {', '.join(result.names)})")
+            continue
+        tol = opt["signals"][name]
+        if rtol is not None:
+            tol = {**tol, "tol": tol["atol"] + rtol * tol["range"]}
+        check.signals.append(_compare_signal(name, result.array[rows], ref, tol))
+    return check
+
+
+def _check_provenance(check, opt, result, scenario_file) -> None:
+    if opt["Algorithm"] != result.algorithm:
+        check.problems.append(f"algorithm: trace ran {result.algorithm}, the reference is "
+                              f"{opt['Algorithm']}")
+    if scenario_file is not None and Path(scenario_file).is_file():
+        digest = hashlib.sha256(Path(scenario_file).read_bytes()).hexdigest()
+        if digest != opt["ScenarioSha256"]:
+            check.problems.append(f"{result.scenario}: the reference is stale (the scenario "
+                                  "file changed since it was generated); run "
+                                  f"python -m reference.generate {result.scenario}")
+    expected = _END_STATUS.get(opt["Status"], opt["Status"])
+    if result.status != expected:
+        check.problems.append(f"status: trace ended '{result.status}' ({result.message}), the "
+                              f"reference ended '{expected}'")
+
+
+def _matching_rows(check, result, ref, opt):
+    """``(trace rows, reference rows)`` at the reference's stored times that both have.
+
+    A trace that ends earlier or later than the reference is a named problem, but the points
+    they share are still compared (so the table shows how far apart they were).  Returns None
+    (with a named problem) when the grids do not match or nothing overlaps.
+    """
+    t0, h = opt["StartTime"], opt["StepSize"]
+    if abs(result.step - h) > 1e-15 * max(1.0, h) or abs(result.start_time - t0) > 1e-15:
+        check.problems.append(f"grid: trace has t0 = {result.start_time}, h = {result.step}; "
+                              f"the reference t0 = {t0}, h = {h}")
+        return None
+    t_ref = ref["time"]
+    k = np.rint((t_ref - t0) / h).astype(int)
+    n = len(result.array)
+    if n != k[-1] + 1:
+        check.problems.append(f"time: trace ends at t = {result.end_time:g} s, the reference "
+                              f"at t = {t_ref[-1]:g} s")
+    shared = np.flatnonzero(k < n)
+    if len(shared) == 0:
+        return None
+    k = k[shared]
+    t_res = result.array["time"][k]
+    worst = np.max(np.abs(t_res - t_ref[shared]))
+    if worst > 1e-12 * max(1.0, abs(t_ref[-1])):
+        bad = int(np.argmax(np.abs(t_res - t_ref[shared])))
+        check.problems.append(f"grid: trace time {t_res[bad]!r} s does not match the reference "
+                              f"time {t_ref[shared][bad]!r} s (row {k[bad]})")
+        return None
+    return k, shared
+
+
+def _compare_signal(name, trace, ref, tol) -> SignalCheck:
+    from fmpy.util import validate_signal
+
+    y, y_ref = np.asarray(trace[name], float), np.asarray(ref[name], float)
+    err = np.abs(y - y_ref)
+    max_abs = float(np.max(err)) if len(err) else float("nan")
+    rng = tol["range"]
+    max_rel = max_abs / rng if rng > 0 else (0.0 if max_abs == 0 else float("inf"))
+    t = np.asarray(trace["time"], float)
+    _, _, _, outliers = validate_signal(t=t.copy(), y=y, t_ref=t.copy(), y_ref=y_ref)
+    n_out = int(np.sum(outliers))
+    finite = bool(np.all(np.isfinite(y)))
+    return SignalCheck(name, max_abs, max_rel, tol["tol"], n_out,
+                       finite and max_abs <= tol["tol"] and n_out == 0)
+
+
+def format_table(checks: list[ScenarioCheck]) -> str:
+    """A plain-text table: scenario, signal, max abs error, max rel error, outliers, verdict."""
+    head = (f"{'scenario':<38} {'signal':<7} {'max abs err':>12} {'max rel err':>12} "
+            f"{'tol (abs)':>10} {'outliers':>8}  result")
+    lines = [head, "-" * len(head)]
+    for c in checks:
+        for s in c.signals:
+            lines.append(f"{c.scenario:<38} {s.signal:<7} {s.max_abs:>12.3e} {s.max_rel:>12.3e} "
+                         f"{s.tol:>10.2e} {s.band_outliers:>8d}  "
+                         f"{'PASS' if s.passed else 'FAIL'}")
+        for p in c.problems:
+            lines.append(f"{c.scenario:<38} {'-':<7} {'':>12} {'':>12} {'':>10} {'':>8}  "
+                         f"FAIL: {p}")
+    n_pass = sum(c.passed for c in checks)
+    lines.append(f"{n_pass} passed, {len(checks) - n_pass} failed")
+    return "\n".join(lines)

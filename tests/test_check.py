@@ -1,0 +1,108 @@
+"""Every shipped scenario against its independent reference, and checks that have teeth."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from harness.check import REFERENCE_DIR, check_result, format_table
+from harness.master import simulate
+from harness.scenario import FMUSpec, load_scenario, scenario_names
+
+
+@pytest.fixture(scope="module")
+def runs(built_fmus):
+    """Each scenario simulated once per module, by name."""
+    cache = {}
+
+    def run(name, scenario=None):
+        if scenario is not None:
+            return simulate(scenario, fmu_paths=built_fmus)
+        if name not in cache:
+            cache[name] = simulate(load_scenario(name), fmu_paths=built_fmus)
+        return cache[name]
+
+    return run
+
+
+@pytest.mark.parametrize("name", scenario_names())
+def test_scenario_matches_its_reference(runs, name):
+    scenario = load_scenario(name)
+    check = check_result(runs(name), scenario_file=scenario.path)
+    assert check.passed, format_table([check])
+    assert {s.signal for s in check.signals} >= {"y", "v", "i", "e"}
+
+
+@pytest.mark.parametrize("name", scenario_names())
+def test_reference_tolerances_are_the_issue_s(name):
+    from reference.opt import read_opt
+
+    opt = read_opt(REFERENCE_DIR / f"{name}_ref.opt")
+    limit = 1e-9 if opt["Plant"] == "MaglevLinearPlant" else 1e-7
+    for signal, tol in opt["signals"].items():
+        assert tol["rtol"] <= limit, signal
+        assert tol["tol"] == pytest.approx(tol["atol"] + tol["rtol"] * tol["range"])
+
+
+def test_a_mass_changed_by_a_tenth_of_a_percent_fails_the_check(runs):
+    scenario = load_scenario("nonlinear_state_feedback")
+    params = {**scenario.plant.parameters, "M": 0.2 * 1.001}
+    heavier = dataclasses.replace(scenario, plant=FMUSpec(scenario.plant.fmu, params))
+    check = check_result(runs(None, heavier), scenario_file=scenario.path)
+    assert not check.passed
+    failed = {s.signal for s in check.signals if not s.passed}
+    assert {"y", "i"} <= failed, format_table([check])
+
+
+@pytest.mark.parametrize("name", ["linear_state_feedback", "nonlinear_lqr"])
+def test_a_one_step_delayed_controller_fails_the_check(runs, name):
+    scenario = load_scenario(name)
+    delayed = runs(None, scenario.with_overrides(algorithm="jacobi"))
+    # relabel, so that only the numbers, not the algorithm field, can fail the check
+    relabelled = dataclasses.replace(delayed, algorithm=scenario.algorithm)
+    check = check_result(relabelled, scenario_file=scenario.path)
+    assert not check.passed
+    assert any(not s.passed for s in check.signals), format_table([check])
+    assert check_result(delayed).problems[0].startswith("algorithm: trace ran jacobi")
+
+
+def test_missing_signal_short_trace_and_grid_mismatch_are_named_failures(runs):
+    result = runs("linear_lqr")
+    names = [n for n in result.names if n != "v"]
+    no_v = dataclasses.replace(result, array=result.array[names])
+    assert any(p.startswith("v: signal missing") for p in check_result(no_v).problems)
+    short = dataclasses.replace(result, array=result.array[: len(result.array) // 2])
+    short_check = check_result(short)
+    assert any(p.startswith("time: trace ends") for p in short_check.problems)
+    assert short_check.signals and all(s.passed for s in short_check.signals)  # overlap agrees
+    shifted = result.array.copy()
+    shifted["time"] = shifted["time"] + 1e-6
+    moved = dataclasses.replace(result, array=shifted)
+    assert any(p.startswith("grid: trace time") for p in check_result(moved).problems)
+    coarse = dataclasses.replace(result, step=2 * result.step)
+    assert any(p.startswith("grid: trace has") for p in check_result(coarse).problems)
+
+
+def test_missing_reference_is_a_named_failure(runs, tmp_path):
+    check = check_result(runs("linear_lqr"), ref_dir=tmp_path)
+    assert not check.passed
+    assert "no reference file" in check.problems[0]
+
+
+def test_stale_reference_is_a_named_failure(runs, tmp_path):
+    scenario = load_scenario("linear_lqr")
+    edited = tmp_path / "linear_lqr.toml"
+    edited.write_bytes(scenario.path.read_bytes() + b"\n# edited\n")
+    check = check_result(runs("linear_lqr"), scenario_file=edited)
+    assert any("stale" in p for p in check.problems)
+
+
+def test_table_lists_every_signal_and_the_verdict(runs):
+    check = check_result(runs("linear_lqr"))
+    table = format_table([check])
+    for s in check.signals:
+        assert "linear_lqr" in table and s.signal in table
+    assert table.splitlines()[-1] == "1 passed, 0 failed"
+    assert np.isfinite([s.max_abs for s in check.signals]).all()

@@ -1,0 +1,91 @@
+"""Typed exceptions of the harness, all in one place.
+
+Every exception that means "the input is wrong" derives from :class:`ConfigurationError`
+(the CLI maps it to exit code 2 and a one-line message) and from the builtin that fits the
+kind of mistake, so that callers can also catch ``LookupError``, ``TypeError`` and so on.
+Messages lead with the offending name, then say what was expected.
+
+A simulation that fails numerically or because an FMU reports an error is *not* an exception:
+it is returned as data (``SimulationResult.status == "error"``, see :mod:`harness.result`).
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+
+__all__ = [
+    "ConfigurationError",
+    "UsageError",
+    "UnknownScenarioError",
+    "ScenarioSyntaxError",
+    "UnknownKeyError",
+    "ScenarioTypeError",
+    "ScenarioValueError",
+    "FMUNotFoundError",
+    "FMUBuildError",
+    "UnknownVariableError",
+    "UnknownParameterError",
+    "nearest",
+]
+
+
+class ConfigurationError(Exception):
+    """Base class: bad usage or configuration (CLI exit code 2)."""
+
+
+class UsageError(ConfigurationError, ValueError):
+    """Bad command-line usage (unknown option, missing argument, ...)."""
+
+
+class UnknownScenarioError(ConfigurationError, LookupError):
+    """A scenario name that is neither a file nor one of harness/scenarios/*.toml."""
+
+
+class ScenarioSyntaxError(ConfigurationError, ValueError):
+    """A scenario file that is not valid TOML."""
+
+
+class UnknownKeyError(ConfigurationError, KeyError):
+    """A key that the scenario schema does not know."""
+
+    # KeyError.__str__ would print the repr of the message (quoted); keep it readable.
+    __str__ = Exception.__str__
+
+
+class ScenarioTypeError(ConfigurationError, TypeError):
+    """A scenario value of the wrong type (e.g. a string where a number is expected)."""
+
+
+class ScenarioValueError(ConfigurationError, ValueError):
+    """A scenario value of the right type but out of range (e.g. a negative step)."""
+
+
+class FMUNotFoundError(ConfigurationError, FileNotFoundError):
+    """An FMU file that does not exist."""
+
+
+class FMUBuildError(ConfigurationError, RuntimeError):
+    """The FMUs were missing and could not be built."""
+
+
+class UnknownVariableError(ConfigurationError, LookupError):
+    """A connection to a variable that the FMU does not have (or of the wrong causality)."""
+
+
+class UnknownParameterError(UnknownVariableError):
+    """A parameter name that the FMU does not have (or that cannot be set)."""
+
+
+def nearest(name: str, candidates: Iterable[str]) -> str:
+    """Return ``"; did you mean 'x'?"`` for the closest candidate, or ``""`` if none is close.
+
+    Parameters
+    ----------
+    name : str
+        The offending name.
+    candidates : iterable of str
+        The valid names.
+    """
+    match = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.6)
+    return f"; did you mean '{match[0]}'?" if match else ""

@@ -1,0 +1,131 @@
+"""The one result type of the harness, and its CSV writer.
+
+:class:`SimulationResult` holds a numpy structured array in fmpy's style (``time`` first,
+one column per FMU output, named after the FMU variable) plus a little metadata. The CSV
+writer (:func:`write_csv`), the plotter (:mod:`harness.plot`), the summary
+(:mod:`harness.summary`) and the checks (:mod:`harness.check`) all take this one type.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["STATUSES", "SimulationResult", "atomic_output", "write_csv"]
+
+#: ``ok``: ran to the stop time. ``bound`` / ``contact``: ended on a physical bound
+#: (a legitimate end, see CONTRACT.md). ``error``: an FMU error, discard or non-finite value.
+STATUSES = ("ok", "bound", "contact", "error")
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """A co-simulation trace and how it ended.
+
+    Attributes
+    ----------
+    array : numpy structured array, shape (n_rows,)
+        ``time`` [s] first, then every output of the plant and of the controller
+        (``y`` [m], ``v`` [m/s], ``i`` [A], ``contact`` (bool), ``e`` [V], and for the
+        observer ``y_hat``, ``v_hat``, ``i_hat``). Row k is the communication point
+        t_k = t0 + k h; ``n_rows = N + 1`` for a complete run, fewer for bound/contact/error.
+    status : str
+        One of :data:`STATUSES`.
+    message : str
+        Why the run ended (empty for ``ok``); for an error it names the FMU, the time and the
+        FMU's logged message.
+    scenario, algorithm : str
+        Scenario name and the master algorithm (``gauss-seidel`` or ``jacobi``).
+    step : float
+        Communication step h [s].
+    start_time, stop_time : float
+        Requested interval [s].
+    parameters : mapping
+        Controller values read back after initialisation (operating point ``y_op``,
+        ``i_op``, ``e_op`` and calculated parameters such as ``K1``), by name.
+    log : tuple of str
+        Messages the FMUs logged, as ``"[STATUS] <FMU>: message"``.
+    wall_time : float
+        Seconds spent in instantiation, initialisation and the stepping loop.
+    """
+
+    array: np.ndarray
+    status: str
+    message: str
+    scenario: str
+    algorithm: str
+    step: float
+    start_time: float = 0.0
+    stop_time: float = 0.0
+    parameters: Mapping[str, float] = field(default_factory=dict)
+    log: tuple[str, ...] = ()
+    wall_time: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        """True if the run did not fail (status ``ok``, ``bound`` or ``contact``)."""
+        return self.status != "error"
+
+    @property
+    def complete(self) -> bool:
+        """True if the run reached its stop time."""
+        return self.status == "ok"
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Column names, ``time`` first."""
+        return self.array.dtype.names
+
+    @property
+    def end_time(self) -> float:
+        """Time of the last row [s] (nan if there is none)."""
+        return float(self.array["time"][-1]) if len(self.array) else float("nan")
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """The column ``name`` (a view into :attr:`array`)."""
+        return self.array[name]
+
+    def final(self, name: str) -> float:
+        """Value of column ``name`` in the last row."""
+        return float(self.array[name][-1])
+
+
+@contextlib.contextmanager
+def atomic_output(path: str | Path):
+    """Yield a temporary path beside ``path``; on success move it onto ``path``.
+
+    The final file appears complete or not at all (``os.replace`` is atomic on one file
+    system); on an exception the temporary file is removed.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+
+
+def write_csv(result: SimulationResult, path: str | Path) -> Path:
+    """Write the trace as CSV (fmpy.util.write_csv format, readable by fmpy.util.read_csv).
+
+    Boolean columns (``contact``) are written as 0/1, because ``read_csv`` parses every
+    cell as a float. The file is written atomically.
+    """
+    from fmpy.util import write_csv as fmpy_write_csv
+
+    arr = result.array
+    dtype = [(n, np.int8 if arr.dtype[n] == np.bool_ else arr.dtype[n]) for n in arr.dtype.names]
+    out = arr.astype(dtype)
+    with atomic_output(path) as tmp:
+        fmpy_write_csv(str(tmp), out)
+    return Path(path)

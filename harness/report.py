@@ -1,0 +1,273 @@
+"""The reproduction report: one static HTML page with its images.
+
+``write_report(out_dir)`` runs every shipped scenario through the harness, checks each against its
+independent reference, and writes ``out_dir/index.html`` with
+
+* the paper's printed numbers beside their live recomputation (:mod:`harness.paper`);
+* the paper's Figs. 8-19 regenerated from the co-simulation (output and state responses of the
+  three controllers on the linear and the nonlinear plant), with the continuous-time response of
+  the same loop (the paper's Simulink semantics) overlaid;
+* every scenario's check result, with an overlay figure (trace, reference, error);
+* the gap between the sampled-data co-simulation and the continuous design, per signal.
+"""
+
+from __future__ import annotations
+
+import datetime
+import html
+import platform
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from harness.check import REFERENCE_DIR, ScenarioCheck, check_result, reference_paths
+from harness.result import SimulationResult, atomic_output
+
+__all__ = ["PAPER_FIGURES", "write_report"]
+
+#: (scenario, figure number of the output response; the state response is the next number).
+PAPER_FIGURES = (
+    ("linear_state_feedback", 8), ("nonlinear_state_feedback", 10),
+    ("linear_observer", 12), ("nonlinear_observer", 14),
+    ("linear_lqr", 16), ("nonlinear_lqr", 18),
+)
+_UNITS = {"y": "m", "v": "m/s", "i": "A", "e": "V", "y_hat": "m", "v_hat": "m/s", "i_hat": "A"}
+
+
+@dataclass
+class _Entry:
+    result: SimulationResult
+    check: ScenarioCheck
+    description: str
+
+
+def write_report(out_dir: str | Path, *, fmu_dir=None, fmu_paths=None,
+                 names: list[str] | None = None) -> Path:
+    """Run, check and render; returns the path of ``index.html``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from harness import paper
+    from harness.master import simulate
+    from harness.scenario import load_scenario, scenario_names
+
+    out = Path(out_dir)
+    (out / "img").mkdir(parents=True, exist_ok=True)
+    entries = {}
+    for name in names or scenario_names():
+        scenario = load_scenario(name)
+        result = simulate(scenario, fmu_dir=fmu_dir, fmu_paths=fmu_paths)
+        check = check_result(result, scenario_file=scenario.path)
+        entries[name] = _Entry(result, check, scenario.description)
+        plot_overlay(result, out / "img" / f"check_{name}.png")
+    sections = [
+        _section_numbers(paper.paper_table()),
+        _section_figures(entries, out),
+        _section_checks(entries),
+        _section_gap(entries),
+    ]
+    page = _page(sections)
+    path = out / "index.html"
+    with atomic_output(path) as tmp:
+        tmp.write_text(page, encoding="utf-8")
+    return path
+
+
+# -- figures -----------------------------------------------------------------------------------
+
+def _reference(name: str, kind: str):
+    from fmpy.util import read_csv
+
+    path = reference_paths(name)[kind]
+    return read_csv(str(path)) if path.is_file() else None
+
+
+def paper_figures(result: SimulationResult, out_dir: Path, number: int) -> tuple[Path, Path]:
+    """Fig. ``number`` (output response y(t)) and ``number + 1`` (state responses)."""
+    import matplotlib.pyplot as plt
+
+    ct = _reference(result.scenario, "ct")
+    t = result["time"]
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    ax.plot(t, result["y"], label=f"co-simulation (h = {result.step:g} s)")
+    if ct is not None:
+        ax.plot(ct["time"], ct["y"], "--", lw=1, label="continuous loop")
+    ax.set(xlabel="time [s]", ylabel="y [m]",
+           title=f"Fig. {number}: output response, {result.scenario}")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    first = out_dir / f"fig{number:02d}_{result.scenario}_output.png"
+    fig.tight_layout()
+    fig.savefig(first, dpi=90)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(4, 1, figsize=(7, 7), sharex=True)
+    for ax, name in zip(axes, ("y", "v", "i", "e")):
+        ax.plot(t, result[name], label=name)
+        hat = f"{name}_hat"
+        if hat in result.names:
+            ax.plot(t, result[hat], ":", label=hat)
+        if ct is not None and name in ct.dtype.names:
+            ax.plot(ct["time"], ct[name], "--", lw=1, label=f"{name} (continuous)")
+        ax.set_ylabel(f"{name} [{_UNITS[name]}]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+    axes[0].set_title(f"Fig. {number + 1}: state responses, {result.scenario}")
+    axes[-1].set_xlabel("time [s]")
+    second = out_dir / f"fig{number + 1:02d}_{result.scenario}_states.png"
+    fig.tight_layout()
+    fig.savefig(second, dpi=90)
+    plt.close(fig)
+    return first, second
+
+
+def plot_overlay(result: SimulationResult, path: Path) -> Path | None:
+    """Trace, reference and their difference for every signal of the reference."""
+    import matplotlib.pyplot as plt
+
+    ref = _reference(result.scenario, "ref")
+    if ref is None:
+        return None
+    signals = [n for n in ref.dtype.names[1:] if n in result.names]
+    t0, h = result.start_time, result.step
+    k = np.rint((ref["time"] - t0) / h).astype(int)
+    keep = k < len(result.array)
+    fig, axes = plt.subplots(len(signals), 2, figsize=(10, 1.9 * len(signals)), squeeze=False)
+    for row, name in enumerate(signals):
+        trace = result[name][k[keep]]
+        left, right = axes[row]
+        left.plot(ref["time"][keep], trace, label="trace")
+        left.plot(ref["time"], ref[name], "--", lw=1, label="reference")
+        left.set_ylabel(f"{name} [{_UNITS.get(name, '')}]")
+        right.plot(ref["time"][keep], trace - ref[name][keep], lw=0.8)
+        right.set_ylabel(f"error [{_UNITS.get(name, '')}]")
+        for ax in (left, right):
+            ax.grid(True, alpha=0.3)
+    axes[0][0].legend(fontsize=7)
+    axes[0][0].set_title(f"{result.scenario}: trace vs reference")
+    axes[0][1].set_title("trace - reference")
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
+
+# -- sections ----------------------------------------------------------------------------------
+
+def _section_numbers(rows) -> str:
+    head = "<tr><th>#</th><th>artefact</th><th>where</th><th>printed</th>" \
+           "<th>from the printed eq. (20)</th><th>exact linearisation</th><th>verdict</th>" \
+           "<th>note</th></tr>"
+    body = []
+    for k, row in enumerate(rows, start=1):
+        cells = [str(k), row.name, row.where, _fmt(row.printed_text or row.printed),
+                 _fmt(row.from_printed), _fmt(row.exact), row.verdict, row.note]
+        body.append("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in cells) + "</tr>")
+    return ("<h2>1. The paper's printed numbers, recomputed</h2>"
+            "<p>Printed values are data (<code>reference/paper_printed.toml</code>); every other "
+            "column is computed when this page is made (<code>harness/paper.py</code>).</p>"
+            f"<table>{head}{''.join(body)}</table>")
+
+
+def _fmt(value) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, str):
+        return value
+    arr = np.asarray(value, dtype=object)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return str(value)
+    if arr.ndim == 0:
+        return f"{float(arr):.6g}"
+    if arr.ndim == 1:
+        return "[" + " ".join(f"{x:.6g}" for x in arr) + "]"
+    return "[" + "; ".join(" ".join(f"{x:.6g}" for x in r) for r in arr) + "]"
+
+
+def _section_figures(entries, out: Path) -> str:
+    parts = ["<h2>2. Figs. 8-19 regenerated</h2><p>Co-simulation at h = 1 ms (Gauss-Seidel, "
+             "the exact sampled-data loop) with the continuous-time loop dashed.</p>"]
+    for name, number in PAPER_FIGURES:
+        if name not in entries:
+            continue
+        entry = entries[name]
+        a, b = paper_figures(entry.result, out / "img", number)
+        parts.append(f"<h3>Figs. {number}-{number + 1}: {html.escape(name)}</h3>"
+                     f"<p>{html.escape(entry.description)}</p><p>{_status(entry.result)}</p>"
+                     f'<img src="img/{a.name}"> <img src="img/{b.name}">')
+    return "".join(parts)
+
+
+def _status(result: SimulationResult) -> str:
+    text = (f"status {result.status}, final y = {result.final('y'):.6g} m at "
+            f"t = {result.end_time:g} s")
+    return html.escape(text + (f" ({result.message})" if result.message else ""))
+
+
+def _section_checks(entries) -> str:
+    head = "<tr><th>scenario</th><th>signal</th><th>max abs error</th><th>max rel error " \
+           "(of range)</th><th>tolerance</th><th>band outliers</th><th>result</th></tr>"
+    rows = []
+    for name, entry in entries.items():
+        link = f'<a href="img/check_{name}.png">{html.escape(name)}</a>'
+        for s in entry.check.signals:
+            verdict = "PASS" if s.passed else "FAIL"
+            rows.append(f"<tr><td>{link}</td><td>{s.signal}</td><td>{s.max_abs:.3e}</td>"
+                        f"<td>{s.max_rel:.3e}</td><td>{s.tol:.2e}</td>"
+                        f"<td>{s.band_outliers}</td><td class='{verdict}'>{verdict}</td></tr>")
+        for p in entry.check.problems:
+            rows.append(f"<tr><td>{link}</td><td>-</td><td colspan=4>{html.escape(p)}</td>"
+                        "<td class='FAIL'>FAIL</td></tr>")
+    passed = sum(e.check.passed for e in entries.values())
+    return ("<h2>3. Every scenario against its independent reference</h2>"
+            f"<p>{passed} of {len(entries)} scenarios pass. The references "
+            "(<code>reference/*_ref.csv</code>) are computed by <code>python -m "
+            "reference.generate</code>, which never imports the FMU sources.</p>"
+            f"<table>{head}{''.join(rows)}</table>")
+
+
+def _section_gap(entries) -> str:
+    head = "<tr><th>scenario</th><th>signal</th><th>max |sampled - continuous|</th>" \
+           "<th>relative to range</th></tr>"
+    rows = []
+    for name in entries:
+        ref, ct = _reference(name, "ref"), _reference(name, "ct")
+        if ref is None or ct is None:
+            continue
+        n = min(len(ref), len(ct))
+        for signal in ref.dtype.names[1:]:
+            if signal not in ct.dtype.names:
+                continue
+            gap = float(np.max(np.abs(ref[signal][:n] - ct[signal][:n])))
+            rng = float(np.ptp(ref[signal][:n])) or 1.0
+            rows.append(f"<tr><td>{html.escape(name)}</td><td>{signal}</td><td>{gap:.3e}</td>"
+                        f"<td>{gap / rng:.3e}</td></tr>")
+    return ("<h2>4. Sampled-data co-simulation vs the continuous design</h2><p>The "
+            "co-simulation holds the voltage over each 1 ms step; the paper's Simulink models "
+            "are continuous loops. The gap, from the two references:</p>"
+            f"<table>{head}{''.join(rows)}</table>")
+
+
+def _page(sections) -> str:
+    stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    style = ("body{font-family:sans-serif;max-width:1200px;margin:auto;padding:1em}"
+             "table{border-collapse:collapse;font-size:12px}td,th{border:1px solid #ccc;"
+             "padding:2px 6px;vertical-align:top}img{max-width:49%}.PASS{color:green}"
+             ".FAIL{color:#b00;font-weight:bold}")
+    intro = ("<h1>mbss: reproduction of <i>Design, Modelling, and Control of Magnetic Ball "
+             "Suspension System</i></h1><p>Generated by <code>mbss report</code> on "
+             f"{stamp} (Python {platform.python_version()}). Conventions and the FMU "
+             "interfaces: see README.md. The paper's operating point (0.06 m, 0.8 A, 8 V) is "
+             "not an equilibrium of its model; the nonlinear runs show what follows.</p>")
+    return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>mbss report</title>"
+            f"<style>{style}</style></head><body>{intro}{''.join(sections)}</body></html>")
+
+
+def reference_dir() -> Path:
+    return REFERENCE_DIR

@@ -416,7 +416,7 @@ def _end_checks(lp: _Loop, k: int, t: float):
         return (
             k + 1,
             "contact",
-            f"contact (ball at the magnet face, y = {y:.6g} m) at t = {t:.9g} s",
+            f"ball at the magnet face (y = {y:.6g} m) at t = {t:.9g} s",
         )
     if lp.y_max is not None and lp.pp.real_out[lp.iy] > lp.y_max:
         y = lp.pp.real_out[lp.iy]

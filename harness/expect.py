@@ -1,0 +1,69 @@
+"""Does a result meet its scenario's declared ``[expect]`` outcome?
+
+:func:`check_expectation` returns a list of problems (empty: met), each naming the signal and
+the time, never a bare boolean.
+"""
+
+from __future__ import annotations
+
+import math
+
+from harness.result import SimulationResult
+from harness.scenario import Expectation
+
+__all__ = ["check_expectation"]
+
+#: Statuses that mean "the run ended on a bound": y > y_max, or contact at the magnet face.
+BOUND_STATUSES = ("bound", "contact")
+
+
+def check_expectation(result: SimulationResult, expect: Expectation | None) -> list[str]:
+    """Problems with ``result`` against ``expect`` (an empty list if it is met or absent).
+
+    ``settles``: the run reached its stop time (status ``ok``) and
+    ``|final(signal) - value| <= atol``. ``crosses_bound``: the run ended on a bound
+    (status ``bound``, or ``contact``: y <= y_min) at a time ``<= by``.
+    """
+    if expect is None:
+        return []
+    if result.status == "error":
+        return [f"{result.scenario}: the simulation failed ({result.message})"]
+    if expect.outcome == "settles":
+        return _settles(result, expect)
+    if expect.outcome == "crosses_bound":
+        return _crosses_bound(result, expect)
+    return [f"expect.outcome: unknown outcome {expect.outcome!r}"]
+
+
+def _settles(result: SimulationResult, expect: Expectation) -> list[str]:
+    if result.status != "ok":
+        return [
+            f"{expect.signal}: expected to settle at {expect.value:g}, but the run ended with "
+            f"status {result.status} at t = {result.end_time:g} s ({result.message})"
+        ]
+    if expect.signal not in result.names:
+        return [f"{expect.signal}: no such signal (the result has {', '.join(result.names)})"]
+    final = result.final(expect.signal)
+    if not (math.isfinite(final) and abs(final - expect.value) <= expect.atol):
+        return [
+            f"{expect.signal}: final value {final:.9g} at t = {result.end_time:g} s is "
+            f"{abs(final - expect.value):.3g} from the expected {expect.value:.9g} "
+            f"(atol {expect.atol:g})"
+        ]
+    return []
+
+
+def _crosses_bound(result: SimulationResult, expect: Expectation) -> list[str]:
+    if result.status not in BOUND_STATUSES:
+        final = result.final(expect.signal) if expect.signal in result.names else math.nan
+        return [
+            f"{expect.signal}: expected to cross a bound by t = {expect.by:g} s, but the run "
+            f"reached t = {result.end_time:g} s with {expect.signal} = {final:.6g} "
+            f"(status {result.status})"
+        ]
+    if result.end_time > expect.by:
+        return [
+            f"{expect.signal}: crossed a bound at t = {result.end_time:g} s, later than the "
+            f"expected {expect.by:g} s ({result.message})"
+        ]
+    return []

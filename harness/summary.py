@@ -1,0 +1,139 @@
+"""A few numbers that describe one run: final state, offset, settling time, peaks, verdict."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from harness.expect import check_expectation
+from harness.result import SimulationResult
+from harness.scenario import Scenario
+
+__all__ = ["Summary", "format_summary", "settling_time", "summarize"]
+
+#: Signals reported in the final state, in this order, when the result has them.
+STATE_SIGNALS = ("y", "v", "i", "y_hat", "v_hat", "i_hat", "e")
+_UNITS = {"y": "m", "v": "m/s", "i": "A", "y_hat": "m", "v_hat": "m/s", "i_hat": "A", "e": "V"}
+
+
+@dataclass(frozen=True)
+class Summary:
+    """Summary of one run (units: m, m/s, A, V, s).
+
+    ``settling_time`` is the 2 % settling time of y (None if the run did not complete);
+    ``offset`` is final y minus the controller's set point y_op; ``problems`` are the unmet
+    parts of the scenario's expectation (``expectation_met`` is None without one).
+    """
+
+    scenario: str
+    status: str
+    message: str
+    end_time: float
+    final: dict[str, float]
+    set_point: float | None
+    offset: float | None
+    settling_time: float | None
+    peak_abs_e: float
+    peak_abs_i: float
+    wall_time: float
+    has_expectation: bool = False
+    problems: list[str] = field(default_factory=list)
+
+    @property
+    def expectation_met(self) -> bool | None:
+        return (not self.problems) if self.has_expectation else None
+
+    @property
+    def success(self) -> bool:
+        """The run did not fail and met its expectation (if it declares one)."""
+        return self.status != "error" and not self.problems
+
+
+def settling_time(t: np.ndarray, y: np.ndarray, *, fraction: float = 0.02) -> float:
+    """Time after which ``y`` stays within ``fraction`` of its total change around its final value.
+
+    Parameters
+    ----------
+    t, y : ndarray, shape (n,)
+        Time [s] and signal.
+    fraction : float
+        Band half-width relative to ``|y[0] - y[-1]|`` (0.02: the 2 % settling time).
+
+    Returns
+    -------
+    float
+        ``t[k]`` of the first sample from which on the signal stays inside the band
+        (``t[0]`` if it never leaves it).
+    """
+    final = y[-1]
+    band = fraction * abs(y[0] - final)
+    outside = np.flatnonzero(np.abs(y - final) > band)
+    if outside.size == 0:
+        return float(t[0])
+    last = outside[-1]
+    return float(t[min(last + 1, len(t) - 1)])
+
+
+def summarize(result: SimulationResult, scenario: Scenario | None = None) -> Summary:
+    """Summarise ``result``; with ``scenario``, also judge its ``[expect]`` section."""
+    arr = result.array
+    names = result.names
+    final = {n: result.final(n) for n in STATE_SIGNALS if n in names and len(arr)}
+    set_point = result.parameters.get("controller", {}).get("y_op")
+    y_final = final.get("y")
+    offset = y_final - set_point if (set_point is not None and y_final is not None) else None
+    settle = settling_time(arr["time"], arr["y"]) if result.complete and "y" in names else None
+
+    def peak(name: str) -> float:
+        return float(np.max(np.abs(arr[name]))) if name in names and len(arr) else math.nan
+
+    expect = scenario.expect if scenario is not None else None
+    return Summary(
+        scenario=result.scenario,
+        status=result.status,
+        message=result.message,
+        end_time=result.end_time,
+        final=final,
+        set_point=set_point,
+        offset=offset,
+        settling_time=settle,
+        peak_abs_e=peak("e"),
+        peak_abs_i=peak("i"),
+        wall_time=result.wall_time,
+        has_expectation=expect is not None,
+        problems=check_expectation(result, expect),
+    )
+
+
+def format_summary(s: Summary) -> str:
+    """Human-readable multi-line text of a :class:`Summary`."""
+    state = ", ".join(f"{n} = {v:.6g} {_UNITS.get(n, '')}".rstrip() for n, v in s.final.items())
+    lines = [
+        f"scenario:       {s.scenario}",
+        f"status:         {s.status}" + (f" ({s.message})" if s.message else ""),
+        f"final state:    t = {s.end_time:g} s: {state}",
+    ]
+    if s.offset is not None:
+        lines.append(
+            f"offset:         y - y_op = {s.offset:.3g} m (set point y_op = {s.set_point:.9g} m)"
+        )
+    lines += [
+        "settling (2 %): "
+        + (
+            f"{s.settling_time:g} s"
+            if s.settling_time is not None
+            else "n/a (run did not complete)"
+        ),
+        f"peak |e|:       {s.peak_abs_e:.6g} V",
+        f"peak |i|:       {s.peak_abs_i:.6g} A",
+        f"wall time:      {s.wall_time:.2f} s",
+    ]
+    if s.expectation_met is None:
+        lines.append("expectation:    none declared")
+    elif s.expectation_met:
+        lines.append("expectation:    met")
+    else:
+        lines.append("expectation:    NOT met: " + "; ".join(s.problems))
+    return "\n".join(lines)

@@ -17,6 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from harness.commands import COMMANDS
 from harness.errors import ConfigurationError, UsageError
 from harness.fmus import ensure_fmus, resolve_fmu_dir
 from harness.master import simulate
@@ -164,6 +165,9 @@ SUBCOMMANDS: dict[str, Subcommand] = {
     "list": Subcommand("list the scenarios with one-line descriptions", _list_args, _list),
     "run": Subcommand("run a scenario: CSV, PNG and a summary", _run_args, _run),
 }
+
+# check, paper, report (and ssp) live in harness.commands; registered here, as data
+SUBCOMMANDS.update({name: Subcommand(*entry) for name, entry in COMMANDS.items()})
 
 
 # ---------------------------------------------------------------------------------------------

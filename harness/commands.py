@@ -1,0 +1,106 @@
+"""The ``mbss`` subcommands beyond ``list`` and ``run``: check, paper, report, ssp.
+
+Each is ``(help, add_arguments, handler)``; :mod:`harness.cli` registers them.  The handlers only
+parse and format: the work is done by :func:`check_scenarios`, :mod:`harness.paper`,
+:func:`harness.report.write_report` and :mod:`harness.ssp`.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from harness.errors import UsageError
+
+__all__ = ["COMMANDS", "check_scenarios"]
+
+EXIT_OK, EXIT_FAILED = 0, 1
+
+
+def check_scenarios(names, *, fmu_dir=None, figures_dir=None, log=None):
+    """Run each scenario and check it against its reference; returns the ScenarioChecks."""
+    from harness.check import check_result
+    from harness.fmus import ensure_fmus, resolve_fmu_dir
+    from harness.master import simulate
+    from harness.report import plot_overlay
+    from harness.scenario import load_scenario
+
+    scenarios = [load_scenario(n) for n in names]
+    needed = sorted({s.plant.fmu for s in scenarios} | {s.controller.fmu for s in scenarios})
+    folder = ensure_fmus(resolve_fmu_dir(fmu_dir), names=needed, log=log)
+    checks = []
+    for scenario in scenarios:
+        result = simulate(scenario, fmu_dir=folder)
+        checks.append(check_result(result, scenario_file=scenario.path))
+        if figures_dir is not None:
+            plot_overlay(result, Path(figures_dir) / f"{scenario.name}_check.png")
+    return checks
+
+
+def _fmu_dir_arg(parser):
+    parser.add_argument("--fmu-dir", metavar="DIR",
+                        help="FMU folder (default: $MBSS_FMU_DIR or <repo>/dist)")
+
+
+def _check_args(parser):
+    parser.add_argument("scenarios", nargs="*", metavar="NAME", help="scenarios to check")
+    parser.add_argument("--all", action="store_true", help="check every shipped scenario")
+    parser.add_argument("-o", "--output-dir", default="out/check", metavar="DIR",
+                        help="folder for the overlay figures (default: out/check)")
+    _fmu_dir_arg(parser)
+
+
+def _check(args) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from harness.check import format_table
+    from harness.scenario import scenario_names
+
+    if args.all == bool(args.scenarios):
+        raise UsageError("mbss check: name scenarios or give --all (not both)")
+    names = scenario_names() if args.all else args.scenarios
+    checks = check_scenarios(names, fmu_dir=args.fmu_dir, figures_dir=args.output_dir,
+                             log=lambda m: print(m, file=sys.stderr))
+    print(format_table(checks))
+    print(f"overlay figures: {args.output_dir}/<scenario>_check.png")
+    return EXIT_OK if all(c.passed for c in checks) else EXIT_FAILED
+
+
+def _paper_args(parser):
+    parser.add_argument("--format", default="markdown", choices=("markdown", "json"),
+                        help="output format (default: markdown)")
+
+
+def _paper(args) -> int:
+    from harness import paper
+
+    print(paper.render(paper.paper_table(), args.format))
+    return EXIT_OK
+
+
+def _report_args(parser):
+    parser.add_argument("-o", "--output-dir", default="out/report", metavar="DIR",
+                        help="folder for index.html and its images (default: out/report)")
+    _fmu_dir_arg(parser)
+
+
+def _report(args) -> int:
+    from harness.fmus import ensure_fmus, resolve_fmu_dir
+    from harness.report import write_report
+
+    folder = ensure_fmus(resolve_fmu_dir(args.fmu_dir), log=lambda m: print(m, file=sys.stderr))
+    path = write_report(args.output_dir, fmu_dir=folder)
+    text = path.read_text()
+    print(f"wrote {path} (open it in a browser)")
+    failed = "class='FAIL'" in text
+    if failed:
+        print("mbss report: some scenarios failed their check; see section 3", file=sys.stderr)
+    return EXIT_FAILED if failed else EXIT_OK
+
+
+COMMANDS: dict[str, tuple[str, object, object]] = {
+    "check": ("run scenarios and check them against the references", _check_args, _check),
+    "paper": ("the paper's printed numbers beside their recomputation", _paper_args, _paper),
+    "report": ("write the HTML reproduction report", _report_args, _report),
+}

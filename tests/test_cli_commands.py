@@ -1,0 +1,52 @@
+"""mbss check / paper / report in-process: output, exit codes, bad usage."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from harness.cli import main
+
+
+@pytest.fixture
+def fmus_env(monkeypatch, fmu_dir):
+    monkeypatch.setenv("MBSS_FMU_DIR", str(fmu_dir))
+
+
+def test_check_prints_the_table_and_writes_overlays(fmus_env, tmp_path, capsys):
+    code = main(["check", "linear_state_feedback", "-o", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert "linear_state_feedback" in out and "PASS" in out and "FAIL" not in out
+    assert out.splitlines()[-2] == "1 passed, 0 failed"
+    assert (tmp_path / "linear_state_feedback_check.png").stat().st_size > 1000
+
+
+def test_check_needs_names_or_all(fmus_env, capsys):
+    assert main(["check"]) == 2
+    assert "name scenarios or give --all" in capsys.readouterr().err
+
+
+def test_check_unknown_scenario_is_a_usage_error(fmus_env, capsys):
+    assert main(["check", "linear_state_fedback"]) == 2
+    err = capsys.readouterr().err
+    assert "linear_state_fedback: unknown scenario" in err and "linear_state_feedback" in err
+
+
+@pytest.mark.parametrize("fmt", ["markdown", "json"])
+def test_paper_formats(capsys, fmt):
+    assert main(["paper", "--format", fmt]) == 0
+    out = capsys.readouterr().out
+    if fmt == "json":
+        rows = json.loads(out)
+        assert {r["verdict"] for r in rows} >= {"typo", "dropped scale factor", "match"}
+    else:
+        assert "| verdict |" in out.splitlines()[0] or any("| verdict |" in line
+                                                           for line in out.splitlines()[:5])
+        assert "dropped scale factor" in out
+
+
+def test_paper_bad_format_is_a_usage_error(capsys):
+    assert main(["paper", "--format", "xml"]) == 2
+    assert "invalid choice: 'xml'" in capsys.readouterr().err

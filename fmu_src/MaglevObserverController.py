@@ -56,31 +56,46 @@ class MaglevObserverController(Fmi2Slave):
 
     @property
     def G1(self):
-        return self.observer_gain[0]
+        return self.current_observer_gain()[0]
 
     @property
     def G2(self):
-        return self.observer_gain[1]
+        return self.current_observer_gain()[1]
 
     @property
     def G3(self):
-        return self.observer_gain[2]
+        return self.current_observer_gain()[2]
+
+    def current_observer_gain(self):
+        self.current_gain()  # before initialisation ends: redesign from the parameters now
+        return self.observer_gain
+
+    @property
+    def estimate(self):
+        """The deviation estimate z; before initialisation ends, from the start parameters."""
+        return self.z if self.initialised else self.start_estimate()
 
     @property
     def y_hat(self):
-        return self.y_op + self.z[0]
+        return self.y_op + self.estimate[0]
 
     @property
     def v_hat(self):
-        return self.z[1]
+        return self.estimate[1]
 
     @property
     def i_hat(self):
-        return self.i_op + self.z[2]
+        return self.i_op + self.estimate[2]
 
     @property
     def e(self):
-        return self.control(*self.z)
+        return self.control(*self.estimate)
+
+    def start_estimate(self):
+        """z at the start: the start parameters, NaN meaning the operating point."""
+        y0 = self.y_op if math.isnan(self.y_hat_start) else self.y_hat_start
+        i0 = self.i_op if math.isnan(self.i_hat_start) else self.i_hat_start
+        return (y0 - self.y_op, float(self.v_hat_start), i0 - self.i_op)
 
     def design(self) -> None:
         A, B, C = self.plant_matrices()
@@ -96,11 +111,10 @@ class MaglevObserverController(Fmi2Slave):
 
     def initialise(self) -> None:
         super().initialise()
-        y0 = self.y_op if math.isnan(self.y_hat_start) else self.y_hat_start
-        i0 = self.i_op if math.isnan(self.i_hat_start) else self.i_hat_start
-        self.y_hat_start, self.i_hat_start = y0, i0
+        z = self.start_estimate()
+        self.y_hat_start, self.i_hat_start = self.y_op + z[0], self.i_op + z[2]
         self.require_finite("y_hat_start", "v_hat_start", "i_hat_start", "y")
-        self.z = (y0 - self.y_op, float(self.v_hat_start), i0 - self.i_op)
+        self.z = z
 
     def state_restored(self) -> None:
         self.design()

@@ -74,15 +74,25 @@ class Fmi2Slave(_Base):
 
     @property
     def K1(self):
-        return self.gain[0]
+        return self.current_gain()[0]
 
     @property
     def K2(self):
-        return self.gain[1]
+        return self.current_gain()[1]
 
     @property
     def K3(self):
-        return self.gain[2]
+        return self.current_gain()[2]
+
+    def current_gain(self):
+        """The gains; before initialisation ends, redesigned from the parameters as set now
+        (a master may read outputs and calculated parameters in initialisation mode)."""
+        if not self.initialised:
+            try:
+                self.design()
+            except Exception:  # noqa: BLE001 - reported at exitInitializationMode
+                pass
+        return self.gain
 
     def plant_matrices(self):
         self.require_finite("y_op", "i_op", "e_op", "M", "K", "R", "L", "g")
@@ -104,7 +114,7 @@ class Fmi2Slave(_Base):
 
     def control(self, dy, dv, di):
         """The output law for state deviations ``(dy, dv, di)``."""
-        k1, k2, k3 = self.gain
+        k1, k2, k3 = self.current_gain()
         e = self.e_op + k1 * dy + k2 * dv + k3 * di
         return min(max(e, self.e_min), self.e_max)
 

@@ -99,18 +99,20 @@ class Fmi2Slave(_Base):
         super().__init__(**kwargs)
         self.x = (self.y_start, self.v_start, self.i_start)
 
-    # outputs read the state directly: a plant has no direct feedthrough
+    # Outputs read the state directly: a plant has no direct feedthrough.  Before
+    # initialisation ends they report the start values as set (masters such as libcosim and
+    # Ecos exchange values in initialisation mode; InitialUnknowns says y depends on y_start).
     @property
     def y(self):
-        return self.x[0]
+        return self.x[0] if self.initialised else self.y_start
 
     @property
     def v(self):
-        return self.x[1]
+        return self.x[1] if self.initialised else self.v_start
 
     @property
     def i(self):
-        return self.x[2]
+        return self.x[2] if self.initialised else self.i_start
 
     @property
     def contact(self):

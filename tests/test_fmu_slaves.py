@@ -296,3 +296,27 @@ def test_corrupt_state_is_reported_not_raised():
     s = make(MaglevPlant)
     s._set_fmu_state({"x": [0.06, 0, 0.8]})
     assert "setFMUstate: state is missing" in s.failure
+
+
+# -- initialisation mode: outputs and calculated parameters follow what was set -------------
+
+@pytest.mark.parametrize("cls", [MaglevPlant, MaglevLinearPlant])
+def test_plant_outputs_report_start_values_in_initialisation_mode(cls):
+    s = cls(instance_name="init")
+    s.setup_experiment(0.0, None, None)
+    s.enter_initialization_mode()
+    s.set_real([s.value_reference("y_start"), s.value_reference("v_start")], [0.065, 0.01])
+    assert s.get_real([s.value_reference(n) for n in ("y", "v", "i")]) == [0.065, 0.01, 0.8]
+
+
+def test_controller_outputs_follow_parameters_in_initialisation_mode():
+    s = MaglevObserverController(instance_name="init")
+    s.setup_experiment(0.0, None, None)
+    s.enter_initialization_mode()
+    before = s.K1
+    s.set_real([s.value_reference("p1"), s.value_reference("y_hat_start")], [-8.0, 0.065])
+    assert s.K1 != pytest.approx(before, rel=1e-6)
+    assert s.y_hat == 0.065
+    assert s.e == pytest.approx(8.0 + s.K1 * 0.005, rel=1e-12)
+    s.exit_initialization_mode()
+    assert (s.y_hat, s.K1) == (0.065, pytest.approx(s.gain[0]))

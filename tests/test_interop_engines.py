@@ -18,19 +18,19 @@ What these engines do (read from their sources: libcosim ``fixed_step_algorithm.
   once and transfer them without reading the controller again. The voltage over the first step
   is therefore u_0 = f(x~_0), where x~_0 are the plant outputs *as the plant reports them in
   initialisation mode*, whereas the harness exchanges after exitInitializationMode,
-  u_0 = f(x_0). Our plant FMUs take y_start, v_start, i_start into their state only at
-  exitInitializationMode, so in initialisation mode they report their defaults (0.06, 0, 0.8):
-  with a feedthrough controller the engines apply e_op + K (x~_0 - x_op) (8 V in the paper's
-  scenarios) over [0, h] instead of f(x_0) (29.3 V), and the traces differ from the harness's
-  from t = h on (by up to a few % of the range).
+  u_0 = f(x_0). The plant FMUs report their start values (y_start, v_start, i_start) in
+  initialisation mode and the controllers design from the parameters as set, so x~_0 = x_0 and
+  the two exchanges give the same first voltage. (An earlier build reported the defaults
+  (0.06, 0, 0.8) there: the engines then applied 8 V over [0, h] instead of 29.3 V and the
+  traces differed by a few % of the range; ``test_engines_first_voltage...`` pins the fix.)
 
 The comparison is kept exact rather than loosened: ``engine_semantics_run`` below runs the pair
 through fmpy with the engines' initial exchange and the harness's Jacobi stepping. The test
 first shows that this loop with the *harness's* initial exchange reproduces
 ``harness.master.simulate(..., algorithm="jacobi")`` exactly, and that the engines' first voltage
-is the computed f(x~_0); then every engine trace must agree with the loop with the engines'
-initial exchange to 1e-9 of each signal's range. (Should the plants ever report their start
-values in initialisation mode, x~_0 = x_0 and the same tests hold with u_0 = f(x_0).)
+is the computed f(x~_0) with x~_0 the start values; then every engine trace must agree with the
+loop with the engines' initial exchange, and with the harness's jacobi trace itself, to 1e-9 of
+each signal's range.
 
 Recording: libcosim's observers hold what was read after each step (controller e at t_k =
 u_k, the voltage applied over [t_k, t_k + h], as the harness records it). Ecos transfers and then
@@ -388,6 +388,9 @@ def test_engines_first_voltage_is_f_of_the_initialisation_mode_outputs(runs, nam
     pair, res, loop = runs(name, "pair"), runs(name, "harness"), runs(name, "loop-engine")
     ctrl = res.parameters["controller"]
     x_init = loop["x_init"]
+    start = {n: pair.scenario.plant.parameters.get(f"{n}_start", d)
+             for n, d in (("y", 0.06), ("v", 0.0), ("i", 0.8))}
+    assert {n: x_init[n] for n in start} == start  # the plant reports its start values
     if pair.scenario.controller.fmu in FEEDTHROUGH:
         k1, k2, k3 = ctrl["K1"], ctrl["K2"], ctrl["K3"]
         expected = (ctrl["e_op"] + k1 * (x_init["y"] - ctrl["y_op"]) + k2 * x_init["v"]
@@ -413,6 +416,9 @@ def test_engine_trace_agrees(runs, name, engine):
           + ", ".join(f"{c} {w:.2e}" for c, w in worst.items()))
     bad = {c: w for c, w in worst.items() if not w <= RTOL}
     assert not bad, f"{engine} {name}: {bad} exceed {RTOL} of the range"
+    direct = _worst(trace, {f"{r}.{n}": res[n] for r, n in pair.columns()}, n_rows, cols)
+    bad = {c: w for c, w in direct.items() if not w <= RTOL}
+    assert not bad, f"{engine} {name} vs harness jacobi: {bad} exceed {RTOL} of the range"
     if engine.startswith("ecos"):
         e_now = _worst(trace, loop, n_rows, ["controller.e_now"])
         assert e_now["controller.e_now"] <= RTOL, e_now

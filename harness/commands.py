@@ -99,8 +99,36 @@ def _report(args) -> int:
     return EXIT_FAILED if failed else EXIT_OK
 
 
+def _ssp_args(parser):
+    parser.add_argument("scenarios", nargs="*", metavar="NAME", help="scenario to package")
+    parser.add_argument("--all", action="store_true", help="every paper scenario")
+    parser.add_argument("-o", "--output", required=True, metavar="FILE|DIR",
+                        help="the .ssp file (one scenario) or a folder (--all)")
+    _fmu_dir_arg(parser)
+
+
+def _ssp(args) -> int:
+    from harness.fmus import ensure_fmus, resolve_fmu_dir
+    from harness.ssp import write_all_ssp, write_ssp
+
+    if args.all == bool(args.scenarios) or len(args.scenarios) > 1:
+        raise UsageError("mbss ssp: name one scenario (-o FILE.ssp) or give --all (-o DIR)")
+    folder = ensure_fmus(resolve_fmu_dir(args.fmu_dir), log=lambda m: print(m, file=sys.stderr))
+    if args.all:
+        written = list(write_all_ssp(args.output, fmu_dir=folder).values())
+    else:
+        if not args.output.endswith(".ssp"):
+            raise UsageError(f"mbss ssp: -o {args.output}: expected a file name ending in .ssp")
+        written = [write_ssp(args.scenarios[0], args.output, fmu_dir=folder)]
+    for path in written:
+        print(f"wrote {path}")
+    return EXIT_OK
+
+
 COMMANDS: dict[str, tuple[str, object, object]] = {
     "check": ("run scenarios and check them against the references", _check_args, _check),
     "paper": ("the paper's printed numbers beside their recomputation", _paper_args, _paper),
     "report": ("write the HTML reproduction report", _report_args, _report),
+    "ssp": ("write SSP 1.0 packages of scenarios (for libcosim, Ecos, OMSimulator)", _ssp_args,
+            _ssp),
 }

@@ -50,3 +50,28 @@ def test_paper_formats(capsys, fmt):
 def test_paper_bad_format_is_a_usage_error(capsys):
     assert main(["paper", "--format", "xml"]) == 2
     assert "invalid choice: 'xml'" in capsys.readouterr().err
+
+
+def test_ssp_writes_a_package_libcosim_loads(fmus_env, tmp_path, capsys):
+    from libcosimpy.CosimExecution import CosimExecution
+
+    target = tmp_path / "linear_lqr.ssp"
+    assert main(["ssp", "linear_lqr", "-o", str(target)]) == 0
+    assert f"wrote {target}" in capsys.readouterr().out
+    ex = CosimExecution.from_ssp_file(ssp_path=str(target), step_size=1_000_000)
+    assert ex.simulate_until(target_time=10_000_000)
+
+
+def test_ssp_all_writes_the_six_paper_scenarios(fmus_env, tmp_path, capsys):
+    assert main(["ssp", "--all", "-o", str(tmp_path)]) == 0
+    assert len(sorted(tmp_path.glob("*.ssp"))) == 6
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["ssp", "-o", "x.ssp"], "name one scenario"),
+    (["ssp", "linear_lqr", "-o", "x.zip"], "ending in .ssp"),
+    (["ssp", "nope", "-o", "x.ssp"], "nope: unknown scenario"),
+])
+def test_ssp_bad_usage(fmus_env, capsys, argv, match):
+    assert main(argv) == 2
+    assert match in capsys.readouterr().err

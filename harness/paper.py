@@ -795,14 +795,17 @@ def _fmt_outcome(value: Mapping[str, Any]) -> str:
     return "equilibria: " + (", ".join(eqs) or "none") + "; " + ", ".join(runs)
 
 
-def _fmt_cell(value: Any) -> str:
+def format_cell(value: Any) -> str:
+    """One table cell as plain text: a number, an array ``[a b; c d]`` or a claim's outcome."""
     if isinstance(value, dict):
-        text = _fmt_outcome(value)
-    elif isinstance(value, list):
-        text = _fmt_array(value)
-    else:
-        text = _fmt_number(value)
-    return text.replace("|", "\\|")
+        return _fmt_outcome(value)
+    if isinstance(value, list):
+        return _fmt_array(value)
+    return _fmt_number(value)
+
+
+def _fmt_cell(value: Any) -> str:
+    return format_cell(value).replace("|", "\\|")
 
 
 def _markdown(rows: Sequence[PaperRow]) -> str:

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.check import REFERENCE_DIR, ScenarioCheck, check_result, reference_paths
+from harness.check import ScenarioCheck, check_result, reference_paths
 from harness.result import SimulationResult, atomic_output
 
 __all__ = ["PAPER_FIGURES", "write_report"]
@@ -159,35 +159,20 @@ def plot_overlay(result: SimulationResult, path: Path) -> Path | None:
 # -- sections ----------------------------------------------------------------------------------
 
 def _section_numbers(rows) -> str:
+    from harness.paper import format_cell
+
     head = "<tr><th>#</th><th>artefact</th><th>where</th><th>printed</th>" \
            "<th>from the printed eq. (20)</th><th>exact linearisation</th><th>verdict</th>" \
            "<th>note</th></tr>"
     body = []
     for k, row in enumerate(rows, start=1):
-        cells = [str(k), row.name, row.where, _fmt(row.printed_text or row.printed),
-                 _fmt(row.from_printed), _fmt(row.exact), row.verdict, row.note]
+        cells = [str(k), row.name, row.where, format_cell(row.printed_text),
+                 format_cell(row.from_printed), format_cell(row.exact), row.verdict, row.note]
         body.append("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in cells) + "</tr>")
     return ("<h2>1. The paper's printed numbers, recomputed</h2>"
             "<p>Printed values are data (<code>reference/paper_printed.toml</code>); every other "
             "column is computed when this page is made (<code>harness/paper.py</code>).</p>"
             f"<table>{head}{''.join(body)}</table>")
-
-
-def _fmt(value) -> str:
-    if value is None:
-        return "-"
-    if isinstance(value, str):
-        return value
-    arr = np.asarray(value, dtype=object)
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        return str(value)
-    if arr.ndim == 0:
-        return f"{float(arr):.6g}"
-    if arr.ndim == 1:
-        return "[" + " ".join(f"{x:.6g}" for x in arr) + "]"
-    return "[" + "; ".join(" ".join(f"{x:.6g}" for x in r) for r in arr) + "]"
 
 
 def _section_figures(entries, out: Path) -> str:
@@ -267,7 +252,3 @@ def _page(sections) -> str:
              "not an equilibrium of its model; the nonlinear runs show what follows.</p>")
     return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>mbss report</title>"
             f"<style>{style}</style></head><body>{intro}{''.join(sections)}</body></html>")
-
-
-def reference_dir() -> Path:
-    return REFERENCE_DIR

@@ -10,25 +10,21 @@ paper drops MATLAB's scale factor and writes u* = -K x).
 from __future__ import annotations
 
 import mbss_design
-from mbss_controller_core import COMMON_VARIABLES, STATE_INPUTS, Fmi2Slave, gain_variables
-from mbss_fmu_base import OUTPUT, PARAMETER, Var
+from mbss_controller_core import COMMON_VARIABLES, gain_variables
+from mbss_controller_core import StateFeedbackSlave as Fmi2Slave
+from mbss_fmu_base import PARAMETER, Var
 
 
 class MaglevLQR(Fmi2Slave):
     """LQR state feedback (paper sec. III.c)."""
 
     description = "MBSS LQR state feedback (sec. III.c), e = e_op + K (x - x_op)"
-    VARIABLES = STATE_INPUTS + (
-        Var("e", OUTPUT, "V", "Coil voltage command", depends=("y", "v", "i")),
+    VARIABLES = Fmi2Slave.IO_VARIABLES + (
         Var("Q1", PARAMETER, "V2/m2", "State weight on (y - y_op)^2", 9.0),
         Var("Q2", PARAMETER, "V2.s2/m2", "State weight on v^2", 0.0),
         Var("Q3", PARAMETER, "V2/A2", "State weight on (i - i_op)^2", 0.0),
         Var("Ru", PARAMETER, "1", "Input weight on (e - e_op)^2 (must be > 0)", 1.0),
     ) + COMMON_VARIABLES + gain_variables("LQR")
-
-    @property
-    def e(self):
-        return self.control(self.y - self.y_op, self.v, self.i - self.i_op)
 
     def design(self) -> None:
         A, B, _ = self.plant_matrices()
@@ -37,6 +33,3 @@ class MaglevLQR(Fmi2Slave):
         except mbss_design.DesignError as exc:
             raise ValueError(str(exc)) from None
         self.gain = tuple(float(g) for g in k)
-
-    def step(self, t: float, h: float) -> None:
-        self.require_finite("y", "v", "i")

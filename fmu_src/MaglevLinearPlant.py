@@ -14,17 +14,15 @@ from __future__ import annotations
 import mbss_design
 import numpy as np
 import scipy.linalg
-from mbss_fmu_base import PARAMETER, Var
-from mbss_plant_core import PHYSICAL_VARIABLES, PLANT_IO_VARIABLES, START_VARIABLES, Fmi2Slave
-
-OPERATING_POINT_VARIABLES = (
-    Var("y_op", PARAMETER, "m", "Operating-point gap", 0.06),
-    Var("i_op", PARAMETER, "A", "Operating-point coil current", 0.8),
-    Var("e_op", PARAMETER, "V", "Operating-point coil voltage", 8.0),
-    Var("paper_matrices", PARAMETER, "",
-        "True: A, B exactly as printed in eq. (20); false: analytic Jacobian at the operating "
-        "point", True, kind="Boolean"),
+from mbss_fmu_base import OPERATING_POINT_VARIABLES
+from mbss_plant_core import (
+    PHYSICAL_VARIABLES,
+    PLANT_IO_VARIABLES,
+    START_VARIABLES,
+    Fmi2Slave,
+    locate_contact,
 )
+
 _CACHE_SIZE = 8
 
 
@@ -78,17 +76,9 @@ class MaglevLinearPlant(Fmi2Slave):
         x_end = self.advance(x, e, tau_max)
         if x_end[0] >= self.y_min:
             return x_end, tau_max, False
-        lo, hi, x_hit = 0.0, tau_max, x
-        for _ in range(80):
-            mid = 0.5 * (lo + hi)
-            x_mid = self.advance_uncached(x, e, mid)
-            if x_mid[0] < self.y_min:
-                hi = mid
-            else:
-                lo, x_hit = mid, x_mid
-            if hi - lo <= 1e-15 * tau_max:
-                break
-        return x_hit, lo, True
+        tau, x_hit = locate_contact(lambda s: self.advance_uncached(x, e, s) if s else x,
+                                    tau_max, self.y_min)
+        return x_hit, tau, True
 
     def advance_uncached(self, x, e, tau):
         saved = self.discretised

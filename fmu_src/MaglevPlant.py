@@ -13,7 +13,13 @@ from __future__ import annotations
 import math
 
 from mbss_fmu_base import PARAMETER, Var
-from mbss_plant_core import PHYSICAL_VARIABLES, PLANT_IO_VARIABLES, START_VARIABLES, Fmi2Slave
+from mbss_plant_core import (
+    PHYSICAL_VARIABLES,
+    PLANT_IO_VARIABLES,
+    START_VARIABLES,
+    Fmi2Slave,
+    locate_contact,
+)
 
 # Dormand-Prince 5(4): nodes C, stage matrix A (row j gives stage j + 2), error weights E.
 _C = (1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0)
@@ -116,7 +122,10 @@ class MaglevPlant(Fmi2Slave):
                     raise ValueError(f"integration failed: step size underflow at state {x}")
                 continue
             if x_new[0] < self.y_min:
-                tau, x_hit = self.locate_contact(x, k1, hs, e)
+                def state_after(s, x=x, k1=k1):
+                    return self.dp45(x, k1, s, e)[0] if s else x
+
+                tau, x_hit = locate_contact(state_after, hs, self.y_min)
                 self.h_sub = h
                 return x_hit, t + tau, True
             x, k1, t = x_new, k7, (tau_max if last else t + hs)
@@ -124,18 +133,3 @@ class MaglevPlant(Fmi2Slave):
                 h = hs * factor
             self.h_sub = h
         raise ValueError(f"integration failed: more than {_MAX_SUBSTEPS} substeps in one step")
-
-    def locate_contact(self, x, k1, hs, e):
-        """Bisect the substep ``[0, hs]`` for the instant at which ``y`` reaches ``y_min``."""
-        lo, hi = 0.0, hs
-        x_hit = x
-        for _ in range(80):
-            mid = 0.5 * (lo + hi)
-            x_mid, _, _ = self.dp45(x, k1, mid, e)
-            if x_mid[0] < self.y_min:
-                hi = mid
-            else:
-                lo, x_hit = mid, x_mid
-            if hi - lo <= 1e-15 * hs:
-                break
-        return lo, x_hit

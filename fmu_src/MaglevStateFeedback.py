@@ -10,27 +10,16 @@ paper's eq. (30) recomputed: K = [4268.07, 242.60, -281.67].
 from __future__ import annotations
 
 import mbss_design
-from mbss_controller_core import (
-    COMMON_VARIABLES,
-    STATE_INPUTS,
-    Fmi2Slave,
-    gain_variables,
-    pole_variables,
-)
-from mbss_fmu_base import OUTPUT, Var
+from mbss_controller_core import COMMON_VARIABLES, gain_variables, pole_variables
+from mbss_controller_core import StateFeedbackSlave as Fmi2Slave
 
 
 class MaglevStateFeedback(Fmi2Slave):
     """Pole-placement state feedback, u = K x (paper sec. III.a)."""
 
     description = "MBSS pole-placement state feedback (sec. III.a), e = e_op + K (x - x_op)"
-    VARIABLES = STATE_INPUTS + (
-        Var("e", OUTPUT, "V", "Coil voltage command", depends=("y", "v", "i")),
-    ) + pole_variables("p", "closed-loop") + COMMON_VARIABLES + gain_variables("pole placement")
-
-    @property
-    def e(self):
-        return self.control(self.y - self.y_op, self.v, self.i - self.i_op)
+    VARIABLES = (Fmi2Slave.IO_VARIABLES + pole_variables("p", "closed-loop") + COMMON_VARIABLES
+                 + gain_variables("pole placement"))
 
     def design(self) -> None:
         A, B, _ = self.plant_matrices()
@@ -39,6 +28,3 @@ class MaglevStateFeedback(Fmi2Slave):
         except mbss_design.DesignError as exc:
             raise ValueError(str(exc)) from None
         self.gain = tuple(float(g) for g in k)
-
-    def step(self, t: float, h: float) -> None:
-        self.require_finite("y", "v", "i")

@@ -11,13 +11,15 @@ design.  The class is imported by the FMU scripts under the name ``Fmi2Slave`` (
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import mbss_design
-from mbss_fmu_base import CALCULATED, INPUT, PARAMETER, Var
+from mbss_fmu_base import CALCULATED, INPUT, OPERATING_POINT_VARIABLES, OUTPUT, PARAMETER, Var
 from mbss_fmu_base import Fmi2Slave as _Base
 
-__all__ = ["Fmi2Slave", "COMMON_VARIABLES", "STATE_INPUTS", "gain_variables", "pole_variables"]
+__all__ = ["Fmi2Slave", "StateFeedbackSlave", "COMMON_VARIABLES", "STATE_INPUTS",
+           "gain_variables", "pole_variables"]
 
 STATE_INPUTS = (
     Var("y", INPUT, "m", "Measured gap", 0.06),
@@ -25,13 +27,7 @@ STATE_INPUTS = (
     Var("i", INPUT, "A", "Measured coil current", 0.8),
 )
 
-COMMON_VARIABLES = (
-    Var("y_op", PARAMETER, "m", "Operating-point gap (set point)", 0.06),
-    Var("i_op", PARAMETER, "A", "Operating-point coil current", 0.8),
-    Var("e_op", PARAMETER, "V", "Operating-point coil voltage", 8.0),
-    Var("paper_matrices", PARAMETER, "",
-        "True: design on A, B exactly as printed in eq. (20); false: on the analytic Jacobian "
-        "at the operating point", True, kind="Boolean"),
+COMMON_VARIABLES = OPERATING_POINT_VARIABLES + (
     Var("M", PARAMETER, "kg", "Ball mass (used when paper_matrices = false)", 0.2),
     Var("K", PARAMETER, "N.m2/A2", "Magnet force constant (used when paper_matrices = false)",
         0.01),
@@ -88,10 +84,9 @@ class Fmi2Slave(_Base):
         """The gains; before initialisation ends, redesigned from the parameters as set now
         (a master may read outputs and calculated parameters in initialisation mode)."""
         if not self.initialised:
-            try:
+            # a bad design is reported at exitInitializationMode; until then keep the last gains
+            with contextlib.suppress(Exception):
                 self.design()
-            except Exception:  # noqa: BLE001 - reported at exitInitializationMode
-                pass
         return self.gain
 
     def plant_matrices(self):
@@ -120,3 +115,22 @@ class Fmi2Slave(_Base):
 
     def design(self) -> None:  # pragma: no cover - abstract
         raise NotImplementedError
+
+
+class StateFeedbackSlave(Fmi2Slave):
+    """A controller that measures the full state: inputs y, v, i and a feedthrough output e.
+
+    Imported by MaglevStateFeedback and MaglevLQR under the name ``Fmi2Slave``; they differ in
+    ``design()`` only.
+    """
+
+    IO_VARIABLES = STATE_INPUTS + (
+        Var("e", OUTPUT, "V", "Coil voltage command", depends=("y", "v", "i")),
+    )
+
+    @property
+    def e(self):
+        return self.control(self.y - self.y_op, self.v, self.i - self.i_op)
+
+    def step(self, t: float, h: float) -> None:
+        self.require_finite("y", "v", "i")

@@ -32,7 +32,8 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Real
 from pythonfmu import Fmi2Slave as _PythonFmuSlave
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-__all__ = ["Fmi2Slave", "Var", "PARAMETER", "INPUT", "OUTPUT", "CALCULATED"]
+__all__ = ["Fmi2Slave", "Var", "PARAMETER", "INPUT", "OUTPUT", "CALCULATED",
+           "OPERATING_POINT_VARIABLES"]
 
 PARAMETER = "parameter"
 INPUT = "input"
@@ -57,6 +58,15 @@ class Var:
     kind: str = "Real"
     depends: tuple[str, ...] = ()
 
+
+OPERATING_POINT_VARIABLES = (
+    Var("y_op", PARAMETER, "m", "Operating-point gap (the set point of the controllers)", 0.06),
+    Var("i_op", PARAMETER, "A", "Operating-point coil current", 0.8),
+    Var("e_op", PARAMETER, "V", "Operating-point coil voltage", 8.0),
+    Var("paper_matrices", PARAMETER, "",
+        "True: A, B exactly as printed in eq. (20); false: the analytic Jacobian of eq. (9) at "
+        "the operating point", True, kind="Boolean"),
+)
 
 _CAUSALITY = {
     PARAMETER: (Fmi2Causality.parameter, Fmi2Variability.fixed, None),

@@ -21,7 +21,7 @@ from mbss_fmu_base import Fmi2Slave as _Base
 from pythonfmu.enums import Fmi2Status
 
 __all__ = ["Fmi2Slave", "PHYSICAL_VARIABLES", "PLANT_IO_VARIABLES", "START_VARIABLES",
-           "contact_phase", "hold_current"]
+           "contact_phase", "hold_current", "locate_contact"]
 
 PLANT_IO_VARIABLES = (
     Var("e", INPUT, "V", "Coil voltage, held over the communication step", 8.0),
@@ -77,6 +77,27 @@ def contact_phase(i0, a, b, lo, hi, tau_max):
     if tau >= tau_max:
         return hold_current(i0, a, b, tau_max), tau_max
     return target, tau
+
+
+def locate_contact(state_after, tau_max, y_min):
+    """Bisect ``[0, tau_max]`` for the instant the gap falls to ``y_min``.
+
+    ``state_after(tau)`` is the free-flight state ``tau`` seconds into the interval, with
+    ``state_after(0)[0] >= y_min > state_after(tau_max)[0]``.  Returns ``(tau, x)``: the last
+    instant found with the gap still at or above ``y_min`` (to 1e-15 of ``tau_max``), and the
+    state there.
+    """
+    lo, hi, x_hit = 0.0, tau_max, state_after(0.0)
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        x_mid = state_after(mid)
+        if x_mid[0] < y_min:
+            hi = mid
+        else:
+            lo, x_hit = mid, x_mid
+        if hi - lo <= 1e-15 * tau_max:
+            break
+    return lo, x_hit
 
 
 def hold_current(i0, a, b, tau):

@@ -46,7 +46,7 @@ from fmpy.fmi2 import (
 )
 
 from harness.errors import ScenarioTypeError, UnknownParameterError, UnknownVariableError, nearest
-from harness.fmus import fmu_path
+from harness.fmus import fmu_path, install_exit_guard, track_library
 from harness.result import SimulationResult
 from harness.scenario import Scenario
 
@@ -132,12 +132,14 @@ class _Instance:
         from fmpy.logging import addLoggerProxy
 
         self.unzipdir = _extracted(self.path)
+        install_exit_guard()  # before loading: see harness.fmus on pythonfmu and exit
         self.slave = FMU2Slave(
             guid=self.md.guid,
             unzipDirectory=self.unzipdir,
             modelIdentifier=self.name,
             instanceName=self.role,
         )
+        track_library(self.slave.dll)
         cb = fmi2CallbackFunctions()
         cb.logger = fmi2CallbackLoggerTYPE(self._log)
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -175,10 +177,11 @@ class _Instance:
     def close(self) -> None:
         """Terminate (if initialised) and free the instance; the library stays loaded.
 
-        fmpy's ``freeInstance()`` also unloads the shared library (dlclose). With pythonfmu
-        0.7.0 binaries that corrupts the heap ("corrupted double-linked list" at interpreter
-        exit, PythonFMU issue #228), so only ``fmi2FreeInstance`` is called; the extraction is
-        cached per FMU file (:func:`_extracted`), so loading it again reuses the same handle.
+        fmpy's ``freeInstance()`` also unloads the shared library; here the library stays
+        loaded and the extraction is cached per FMU file (:func:`_extracted`), so a second
+        run of the same FMU reuses the same handle instead of loading yet another copy. The
+        exit problem of pythonfmu libraries left loaded is handled by
+        :func:`harness.fmus.install_exit_guard`.
         """
         slave, self.slave = self.slave, None
         if slave is None or slave.component is None:
@@ -396,6 +399,7 @@ class _Loop:
     cp: _Ports
     data: np.ndarray  # (N+1, n_real_out_plant + n_real_out_controller) float64
     bdata: np.ndarray  # (N+1, n_bool_out_plant + n_bool_out_controller) int32
+    times: np.ndarray  # (N+1,) the t_k the loop used, recorded as the time column
     errors: list
     t0: float
     h: float
@@ -453,7 +457,8 @@ def _run_loop(lp: _Loop, *, jacobi: bool):
      c_ivr, c_in, c_ni, c_plan) = _bind(lp.controller, lp.cp)  # fmt: skip
     p_view, c_view = np.ctypeslib.as_array(p_out), np.ctypeslib.as_array(c_out)
     pb_view, cb_view = np.ctypeslib.as_array(p_bout), np.ctypeslib.as_array(c_bout)
-    data, bdata, errors, t0, h, n = lp.data, lp.bdata, lp.errors, lp.t0, lp.h, lp.n
+    data, bdata, times, errors = lp.data, lp.bdata, lp.times, lp.errors
+    t0, h, n = lp.t0, lp.h, lp.n
     plant, controller = lp.plant, lp.controller
     has_bool = p_nb + c_nb > 0
     who, t, rows = plant, t0, 0
@@ -486,6 +491,7 @@ def _run_loop(lp: _Loop, *, jacobi: bool):
             who = plant
             if p_ni:
                 p_set(pc, p_ivr, p_ni, p_in)
+            times[k] = t
             row = data[k]
             row[:p_no] = p_view
             row[p_no:] = c_view
@@ -545,6 +551,7 @@ def _make_loop(scenario: Scenario, insts, conns, errors: list) -> _Loop:
         cp=ports["controller"],
         data=np.zeros((n + 1, n_real)),
         bdata=np.zeros((n + 1, n_bool), dtype=np.int32),
+        times=np.zeros(n + 1),
         errors=errors,
         t0=scenario.start_time,
         h=scenario.step,
@@ -568,8 +575,7 @@ def _to_array(lp: _Loop, n_rows: int) -> np.ndarray:
         (col, np.bool_ if (role, var) in bool_pos else np.float64) for role, var, col in cols
     ]
     arr = np.zeros(n_rows, dtype=dtype)
-    # The same expression as in the loop, t_k = t0 + k h, so the column is the grid exactly.
-    arr["time"] = lp.t0 + np.arange(n_rows) * lp.h
+    arr["time"] = lp.times[:n_rows]
     for role, var, col in cols:
         if (role, var) in bool_pos:
             arr[col] = lp.bdata[:n_rows, bool_pos[(role, var)]] != 0

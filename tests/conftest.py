@@ -16,6 +16,12 @@ if str(FMU_SRC) not in sys.path:
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+# pythonfmu 0.7.0 binaries still loaded at process exit release their PyState twice and abort
+# the process in about one run in five, after every test has passed (see harness.fmus).
+from harness.fmus import install_exit_guard  # noqa: E402
+
+install_exit_guard()
+
 
 @pytest.fixture(scope="session")
 def built_fmus(tmp_path_factory) -> dict[str, Path]:

@@ -324,16 +324,19 @@ def _extracted(path: Path) -> str:
 class _FMUFailureError(Exception):
     """Internal: an FMU call failed or an FMU logged an error; ends the run with "error"."""
 
-    def __init__(self, inst: _Instance, what: str, t: float):
+    def __init__(self, inst: _Instance, what: str, t: float, *, from_log: bool = False):
         super().__init__(what)
-        self.inst, self.what, self.t = inst, what, t
+        self.inst, self.what, self.t, self.from_log = inst, what, t, from_log
 
     def message(self) -> str:
+        """One line: the FMU, its role, the time, what failed and what the FMU logged."""
+        text = f"{self.inst.name} ({self.inst.role}) failed at t = {self.t:.9g} s: {self.what}"
+        if self.from_log:
+            return text
         logged = [m for s, m in self.inst.messages if s >= fmi2Error] or [
             m for _, m in self.inst.messages[-1:]
         ]
-        text = f"{self.inst.name} ({self.inst.role}) failed at t = {self.t:.9g} s: {self.what}"
-        return text + (f"; logged: {' | '.join(logged)}" if logged else "; logged nothing")
+        return text + (f"; FMU log: {' | '.join(logged)}" if logged else "; the FMU logged nothing")
 
 
 def _call(inst: _Instance, t: float, fn, *args):
@@ -347,7 +350,7 @@ def _call(inst: _Instance, t: float, fn, *args):
 def _check_logged_errors(errors: list, t: float) -> None:
     if errors:
         inst, text = errors[0]
-        raise _FMUFailureError(inst, f"logged an error-status message: {text}", t)
+        raise _FMUFailureError(inst, f"logged an error: {text}", t, from_log=True)
 
 
 def _initialise(insts: Mapping[str, _Instance], scenario: Scenario, errors: list) -> None:

@@ -45,3 +45,25 @@ def built_fmus(tmp_path_factory) -> dict[str, Path]:
 def fmu_dir(built_fmus) -> Path:
     """The folder holding the five built FMUs."""
     return next(iter(built_fmus.values())).parent
+
+
+@pytest.fixture(scope="session")
+def harness_run(fmu_dir):
+    """``harness_run(name, algorithm=None)``: the SimulationResult of a shipped scenario.
+
+    Each (scenario, algorithm) is simulated once per session and shared by every test that
+    asks for it (a 50 s run at 1 ms takes a second or two).
+    """
+    from harness.master import simulate
+    from harness.scenario import load_scenario
+
+    cache = {}
+
+    def run(name: str, algorithm: str | None = None):
+        scenario = load_scenario(name).with_overrides(algorithm=algorithm)
+        key = (name, scenario.algorithm)
+        if key not in cache:
+            cache[key] = simulate(scenario, fmu_dir=fmu_dir)
+        return cache[key]
+
+    return run

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+import itertools
 import math
 import shutil
 import time
@@ -83,6 +84,26 @@ class _Ports:
     plan: list = field(default_factory=list)
 
 
+_LOG_TARGETS: dict[int, _Instance] = {}  # componentEnvironment -> the live instance
+_ENV_IDS = itertools.count(1)
+
+
+def _dispatch_log(env, instance, status, category, message) -> None:
+    """The one fmi2 logger of the master: routes each message to the instance that logged it.
+
+    Called from C: must never raise.
+    """
+    try:
+        inst = _LOG_TARGETS.get(env or 0)
+        if inst is not None:
+            inst.log_message(status, message.decode("utf-8", "replace") if message else "")
+    except Exception:  # noqa: BLE001 - nothing may escape into the FMU
+        pass
+
+
+_LOGGER = fmi2CallbackLoggerTYPE(_dispatch_log)  # module-level: must outlive every instance
+
+
 class _Instance:
     """One FMU: its model description, its fmpy slave and the messages it logged."""
 
@@ -100,6 +121,7 @@ class _Instance:
         self.slave: FMU2Slave | None = None
         self.unzipdir: str | None = None
         self.callbacks = None
+        self.env = 0  # componentEnvironment of this instance (see _dispatch_log)
         self.initialized = False
         unsupported = [
             v.name
@@ -116,15 +138,11 @@ class _Instance:
             v.name for v in self.md.modelVariables if v.causality == causality and v.type == type_
         ]
 
-    def _log(self, env, instance, status, category, message) -> None:
-        # Called from C: must never raise.
-        try:
-            text = message.decode("utf-8", "replace") if message else ""
-            self.messages.append((int(status), text))
-            if status >= fmi2Error:
-                self._errors.append((self, text))
-        except Exception:  # noqa: BLE001 - nothing may escape into the FMU
-            pass
+    def log_message(self, status: int, text: str) -> None:
+        """Record one message the FMU logged (called through :func:`_dispatch_log`)."""
+        self.messages.append((int(status), text))
+        if status >= fmi2Error:
+            self._errors.append((self, text))
 
     def open(self, start_time: float, stop_time: float) -> None:
         """Extract, load, instantiate (logging on, messages captured) and set up the FMU."""
@@ -140,11 +158,16 @@ class _Instance:
             instanceName=self.role,
         )
         track_library(self.slave.dll)
+        self.env = next(_ENV_IDS)
+        _LOG_TARGETS[self.env] = self
         cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(self._log)
+        cb.logger = _LOGGER
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(ctypes.byref(cb))  # formats the variadic message in C
+        cb.componentEnvironment = self.env  # handed back with every message: who logged it
+        # fmpy's proxy formats the variadic message in C, then calls the ONE logger it was last
+        # given (a static in fmpy's logging library): hence one dispatcher for all instances.
+        addLoggerProxy(ctypes.byref(cb))
         self.callbacks = cb  # keep the callbacks alive as long as the instance
         # pythonfmu forwards no message at all (not even errors) unless logging is on.
         self.slave.instantiate(callbacks=cb, loggingOn=True)
@@ -184,6 +207,7 @@ class _Instance:
         :func:`harness.fmus.install_exit_guard`.
         """
         slave, self.slave = self.slave, None
+        _LOG_TARGETS.pop(self.env, None)
         if slave is None or slave.component is None:
             return
         try:
@@ -417,7 +441,8 @@ def _end_checks(lp: _Loop, k: int, t: float):
     """After row k is recorded: (n_rows, status, message) if the run ends here, else None."""
     if not math.isfinite(lp.data[k].sum()):
         bad = [n for n, x in zip(_real_names(lp), lp.data[k], strict=True) if not math.isfinite(x)]
-        return k, "error", f"non-finite value of {', '.join(bad)} at t = {t:.9g} s"
+        if bad:
+            return k, "error", f"non-finite value of {', '.join(bad)} at t = {t:.9g} s"
     if lp.ic is not None and lp.pp.bool_out[lp.ic]:
         y = lp.pp.real_out[lp.iy] if lp.iy is not None else float("nan")
         return (
@@ -464,6 +489,10 @@ def _run_loop(lp: _Loop, *, jacobi: bool):
     t0, h, n = lp.t0, lp.h, lp.n
     plant, controller = lp.plant, lp.controller
     has_bool = p_nb + c_nb > 0
+    isfinite = math.isfinite
+    ic = -1 if lp.ic is None else lp.ic
+    iy = 0 if lp.iy is None else lp.iy  # y_max needs a "y" output (checked in _prepare)
+    y_max = math.inf if lp.y_max is None else lp.y_max
     who, t, rows = plant, t0, 0
     # fmpy's _call raises FMICallException for any status above fmi2Warning, so a call that
     # returns has returned OK or Warning (warnings stay in the FMU's log).
@@ -503,9 +532,11 @@ def _run_loop(lp: _Loop, *, jacobi: bool):
                 brow[:p_nb] = pb_view
                 brow[p_nb:] = cb_view
             rows = k + 1
-            end = _end_checks(lp, k, t)
-            if end is not None:
-                return end
+            # The same conditions as _end_checks, inlined on locals (this runs every step).
+            if not isfinite(row.sum()) or (ic >= 0 and p_bout[ic]) or p_out[iy] > y_max:
+                end = _end_checks(lp, k, t)
+                if end is not None:  # (None only if a sum of huge finite values overflowed)
+                    return end
             if k == n:  # at t_N the exchange is done, without a step
                 break
             p_step(pc, t, h, fmi2True)

@@ -300,3 +300,19 @@ def test_atomic_output_leaves_nothing_on_failure(tmp_path):
     with atomic_output(target) as tmp:
         tmp.write_text("whole")
     assert target.read_text() == "whole" and list(tmp_path.iterdir()) == [target]
+
+
+def test_each_message_is_attributed_to_the_fmu_that_logged_it(fmu_dir):
+    # fmpy's logger proxy keeps ONE static logger: without a dispatcher the plant's message
+    # would be reported as the controller's (the one instantiated last).
+    result = simulate(with_params("plant", y_start=float("nan")), fmu_dir=fmu_dir)
+    assert result.status == "error"
+    assert result.message.startswith("MaglevLinearPlant (plant) failed at t = 0 s: logged an error")
+    assert "y_start" in result.message
+    assert all(line.startswith("[ERROR] MaglevLinearPlant: ") for line in result.log)
+
+
+def test_contact_warning_is_in_the_log(harness_run):
+    result = harness_run("nonlinear_observer")
+    assert result.status == "contact"
+    assert any(line.startswith("[WARNING] MaglevPlant: ") for line in result.log), result.log

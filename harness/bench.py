@@ -1,0 +1,155 @@
+"""Benchmark (not a test): the master's lean stepping loop against a naive fmpy loop.
+
+    python -m harness.bench [--scenario NAME] [--steps N] [--repeat R] [--fmu-dir DIR]
+
+Both loops run the same two FMUs, set up the same way, with the same Gauss-Seidel exchange,
+and must produce the same trace (checked). The lean loop is :func:`harness.master._run_loop`:
+one ``fmi2GetReal``/``fmi2SetReal`` per FMU and step on preallocated ctypes buffers. The naive
+loop uses fmpy's convenience methods per variable (``slave.getReal([vr])[0]``,
+``slave.setReal([vr], [value])``, ``getBoolean``), which build ctypes arrays and Python lists
+on every call, and appends rows to a list. A third loop that only calls ``doStep`` on both FMUs
+gives the floor: what the FMUs themselves cost. Times are the best of ``--repeat`` runs,
+in microseconds per communication step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import time
+
+import numpy as np
+
+from harness import master
+from harness.fmus import resolve_fmu_dir
+from harness.scenario import load_scenario
+
+__all__ = ["measure", "main"]
+
+
+@contextlib.contextmanager
+def _initialised(scenario, fmu_dir):
+    """Both FMUs instantiated, initialised and after the initial exchange; closed on exit."""
+    errors: list = []
+    insts, conns = master._prepare(scenario, fmu_dir, None, errors)
+    lp = master._make_loop(scenario, insts, conns, errors)
+    try:
+        master._initialise(insts, scenario, errors)
+        master._initial_exchange(lp)
+        yield lp
+    finally:
+        for inst in insts.values():
+            inst.close()
+
+
+def _lean(lp) -> np.ndarray:
+    n_rows, status, message = master._run_loop(lp, jacobi=False)
+    if status != "ok":
+        raise RuntimeError(f"lean loop ended {status}: {message}")
+    return lp.data[:n_rows]
+
+
+def _naive(lp) -> np.ndarray:
+    """Gauss-Seidel with fmpy's per-variable convenience calls (what a first host looks like)."""
+    plant, ctrl = lp.plant, lp.controller
+    ps, cs = plant.slave, ctrl.slave
+    vr = {(r, n): i.vars[n].valueReference for r, i in (("p", plant), ("c", ctrl)) for n in i.vars}
+    p_real, c_real = plant.real_outputs, ctrl.real_outputs
+    p_bool = plant.bool_outputs
+    # (input name, index of the source output); the benchmark scenarios use the default
+    # wiring: controller inputs from plant outputs, plant inputs from controller outputs.
+    if any(src is not lp.pp.real_out for _, src, _ in lp.cp.plan) or any(
+        src is not lp.cp.real_out for _, src, _ in lp.pp.plan
+    ):
+        raise ValueError("the naive loop supports the default plant <-> controller wiring only")
+    c_conn = [(ctrl.real_inputs[j], i) for j, _, i in lp.cp.plan]
+    p_conn = [(plant.real_inputs[j], i) for j, _, i in lp.pp.plan]
+    rows = []
+    for k in range(lp.n + 1):
+        t = lp.t0 + k * lp.h
+        x = [ps.getReal([vr["p", n]])[0] for n in p_real]
+        for n in p_bool:
+            ps.getBoolean([vr["p", n]])
+        for name, i in c_conn:
+            cs.setReal([vr["c", name]], [x[i]])
+        u = [cs.getReal([vr["c", n]])[0] for n in c_real]
+        for name, i in p_conn:
+            ps.setReal([vr["p", name]], [u[i]])
+        rows.append(x + u)
+        if k == lp.n:
+            break
+        ps.doStep(t, lp.h)
+        cs.doStep(t, lp.h)
+    return np.array(rows)
+
+
+def _steps_only(lp) -> None:
+    ps, cs = lp.plant.slave, lp.controller.slave
+    for k in range(lp.n):
+        t = lp.t0 + k * lp.h
+        ps.doStep(t, lp.h)
+        cs.doStep(t, lp.h)
+
+
+def measure(
+    scenario_name: str = "linear_state_feedback",
+    *,
+    steps: int = 20_000,
+    repeat: int = 3,
+    fmu_dir=None,
+) -> dict[str, float]:
+    """Best-of-``repeat`` microseconds per communication step of each loop.
+
+    Returns
+    -------
+    dict
+        ``lean_us``, ``naive_us``, ``steps_only_us`` (the FMUs' own cost), ``ratio``
+        (naive / lean), ``overhead_ratio`` (naive - floor) / (lean - floor), ``steps``.
+    """
+    base = load_scenario(scenario_name)
+    scenario = base.with_overrides(stop_time=base.start_time + steps * base.step)
+    folder = resolve_fmu_dir(fmu_dir)
+    best = {"lean": np.inf, "naive": np.inf, "steps_only": np.inf}
+    traces = {}
+    loops = {"lean": _lean, "naive": _naive, "steps_only": _steps_only}
+    for _ in range(repeat):
+        for name, loop in loops.items():  # interleaved, so drifting machine load hits all
+            with _initialised(scenario, folder) as lp:
+                t0 = time.perf_counter()
+                traces[name] = loop(lp)
+                best[name] = min(best[name], time.perf_counter() - t0)
+    if not np.array_equal(traces["lean"], traces["naive"]):
+        raise RuntimeError("the lean and the naive loop produced different traces")
+    us = {k: v / steps * 1e6 for k, v in best.items()}
+    floor = us["steps_only"]
+    return {
+        "lean_us": us["lean"],
+        "naive_us": us["naive"],
+        "steps_only_us": floor,
+        "ratio": us["naive"] / us["lean"],
+        "overhead_ratio": (us["naive"] - floor) / max(us["lean"] - floor, 1e-9),
+        "steps": steps,
+    }
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m harness.bench", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument("--scenario", default="linear_state_feedback")
+    parser.add_argument("--steps", type=int, default=20_000)
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--fmu-dir", default=None)
+    args = parser.parse_args(argv)
+    r = measure(args.scenario, steps=args.steps, repeat=args.repeat, fmu_dir=args.fmu_dir)
+    print(f"scenario {args.scenario}, {r['steps']} communication steps, best of {args.repeat}")
+    print(f"  lean loop  (master):         {r['lean_us']:8.2f} us/step")
+    print(f"  naive loop (fmpy per var):   {r['naive_us']:8.2f} us/step")
+    print(f"  doStep only (the FMUs' cost): {r['steps_only_us']:7.2f} us/step")
+    print(f"  naive / lean: {r['ratio']:.2f}x; exchange overhead naive / lean: "
+          f"{r['overhead_ratio']:.1f}x")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

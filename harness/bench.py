@@ -8,8 +8,11 @@ one ``fmi2GetReal``/``fmi2SetReal`` per FMU and step on preallocated ctypes buff
 loop uses fmpy's convenience methods per variable (``slave.getReal([vr])[0]``,
 ``slave.setReal([vr], [value])``, ``getBoolean``), which build ctypes arrays and Python lists
 on every call, and appends rows to a list. A third loop that only calls ``doStep`` on both FMUs
-gives the floor: what the FMUs themselves cost. Times are the best of ``--repeat`` runs,
-in microseconds per communication step.
+gives the floor: what the FMUs themselves cost (exact for the linear plant, whose step costs
+the same on any trajectory; only indicative for the nonlinear one, whose adaptive RK follows
+the open-loop trajectory there). Each FMI call into a pythonfmu FMU costs a few microseconds
+inside the FMU (C++ into Python), so the lean loop's five calls per step dominate what is left
+above the floor. Times are the best of ``--repeat`` runs, in microseconds per communication step.
 """
 
 from __future__ import annotations

@@ -13,16 +13,17 @@ from harness.scenario import Expectation
 
 __all__ = ["check_expectation"]
 
-#: Statuses that mean "the run ended on a bound": y > y_max, or contact at the magnet face.
-BOUND_STATUSES = ("bound", "contact")
+#: The status each ending outcome requires: y > y_max, or the ball at the magnet face.
+ENDING_STATUS = {"crosses_bound": "bound", "contact": "contact"}
 
 
 def check_expectation(result: SimulationResult, expect: Expectation | None) -> list[str]:
     """Problems with ``result`` against ``expect`` (an empty list if it is met or absent).
 
     ``settles``: the run reached its stop time (status ``ok``) and
-    ``|final(signal) - value| <= atol``. ``crosses_bound``: the run ended on a bound
-    (status ``bound``, or ``contact``: y <= y_min) at a time ``<= by``.
+    ``|final(signal) - value| <= atol``. ``crosses_bound``: the run ended on the gap bound
+    (status ``bound``: y > y_max) at a time ``<= by``. ``contact``: the ball reached the magnet
+    face (status ``contact``) at a time ``<= by``.
     """
     if expect is None:
         return []
@@ -30,8 +31,8 @@ def check_expectation(result: SimulationResult, expect: Expectation | None) -> l
         return [f"{result.scenario}: the simulation failed ({result.message})"]
     if expect.outcome == "settles":
         return _settles(result, expect)
-    if expect.outcome == "crosses_bound":
-        return _crosses_bound(result, expect)
+    if expect.outcome in ENDING_STATUS:
+        return _ends(result, expect)
     return [f"expect.outcome: unknown outcome {expect.outcome!r}"]
 
 
@@ -53,17 +54,19 @@ def _settles(result: SimulationResult, expect: Expectation) -> list[str]:
     return []
 
 
-def _crosses_bound(result: SimulationResult, expect: Expectation) -> list[str]:
-    if result.status not in BOUND_STATUSES:
+def _ends(result: SimulationResult, expect: Expectation) -> list[str]:
+    wanted = ENDING_STATUS[expect.outcome]
+    what = "cross the gap bound" if wanted == "bound" else "reach the magnet face"
+    if result.status != wanted:
         final = result.final(expect.signal) if expect.signal in result.names else math.nan
         return [
-            f"{expect.signal}: expected to cross a bound by t = {expect.by:g} s, but the run "
-            f"reached t = {result.end_time:g} s with {expect.signal} = {final:.6g} "
-            f"(status {result.status})"
+            f"{expect.signal}: expected to {what} by t = {expect.by:g} s, but the run "
+            f"ended at t = {result.end_time:g} s with {expect.signal} = {final:.6g} "
+            f"(status {result.status}{': ' + result.message if result.message else ''})"
         ]
     if result.end_time > expect.by:
         return [
-            f"{expect.signal}: crossed a bound at t = {result.end_time:g} s, later than the "
-            f"expected {expect.by:g} s ({result.message})"
+            f"{expect.signal}: expected to {what} by t = {expect.by:g} s, but it did at "
+            f"t = {result.end_time:g} s ({result.message})"
         ]
     return []

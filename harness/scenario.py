@@ -47,7 +47,7 @@ __all__ = [
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 ALGORITHMS = ("gauss-seidel", "jacobi")
-OUTCOMES = ("settles", "crosses_bound")
+OUTCOMES = ("settles", "crosses_bound", "contact")
 
 # Value kinds of the schema: name -> (accepted Python types, wording for messages).
 # bool is a subclass of int in Python, so it is excluded from numbers explicitly.
@@ -104,8 +104,9 @@ class Expectation:
     """Declared outcome of a scenario.
 
     ``settles``: the run reaches its stop time and the final value of ``signal`` is within
-    ``atol`` of ``value``. ``crosses_bound``: the run ends on a bound (status "bound" or
-    "contact") at a time ``<= by`` seconds.
+    ``atol`` of ``value``. ``crosses_bound``: the run ends on the gap bound (status "bound",
+    y > y_max) at a time ``<= by`` seconds. ``contact``: the run ends with the ball at the magnet
+    face (status "contact") at a time ``<= by`` seconds.
     """
 
     outcome: str
@@ -335,5 +336,9 @@ def _check_expectation(s: Scenario, *, where: str) -> None:
             raise ScenarioValueError(
                 f"expect.{key}: required for outcome = {e.outcome!r} in {where}"
             )
+    if e.outcome == "crosses_bound" and s.bounds.y_max is None:
+        raise ScenarioValueError(
+            f"expect.outcome: 'crosses_bound' needs bounds.y_max in {where} (the bound to cross)"
+        )
     if e.outcome == "settles" and e.atol is not None and e.atol < 0:
         raise ScenarioValueError(f"expect.atol: expected >= 0 in {where}, got {e.atol!r}")

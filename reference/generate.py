@@ -424,10 +424,11 @@ def evaluate_expect(reference: Reference) -> list[str]:
     if not exp:
         return []
     end = float(ref["time"][-1])
-    if exp["outcome"] == "crosses_bound":
+    ending = {"crosses_bound": "bound", "contact": "contact"}
+    if exp["outcome"] in ending:
         by = exp.get("by", np.inf)
-        if reference.status not in ("bound", "contact") or end > by:
-            return [f"expect crosses_bound by {by}: status {reference.status} at t = {end}"]
+        if reference.status != ending[exp["outcome"]] or end > by:
+            return [f"expect {exp['outcome']} by {by}: status {reference.status} at t = {end}"]
         return []
     signal = exp.get("signal", "y")
     final, value, atol = float(ref[signal][-1]), exp.get("value"), exp.get("atol", 0.0)

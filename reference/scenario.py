@@ -351,9 +351,9 @@ def _expect(table: dict, signals, who: str) -> dict:
     if not table:
         return {}
     outcome = table.get("outcome")
-    if outcome not in ("settles", "crosses_bound"):
+    if outcome not in ("settles", "crosses_bound", "contact"):
         raise ScenarioError(f"{who}: [expect] outcome {outcome!r} is unknown; expected "
-                            "'settles' or 'crosses_bound'")
+                            "'settles', 'crosses_bound' or 'contact'")
     if outcome == "settles" and table.get("signal", "y") not in signals:
         raise ScenarioError(f"{who}: [expect] signal {table.get('signal')!r} is not one of "
                             f"{list(signals)}")

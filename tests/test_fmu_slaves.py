@@ -315,7 +315,7 @@ def test_controller_outputs_follow_parameters_in_initialisation_mode():
     s.enter_initialization_mode()
     before = s.K1
     s.set_real([s.value_reference("p1"), s.value_reference("y_hat_start")], [-8.0, 0.065])
-    assert s.K1 != pytest.approx(before, rel=1e-6)
+    assert abs(s.K1 - before) > 1e-6 * abs(before)
     assert s.y_hat == 0.065
     assert s.e == pytest.approx(8.0 + s.K1 * 0.005, rel=1e-12)
     s.exit_initialization_mode()

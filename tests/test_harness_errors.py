@@ -99,7 +99,8 @@ FILE_CASES = {
     "bad_outcome": (
         edited('outcome = "settles"', 'outcome = "settle"'),
         ScenarioValueError,
-        r"^expect\.outcome: expected one of settles, crosses_bound .*did you mean 'settles'\?",
+        r"^expect\.outcome: expected one of settles, crosses_bound, contact "
+        r".*did you mean 'settles'\?",
     ),
 }
 

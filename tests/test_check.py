@@ -13,16 +13,13 @@ from harness.scenario import FMUSpec, load_scenario, scenario_names
 
 
 @pytest.fixture(scope="module")
-def runs(built_fmus):
-    """Each scenario simulated once per module, by name."""
-    cache = {}
+def runs(built_fmus, harness_run):
+    """A shipped scenario by name (simulated once per session), or a modified scenario."""
 
     def run(name, scenario=None):
         if scenario is not None:
             return simulate(scenario, fmu_paths=built_fmus)
-        if name not in cache:
-            cache[name] = simulate(load_scenario(name), fmu_paths=built_fmus)
-        return cache[name]
+        return harness_run(name)
 
     return run
 

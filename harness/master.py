@@ -49,7 +49,7 @@ from fmpy.fmi2 import (
 from harness.errors import ScenarioTypeError, UnknownParameterError, UnknownVariableError, nearest
 from harness.fmus import fmu_path, install_exit_guard, track_library
 from harness.result import SimulationResult
-from harness.scenario import Scenario
+from harness.scenario import Scenario, accepts
 
 __all__ = ["Connection", "default_connections", "plan_connections", "simulate"]
 
@@ -241,14 +241,7 @@ def _check_parameters(inst: _Instance, values: Mapping[str, object]) -> None:
                 f"expected a parameter, one of: {', '.join(settable)}"
             )
         kind = settable[name].type
-        ok = {
-            "Real": isinstance(value, (int, float)) and not isinstance(value, bool),
-            "Boolean": isinstance(value, bool),
-            "Integer": isinstance(value, int) and not isinstance(value, bool),
-            "Enumeration": isinstance(value, int) and not isinstance(value, bool),
-            "String": isinstance(value, str),
-        }.get(kind, False)
-        if not ok:
+        if not accepts(kind, value):
             raise ScenarioTypeError(
                 f"{name}: expected a {kind} value for {inst.name} ({inst.role}), "
                 f"got {type(value).__name__} {value!r}"

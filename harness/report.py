@@ -23,15 +23,13 @@ import numpy as np
 
 from harness.check import ScenarioCheck, check_result, reference_paths
 from harness.result import SimulationResult, atomic_output
+from harness.scenario import PAPER_SCENARIOS
 
 __all__ = ["PAPER_FIGURES", "write_report"]
 
-#: (scenario, figure number of the output response; the state response is the next number).
-PAPER_FIGURES = (
-    ("linear_state_feedback", 8), ("nonlinear_state_feedback", 10),
-    ("linear_observer", 12), ("nonlinear_observer", 14),
-    ("linear_lqr", 16), ("nonlinear_lqr", 18),
-)
+#: scenario -> the paper's figure number of its output response (the state response is the
+#: next number): state feedback 8-11, observer 12-15, LQR 16-19, linear before nonlinear.
+PAPER_FIGURES = dict(zip(PAPER_SCENARIOS, (8, 12, 16, 10, 14, 18), strict=True))
 _UNITS = {"y": "m", "v": "m/s", "i": "A", "e": "V", "y_hat": "m", "v_hat": "m/s", "i_hat": "A"}
 
 
@@ -178,7 +176,7 @@ def _section_numbers(rows) -> str:
 def _section_figures(entries, out: Path) -> str:
     parts = ["<h2>2. Figs. 8-19 regenerated</h2><p>Co-simulation at h = 1 ms (Gauss-Seidel, "
              "the exact sampled-data loop) with the continuous-time loop dashed.</p>"]
-    for name, number in PAPER_FIGURES:
+    for name, number in sorted(PAPER_FIGURES.items(), key=lambda item: item[1]):
         if name not in entries:
             continue
         entry = entries[name]

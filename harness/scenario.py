@@ -34,18 +34,29 @@ from harness.errors import (
 __all__ = [
     "ALGORITHMS",
     "OUTCOMES",
+    "PAPER_SCENARIOS",
     "SCENARIO_DIR",
     "Bounds",
     "Check",
     "Expectation",
     "FMUSpec",
     "Scenario",
+    "accepts",
     "list_scenarios",
     "load_scenario",
     "scenario_names",
 ]
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+#: The six scenarios of the paper's figures (sec. IV): each controller on each plant.
+PAPER_SCENARIOS = (
+    "linear_state_feedback",
+    "linear_observer",
+    "linear_lqr",
+    "nonlinear_state_feedback",
+    "nonlinear_observer",
+    "nonlinear_lqr",
+)
 ALGORITHMS = ("gauss-seidel", "jacobi")
 OUTCOMES = ("settles", "crosses_bound", "contact")
 
@@ -173,6 +184,18 @@ class Scenario:
 def scenario_names() -> list[str]:
     """Names (file stems) of the scenarios shipped in harness/scenarios/, sorted."""
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
+
+
+def accepts(fmi_type: str, value: object) -> bool:
+    """Whether a scenario value (from TOML) fits an FMU variable of ``fmi_type``."""
+    is_bool = isinstance(value, bool)
+    return {
+        "Real": isinstance(value, (int, float)) and not is_bool,
+        "Boolean": is_bool,
+        "Integer": isinstance(value, int) and not is_bool,
+        "Enumeration": isinstance(value, int) and not is_bool,
+        "String": isinstance(value, str),
+    }.get(fmi_type, False)
 
 
 def list_scenarios() -> list[Scenario]:

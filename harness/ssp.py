@@ -41,7 +41,7 @@ from harness.errors import ScenarioTypeError, UnknownParameterError, nearest
 from harness.fmus import fmu_path
 from harness.master import plan_connections
 from harness.result import atomic_output
-from harness.scenario import Scenario, load_scenario
+from harness.scenario import PAPER_SCENARIOS, Scenario, accepts, load_scenario
 
 __all__ = [
     "OSP_NS",
@@ -65,15 +65,6 @@ for _prefix, _uri in _PREFIXES.items():
 
 #: File name of the system structure inside the package (the SSP default).
 SSD_NAME = "SystemStructure.ssd"
-#: The six scenarios of the paper's figures (sec. IV), exported by :func:`write_all_ssp`.
-PAPER_SCENARIOS = (
-    "linear_state_feedback",
-    "linear_observer",
-    "linear_lqr",
-    "nonlinear_state_feedback",
-    "nonlinear_observer",
-    "nonlinear_lqr",
-)
 ROLES = ("plant", "controller")
 # FMI 2.0 causality -> SSD connector kind (local and independent variables are not connectors)
 _KINDS = {
@@ -165,14 +156,7 @@ def _check_parameters(comp: _Component) -> None:
                 f"{nearest(name, settable)}; expected one of: {', '.join(settable)}"
             )
         kind = settable[name].type
-        is_bool = isinstance(value, bool)
-        ok = {
-            "Real": isinstance(value, (int, float)) and not is_bool,
-            "Boolean": is_bool,
-            "Integer": isinstance(value, int) and not is_bool,
-            "String": isinstance(value, str),
-        }.get(kind, False)
-        if not ok:
+        if not accepts(kind, value):
             raise ScenarioTypeError(
                 f"{name}: expected a {kind} value for {comp.identifier} ({comp.role}), "
                 f"got {type(value).__name__} {value!r}"

@@ -8,17 +8,10 @@ import numpy as np
 import pytest
 
 from harness.expect import check_expectation
-from harness.scenario import load_scenario, scenario_names
+from harness.scenario import PAPER_SCENARIOS, load_scenario, scenario_names
 from harness.summary import settling_time, summarize
 
-PAPER_SIX = (
-    "linear_state_feedback",
-    "linear_observer",
-    "linear_lqr",
-    "nonlinear_state_feedback",
-    "nonlinear_observer",
-    "nonlinear_lqr",
-)
+PAPER_SIX = PAPER_SCENARIOS
 OTHERS = tuple(n for n in scenario_names() if n not in PAPER_SIX)
 
 #: What each paper scenario does, independently of its [expect] table (ERRATA.md; our runs).

@@ -51,7 +51,8 @@ from harness.fmus import fmu_path, install_exit_guard, track_library
 from harness.result import SimulationResult
 from harness.scenario import Scenario, accepts
 
-__all__ = ["Connection", "default_connections", "plan_connections", "simulate"]
+__all__ = ["Connection", "check_parameters", "default_connections", "plan_connections",
+           "simulate"]
 
 ROLES = ("plant", "controller")
 _STATUS_LABELS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
@@ -223,27 +224,33 @@ class _Instance:
         return [f"[{_STATUS_LABELS[s]}] {self.name}: {m}" for s, m in self.messages]
 
 
-def _check_parameters(inst: _Instance, values: Mapping[str, object]) -> None:
+def check_parameters(variables: Mapping[str, object], values: Mapping[str, object],
+                     who: str) -> None:
+    """Raise if a scenario value names no settable parameter or has the wrong type.
+
+    ``variables`` maps names to the FMU's model-description variables; ``who`` names the FMU
+    in the messages (e.g. ``"MaglevPlant (plant)"``).
+    """
     settable = {
         n: v
-        for n, v in inst.vars.items()
+        for n, v in variables.items()
         if v.causality == "parameter" and v.variability != "constant"
     }
     for name, value in values.items():
         if name not in settable:
-            if name in inst.vars:
-                v = inst.vars[name]
+            if name in variables:
+                v = variables[name]
                 what = f"is a{'n' if v.causality[0] in 'aeiou' else ''} {v.causality} variable"
             else:
                 what = "is not a variable"
             raise UnknownParameterError(
-                f"{name}: {what} of {inst.name} ({inst.role}){nearest(name, settable)}; "
+                f"{name}: {what} of {who}{nearest(name, settable)}; "
                 f"expected a parameter, one of: {', '.join(settable)}"
             )
         kind = settable[name].type
         if not accepts(kind, value):
             raise ScenarioTypeError(
-                f"{name}: expected a {kind} value for {inst.name} ({inst.role}), "
+                f"{name}: expected a {kind} value for {who}, "
                 f"got {type(value).__name__} {value!r}"
             )
 
@@ -555,7 +562,8 @@ def _prepare(scenario: Scenario, fmu_dir, fmu_paths, errors: list):
         for role in ROLES
     }
     for role, inst in insts.items():
-        _check_parameters(inst, getattr(scenario, role).parameters)
+        check_parameters(inst.vars, getattr(scenario, role).parameters,
+                         f"{inst.name} ({inst.role})")
     conns = plan_connections(insts["plant"], insts["controller"], scenario.connections)
     if scenario.bounds.y_max is not None and "y" not in insts["plant"].real_outputs:
         raise UnknownVariableError(

@@ -37,11 +37,10 @@ from xml.etree import ElementTree as ET
 
 from fmpy import read_model_description
 
-from harness.errors import ScenarioTypeError, UnknownParameterError, nearest
 from harness.fmus import fmu_path
-from harness.master import plan_connections
+from harness.master import check_parameters, plan_connections
 from harness.result import atomic_output
-from harness.scenario import PAPER_SCENARIOS, Scenario, accepts, load_scenario
+from harness.scenario import PAPER_SCENARIOS, Scenario, load_scenario
 
 __all__ = [
     "OSP_NS",
@@ -143,26 +142,6 @@ def _components(
     return comps
 
 
-def _check_parameters(comp: _Component) -> None:
-    settable = {
-        v.name: v
-        for v in comp.md.modelVariables
-        if v.causality == "parameter" and v.variability != "constant"
-    }
-    for name, value in comp.parameters.items():
-        if name not in settable:
-            raise UnknownParameterError(
-                f"{name}: not a settable parameter of {comp.identifier} ({comp.role})"
-                f"{nearest(name, settable)}; expected one of: {', '.join(settable)}"
-            )
-        kind = settable[name].type
-        if not accepts(kind, value):
-            raise ScenarioTypeError(
-                f"{name}: expected a {kind} value for {comp.identifier} ({comp.role}), "
-                f"got {type(value).__name__} {value!r}"
-            )
-
-
 def _connectors(elem: ET.Element, comp: _Component) -> None:
     conns = _sub(elem, "ssd", "Connectors")
     for v in comp.md.modelVariables:
@@ -226,7 +205,8 @@ def _default_experiment(root: ET.Element, scenario: Scenario) -> None:
 
 def _build(scenario: Scenario, comps: list[_Component]) -> ET.Element:
     for comp in comps:
-        _check_parameters(comp)
+        check_parameters({v.name: v for v in comp.md.modelVariables}, comp.parameters,
+                         f"{comp.identifier} ({comp.role})")
     plant, controller = (c.interface() for c in comps)
     connections = plan_connections(plant, controller, scenario.connections)
 

@@ -175,7 +175,7 @@ def test_an_unknown_parameter_is_refused_naming_it(built_fmus):
     scenario = load_scenario("linear_lqr")
     params = {**scenario.controller.parameters, "Q7": 1.0}
     bad = dataclasses.replace(scenario, controller=FMUSpec(scenario.controller.fmu, params))
-    with pytest.raises(UnknownParameterError, match=r"^Q7: not a settable parameter of MaglevLQR"):
+    with pytest.raises(UnknownParameterError, match=r"^Q7: is not a variable of MaglevLQR"):
         ssd_text(bad, fmu_paths=built_fmus)
 
 

@@ -164,16 +164,17 @@ def _compare_signal(name, trace, ref, tol) -> SignalCheck:
 
 def format_table(checks: list[ScenarioCheck]) -> str:
     """A plain-text table: scenario, signal, max abs error, max rel error, outliers, verdict."""
-    head = (f"{'scenario':<38} {'signal':<7} {'max abs err':>12} {'max rel err':>12} "
+    w = max([len("scenario")] + [len(c.scenario) for c in checks])
+    head = (f"{'scenario':<{w}} {'signal':<7} {'max abs err':>12} {'max rel err':>12} "
             f"{'tol (abs)':>10} {'outliers':>8}  result")
     lines = [head, "-" * len(head)]
     for c in checks:
         for s in c.signals:
-            lines.append(f"{c.scenario:<38} {s.signal:<7} {s.max_abs:>12.3e} {s.max_rel:>12.3e} "
+            lines.append(f"{c.scenario:<{w}} {s.signal:<7} {s.max_abs:>12.3e} {s.max_rel:>12.3e} "
                          f"{s.tol:>10.2e} {s.band_outliers:>8d}  "
                          f"{'PASS' if s.passed else 'FAIL'}")
         for p in c.problems:
-            lines.append(f"{c.scenario:<38} {'-':<7} {'':>12} {'':>12} {'':>10} {'':>8}  "
+            lines.append(f"{c.scenario:<{w}} {'-':<7} {'':>12} {'':>12} {'':>10} {'':>8}  "
                          f"FAIL: {p}")
     n_pass = sum(c.passed for c in checks)
     lines.append(f"{n_pass} passed, {len(checks) - n_pass} failed")

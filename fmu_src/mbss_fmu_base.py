@@ -172,40 +172,47 @@ class Fmi2Slave(_PythonFmuSlave):
         self.log(message, Fmi2Status.error)
 
     def get_real(self, vrs):
-        out = []
-        for vr in vrs:
-            try:
-                out.append(float(self._getters[vr]()))
-            except Exception as exc:  # noqa: BLE001
-                self.log(f"getReal: value reference {vr!r}: {_reason(exc)}", Fmi2Status.error)
-                out.append(math.nan)
-        return out
+        return self._get(vrs, "Real", float, math.nan)
 
     def set_real(self, vrs, values):
-        for vr, value in zip(vrs, values):
-            try:
-                self._setters[vr](float(value))
-            except Exception as exc:  # noqa: BLE001
-                self.log(f"setReal: value reference {vr!r}: {_reason(exc)}", Fmi2Status.error)
+        self._set(vrs, values, "Real", float)
 
     def get_boolean(self, vrs):
+        return self._get(vrs, "Boolean", bool, False)
+
+    def set_boolean(self, vrs, values):
+        self._set(vrs, values, "Boolean", bool)
+
+    def _get(self, vrs, kind, convert, fallback):
         out = []
         for vr in vrs:
             try:
-                out.append(bool(self._getters[vr]()))
-            except Exception as exc:  # noqa: BLE001
-                self.log(f"getBoolean: value reference {vr!r}: {_reason(exc)}",
-                         Fmi2Status.error)
-                out.append(False)
+                self._require_kind(vr, kind)
+                out.append(convert(self._getters[vr]()))
+            except Exception as exc:  # noqa: BLE001 - nothing may escape into pythonfmu
+                self.log(f"get{kind}: value reference {vr!r}: {_reason(exc)}", Fmi2Status.error)
+                out.append(fallback)
         return out
 
-    def set_boolean(self, vrs, values):
+    def _set(self, vrs, values, kind, convert):
         for vr, value in zip(vrs, values):
             try:
-                self._setters[vr](bool(value))
+                self._require_kind(vr, kind)
+                setter = self._setters[vr]
+                if setter is None:
+                    var = self.VARIABLES[vr]
+                    raise ValueError(f"{var.name} ({var.causality}) cannot be set; only "
+                                     "inputs and parameters can")
+                setter(convert(value))
             except Exception as exc:  # noqa: BLE001
-                self.log(f"setBoolean: value reference {vr!r}: {_reason(exc)}",
-                         Fmi2Status.error)
+                self.log(f"set{kind}: value reference {vr!r}: {_reason(exc)}", Fmi2Status.error)
+
+    def _require_kind(self, vr, kind):
+        if not 0 <= vr < len(self.VARIABLES):
+            raise ValueError(f"no such variable; expected 0..{len(self.VARIABLES) - 1}")
+        var = self.VARIABLES[vr]
+        if var.kind != kind:
+            raise ValueError(f"{var.name} is a {var.kind} variable, not a {kind}")
 
     # -- full FMU state (registered variables *and* internal state) ---------------------------
 

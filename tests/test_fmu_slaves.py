@@ -320,3 +320,16 @@ def test_controller_outputs_follow_parameters_in_initialisation_mode():
     assert s.e == pytest.approx(8.0 + s.K1 * 0.005, rel=1e-12)
     s.exit_initialization_mode()
     assert (s.y_hat, s.K1) == (0.065, pytest.approx(s.gain[0]))
+
+
+def test_wrong_type_and_output_sets_are_logged_with_the_variable_name():
+    c = make(MaglevPlant)
+    c.set_real([c.value_reference("y")], [1.0])
+    assert math.isnan(c.get_real([c.value_reference("contact")])[0])
+    c.set_boolean([c.value_reference("e")], [True])
+    assert errors_logged(c) == [
+        "setReal: value reference 1: y (output) cannot be set; only inputs and parameters can",
+        "getReal: value reference 4: contact is a Boolean variable, not a Real",
+        "setBoolean: value reference 0: e is a Real variable, not a Boolean",
+    ]
+    assert c.y == 0.06 and c.e == 8.0

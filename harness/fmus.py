@@ -29,7 +29,7 @@ __all__ = [
 ]
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-#: The five model identifiers of spec/CONTRACT.md (build_fmu.py builds exactly these).
+#: The five model identifiers of harness/CONTRACT.md (build_fmu.py builds exactly these).
 FMU_NAMES = (
     "MaglevPlant",
     "MaglevLinearPlant",

@@ -1,6 +1,6 @@
 """Fixed-step co-simulation master for one plant FMU and one controller FMU (fmpy FMU2Slave).
 
-Semantics (spec/CONTRACT.md, "Sampled-data semantics of the harness"):
+Semantics (harness/CONTRACT.md, "Sampled-data semantics of the harness"):
 
 * grid t_k = t0 + k h, k = 0..N, N = round((stop - t0)/h), computed from k (never t += h);
 * initialisation: instantiate, setupExperiment(t0, stop), enterInitializationMode, parameters

@@ -59,7 +59,7 @@ VERDICTS = (
 )
 FORMATS = ("markdown", "json")
 
-# Physical setting not printed in the paper: the magnet face (spec/CONTRACT.md, y_min). A
+# Physical setting not printed in the paper: the magnet face (harness/CONTRACT.md, y_min). A
 # closed-loop equilibrium closer to the magnet than this is inside the magnet, not physical.
 Y_MIN = 0.005  # m
 

@@ -20,7 +20,8 @@ import numpy as np
 __all__ = ["STATUSES", "SimulationResult", "atomic_output", "write_csv"]
 
 #: ``ok``: ran to the stop time. ``bound`` / ``contact``: ended on a physical bound
-#: (a legitimate end, see CONTRACT.md). ``error``: an FMU error, discard or non-finite value.
+#: (a legitimate end, see harness/CONTRACT.md). ``error``: an FMU error, discard or
+#: non-finite value.
 STATUSES = ("ok", "bound", "contact", "error")
 
 

@@ -1,4 +1,4 @@
-"""Scenario files: harness/scenarios/<name>.toml, schema and semantics in spec/CONTRACT.md.
+"""Scenario files: harness/scenarios/<name>.toml, schema and semantics in harness/CONTRACT.md.
 
 :func:`load_scenario` reads and validates one file into a frozen :class:`Scenario`;
 :func:`list_scenarios` lists the shipped ones. Validation is driven by the table ``SCHEMA``
@@ -137,7 +137,7 @@ class Check:
 
 @dataclass(frozen=True)
 class Scenario:
-    """A validated scenario (see spec/CONTRACT.md). Times in s."""
+    """A validated scenario (see harness/CONTRACT.md). Times in s."""
 
     name: str
     description: str

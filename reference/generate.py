@@ -7,7 +7,7 @@ Usage (one command, deterministic; run from the repository root)::
     python -m reference.generate --all --check-only   # recompute, compare, write nothing;
                                                       # exit status 1 if anything is stale
 
-This is a second implementation of CONTRACT.md, written without importing ``fmu_src`` or
+This is a second implementation of harness/CONTRACT.md, written without importing ``fmu_src`` or
 ``harness`` (the scenario TOML files are read directly), so that a wrong equation in an FMU
 cannot agree with itself.
 
@@ -132,7 +132,7 @@ def _check_state(sc: Scenario, t: float, x: np.ndarray, what: str) -> None:
 
 
 def simulate_sampled(sc: Scenario) -> Trajectory:
-    """The exact sampled-data loop of the harness (CONTRACT.md), on the full grid.
+    """The exact sampled-data loop of the harness (harness/CONTRACT.md), on the full grid.
 
     Columns: time, y, v, i, contact (0 or 1), then the controller outputs.
     """

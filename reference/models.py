@@ -1,8 +1,8 @@
 """Equations, linearisations, designs and exact steppers of the MBSS, written independently.
 
 This module deliberately imports nothing from ``fmu_src`` or ``harness``: it re-implements
-CONTRACT.md from scratch (python-control for the designs, scipy for the integration), so that a
-wrong equation in an FMU cannot agree with itself.
+harness/CONTRACT.md from scratch (python-control for the designs, scipy for the integration),
+so that a wrong equation in an FMU cannot agree with itself.
 
 State x = [y, v, i] (gap in m, positive downward; velocity in m/s; coil current in A),
 input u = e (coil voltage in V).  Shapes: states are ``(3,)`` float arrays, matrices
@@ -43,12 +43,12 @@ __all__ = [
     "zoh",
 ]
 
-# Tolerances of the per-hold-interval integration of the nonlinear plant (CONTRACT.md asks the
-# FMU for ~1e-10 relative; the reference must be well below that).
+# Tolerances of the per-hold-interval integration of the nonlinear plant (harness/CONTRACT.md
+# asks the FMU for ~1e-10 relative; the reference must be well below that).
 INTERVAL_RTOL = 1e-11
 INTERVAL_ATOL = 1e-14
 
-# Eq. (20) exactly as printed (CONTRACT.md: paper_matrices = true).
+# Eq. (20) exactly as printed (harness/CONTRACT.md: paper_matrices = true).
 PAPER_A = np.array([[0.0, 1.0, 0.0], [296.29, 0.0, -22.2], [0.0, 0.0, -1.2]])
 PAPER_B = np.array([[0.0], [0.0], [0.12]])
 C_OUT = np.array([[1.0, 0.0, 0.0]])
@@ -63,8 +63,9 @@ _START = {"y_start": 0.06, "v_start": 0.0, "i_start": 0.8, "y_min": 0.005}
 # inside one interval h if it moves upward slower than g h / 2 there; 0.1 mm covers that by far.
 CONTACT_MARGIN = 1e-4
 
-# The documented parameter defaults of each FMU (CONTRACT.md, "The five FMUs").  ``None`` means
-# "follows another parameter" (the observer's estimate start follows y_op / i_op unless set).
+# The documented parameter defaults of each FMU (harness/CONTRACT.md, "The five FMUs").
+# ``None`` means "follows another parameter" (the observer's estimate start follows y_op / i_op
+# unless set).
 FMU_PARAMETERS: dict[str, dict[str, float | bool | None]] = {
     # rtol: the FMU's own integrator setting; accepted in scenarios, not used by the reference.
     "MaglevPlant": {**_PHYSICAL, **_START, "rtol": 1e-12},
@@ -230,7 +231,7 @@ def contact_current(i0: float, e: float, tau: float, p: dict) -> float:
 def advance_with_contact(f, x: np.ndarray, e: float, h: float, p: dict, *,
                          rtol: float = INTERVAL_RTOL,
                          atol: float = INTERVAL_ATOL) -> tuple[np.ndarray, bool]:
-    """One hold interval of eq. (9) with the magnet-face stop (CONTRACT.md, MaglevPlant).
+    """One hold interval of eq. (9) with the magnet-face stop (harness/CONTRACT.md, MaglevPlant).
 
     The free flight is integrated (DOP853) with a terminal event at y = y_min (located by
     solve_ivp on the dense output); from there the ball is held (y = y_min, v = 0) and the

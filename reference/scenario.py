@@ -1,4 +1,4 @@
-"""Scenario TOML files (CONTRACT.md schema) -> a :class:`Scenario` the generator can simulate.
+"""Scenario TOML files (harness/CONTRACT.md schema) -> a :class:`Scenario` to simulate.
 
 Read with :mod:`tomllib` directly; nothing from ``harness`` is imported.  Parameters a scenario
 omits take the FMU's documented default (:data:`reference.models.FMU_PARAMETERS`).  Every error
@@ -41,7 +41,7 @@ CONTROLLER_FMUS = ("MaglevStateFeedback", "MaglevObserverController", "MaglevLQR
 PLANT_OUTPUTS = ("y", "v", "i")
 _TOP_KEYS = {"description", "start_time", "stop_time", "step", "algorithm", "plant", "controller",
              "connections", "bounds", "expect", "check"}
-# [check] defaults: rtol relative to each signal's range (CONTRACT.md, issue #4).
+# [check] defaults: rtol relative to each signal's range (harness/CONTRACT.md, issue #4).
 _DEFAULT_RTOL = {"MaglevLinearPlant": 1e-9, "MaglevPlant": 1e-7}
 _UNBOUNDED = {"e_min", "e_max"}
 
@@ -298,7 +298,7 @@ def _parameters(fmu: str, given: dict, who: str) -> dict:
         else:
             params[key] = _number(value, f"{who}: {key}", allow_inf=key in _UNBOUNDED)
     if fmu == "MaglevObserverController":
-        # The estimate starts at the operating point unless set (CONTRACT.md).
+        # The estimate starts at the operating point unless set (harness/CONTRACT.md).
         if params["y_hat_start"] is None:
             params["y_hat_start"] = params["y_op"]
         if params["i_hat_start"] is None:

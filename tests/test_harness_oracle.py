@@ -4,7 +4,7 @@ The oracle is independent of the FMUs and of reference/: the paper's matrices (e
 from python-control (sign-converted to the paper's u = K x), the plant and the observer
 discretised with scipy.linalg.expm of the augmented matrices, iterated for 50,000 steps
 (50 s at 1 ms). Gauss-Seidel gives u_k = f(x_k); Jacobi, with a feedthrough controller,
-u_0 = f(x_0) and u_k = f(x_{k-1}) (spec/CONTRACT.md); for the observer (no feedthrough) both
+u_0 = f(x_0) and u_k = f(x_{k-1}) (harness/CONTRACT.md); for the observer (no feedthrough) both
 algorithms are the same loop. Every signal must agree to 1e-10 of its range.
 """
 

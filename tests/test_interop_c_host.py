@@ -198,7 +198,7 @@ def test_without_ld_preload_the_fmu_binary_does_not_load(host, built_fmus, tmp_p
 
 
 def test_a_design_error_reaches_the_host_s_logger(host, built_fmus, tmp_path):
-    """Ru <= 0: exitInitializationMode logs fmi2Error (and returns OK, see CONTRACT.md)."""
+    """Ru <= 0: exitInitializationMode logs fmi2Error (and returns OK, see harness/CONTRACT.md)."""
     fmu = FMU(built_fmus["MaglevLQR"], tmp_path)
     _, proc = run_host(host, fmu, params={"Ru": 0.0}, inputs={}, outputs=["e"], n=2)
     assert proc.returncode == 1

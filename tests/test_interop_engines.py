@@ -12,7 +12,8 @@ What these engines do (read from their sources: libcosim ``fixed_step_algorithm.
   step, does its step, and reads its outputs *right after its own step*; only then are outputs
   transferred. So a feedthrough controller's voltage read after step k was computed from the
   inputs of step k: the plant gets u_{k+1} = f(x_k), exactly the harness's ``jacobi``
-  (CONTRACT.md). With the observer controller (no feedthrough) Jacobi and Gauss-Seidel coincide.
+  (harness/CONTRACT.md). With the observer controller (no feedthrough) Jacobi and Gauss-Seidel
+  coincide.
 * **Initial exchange: in initialisation mode.** Both engines exchange values N times (N = number
   of FMUs) *inside* initialisation mode, then call exitInitializationMode, read the outputs
   once and transfer them without reading the controller again. The voltage over the first step

@@ -39,7 +39,7 @@ PHYS = models.FMU_PARAMETERS["MaglevPlant"]
 
 def scenario(*, plant="MaglevLinearPlant", controller="MaglevStateFeedback", stop=0.05,
              step=1e-3, algorithm="gauss-seidel", plant_params=None, ctrl_params=None, **extra):
-    """A scenario dict following CONTRACT.md's schema, parsed."""
+    """A scenario dict following harness/CONTRACT.md's schema, parsed."""
     data = {"stop_time": stop, "step": step, "algorithm": algorithm,
             "plant": {"fmu": plant, "parameters": {"y_start": 0.065, **(plant_params or {})}},
             "controller": {"fmu": controller, "parameters": dict(ctrl_params or {})}, **extra}

@@ -21,10 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.result import SimulationResult
+from harness.result import SIGNAL_UNITS, SimulationResult
+from harness.scenario import Scenario
 
-__all__ = ["REFERENCE_DIR", "ScenarioCheck", "SignalCheck", "check_result", "format_table",
-           "reference_paths"]
+__all__ = ["REFERENCE_DIR", "CheckedRun", "ScenarioCheck", "SignalCheck", "check_result",
+           "format_table", "plot_overlay", "read_reference", "reference_paths", "run_and_check"]
+
 
 REFERENCE_DIR = Path(__file__).resolve().parents[1] / "reference"
 _END_STATUS = {"completed": "ok", "bound": "bound", "contact": "contact"}
@@ -62,13 +64,20 @@ def reference_paths(scenario: str, ref_dir: Path = REFERENCE_DIR) -> dict[str, P
             "opt": ref_dir / f"{scenario}_ref.opt"}
 
 
+def read_reference(name: str, kind: str, ref_dir: Path = REFERENCE_DIR):
+    """The stored reference ``kind`` ("ref" or "ct") of a scenario, or None if there is none."""
+    from fmpy.util import read_csv
+
+    path = reference_paths(name, ref_dir)[kind]
+    return read_csv(str(path)) if path.is_file() else None
+
+
 def check_result(result: SimulationResult, *, ref_dir: Path = REFERENCE_DIR,
                  scenario_file: Path | None = None, rtol: float | None = None) -> ScenarioCheck:
     """Compare ``result`` with ``reference/<scenario>_ref.csv`` under its sidecar's tolerances.
 
     ``rtol`` overrides the sidecar's relative tolerance for every signal (for studies).
     """
-    from fmpy.util import read_csv
 
     from reference.opt import read_opt
 
@@ -79,7 +88,7 @@ def check_result(result: SimulationResult, *, ref_dir: Path = REFERENCE_DIR,
         check.problems.append(f"{result.scenario}: no reference file {missing[0]}; "
                               "run python -m reference.generate")
         return check
-    opt, ref = read_opt(paths["opt"]), read_csv(str(paths["ref"]))
+    opt, ref = read_opt(paths["opt"]), read_reference(result.scenario, "ref", ref_dir)
     _check_provenance(check, opt, result, scenario_file)
     rows = _matching_rows(check, result, ref, opt)
     if rows is None:
@@ -160,6 +169,67 @@ def _compare_signal(name, trace, ref, tol) -> SignalCheck:
     finite = bool(np.all(np.isfinite(y)))
     return SignalCheck(name, max_abs, max_rel, tol["tol"], n_out,
                        finite and max_abs <= tol["tol"] and n_out == 0)
+
+
+@dataclass(frozen=True)
+class CheckedRun:
+    """One scenario run and its check against the reference."""
+
+    scenario: Scenario
+    result: SimulationResult
+    check: ScenarioCheck
+
+
+def run_and_check(names, *, fmu_dir=None, fmu_paths=None, figures_dir=None):
+    """Simulate each scenario, check it, and (with ``figures_dir``) write
+    ``<figures_dir>/<name>_check.png`` overlays; returns the :class:`CheckedRun` list."""
+    from harness.master import simulate
+    from harness.scenario import load_scenario
+
+    runs = []
+    for name in names:
+        scenario = load_scenario(name)
+        result = simulate(scenario, fmu_dir=fmu_dir, fmu_paths=fmu_paths)
+        runs.append(CheckedRun(scenario, result, check_result(result,
+                                                              scenario_file=scenario.path)))
+        if figures_dir is not None:
+            plot_overlay(result, Path(figures_dir) / f"{name}_check.png")
+    return runs
+
+
+def plot_overlay(result: SimulationResult, path: Path) -> Path | None:
+    """Trace, reference and their difference for every signal of the reference."""
+    import matplotlib.pyplot as plt
+
+    ref = read_reference(result.scenario, "ref")
+    if ref is None:
+        return None
+    signals = [n for n in ref.dtype.names[1:] if n in result.names]
+    t0, h = result.start_time, result.step
+    k = np.rint((ref["time"] - t0) / h).astype(int)
+    keep = k < len(result.array)
+    fig, axes = plt.subplots(len(signals), 2, figsize=(10, 1.9 * len(signals)), squeeze=False)
+    for row, name in enumerate(signals):
+        trace = result[name][k[keep]]
+        left, right = axes[row]
+        left.plot(ref["time"][keep], trace, label="trace")
+        left.plot(ref["time"], ref[name], "--", lw=1, label="reference")
+        left.set_ylabel(f"{name} [{SIGNAL_UNITS.get(name, '')}]")
+        right.plot(ref["time"][keep], trace - ref[name][keep], lw=0.8)
+        right.set_ylabel(f"error [{SIGNAL_UNITS.get(name, '')}]")
+        for ax in (left, right):
+            ax.grid(True, alpha=0.3)
+    axes[0][0].legend(fontsize=7)
+    axes[0][0].set_title(f"{result.scenario}: trace vs reference")
+    axes[0][1].set_title("trace - reference")
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
 
 
 def format_table(checks: list[ScenarioCheck]) -> str:

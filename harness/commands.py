@@ -1,40 +1,30 @@
 """The ``mbss`` subcommands beyond ``list`` and ``run``: check, paper, report, ssp.
 
 Each is ``(help, add_arguments, handler)``; :mod:`harness.cli` registers them.  The handlers only
-parse and format: the work is done by :func:`check_scenarios`, :mod:`harness.paper`,
+parse and format: the work is done by :func:`harness.check.run_and_check`, :mod:`harness.paper`,
 :func:`harness.report.write_report` and :mod:`harness.ssp`.
 """
 
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 from harness.errors import UsageError
 
-__all__ = ["COMMANDS", "check_scenarios"]
+__all__ = ["COMMANDS"]
 
 EXIT_OK, EXIT_FAILED = 0, 1
 
 
-def check_scenarios(names, *, fmu_dir=None, figures_dir=None, log=None):
-    """Run each scenario and check it against its reference; returns the ScenarioChecks."""
-    from harness.check import check_result
+def _ensure_fmus_for(names, fmu_dir):
+    """The FMU folder, with the FMUs the scenarios need built there if missing."""
     from harness.fmus import ensure_fmus, resolve_fmu_dir
-    from harness.master import simulate
-    from harness.report import plot_overlay
     from harness.scenario import load_scenario
 
     scenarios = [load_scenario(n) for n in names]
     needed = sorted({s.plant.fmu for s in scenarios} | {s.controller.fmu for s in scenarios})
-    folder = ensure_fmus(resolve_fmu_dir(fmu_dir), names=needed, log=log)
-    checks = []
-    for scenario in scenarios:
-        result = simulate(scenario, fmu_dir=folder)
-        checks.append(check_result(result, scenario_file=scenario.path))
-        if figures_dir is not None:
-            plot_overlay(result, Path(figures_dir) / f"{scenario.name}_check.png")
-    return checks
+    return ensure_fmus(resolve_fmu_dir(fmu_dir), names=needed,
+                       log=lambda msg: print(msg, file=sys.stderr))
 
 
 def _fmu_dir_arg(parser):
@@ -54,14 +44,15 @@ def _check(args) -> int:
     import matplotlib
 
     matplotlib.use("Agg")
-    from harness.check import format_table
+    from harness.check import format_table, run_and_check
     from harness.scenario import scenario_names
 
     if args.all == bool(args.scenarios):
         raise UsageError("mbss check: name scenarios or give --all (not both)")
     names = scenario_names() if args.all else args.scenarios
-    checks = check_scenarios(names, fmu_dir=args.fmu_dir, figures_dir=args.output_dir,
-                             log=lambda m: print(m, file=sys.stderr))
+    runs = run_and_check(names, fmu_dir=_ensure_fmus_for(names, args.fmu_dir),
+                         figures_dir=args.output_dir)
+    checks = [run.check for run in runs]
     print(format_table(checks))
     print(f"overlay figures: {args.output_dir}/<scenario>_check.png")
     return EXIT_OK if all(c.passed for c in checks) else EXIT_FAILED
@@ -86,17 +77,16 @@ def _report_args(parser):
 
 
 def _report(args) -> int:
-    from harness.fmus import ensure_fmus, resolve_fmu_dir
     from harness.report import write_report
+    from harness.scenario import scenario_names
 
-    folder = ensure_fmus(resolve_fmu_dir(args.fmu_dir), log=lambda m: print(m, file=sys.stderr))
-    path = write_report(args.output_dir, fmu_dir=folder)
-    text = path.read_text()
-    print(f"wrote {path} (open it in a browser)")
-    failed = "class='FAIL'" in text
-    if failed:
+    names = scenario_names()
+    report = write_report(args.output_dir, fmu_dir=_ensure_fmus_for(names, args.fmu_dir),
+                          names=names)
+    print(f"wrote {report.path} (open it in a browser)")
+    if not report.passed:
         print("mbss report: some scenarios failed their check; see section 3", file=sys.stderr)
-    return EXIT_FAILED if failed else EXIT_OK
+    return EXIT_OK if report.passed else EXIT_FAILED
 
 
 def _ssp_args(parser):

@@ -21,44 +21,43 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.check import ScenarioCheck, check_result, reference_paths
-from harness.result import SimulationResult, atomic_output
+from harness.check import CheckedRun, read_reference, run_and_check
+from harness.result import SIGNAL_UNITS, SimulationResult, atomic_output
 from harness.scenario import PAPER_SCENARIOS
 
-__all__ = ["PAPER_FIGURES", "write_report"]
+__all__ = ["PAPER_FIGURES", "Report", "write_report"]
 
 #: scenario -> the paper's figure number of its output response (the state response is the
 #: next number): state feedback 8-11, observer 12-15, LQR 16-19, linear before nonlinear.
 PAPER_FIGURES = dict(zip(PAPER_SCENARIOS, (8, 12, 16, 10, 14, 18), strict=True))
-_UNITS = {"y": "m", "v": "m/s", "i": "A", "e": "V", "y_hat": "m", "v_hat": "m/s", "i_hat": "A"}
 
 
-@dataclass
-class _Entry:
-    result: SimulationResult
-    check: ScenarioCheck
-    description: str
+@dataclass(frozen=True)
+class Report:
+    """The written page and the checks behind it."""
+
+    path: Path
+    runs: tuple[CheckedRun, ...]
+
+    @property
+    def passed(self) -> bool:
+        return all(run.check.passed for run in self.runs)
 
 
 def write_report(out_dir: str | Path, *, fmu_dir=None, fmu_paths=None,
-                 names: list[str] | None = None) -> Path:
-    """Run, check and render; returns the path of ``index.html``."""
+                 names: list[str] | None = None) -> Report:
+    """Run, check and render ``out_dir/index.html`` (images in ``out_dir/img``)."""
     import matplotlib
 
     matplotlib.use("Agg")
     from harness import paper
-    from harness.master import simulate
-    from harness.scenario import load_scenario, scenario_names
+    from harness.scenario import scenario_names
 
     out = Path(out_dir)
     (out / "img").mkdir(parents=True, exist_ok=True)
-    entries = {}
-    for name in names or scenario_names():
-        scenario = load_scenario(name)
-        result = simulate(scenario, fmu_dir=fmu_dir, fmu_paths=fmu_paths)
-        check = check_result(result, scenario_file=scenario.path)
-        entries[name] = _Entry(result, check, scenario.description)
-        plot_overlay(result, out / "img" / f"check_{name}.png")
+    runs = run_and_check(names or scenario_names(), fmu_dir=fmu_dir, fmu_paths=fmu_paths,
+                         figures_dir=out / "img")
+    entries = {run.scenario.name: run for run in runs}
     sections = [
         _section_numbers(paper.paper_table()),
         _section_figures(entries, out),
@@ -69,23 +68,16 @@ def write_report(out_dir: str | Path, *, fmu_dir=None, fmu_paths=None,
     path = out / "index.html"
     with atomic_output(path) as tmp:
         tmp.write_text(page, encoding="utf-8")
-    return path
+    return Report(path, tuple(runs))
 
 
 # -- figures -----------------------------------------------------------------------------------
-
-def _reference(name: str, kind: str):
-    from fmpy.util import read_csv
-
-    path = reference_paths(name)[kind]
-    return read_csv(str(path)) if path.is_file() else None
-
 
 def paper_figures(result: SimulationResult, out_dir: Path, number: int) -> tuple[Path, Path]:
     """Fig. ``number`` (output response y(t)) and ``number + 1`` (state responses)."""
     import matplotlib.pyplot as plt
 
-    ct = _reference(result.scenario, "ct")
+    ct = read_reference(result.scenario, "ct")
     t = result["time"]
     fig, ax = plt.subplots(figsize=(7, 3.2))
     ax.plot(t, result["y"], label=f"co-simulation (h = {result.step:g} s)")
@@ -108,7 +100,7 @@ def paper_figures(result: SimulationResult, out_dir: Path, number: int) -> tuple
             ax.plot(t, result[hat], ":", label=hat)
         if ct is not None and name in ct.dtype.names:
             ax.plot(ct["time"], ct[name], "--", lw=1, label=f"{name} (continuous)")
-        ax.set_ylabel(f"{name} [{_UNITS[name]}]")
+        ax.set_ylabel(f"{name} [{SIGNAL_UNITS[name]}]")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7, loc="best")
     axes[0].set_title(f"Fig. {number + 1}: state responses, {result.scenario}")
@@ -118,40 +110,6 @@ def paper_figures(result: SimulationResult, out_dir: Path, number: int) -> tuple
     fig.savefig(second, dpi=90)
     plt.close(fig)
     return first, second
-
-
-def plot_overlay(result: SimulationResult, path: Path) -> Path | None:
-    """Trace, reference and their difference for every signal of the reference."""
-    import matplotlib.pyplot as plt
-
-    ref = _reference(result.scenario, "ref")
-    if ref is None:
-        return None
-    signals = [n for n in ref.dtype.names[1:] if n in result.names]
-    t0, h = result.start_time, result.step
-    k = np.rint((ref["time"] - t0) / h).astype(int)
-    keep = k < len(result.array)
-    fig, axes = plt.subplots(len(signals), 2, figsize=(10, 1.9 * len(signals)), squeeze=False)
-    for row, name in enumerate(signals):
-        trace = result[name][k[keep]]
-        left, right = axes[row]
-        left.plot(ref["time"][keep], trace, label="trace")
-        left.plot(ref["time"], ref[name], "--", lw=1, label="reference")
-        left.set_ylabel(f"{name} [{_UNITS.get(name, '')}]")
-        right.plot(ref["time"][keep], trace - ref[name][keep], lw=0.8)
-        right.set_ylabel(f"error [{_UNITS.get(name, '')}]")
-        for ax in (left, right):
-            ax.grid(True, alpha=0.3)
-    axes[0][0].legend(fontsize=7)
-    axes[0][0].set_title(f"{result.scenario}: trace vs reference")
-    axes[0][1].set_title("trace - reference")
-    for ax in axes[-1]:
-        ax.set_xlabel("time [s]")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-    return path
 
 
 # -- sections ----------------------------------------------------------------------------------
@@ -182,7 +140,7 @@ def _section_figures(entries, out: Path) -> str:
         entry = entries[name]
         a, b = paper_figures(entry.result, out / "img", number)
         parts.append(f"<h3>Figs. {number}-{number + 1}: {html.escape(name)}</h3>"
-                     f"<p>{html.escape(entry.description)}</p><p>{_status(entry.result)}</p>"
+                     f"<p>{html.escape(entry.scenario.description)}</p><p>{_status(entry.result)}</p>"
                      f'<img src="img/{a.name}"> <img src="img/{b.name}">')
     return "".join(parts)
 
@@ -198,7 +156,7 @@ def _section_checks(entries) -> str:
            "(of range)</th><th>tolerance</th><th>band outliers</th><th>result</th></tr>"
     rows = []
     for name, entry in entries.items():
-        link = f'<a href="img/check_{name}.png">{html.escape(name)}</a>'
+        link = f'<a href="img/{name}_check.png">{html.escape(name)}</a>'
         for s in entry.check.signals:
             verdict = "PASS" if s.passed else "FAIL"
             rows.append(f"<tr><td>{link}</td><td>{s.signal}</td><td>{s.max_abs:.3e}</td>"
@@ -220,7 +178,7 @@ def _section_gap(entries) -> str:
            "<th>relative to range</th></tr>"
     rows = []
     for name in entries:
-        ref, ct = _reference(name, "ref"), _reference(name, "ct")
+        ref, ct = read_reference(name, "ref"), read_reference(name, "ct")
         if ref is None or ct is None:
             continue
         n = min(len(ref), len(ct))

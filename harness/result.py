@@ -17,12 +17,15 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["STATUSES", "SimulationResult", "atomic_output", "write_csv"]
+__all__ = ["SIGNAL_UNITS", "STATUSES", "SimulationResult", "atomic_output", "write_csv"]
 
 #: ``ok``: ran to the stop time. ``bound`` / ``contact``: ended on a physical bound
 #: (a legitimate end, see harness/CONTRACT.md). ``error``: an FMU error, discard or
 #: non-finite value.
 STATUSES = ("ok", "bound", "contact", "error")
+#: Units of the recorded signals (the FMU variables of the same name).
+SIGNAL_UNITS = {"y": "m", "v": "m/s", "i": "A", "e": "V", "y_hat": "m", "v_hat": "m/s",
+                "i_hat": "A"}
 
 
 @dataclass(frozen=True)

@@ -8,14 +8,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from harness.expect import check_expectation
-from harness.result import SimulationResult
+from harness.result import SIGNAL_UNITS, SimulationResult
 from harness.scenario import Scenario
 
 __all__ = ["Summary", "format_summary", "settling_time", "summarize"]
 
 #: Signals reported in the final state, in this order, when the result has them.
 STATE_SIGNALS = ("y", "v", "i", "y_hat", "v_hat", "i_hat", "e")
-_UNITS = {"y": "m", "v": "m/s", "i": "A", "y_hat": "m", "v_hat": "m/s", "i_hat": "A", "e": "V"}
 
 
 @dataclass(frozen=True)
@@ -109,7 +108,8 @@ def summarize(result: SimulationResult, scenario: Scenario | None = None) -> Sum
 
 def format_summary(s: Summary) -> str:
     """Human-readable multi-line text of a :class:`Summary`."""
-    state = ", ".join(f"{n} = {v:.6g} {_UNITS.get(n, '')}".rstrip() for n, v in s.final.items())
+    state = ", ".join(f"{n} = {v:.6g} {SIGNAL_UNITS.get(n, '')}".rstrip()
+                      for n, v in s.final.items())
     lines = [
         f"scenario:       {s.scenario}",
         f"status:         {s.status}" + (f" ({s.message})" if s.message else ""),

@@ -42,8 +42,7 @@ def test_paper_formats(capsys, fmt):
         rows = json.loads(out)
         assert {r["verdict"] for r in rows} >= {"typo", "dropped scale factor", "match"}
     else:
-        assert "| verdict |" in out.splitlines()[0] or any("| verdict |" in line
-                                                           for line in out.splitlines()[:5])
+        assert any("| verdict |" in line for line in out.splitlines()[:5])
         assert "dropped scale factor" in out
 
 
@@ -75,3 +74,12 @@ def test_ssp_all_writes_the_six_paper_scenarios(fmus_env, tmp_path, capsys):
 def test_ssp_bad_usage(fmus_env, capsys, argv, match):
     assert main(argv) == 2
     assert match in capsys.readouterr().err
+
+
+def test_report_command_writes_the_page_and_exits_on_its_checks(fmus_env, tmp_path, capsys):
+    assert main(["report", "-o", str(tmp_path)]) == 0
+    assert f"wrote {tmp_path / 'index.html'}" in capsys.readouterr().out
+    from harness.scenario import scenario_names
+
+    n = len(scenario_names())
+    assert f"{n} of {n} scenarios pass" in (tmp_path / "index.html").read_text()

@@ -8,9 +8,10 @@ from harness.report import write_report
 
 
 def test_report_has_numbers_figures_checks_and_gap(built_fmus, tmp_path):
-    path = write_report(tmp_path / "report", fmu_paths=built_fmus,
-                        names=["linear_state_feedback", "nonlinear_lqr"])
-    page = path.read_text()
+    report = write_report(tmp_path / "report", fmu_paths=built_fmus,
+                          names=["linear_state_feedback", "nonlinear_lqr"])
+    path, page = report.path, report.path.read_text()
+    assert report.passed and len(report.runs) == 2
     for heading in ("The paper's printed numbers", "Figs. 8-19 regenerated",
                     "independent reference", "continuous design"):
         assert heading in page

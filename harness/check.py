@@ -199,7 +199,7 @@ def run_and_check(names, *, fmu_dir=None, fmu_paths=None, figures_dir=None):
 
 def plot_overlay(result: SimulationResult, path: Path) -> Path | None:
     """Trace, reference and their difference for every signal of the reference."""
-    import matplotlib.pyplot as plt
+    from harness.plot import png_figure
 
     ref = read_reference(result.scenario, "ref")
     if ref is None:
@@ -208,28 +208,24 @@ def plot_overlay(result: SimulationResult, path: Path) -> Path | None:
     t0, h = result.start_time, result.step
     k = np.rint((ref["time"] - t0) / h).astype(int)
     keep = k < len(result.array)
-    fig, axes = plt.subplots(len(signals), 2, figsize=(10, 1.9 * len(signals)), squeeze=False)
-    for row, name in enumerate(signals):
-        trace = result[name][k[keep]]
-        left, right = axes[row]
-        left.plot(ref["time"][keep], trace, label="trace")
-        left.plot(ref["time"], ref[name], "--", lw=1, label="reference")
-        left.set_ylabel(f"{name} [{SIGNAL_UNITS.get(name, '')}]")
-        right.plot(ref["time"][keep], trace - ref[name][keep], lw=0.8)
-        right.set_ylabel(f"error [{SIGNAL_UNITS.get(name, '')}]")
-        for ax in (left, right):
-            ax.grid(True, alpha=0.3)
-    axes[0][0].legend(fontsize=7)
-    axes[0][0].set_title(f"{result.scenario}: trace vs reference")
-    axes[0][1].set_title("trace - reference")
-    for ax in axes[-1]:
-        ax.set_xlabel("time [s]")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
+    with png_figure(path, figsize=(10, 1.9 * len(signals)), dpi=80, layout="tight") as fig:
+        axes = fig.subplots(len(signals), 2, squeeze=False)
+        for row, name in enumerate(signals):
+            trace = result[name][k[keep]]
+            left, right = axes[row]
+            left.plot(ref["time"][keep], trace, label="trace")
+            left.plot(ref["time"], ref[name], "--", lw=1, label="reference")
+            left.set_ylabel(f"{name} [{SIGNAL_UNITS.get(name, '')}]")
+            right.plot(ref["time"][keep], trace - ref[name][keep], lw=0.8)
+            right.set_ylabel(f"error [{SIGNAL_UNITS.get(name, '')}]")
+            for ax in (left, right):
+                ax.grid(True, alpha=0.3)
+        axes[0][0].legend(fontsize=7)
+        axes[0][0].set_title(f"{result.scenario}: trace vs reference")
+        axes[0][1].set_title("trace - reference")
+        for ax in axes[-1]:
+            ax.set_xlabel("time [s]")
     return path
-
 
 
 def format_table(checks: list[ScenarioCheck]) -> str:

@@ -2,7 +2,7 @@
 
 Each is ``(help, add_arguments, handler)``; :mod:`harness.cli` registers them.  The handlers only
 parse and format: the work is done by :func:`harness.check.run_and_check`, :mod:`harness.paper`,
-:func:`harness.report.write_report` and :mod:`harness.ssp`.
+:func:`harness.paper.report.write_report` and :mod:`harness.ssp`.
 """
 
 from __future__ import annotations
@@ -77,7 +77,7 @@ def _report_args(parser):
 
 
 def _report(args) -> int:
-    from harness.report import write_report
+    from harness.paper.report import write_report
     from harness.scenario import scenario_names
 
     names = scenario_names()

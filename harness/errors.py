@@ -89,3 +89,14 @@ def nearest(name: str, candidates: Iterable[str]) -> str:
     """
     match = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.6)
     return f"; did you mean '{match[0]}'?" if match else ""
+
+
+class PaperDataError(ConfigurationError, ValueError):
+    """A malformed transcription of the paper (``paper_printed.toml`` or a dict like it)."""
+
+
+class PaperRecomputationError(ConfigurationError, RuntimeError):
+    """A recomputation of a printed artefact that fails on the transcribed data."""
+
+
+__all__ += ["PaperDataError", "PaperRecomputationError"]

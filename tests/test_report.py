@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import re
 
-from harness.report import write_report
+from harness.paper.report import write_report
 
 
 def test_report_has_numbers_figures_checks_and_gap(built_fmus, tmp_path):

@@ -3,7 +3,7 @@
 ``write_report(out_dir)`` runs every shipped scenario through the harness, checks each against its
 independent reference, and writes ``out_dir/index.html`` with
 
-* the paper's printed numbers beside their live recomputation (:mod:`harness.paper`);
+* the paper's printed numbers beside their live recomputation (:func:`harness.paper.paper_table`);
 * the paper's Figs. 8-19 regenerated from the co-simulation (output and state responses of the
   three controllers on the linear and the nonlinear plant), with the continuous-time response of
   the same loop (the paper's Simulink semantics) overlaid;
@@ -22,6 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from harness.check import CheckedRun, read_reference, run_and_check
+from harness.paper.render import format_cell
+from harness.paper.table import paper_table
+from harness.plot import png_figure
 from harness.result import SIGNAL_UNITS, SimulationResult, atomic_output
 from harness.scenario import PAPER_SCENARIOS
 
@@ -47,10 +50,6 @@ class Report:
 def write_report(out_dir: str | Path, *, fmu_dir=None, fmu_paths=None,
                  names: list[str] | None = None) -> Report:
     """Run, check and render ``out_dir/index.html`` (images in ``out_dir/img``)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from harness import paper
     from harness.scenario import scenario_names
 
     out = Path(out_dir)
@@ -59,7 +58,7 @@ def write_report(out_dir: str | Path, *, fmu_dir=None, fmu_paths=None,
                          figures_dir=out / "img")
     entries = {run.scenario.name: run for run in runs}
     sections = [
-        _section_numbers(paper.paper_table()),
+        _section_numbers(paper_table()),
         _section_figures(entries, out),
         _section_checks(entries),
         _section_gap(entries),
@@ -74,49 +73,49 @@ def write_report(out_dir: str | Path, *, fmu_dir=None, fmu_paths=None,
 # -- figures -----------------------------------------------------------------------------------
 
 def paper_figures(result: SimulationResult, out_dir: Path, number: int) -> tuple[Path, Path]:
-    """Fig. ``number`` (output response y(t)) and ``number + 1`` (state responses)."""
-    import matplotlib.pyplot as plt
+    """Fig. ``number`` (output response y(t)) and ``number + 1`` (state responses).
 
+    The co-simulation's trace with the continuous-time loop of the same scenario dashed; PNGs
+    ``fig<number>_<scenario>_output.png`` and ``fig<number + 1>_<scenario>_states.png``.
+    """
     ct = read_reference(result.scenario, "ct")
-    t = result["time"]
-    fig, ax = plt.subplots(figsize=(7, 3.2))
-    ax.plot(t, result["y"], label=f"co-simulation (h = {result.step:g} s)")
-    if ct is not None:
-        ax.plot(ct["time"], ct["y"], "--", lw=1, label="continuous loop")
-    ax.set(xlabel="time [s]", ylabel="y [m]",
-           title=f"Fig. {number}: output response, {result.scenario}")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
     first = out_dir / f"fig{number:02d}_{result.scenario}_output.png"
-    fig.tight_layout()
-    fig.savefig(first, dpi=90)
-    plt.close(fig)
-
-    fig, axes = plt.subplots(4, 1, figsize=(7, 7), sharex=True)
-    for ax, name in zip(axes, ("y", "v", "i", "e")):
-        ax.plot(t, result[name], label=name)
-        hat = f"{name}_hat"
-        if hat in result.names:
-            ax.plot(t, result[hat], ":", label=hat)
-        if ct is not None and name in ct.dtype.names:
-            ax.plot(ct["time"], ct[name], "--", lw=1, label=f"{name} (continuous)")
-        ax.set_ylabel(f"{name} [{SIGNAL_UNITS[name]}]")
+    with png_figure(first, figsize=(7, 3.2), dpi=90, layout="tight") as fig:
+        ax = fig.subplots()
+        ax.plot(result["time"], result["y"], label=f"co-simulation (h = {result.step:g} s)")
+        if ct is not None:
+            ax.plot(ct["time"], ct["y"], "--", lw=1, label="continuous loop")
+        ax.set(xlabel="time [s]", ylabel="y [m]",
+               title=f"Fig. {number}: output response, {result.scenario}")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7, loc="best")
-    axes[0].set_title(f"Fig. {number + 1}: state responses, {result.scenario}")
-    axes[-1].set_xlabel("time [s]")
+        ax.legend(fontsize=8)
     second = out_dir / f"fig{number + 1:02d}_{result.scenario}_states.png"
-    fig.tight_layout()
-    fig.savefig(second, dpi=90)
-    plt.close(fig)
+    with png_figure(second, figsize=(7, 7), dpi=90, layout="tight") as fig:
+        axes = fig.subplots(4, 1, sharex=True)
+        for ax, name in zip(axes, ("y", "v", "i", "e")):
+            _state_panel(ax, result, ct, name)
+        axes[0].set_title(f"Fig. {number + 1}: state responses, {result.scenario}")
+        axes[-1].set_xlabel("time [s]")
     return first, second
+
+
+def _state_panel(ax, result: SimulationResult, ct, name: str) -> None:
+    """One signal, its observer estimate dotted and its continuous-time value dashed."""
+    t = result["time"]
+    ax.plot(t, result[name], label=name)
+    hat = f"{name}_hat"
+    if hat in result.names:
+        ax.plot(t, result[hat], ":", label=hat)
+    if ct is not None and name in ct.dtype.names:
+        ax.plot(ct["time"], ct[name], "--", lw=1, label=f"{name} (continuous)")
+    ax.set_ylabel(f"{name} [{SIGNAL_UNITS[name]}]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
 
 
 # -- sections ----------------------------------------------------------------------------------
 
 def _section_numbers(rows) -> str:
-    from harness.paper import format_cell
-
     head = "<tr><th>#</th><th>artefact</th><th>where</th><th>printed</th>" \
            "<th>from the printed eq. (20)</th><th>exact linearisation</th><th>verdict</th>" \
            "<th>note</th></tr>"
@@ -126,8 +125,8 @@ def _section_numbers(rows) -> str:
                  format_cell(row.from_printed), format_cell(row.exact), row.verdict, row.note]
         body.append("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in cells) + "</tr>")
     return ("<h2>1. The paper's printed numbers, recomputed</h2>"
-            "<p>Printed values are data (<code>reference/paper_printed.toml</code>); every other "
-            "column is computed when this page is made (<code>harness/paper.py</code>).</p>"
+            "<p>Printed values are data (<code>harness/paper/paper_printed.toml</code>); every "
+            "other column is computed when this page is made (<code>harness/paper/</code>).</p>"
             f"<table>{head}{''.join(body)}</table>")
 
 

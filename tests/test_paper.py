@@ -1,17 +1,20 @@
 """harness.paper: the paper's printed numbers recomputed live, against python-control directly,
-against closed forms, and against the verdicts /work/shared/paper/ERRATA.md expects."""
+against closed forms, and against the verdict each row of the project's errata table must reach.
+
+The transcription itself is checked against the paper's text, read from ``shared/paper/`` beside
+the repository when it is there."""
 
 from __future__ import annotations
 
 import json
 import math
 import re
-import time
 from pathlib import Path
 
 import control as ct
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
 from harness import paper
 
@@ -25,7 +28,8 @@ Q, RU = np.diag([9.0, 0.0, 0.0]), 1.0
 E, R, K, M, L, G = 8.0, 10.0, 0.01, 0.2, 0.5, 9.8
 Y0, I0 = 0.06, 0.8
 
-PAPER_MD = Path("/work/shared/paper/mbss-paper.md")
+# The paper's text lives beside the repository, not in it (it is not ours to ship).
+PAPER_MD = Path(__file__).resolve().parents[1].parent / "shared" / "paper" / "mbss-paper.md"
 
 
 def plant(x, e):
@@ -67,39 +71,39 @@ def test_unknown_artefact_is_refused():
         paper.paper_table(printed)
 
 
-# --- verdicts ERRATA.md expects (its row number in the comment) ---------------------------
+# --- the verdict each row must reach, and why (the paper's errors, row by row) -------------
 
 
 @pytest.mark.parametrize(
     ("name", "verdict"),
     [
-        ("x0", "rounding"),  # 1: x10 = 0.0571 printed 0.06
-        ("x0_is_equilibrium", "not an equilibrium"),  # 2
-        ("A_eq19", "typo"),  # 3: "MK" and signs
+        ("x0", "rounding"),  # x10 = 0.0571 printed 0.06
+        ("x0_is_equilibrium", "not an equilibrium"),  # v' = 0.9111 m/s^2 there
+        ("A_eq19", "typo"),  # "MK" and signs
         ("B_eq19", "match"),
-        ("A", "rounding"),  # 4: truncated
+        ("A", "rounding"),  # truncated
         ("B", "match"),
         ("C", "match"),
-        ("ctrb", "match"),  # 5
+        ("ctrb", "match"),
         ("ctrb_rank", "match"),
-        ("obsv", "match"),  # 6
+        ("obsv", "match"),
         ("obsv_rank", "match"),
-        ("charpoly", "match"),  # 7
+        ("charpoly", "match"),
         ("Ac", "match"),
-        ("desired_poly", "typo"),  # 8: sign typo
-        ("Tc", "match"),  # 9
-        ("Kc", "match"),  # 10
-        ("K", "typo"),  # 11: K3 decimal point
+        ("desired_poly", "typo"),  # sign typo
+        ("Tc", "match"),
+        ("Kc", "match"),
+        ("K", "typo"),  # K3 decimal point
         ("G", "not printed"),
-        ("lqr_S", "dropped scale factor"),  # 12: 1e5
-        ("lqr_K", "dropped scale factor"),  # 13: 1e3
+        ("lqr_S", "dropped scale factor"),  # 1e5
+        ("lqr_K", "dropped scale factor"),  # 1e3
         ("lqr_u_gain", "dropped scale factor"),
         ("nl_state_feedback", "not an equilibrium"),
         ("nl_observer", "not an equilibrium"),
-        ("nl_lqr", "not an equilibrium"),  # 14
+        ("nl_lqr", "not an equilibrium"),  # drifts away
     ],
 )
-def test_verdict_expected_by_errata(rows, name, verdict):
+def test_verdict_of_each_row(rows, name, verdict):
     assert rows[name].verdict == verdict, rows[name].note
 
 
@@ -244,7 +248,7 @@ def test_equilibrium_formula_and_residual(rows):
     assert rows["x0"].exact[0] == pytest.approx(x10, rel=1e-9)
     residual = rows["x0_is_equilibrium"].exact
     assert residual[1] == pytest.approx(G - K * I0**2 / (M * Y0**2), rel=1e-12)
-    assert residual[1] == pytest.approx(0.9111, abs=5e-5)  # ERRATA row 2
+    assert residual[1] == pytest.approx(0.9111, abs=5e-5)  # row x0_is_equilibrium
 
 
 # --- nonlinear claims (sec. IV) -------------------------------------------------------------
@@ -262,7 +266,7 @@ def test_state_feedback_settles_near_0_1232_not_0_06(rows):
     c = math.sqrt(M * G / K)
     y_star = (-E + K1 * Y0 + K3 * I0) / (K1 + K3 * c - R * c)
     assert eq["y"] == pytest.approx(y_star, rel=1e-9)
-    assert eq["y"] == pytest.approx(0.1232, abs=5e-5)  # ERRATA
+    assert eq["y"] == pytest.approx(0.1232, abs=5e-5)  # row nl_state_feedback
     assert eq["i"] == pytest.approx(1.724, abs=5e-4)
     assert eq["stable"] and eq["residual"] < 1e-9
     assert out["simulation"]["y"][-1] == pytest.approx(y_star, abs=1e-5)
@@ -274,7 +278,7 @@ def test_lqr_loop_drifts_with_no_physical_equilibrium(rows):
     assert _physical(out) == []
     y5, y10 = out["simulation"]["y"]
     assert out["simulation"]["t"] == [5.0, 10.0]
-    assert 0.6 < y5 < 0.75 and 2.0 < y10 < 2.5  # ERRATA: about 0.66 m and 2.2 m
+    assert 0.6 < y5 < 0.75 and 2.0 < y10 < 2.5  # row nl_lqr: about 0.66 m and 2.2 m
     assert y10 > y5
 
 
@@ -318,10 +322,20 @@ def test_unknown_format_is_refused():
         paper.render(paper.paper_table(), "xml")
 
 
-def test_table_is_fast():
-    start = time.perf_counter()
+def test_table_integrates_each_claim_loop_once(monkeypatch):
+    # The cost of the table is its six continuous-time runs (three claims x two linearisations);
+    # counted, not timed, so that the test cannot fail on a busy machine.
+    from harness.paper import loops
+
+    calls = []
+
+    def counted(*args, **kwargs):
+        calls.append(args[1])
+        return solve_ivp(*args, **kwargs)
+
+    monkeypatch.setattr(loops, "solve_ivp", counted)
     paper.paper_table()
-    assert time.perf_counter() - start < 2.0
+    assert calls == [(0.0, max(loops.CHECK_TIMES))] * 6
 
 
 # --- the transcription against the paper text ----------------------------------------------
@@ -334,8 +348,9 @@ def _numbers(nested):
 
 
 def test_every_printed_number_is_in_the_paper():
-    if not PAPER_MD.exists():
-        pytest.skip(f"{PAPER_MD} not available")
+    if not PAPER_MD.is_file():
+        pytest.skip("the paper's text (shared/paper/mbss-paper.md beside the repository) is "
+                    "not available here")
     text = PAPER_MD.read_text("utf-8").replace(" ", "")
     for art in paper.load_printed()["artefact"]:
         for entry in _numbers(art.get("printed", [])):

@@ -68,8 +68,10 @@ def plant_rhs(x: np.ndarray, e: float, p: Plant) -> np.ndarray:
     """Eq. (9): x = [y, v, i] (m, m/s, A), e in V -> x' (shape (3,)).
 
     Written as the paper prints it, ``K i^2 / (M y^2)``; :func:`reference.models.maglev_rhs`
-    groups the same terms as ``(K i) i / ((M y) y)``, which rounds differently in the last bit
-    and would move the root-found equilibria and LSODA runs of sec. IV in their 9th-13th digit.
+    groups the same terms as ``(K i) i / ((M y) y)``, which rounds differently in the last bit.
+    That bit would move the root-found equilibria and the LSODA runs of sec. IV, and the
+    finite-difference eigenvalues of their stability by up to 3e-8 relative: the table's
+    numbers are kept as they were, the verdicts would not change.
     """
     y, v, i = x
     return np.array([v, p.g - p.K * i**2 / (p.M * y**2), (y / p.L) * (e - p.R * i)])

@@ -1,21 +1,20 @@
 """Scenario files: harness/scenarios/<name>.toml, schema and semantics in harness/CONTRACT.md.
 
 :func:`load_scenario` reads and validates one file into a frozen :class:`Scenario`;
-:func:`list_scenarios` lists the shipped ones. Validation is driven by the table ``SCHEMA``
-below (data, not code): every unknown key, wrong type or out-of-range value raises one of the
+:func:`list_scenarios` lists the shipped ones. Validation is the schema's
+(:mod:`reference.schema`, data in ``reference/scenario_schema.toml``), the same one the
+reference generator reads: every unknown key, wrong type or out-of-range value raises one of the
 typed exceptions of :mod:`harness.errors`, naming the key, the file and what was expected.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
 
 try:
     import tomllib
@@ -30,6 +29,7 @@ from harness.errors import (
     UnknownScenarioError,
     nearest,
 )
+from reference import schema
 
 __all__ = [
     "ALGORITHMS",
@@ -57,41 +57,14 @@ PAPER_SCENARIOS = (
     "nonlinear_observer",
     "nonlinear_lqr",
 )
-ALGORITHMS = ("gauss-seidel", "jacobi")
-OUTCOMES = ("settles", "crosses_bound", "contact")
-
-# Value kinds of the schema: name -> (accepted Python types, wording for messages).
-# bool is a subclass of int in Python, so it is excluded from numbers explicitly.
-_KINDS = {
-    "number": ((int, float), "a number"),
-    "string": ((str,), "a string"),
-    "parameter": ((bool, int, float, str), "a boolean, number or string"),
-}
-
-# The schema as data: key -> kind, or a nested dict for a table. "*" means any key.
-SCHEMA: dict[str, Any] = {
-    "description": "string",
-    "start_time": "number",
-    "stop_time": "number",
-    "step": "number",
-    "algorithm": "string",
-    "plant": {"fmu": "string", "parameters": {"*": "parameter"}},
-    "controller": {"fmu": "string", "parameters": {"*": "parameter"}},
-    "connections": {"*": "string"},
-    "bounds": {"y_max": "number"},
-    "expect": {
-        "outcome": "string",
-        "signal": "string",
-        "value": "number",
-        "atol": "number",
-        "by": "number",
-    },
-    "check": {"rtol": "number", "atol": "number"},
-}
-_REQUIRED = {
-    "": ("description", "stop_time", "step", "plant", "controller"),
-    "plant": ("fmu",),
-    "controller": ("fmu",),
+ALGORITHMS = schema.ALGORITHMS
+OUTCOMES = schema.OUTCOMES
+# The exception for each kind of schema problem (reference.schema.Problem.kind).
+_ERRORS = {
+    "missing": ScenarioValueError,
+    "unknown": UnknownKeyError,
+    "type": ScenarioTypeError,
+    "value": ScenarioValueError,
 }
 
 
@@ -121,7 +94,7 @@ class Expectation:
     """
 
     outcome: str
-    signal: str = "y"
+    signal: str = schema.default("expect.signal")
     value: float | None = None
     atol: float | None = None
     by: float | None = None
@@ -129,10 +102,16 @@ class Expectation:
 
 @dataclass(frozen=True)
 class Check:
-    """Tolerances for the reference check: relative to each signal's range, plus absolute."""
+    """Tolerances of the reference check: rtol relative to each signal's range, atol in the
+    signal's unit; ``signals`` holds the ``[check.<signal>]`` pairs, by signal name."""
 
-    rtol: float = 1e-9
-    atol: float = 0.0
+    rtol: float = schema.default_rtol("*")
+    atol: float = schema.default("check.atol")
+    signals: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+
+    def tolerance(self, signal: str) -> tuple[float, float]:
+        """``(rtol, atol)`` of ``signal``: its own ``[check.<signal>]`` pair or the table's."""
+        return self.signals.get(signal, (self.rtol, self.atol))
 
 
 @dataclass(frozen=True)
@@ -145,8 +124,8 @@ class Scenario:
     step: float
     plant: FMUSpec
     controller: FMUSpec
-    start_time: float = 0.0
-    algorithm: str = "gauss-seidel"
+    start_time: float = schema.default("start_time")
+    algorithm: str = schema.default("algorithm")
     connections: Mapping[str, str] = field(default_factory=dict)
     bounds: Bounds = field(default_factory=Bounds)
     expect: Expectation | None = None
@@ -219,7 +198,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
             data = tomllib.load(f)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioSyntaxError(_syntax_message(path, exc)) from None
-    _validate_table(data, SCHEMA, path=path, prefix="")
+    _raise_first(schema.problems(data), where=str(path))
     return _build(data, path)
 
 
@@ -249,38 +228,14 @@ def _syntax_message(path: Path, exc: Exception) -> str:
     return f"{path}: TOML syntax error: {msg}"
 
 
-def _validate_table(data: Mapping, schema: Mapping, *, path: Path, prefix: str) -> None:
-    table = prefix.rstrip(".")
-    for key in _REQUIRED.get(table, ()):
-        if key not in data:
-            raise ScenarioValueError(
-                f"{prefix}{key}: missing required key in {path}"
-                + (f" (table [{table}])" if table else "")
-            )
-    for key, value in data.items():
-        full = f"{prefix}{key}"
-        spec = schema.get(key, schema.get("*"))
-        if spec is None:
-            where = f"table [{table}]" if table else "the top level"
-            raise UnknownKeyError(
-                f"{full}: unknown key in {path} ({where}){nearest(key, schema)}; "
-                f"expected one of: {', '.join(schema)}"
-            )
-        if isinstance(spec, dict):
-            if not isinstance(value, dict):
-                raise ScenarioTypeError(
-                    f"{full}: expected a table in {path}, got {type(value).__name__} {value!r}"
-                )
-            _validate_table(value, spec, path=path, prefix=f"{full}.")
-        else:
-            types, wording = _KINDS[spec]
-            if (isinstance(value, bool) and bool not in types) or not isinstance(value, types):
-                raise ScenarioTypeError(
-                    f"{full}: expected {wording} in {path}, got {type(value).__name__} {value!r}"
-                )
+def _raise_first(problems: list[schema.Problem], *, where: str) -> None:
+    if problems:
+        raise _ERRORS[problems[0].kind](problems[0].message(where))
 
 
 def _build(data: dict, path: Path) -> Scenario:
+    """The Scenario of a document that :func:`reference.schema.problems` found valid."""
+
     def spec(table: dict) -> FMUSpec:
         return FMUSpec(table["fmu"], MappingProxyType(dict(table.get("parameters", {}))))
 
@@ -288,31 +243,28 @@ def _build(data: dict, path: Path) -> Scenario:
     if "expect" in data:
         e = data["expect"]
         expect = Expectation(
-            outcome=e.get("outcome", ""),
-            signal=e.get("signal", "y"),
+            outcome=e["outcome"],
+            signal=e.get("signal", schema.default("expect.signal")),
             value=_float(e.get("value")),
             atol=_float(e.get("atol")),
             by=_float(e.get("by")),
         )
-    check = data.get("check", {})
-    scenario = Scenario(
+    (rtol, atol), per_signal = schema.check_tolerances(data.get("check", {}), data["plant"]["fmu"])
+    return Scenario(
         name=path.stem,
         description=data["description"],
-        start_time=float(data.get("start_time", 0.0)),
+        start_time=float(data.get("start_time", schema.default("start_time"))),
         stop_time=float(data["stop_time"]),
         step=float(data["step"]),
-        algorithm=data.get("algorithm", "gauss-seidel"),
+        algorithm=data.get("algorithm", schema.default("algorithm")),
         plant=spec(data["plant"]),
         controller=spec(data["controller"]),
         connections=MappingProxyType(dict(data.get("connections", {}))),
         bounds=Bounds(y_max=_float(data.get("bounds", {}).get("y_max"))),
         expect=expect,
-        check=Check(rtol=float(check.get("rtol", 1e-9)), atol=float(check.get("atol", 0.0))),
+        check=Check(rtol=rtol, atol=atol, signals=MappingProxyType(per_signal)),
         path=path,
     )
-    _check_run_settings(scenario, where=str(path))
-    _check_expectation(scenario, where=str(path))
-    return scenario
 
 
 def _float(value: float | int | None) -> float | None:
@@ -320,48 +272,6 @@ def _float(value: float | int | None) -> float | None:
 
 
 def _check_run_settings(s: Scenario, *, where: str) -> None:
-    if s.algorithm not in ALGORITHMS:
-        raise ScenarioValueError(
-            f"algorithm: expected one of {', '.join(ALGORITHMS)} in {where}, got {s.algorithm!r}"
-            f"{nearest(s.algorithm, ALGORITHMS)}"
-        )
-    for key in ("start_time", "stop_time", "step"):
-        if not math.isfinite(getattr(s, key)):
-            raise ScenarioValueError(f"{key}: expected a finite number in {where}")
-    if not s.step > 0:
-        raise ScenarioValueError(f"step: expected a positive number in {where}, got {s.step!r}")
-    if not s.stop_time > s.start_time:
-        raise ScenarioValueError(
-            f"stop_time: expected a time after start_time = {s.start_time!r} in {where}, "
-            f"got {s.stop_time!r}"
-        )
-    n = s.n_steps
-    # The grid must end exactly at stop_time: (stop - t0) must be a whole number of steps.
-    if abs(n * s.step - (s.stop_time - s.start_time)) > 1e-9 * max(1.0, abs(s.stop_time)):
-        raise ScenarioValueError(
-            f"step: expected (stop_time - start_time) to be a whole number of steps in {where}, "
-            f"got {(s.stop_time - s.start_time) / s.step!r} steps"
-        )
-
-
-def _check_expectation(s: Scenario, *, where: str) -> None:
-    e = s.expect
-    if e is None:
-        return
-    if e.outcome not in OUTCOMES:
-        raise ScenarioValueError(
-            f"expect.outcome: expected one of {', '.join(OUTCOMES)} in {where}, "
-            f"got {e.outcome!r}{nearest(e.outcome, OUTCOMES)}"
-        )
-    needed = ("value", "atol") if e.outcome == "settles" else ("by",)
-    for key in needed:
-        if getattr(e, key) is None:
-            raise ScenarioValueError(
-                f"expect.{key}: required for outcome = {e.outcome!r} in {where}"
-            )
-    if e.outcome == "crosses_bound" and s.bounds.y_max is None:
-        raise ScenarioValueError(
-            f"expect.outcome: 'crosses_bound' needs bounds.y_max in {where} (the bound to cross)"
-        )
-    if e.outcome == "settles" and e.atol is not None and e.atol < 0:
-        raise ScenarioValueError(f"expect.atol: expected >= 0 in {where}, got {e.atol!r}")
+    problems = schema.run_setting_problems(start_time=s.start_time, stop_time=s.stop_time,
+                                           step=s.step, algorithm=s.algorithm)
+    _raise_first(problems, where=where)

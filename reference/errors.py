@@ -1,10 +1,11 @@
-"""Typed exceptions of the reference generator (one place, as STYLE.md asks).
+"""Typed exceptions of the reference generator, all in one place.
 
 Every message leads with the offending name (scenario file, table, parameter or signal) and says
 what was expected.
 """
 
-__all__ = ["ContactError", "DivergenceError", "ReferenceGeneratorError", "ScenarioError"]
+__all__ = ["ContactError", "DivergenceError", "ReferenceGeneratorError", "ScenarioError",
+           "SidecarError"]
 
 
 class ReferenceGeneratorError(Exception):
@@ -29,3 +30,7 @@ class ContactError(ReferenceGeneratorError, RuntimeError):
 
 class DivergenceError(ReferenceGeneratorError, RuntimeError):
     """A reference trajectory became non-finite or the integrator failed."""
+
+
+class SidecarError(ReferenceGeneratorError, ValueError):
+    """A ``<scenario>_ref.opt`` sidecar that does not parse, lacks a key or has a wrong value."""

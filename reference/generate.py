@@ -14,12 +14,13 @@ cannot agree with itself.
 What is computed
 ----------------
 ``<name>_ref.csv``
-    The exact sampled-data response under the scenario's master algorithm, on the grid
-    t_k = t0 + k h (k = 0..N): at t_k the plant outputs x_k and the controller outputs read at
-    t_k (e_k = the voltage held over [t_k, t_k + h]).  gauss-seidel: e_k = f(x_k); jacobi with a
-    feedthrough controller (state feedback, LQR): e_0 = f(x_0), e_k = f(x_{k-1}); the observer
-    controller has no feedthrough, so both algorithms coincide.  The row at t_N is recorded
-    without a step; the run ends at the first t_k with y > y_max (that row is the last one).
+    The exact sampled-data response (:func:`reference.loops.simulate_sampled`) under the
+    scenario's master algorithm, on the grid t_k = t0 + k h (k = 0..N): at t_k the plant outputs
+    x_k and the controller outputs read at t_k (e_k = the voltage held over [t_k, t_k + h]).
+    gauss-seidel: e_k = f(x_k); jacobi with a feedthrough controller (state feedback, LQR):
+    e_0 = f(x_0), e_k = f(x_{k-1}); the observer controller has no feedthrough, so both
+    algorithms coincide.  The row at t_N is recorded without a step; the run ends at the first
+    t_k with y > y_max (that row is the last one).
     MaglevLinearPlant is stepped by its exact zero-order hold (expm of the augmented matrix);
     MaglevPlant by ``solve_ivp`` (DOP853, rtol 1e-11, atol 1e-14) over every hold interval with
     e held.  The observer estimate is always advanced exactly (expm), with y and e held.
@@ -30,18 +31,19 @@ What is computed
     Not modelled, and raising :class:`~reference.errors.ContactError`: release from the face
     within the same interval, and contact of MaglevLinearPlant.
 ``<name>_ct.csv``
-    The continuous-time loop (the paper's Simulink semantics: e(t) = f(x(t)), observer
-    continuous), one ``solve_ivp`` (DOP853, rtol 1e-11, atol 1e-14), evaluated at the same
-    stored time points, so the sampled-vs-continuous gap is known.  If the continuous ball
-    reaches the face first it is held there the same way (a release raises ContactError).
+    The continuous-time loop (:func:`reference.loops.simulate_continuous`; the paper's
+    Simulink semantics: e(t) = f(x(t)), observer continuous), one ``solve_ivp`` (DOP853, rtol
+    1e-11, atol 1e-14), evaluated at the same stored time points, so the sampled-vs-continuous
+    gap is known.  If the continuous ball reaches the face first it is held there the same way
+    (a release raises ContactError).
 ``<name>_ref.opt``
     The sidecar, FMI Cross-Check style, one ``Key, value`` per line (details and an example in
     :mod:`reference.opt`; ``reference.read_opt(path) -> dict`` parses it): ``StartTime``,
     ``StopTime``, ``StepSize``, ``RelTol`` (of the solve_ivp integrations), ``Algorithm``,
-    ``Plant``, ``Controller``, ``Status`` (completed / bound / contact), ``EndTime`` (time of the
-    last row), ``Steps`` (communication steps done), ``Stride`` and ``Rows`` (stored grid),
-    ``Signals``, then per signal ``rtol.<s>``, ``atol.<s>`` (from the scenario's [check]: default
-    rtol 1e-9 for MaglevLinearPlant, 1e-7 for MaglevPlant, relative to the signal's range),
+    ``Plant``, ``Controller``, ``Status`` (ok / bound / contact, the harness's words), ``EndTime``
+    (time of the last row), ``Steps`` (communication steps done), ``Stride`` and ``Rows`` (stored
+    grid), ``Signals``, then per signal ``rtol.<s>``, ``atol.<s>`` (from the scenario's [check],
+    defaults by plant FMU in ``reference/scenario_schema.toml``; rtol relative to the range),
     ``range.<s>`` (max - min of the stored reference) and ``tol.<s>`` = atol + rtol * range;
     ``ScenarioSha256`` (of the scenario file: a mismatch means the reference is stale),
     ``Generator`` (version) and ``Libraries`` (informational).
@@ -56,43 +58,39 @@ every ``Stride``-th row is stored (always t0 and the last row); the stride is in
 from __future__ import annotations
 
 import argparse
-import os
+import contextlib
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import control
 import numpy as np
 import scipy
-import scipy.integrate
 from fmpy.util import read_csv, write_csv
 
-from reference import models
-from reference.errors import ContactError, DivergenceError, ReferenceGeneratorError
+from reference.atomic import atomic_output
+from reference.errors import ReferenceGeneratorError
+from reference.loops import CT_RTOL, simulate_continuous, simulate_sampled
 from reference.models import INTERVAL_RTOL
 from reference.opt import format_opt, read_opt
 from reference.scenario import Scenario, load_scenario
+from reference.schema import OUTCOME_STATUS
 
 __all__ = [
     "GENERATOR_VERSION",
     "Reference",
-    "Trajectory",
     "build_reference",
     "check_files",
     "evaluate_expect",
     "main",
     "render_files",
-    "simulate_continuous",
-    "simulate_sampled",
     "with_horizon",
     "write_files",
 ]
 
-GENERATOR_VERSION = "mbss-reference 1.0"
-CT_RTOL = 1e-11
-CT_ATOL = 1e-14
+GENERATOR_VERSION = "mbss-reference 1.1"
 SIZE_LIMIT = 1_000_000  # bytes, per file
 SIZE_BUDGET = 500_000  # bytes; the stride is chosen so that each CSV stays below this
 STRIDES = (1, 2, 4, 5, 10, 20, 25, 50, 100, 200, 250, 500, 1000)
@@ -103,159 +101,6 @@ CHECK_FRACTION = 1e-3
 REPO = Path(__file__).resolve().parents[1]
 SCENARIO_DIR = REPO / "harness" / "scenarios"
 OUT_DIR = Path(__file__).resolve().parent
-
-
-@dataclass(frozen=True)
-class Trajectory:
-    """A simulated run: ``data`` is a structured array (time first, then the signals)."""
-
-    data: np.ndarray
-    status: str  # "completed", "bound" or "contact"
-
-
-def _structured(rows: np.ndarray, names) -> np.ndarray:
-    out = np.empty(len(rows), dtype=[(n, np.float64) for n in ("time", *names)])
-    for j, n in enumerate(("time", *names)):
-        out[n] = rows[:, j]
-    return out
-
-
-def _check_state(sc: Scenario, t: float, x: np.ndarray, what: str) -> None:
-    if not np.all(np.isfinite(x)):
-        raise DivergenceError(f"scenario {sc.name!r}: {what} state non-finite at t = {t!r}: {x}; "
-                              "add a [bounds] y_max")
-    if x[0] <= sc.plant.y_min:
-        raise ContactError(f"scenario {sc.name!r}: {what} trajectory reaches the magnet face, "
-                           f"y = {float(x[0])!r} <= y_min = {sc.plant.y_min!r} at t = {t!r}; the "
-                           "reference models contact only as a hit from free flight of "
-                           f"MaglevPlant, not here ({sc.plant.fmu})")
-
-
-def simulate_sampled(sc: Scenario) -> Trajectory:
-    """The exact sampled-data loop of the harness (harness/CONTRACT.md), on the full grid.
-
-    Columns: time, y, v, i, contact (0 or 1), then the controller outputs.
-    """
-    plant, ctrl = sc.plant, sc.controller
-    idx = list(ctrl.inputs)
-    delayed = sc.algorithm == "jacobi" and ctrl.feedthrough
-    s, z, xin_prev, contact = plant.initial_state(), ctrl.initial_state(), None, False
-    rows = np.empty((sc.n_steps + 1, 1 + len(sc.signals)))
-    status = "completed"
-    for k in range(sc.n_steps + 1):
-        t = sc.start_time + k * sc.step
-        x = plant.output(s)
-        if not contact:
-            _check_state(sc, t, x, "sampled")
-        xin = x[idx]
-        # jacobi: the e read at t_k was computed from the inputs set at t_{k-1}
-        e, extra = ctrl.output(z, xin_prev if delayed and k > 0 else xin)
-        rows[k, 0], rows[k, 1:4], rows[k, 4], rows[k, 5] = t, x, float(contact), e
-        rows[k, 6:] = extra
-        if contact or x[0] > sc.y_max:
-            status = "contact" if contact else "bound"
-            break
-        if k == sc.n_steps:
-            break
-        (s, contact), z, xin_prev = plant.step(s, e), ctrl.step(z, e, xin), xin
-    return Trajectory(_structured(rows[: k + 1], sc.signals), status)
-
-
-def _solve(sc: Scenario, rhs, span, w0, times, event, what: str):
-    """One solve_ivp of the continuous loop; ``event`` is made terminal."""
-
-    def terminal_event(t, w):
-        return event(t, w)
-
-    terminal_event.terminal = True
-    sol = scipy.integrate.solve_ivp(rhs, span, w0, method="DOP853", t_eval=times, rtol=CT_RTOL,
-                                    atol=CT_ATOL, events=terminal_event)
-    if not sol.success:
-        raise DivergenceError(f"scenario {sc.name!r}: continuous-time solve ({what}) failed: "
-                              f"{sol.message}")
-    return sol
-
-
-class _ContinuousLoop:
-    """The loop with e = f(x(t)): free flight (state [s, z]) and held at the face ([i, z])."""
-
-    def __init__(self, sc: Scenario):
-        self.sc, self.plant, self.ctrl = sc, sc.plant, sc.controller
-        self.idx, self.nz = list(sc.controller.inputs), 3 if sc.controller.observer else 0
-
-    def initial(self) -> np.ndarray:
-        z0 = self.ctrl.initial_state()
-        s0 = self.plant.initial_state()
-        return s0 if z0 is None else np.concatenate([s0, z0])
-
-    def free(self, w):  # w = [plant state (3), estimate (nz)] -> (x, e, extra)
-        x = self.plant.output(w[:3])
-        return (x, *self.ctrl.output(w[3:] if self.nz else None, x[self.idx]))
-
-    def held(self, w):  # w = [i, estimate (nz)]
-        x = np.array([self.plant.y_min, 0.0, w[0]])
-        return (x, *self.ctrl.output(w[1:] if self.nz else None, x[self.idx]))
-
-    def rhs_free(self, t, w):
-        x, e, _ = self.free(w)
-        ds = self.plant.deriv(w[:3], e)
-        return np.concatenate([ds, self.ctrl.deriv(w[3:], e, x[self.idx])]) if self.nz else ds
-
-    def rhs_held(self, t, w):
-        x, e, _ = self.held(w)
-        di = [self.plant.held_current_deriv(w[0], e)]
-        if self.nz:
-            return np.concatenate([di, self.ctrl.deriv(w[1:], e, x[self.idx])])
-        return np.array(di)
-
-    def face(self, t, w):
-        return self.plant.output(w[:3])[0] - self.plant.y_min
-
-    def release(self, t, w):
-        return abs(w[0]) - models.release_current(self.plant.params)
-
-
-def simulate_continuous(sc: Scenario, times: np.ndarray) -> np.ndarray:
-    """The continuous-time loop (e = f(x(t)), observer continuous) evaluated at ``times`` (s).
-
-    Free flight until y reaches y_min; from there the ball is held (y = y_min, v = 0) and only
-    the current (and the estimate) evolve, as in the plant FMU.  Same columns as
-    :func:`simulate_sampled`.
-    """
-    loop, name = _ContinuousLoop(sc), sc.name
-    w0 = loop.initial()
-    if len(times) == 1:
-        return _ct_rows(sc, loop, times, [w0[None, :]], 0)
-    sol = _solve(sc, loop.rhs_free, (times[0], times[-1]), w0, times, loop.face, "free flight")
-    if sol.status != 1:
-        return _ct_rows(sc, loop, times, [sol.y.T], 0)
-    t_c, w_c = float(sol.t_events[0][0]), sol.y_events[0][0]
-    if sc.plant.linear:
-        raise ContactError(f"scenario {name!r}: continuous-time ball reaches y_min at t = {t_c!r}"
-                           f"; contact of {sc.plant.fmu} is not modelled by the reference")
-    if loop.release(t_c, w_c) <= 0:
-        raise ContactError(f"scenario {name!r}: continuous-time ball touches the face at t = "
-                           f"{t_c!r} and is released at once: not modelled")
-    rest = times[len(sol.t):]
-    h0 = np.concatenate([[w_c[2]], w_c[3:]])
-    sol2 = _solve(sc, loop.rhs_held, (t_c, rest[-1]), h0, rest, loop.release, "held at the face")
-    if sol2.status == 1:
-        raise ContactError(f"scenario {name!r}: continuous-time ball released from the face at "
-                           f"t = {float(sol2.t_events[0][0])!r}: release is not modelled")
-    return _ct_rows(sc, loop, times, [sol.y.T, sol2.y.T], len(rest))
-
-
-def _ct_rows(sc: Scenario, loop: _ContinuousLoop, times, states, held_rows: int) -> np.ndarray:
-    rows = np.empty((len(times), 1 + len(sc.signals)))
-    n_free = len(times) - held_rows
-    for k, t in enumerate(times):
-        is_held = k >= n_free
-        x, e, extra = loop.held(states[1][k - n_free]) if is_held else loop.free(states[0][k])
-        if not is_held:
-            _check_state(sc, t, x, "continuous-time")
-        rows[k, 0], rows[k, 1:4], rows[k, 4], rows[k, 5] = t, x, float(is_held), e
-        rows[k, 6:] = extra
-    return _structured(rows, sc.signals)
 
 
 def stored_indices(n_rows: int, stride: int) -> np.ndarray:
@@ -338,8 +183,6 @@ def _columns(data: np.ndarray, names: list[str]) -> np.ndarray:
 
 def with_horizon(sc: Scenario, stop_time: float) -> Scenario:
     """The same scenario ending at ``stop_time`` (same grid; for tests and quick looks)."""
-    from dataclasses import replace
-
     return replace(sc, stop_time=stop_time, n_steps=round((stop_time - sc.start_time) / sc.step))
 
 
@@ -361,25 +204,14 @@ def render_files(reference: Reference) -> dict[str, bytes]:
 
 
 def write_files(files: dict[str, bytes], out_dir: Path) -> None:
-    """Write each file atomically (temporary file in ``out_dir``, then os.replace)."""
+    """Write each file atomically; the set replaces the stored files only once all are written."""
     for fname, content in files.items():
         if len(content) >= SIZE_LIMIT:
             raise ReferenceGeneratorError(f"{fname}: {len(content)} bytes >= {SIZE_LIMIT}")
-    out_dir.mkdir(parents=True, exist_ok=True)
-    staged = []
-    try:
+    with contextlib.ExitStack() as staged:  # on leaving, every file is moved into place
         for fname, content in files.items():
-            fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=f".{fname}.", suffix=".tmp")
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(content)
-            os.chmod(tmp, 0o644)  # mkstemp creates 0600; these are ordinary repository files
-            staged.append((tmp, out_dir / fname))
-        for tmp, final in staged:
-            os.replace(tmp, final)
-    finally:
-        for tmp, _ in staged:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+            # 0644: mkstemp creates 0600, and these are ordinary repository files
+            staged.enter_context(atomic_output(out_dir / fname, mode=0o644)).write_bytes(content)
 
 
 def check_files(files: dict[str, bytes], out_dir: Path, reference: Reference) -> list[str]:
@@ -423,16 +255,15 @@ def evaluate_expect(reference: Reference) -> list[str]:
     exp, ref = reference.scenario.expect, reference.ref
     if not exp:
         return []
-    end = float(ref["time"][-1])
-    ending = {"crosses_bound": "bound", "contact": "contact"}
-    if exp["outcome"] in ending:
-        by = exp.get("by", np.inf)
-        if reference.status != ending[exp["outcome"]] or end > by:
-            return [f"expect {exp['outcome']} by {by}: status {reference.status} at t = {end}"]
+    end, wanted = float(ref["time"][-1]), OUTCOME_STATUS[exp["outcome"]]
+    if exp["outcome"] != "settles":
+        if reference.status != wanted or end > exp["by"]:
+            return [f"expect {exp['outcome']} by {exp['by']}: status {reference.status} at "
+                    f"t = {end}"]
         return []
-    signal = exp.get("signal", "y")
-    final, value, atol = float(ref[signal][-1]), exp.get("value"), exp.get("atol", 0.0)
-    if reference.status != "completed" or value is None or not abs(final - value) <= atol:
+    signal, value, atol = exp["signal"], exp["value"], exp["atol"]
+    final = float(ref[signal][-1])
+    if reference.status != wanted or not abs(final - value) <= atol:
         return [f"expect settles {signal} = {value} +- {atol}: reference status "
                 f"{reference.status}, final {signal} = {final!r} at t = {end}"]
     return []

@@ -9,7 +9,8 @@ Format (FMI Cross-Check style: one ``Key, value`` per line, no comments)::
     Algorithm, gauss-seidel         # or jacobi
     Plant, MaglevPlant
     Controller, MaglevStateFeedback
-    Status, completed               # or bound (the run ended at the first t_k with y > y_max)
+    Status, ok                      # or bound (the run ended at the first t_k with y > y_max)
+                                    # or contact (the ball reached the magnet face)
     EndTime, 50.0                   # s, time of the last row
     Steps, 50000                    # communication steps done (rows on the full grid - 1)
     Stride, 10                      # stored rows: every Stride-th grid point, plus the last one
@@ -31,11 +32,20 @@ from __future__ import annotations
 
 from os import PathLike
 
+from reference.errors import SidecarError
+from reference.schema import STATUSES
+
 __all__ = ["SIGNAL_FIELDS", "format_opt", "read_opt"]
 
 SIGNAL_FIELDS = ("rtol", "atol", "range", "tol")
 _FLOAT_KEYS = {"StartTime", "StopTime", "StepSize", "RelTol", "EndTime"}
 _INT_KEYS = {"Steps", "Stride", "Rows"}
+# Every key a reader may rely on (Libraries is informational and may be absent).
+_REQUIRED = ("StartTime", "StopTime", "StepSize", "RelTol", "Algorithm", "Plant", "Controller",
+             "Status", "EndTime", "Steps", "Stride", "Rows", "Signals", "ScenarioSha256",
+             "Generator")
+# How a reference run can end: the schema's statuses but "error" (the generator raises instead).
+_ENDS = tuple(status for status in STATUSES if status != "error")
 
 
 def format_opt(fields: dict) -> str:
@@ -70,24 +80,43 @@ def read_opt(path: str | PathLike) -> dict:
 
     Raises
     ------
-    ValueError
-        Naming the file and line when a line is not ``Key, value`` or a value does not parse.
+    SidecarError
+        (a ValueError) naming the file, and the line where there is one, when the file cannot
+        be read as text, a line is not ``Key, value``, a value does not parse, a key or a
+        signal's entry is missing, or the Status is not ok, bound or contact.
     """
     fields: dict = {}
     signals: dict[str, dict[str, float]] = {}
-    with open(path, encoding="utf-8") as fh:
-        for number, line in enumerate(fh, start=1):
-            if not line.strip():
-                continue
-            key, sep, value = (part.strip() for part in line.partition(","))
-            if not sep or not key:
-                raise ValueError(f"{path}:{number}: expected 'Key, value', got {line.rstrip()!r}")
-            try:
-                _store(fields, signals, key, value)
-            except ValueError as exc:
-                raise ValueError(f"{path}:{number}: {key}: {exc}") from exc
+    try:
+        with open(path, encoding="utf-8") as fh:
+            lines = fh.readlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SidecarError(f"{path}: cannot read the sidecar: {exc}") from None
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        key, sep, value = (part.strip() for part in line.partition(","))
+        if not sep or not key:
+            raise SidecarError(f"{path}:{number}: expected 'Key, value', got {line.rstrip()!r}")
+        try:
+            _store(fields, signals, key, value)
+        except ValueError as exc:
+            raise SidecarError(f"{path}:{number}: {key}: {exc}") from None
     fields["signals"] = signals
+    _check_complete(fields, path)
     return fields
+
+
+def _check_complete(fields: dict, path) -> None:
+    missing = [key for key in _REQUIRED if key not in fields]
+    missing += [f"{f}.{name}" for name in fields.get("Signals", ())
+                for f in SIGNAL_FIELDS if f not in fields["signals"].get(name, {})]
+    if missing:
+        raise SidecarError(f"{path}: missing {', '.join(missing)}; regenerate it with "
+                           "python -m reference.generate")
+    if fields["Status"] not in _ENDS:
+        raise SidecarError(f"{path}: Status {fields['Status']!r} is not one of "
+                           f"{', '.join(_ENDS)}; regenerate it with python -m reference.generate")
 
 
 def _store(fields: dict, signals: dict, key: str, value: str) -> None:

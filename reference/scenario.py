@@ -1,9 +1,13 @@
 """Scenario TOML files (harness/CONTRACT.md schema) -> a :class:`Scenario` to simulate.
 
-Read with :mod:`tomllib` directly; nothing from ``harness`` is imported.  Parameters a scenario
-omits take the FMU's documented default (:data:`reference.models.FMU_PARAMETERS`).  Every error
-is a :class:`~reference.errors.ScenarioError` whose message starts with the scenario name and
-the offending table/key.
+Read with :mod:`tomllib` directly and validated against the one scenario schema
+(:mod:`reference.schema`, which the harness's reader uses too); nothing from ``harness`` is
+imported.  On top of the schema this reader checks what only the FMUs' interfaces decide: the
+FMU names, their parameters, the connections and the signals named in ``[check.<signal>]`` and
+``[expect]``.  Parameters a scenario omits take the FMU's documented default
+(:data:`reference.models.FMU_PARAMETERS`).  Every error is a
+:class:`~reference.errors.ScenarioError` whose message starts with the scenario name, then the
+offending table or key.
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ except ModuleNotFoundError:  # Python 3.10 (pyproject allows it)
 
 import numpy as np
 
-from reference import models
+from reference import models, schema
 from reference.errors import DivergenceError, ScenarioError
 
 __all__ = [
@@ -35,14 +39,10 @@ __all__ = [
     "parse_scenario",
 ]
 
-ALGORITHMS = ("gauss-seidel", "jacobi")
+ALGORITHMS = schema.ALGORITHMS
 PLANT_FMUS = ("MaglevPlant", "MaglevLinearPlant")
 CONTROLLER_FMUS = ("MaglevStateFeedback", "MaglevObserverController", "MaglevLQR")
 PLANT_OUTPUTS = ("y", "v", "i")
-_TOP_KEYS = {"description", "start_time", "stop_time", "step", "algorithm", "plant", "controller",
-             "connections", "bounds", "expect", "check"}
-# [check] defaults: rtol relative to each signal's range (harness/CONTRACT.md, issue #4).
-_DEFAULT_RTOL = {"MaglevLinearPlant": 1e-9, "MaglevPlant": 1e-7}
 _UNBOUNDED = {"e_min", "e_max"}
 
 
@@ -225,21 +225,12 @@ def load_scenario(path: str | Path) -> Scenario:
 
 def parse_scenario(data: dict, *, name: str, sha256: str = "", source: str = "") -> Scenario:
     """Validate a scenario dict (the TOML document) and build its plant and controller."""
-    who = f"scenario {name!r}"
-    unknown = sorted(set(data) - _TOP_KEYS)
-    if unknown:
-        raise ScenarioError(f"{who}: unknown top-level key(s) {unknown}; expected "
-                            f"{sorted(_TOP_KEYS)}")
-    t0 = _number(data.get("start_time", 0.0), f"{who}: start_time")
-    stop = _number(_required(data, "stop_time", who), f"{who}: stop_time")
-    h = _number(_required(data, "step", who), f"{who}: step")
-    if not h > 0 or not stop > t0:
-        raise ScenarioError(f"{who}: step must be > 0 and stop_time > start_time, got "
-                            f"step={h}, start_time={t0}, stop_time={stop}")
-    algorithm = data.get("algorithm", "gauss-seidel")
-    if algorithm not in ALGORITHMS:
-        raise ScenarioError(f"{who}: algorithm {algorithm!r} is unknown; expected one of "
-                            f"{list(ALGORITHMS)}")
+    who, source = f"scenario {name!r}", source or name
+    found = schema.problems(data)
+    if found:
+        raise ScenarioError(f"{who}: {found[0].message(source)}")
+    t0 = float(data.get("start_time", schema.default("start_time")))
+    stop, h = float(data["stop_time"]), float(data["step"])
     plant_fmu, plant_params = _component(data, "plant", PLANT_FMUS, who)
     ctrl_fmu, ctrl_params = _component(data, "controller", CONTROLLER_FMUS, who)
     inputs = _connections(data.get("connections", {}), ctrl_fmu, who)
@@ -247,19 +238,13 @@ def parse_scenario(data: dict, *, name: str, sha256: str = "", source: str = "")
     controller = Controller(ctrl_fmu, ctrl_params, h, inputs)
     signals = PLANT_OUTPUTS + ("contact",) + controller.output_names
     return Scenario(
-        name=name, source=source or name, sha256=sha256,
-        description=str(data.get("description", "")), start_time=t0, stop_time=stop, step=h,
-        n_steps=round((stop - t0) / h), algorithm=algorithm, plant=plant, controller=controller,
-        y_max=_bounds(data.get("bounds", {}), who),
-        check=_check(data.get("check", {}), signals, _DEFAULT_RTOL[plant_fmu], who),
+        name=name, source=source, sha256=sha256, description=data["description"],
+        start_time=t0, stop_time=stop, step=h, n_steps=round((stop - t0) / h),
+        algorithm=data.get("algorithm", schema.default("algorithm")), plant=plant,
+        controller=controller, y_max=float(data.get("bounds", {}).get("y_max", math.inf)),
+        check=_check(data.get("check", {}), signals, plant_fmu, who),
         expect=_expect(data.get("expect", {}), signals, who),
     )
-
-
-def _required(table: dict, key: str, who: str):
-    if key not in table:
-        raise ScenarioError(f"{who}: {key} is required")
-    return table[key]
 
 
 def _number(value, who: str, *, allow_inf: bool = False) -> float:
@@ -272,16 +257,12 @@ def _number(value, who: str, *, allow_inf: bool = False) -> float:
 
 
 def _component(data: dict, role: str, fmus: tuple[str, ...], who: str) -> tuple[str, dict]:
-    table = data.get(role)
-    if not isinstance(table, dict):
-        raise ScenarioError(f"{who}: [{role}] table is required")
-    fmu = table.get("fmu")
-    if fmu not in fmus:
-        raise ScenarioError(f"{who}: [{role}] fmu {fmu!r} is unknown; expected one of {list(fmus)}")
-    extra = sorted(set(table) - {"fmu", "parameters"})
-    if extra:
-        raise ScenarioError(f"{who}: [{role}] unknown key(s) {extra}; expected fmu, parameters")
-    return fmu, _parameters(fmu, table.get("parameters", {}), f"{who}: [{role}.parameters]")
+    table = data[role]
+    if table["fmu"] not in fmus:
+        raise ScenarioError(f"{who}: [{role}] fmu {table['fmu']!r} is unknown; expected one of "
+                            f"{list(fmus)}")
+    return table["fmu"], _parameters(table["fmu"], table.get("parameters", {}),
+                                     f"{who}: [{role}.parameters]")
 
 
 def _parameters(fmu: str, given: dict, who: str) -> dict:
@@ -324,37 +305,22 @@ def _connections(table: dict, ctrl_fmu: str, who: str) -> tuple[int, ...]:
                  for n in ctrl_inputs)
 
 
-def _bounds(table: dict, who: str) -> float:
-    extra = sorted(set(table) - {"y_max"})
-    if extra:
-        raise ScenarioError(f"{who}: [bounds] unknown key(s) {extra}; expected y_max")
-    return _number(table.get("y_max", math.inf), f"{who}: [bounds] y_max", allow_inf=True)
-
-
-def _check(table: dict, signals, default_rtol: float, who: str) -> dict:
+def _check(table: dict, signals, plant_fmu: str, who: str) -> dict:
     """Per-signal (rtol, atol); ``[check]`` rtol/atol apply to all, ``[check.<signal>]`` to one."""
-    rtol = _number(table.get("rtol", default_rtol), f"{who}: [check] rtol")
-    atol = _number(table.get("atol", 0.0), f"{who}: [check] atol")
-    result = {s: (rtol, atol) for s in signals}
-    for key, value in table.items():
-        if key in ("rtol", "atol"):
-            continue
-        if key not in signals or not isinstance(value, dict) or set(value) - {"rtol", "atol"}:
-            raise ScenarioError(f"{who}: [check] key {key!r} is not rtol, atol or a table "
-                                f"[check.<signal>] with rtol/atol for a signal in {list(signals)}")
-        result[key] = (_number(value.get("rtol", rtol), f"{who}: [check.{key}] rtol"),
-                       _number(value.get("atol", atol), f"{who}: [check.{key}] atol"))
-    return result
+    pair, per_signal = schema.check_tolerances(table, plant_fmu)
+    unknown = sorted(set(per_signal) - set(signals))
+    if unknown:
+        raise ScenarioError(f"{who}: [check.{unknown[0]}] names no signal of this scenario; "
+                            f"expected one of {list(signals)}")
+    return {s: per_signal.get(s, pair) for s in signals}
 
 
 def _expect(table: dict, signals, who: str) -> dict:
+    """The ``[expect]`` table with its defaults filled in ({} without one)."""
     if not table:
         return {}
-    outcome = table.get("outcome")
-    if outcome not in ("settles", "crosses_bound", "contact"):
-        raise ScenarioError(f"{who}: [expect] outcome {outcome!r} is unknown; expected "
-                            "'settles', 'crosses_bound' or 'contact'")
-    if outcome == "settles" and table.get("signal", "y") not in signals:
-        raise ScenarioError(f"{who}: [expect] signal {table.get('signal')!r} is not one of "
+    table = {"signal": schema.default("expect.signal"), **table}
+    if table["outcome"] == "settles" and table["signal"] not in signals:
+        raise ScenarioError(f"{who}: [expect] signal {table['signal']!r} is not one of "
                             f"{list(signals)}")
-    return dict(table)
+    return table

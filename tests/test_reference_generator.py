@@ -23,10 +23,9 @@ from reference.generate import (
     evaluate_expect,
     main,
     render_files,
-    simulate_continuous,
-    simulate_sampled,
     with_horizon,
 )
+from reference.loops import simulate_continuous, simulate_sampled
 from reference.opt import format_opt
 from reference.scenario import load_scenario, parse_scenario
 
@@ -40,7 +39,7 @@ PHYS = models.FMU_PARAMETERS["MaglevPlant"]
 def scenario(*, plant="MaglevLinearPlant", controller="MaglevStateFeedback", stop=0.05,
              step=1e-3, algorithm="gauss-seidel", plant_params=None, ctrl_params=None, **extra):
     """A scenario dict following harness/CONTRACT.md's schema, parsed."""
-    data = {"stop_time": stop, "step": step, "algorithm": algorithm,
+    data = {"description": "test", "stop_time": stop, "step": step, "algorithm": algorithm,
             "plant": {"fmu": plant, "parameters": {"y_start": 0.065, **(plant_params or {})}},
             "controller": {"fmu": controller, "parameters": dict(ctrl_params or {})}, **extra}
     return parse_scenario(data, name="test")
@@ -137,8 +136,11 @@ def test_jacobi_equals_gauss_seidel_for_the_observer():
 
 
 def test_grid_final_row_and_bound_rule():
-    run = simulate_sampled(scenario(stop=0.0105, step=0.001))
-    assert len(run.data) == 11 and run.status == "completed"  # N = round(10.5) = 10
+    with pytest.raises(ScenarioError, match=r"step: expected \(stop_time - start_time\) to be a "
+                       r"whole number of steps in test, got 10\.5\d* steps"):
+        scenario(stop=0.0105, step=0.001)  # the grid must end at stop_time, as in the harness
+    run = simulate_sampled(scenario(stop=0.010, step=0.001))
+    assert len(run.data) == 11 and run.status == "ok"  # N = 10 steps, 11 rows
     np.testing.assert_array_equal(run.data["time"], np.arange(11) * 0.001)
     bound = scenario(plant="MaglevPlant", stop=2.0, bounds={"y_max": 0.07},
                      ctrl_params={"i_op": 0.84, "e_op": 8.4, "paper_matrices": False,
@@ -246,19 +248,22 @@ def test_generation_is_deterministic_and_writes_nothing_else(tmp_path):
 # -- bad input ----------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("change, match", [
-    ({"algorithm": "gauss"}, r"algorithm 'gauss' is unknown"),
+    ({"algorithm": "gauss"}, r"^scenario 'bad': algorithm: expected one of gauss-seidel, jacobi "
+                             r"in bad, got 'gauss'$"),
     ({"plant": {"fmu": "MaglevPlantX"}}, r"\[plant\] fmu 'MaglevPlantX' is unknown"),
     ({"controller": {"fmu": "PID"}}, r"\[controller\] fmu 'PID' is unknown"),
     ({"controller": {"fmu": "MaglevLQR", "parameters": {"q1": -5.0}}},
      r"'q1' is not a parameter of MaglevLQR"),
     ({"controller": {"fmu": "MaglevLQR", "parameters": {"Ru": 0.0}}}, r"Ru must be > 0"),
     ({"connections": {"controller.y": "plant.e"}}, r"controller.y = 'plant.e' is not supported"),
-    ({"stop": 1.0}, r"unknown top-level key\(s\) \['stop'\]"),
-    ({"step": "1ms"}, r"step must be a number"),
+    ({"stop": 1.0}, r"^scenario 'bad': stop: unknown key in bad \(the top level\); did you "
+                    r"mean 'step'\?"),
+    ({"step": "1ms"}, r"^scenario 'bad': step: expected a number in bad, got str '1ms'"),
 ])
 def test_bad_scenario_input_names_the_offender(change, match):
-    data = {"stop_time": 1.0, "step": 1e-3, "plant": {"fmu": "MaglevPlant"},
-            "controller": {"fmu": "MaglevStateFeedback"}, **change}
+    data = {"description": "bad", "stop_time": 1.0, "step": 1e-3,
+            "plant": {"fmu": "MaglevPlant"}, "controller": {"fmu": "MaglevStateFeedback"},
+            **change}
     with pytest.raises(ScenarioError, match=match):
         parse_scenario(data, name="bad")
 

@@ -1,0 +1,178 @@
+"""The two loops a reference records: the sampled-data loop and the continuous-time loop.
+
+:func:`simulate_sampled` is the exact sampled-data loop of the harness (harness/CONTRACT.md,
+"Sampled-data semantics"): gauss-seidel u_k = f(x_k); jacobi with a feedthrough controller
+u_0 = f(x_0), u_k = f(x_{k-1}); the row at t_N recorded without a step; the run ends at the first
+t_k with y > y_max (status ``bound``) or with the ball at the magnet face (``contact``).
+:func:`simulate_continuous` is the continuous-time loop (the paper's Simulink semantics) at the
+same time points.  Both are written from the contract alone (see :mod:`reference.generate`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.integrate
+
+from reference import models
+from reference.errors import ContactError, DivergenceError
+from reference.scenario import Scenario
+
+__all__ = ["CT_ATOL", "CT_RTOL", "Trajectory", "simulate_continuous", "simulate_sampled"]
+
+CT_RTOL = 1e-11
+CT_ATOL = 1e-14
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A simulated run: ``data`` is a structured array (time first, then the signals)."""
+
+    data: np.ndarray
+    status: str  # "ok", "bound" or "contact" (reference.schema.STATUSES)
+
+
+def _structured(rows: np.ndarray, names) -> np.ndarray:
+    out = np.empty(len(rows), dtype=[(n, np.float64) for n in ("time", *names)])
+    for j, n in enumerate(("time", *names)):
+        out[n] = rows[:, j]
+    return out
+
+
+def _check_state(sc: Scenario, t: float, x: np.ndarray, what: str) -> None:
+    if not np.all(np.isfinite(x)):
+        raise DivergenceError(f"scenario {sc.name!r}: {what} state non-finite at t = {t!r}: {x}; "
+                              "add a [bounds] y_max")
+    if x[0] <= sc.plant.y_min:
+        raise ContactError(f"scenario {sc.name!r}: {what} trajectory reaches the magnet face, "
+                           f"y = {float(x[0])!r} <= y_min = {sc.plant.y_min!r} at t = {t!r}; the "
+                           "reference models contact only as a hit from free flight of "
+                           f"MaglevPlant, not here ({sc.plant.fmu})")
+
+
+def simulate_sampled(sc: Scenario) -> Trajectory:
+    """The exact sampled-data loop of the harness (harness/CONTRACT.md), on the full grid.
+
+    Columns: time, y, v, i, contact (0 or 1), then the controller outputs.
+    """
+    plant, ctrl = sc.plant, sc.controller
+    idx = list(ctrl.inputs)
+    delayed = sc.algorithm == "jacobi" and ctrl.feedthrough
+    s, z, xin_prev, contact = plant.initial_state(), ctrl.initial_state(), None, False
+    rows = np.empty((sc.n_steps + 1, 1 + len(sc.signals)))
+    status = "ok"
+    for k in range(sc.n_steps + 1):
+        t = sc.start_time + k * sc.step
+        x = plant.output(s)
+        if not contact:
+            _check_state(sc, t, x, "sampled")
+        xin = x[idx]
+        # jacobi: the e read at t_k was computed from the inputs set at t_{k-1}
+        e, extra = ctrl.output(z, xin_prev if delayed and k > 0 else xin)
+        rows[k, 0], rows[k, 1:4], rows[k, 4], rows[k, 5] = t, x, float(contact), e
+        rows[k, 6:] = extra
+        if contact or x[0] > sc.y_max:
+            status = "contact" if contact else "bound"
+            break
+        if k == sc.n_steps:
+            break
+        (s, contact), z, xin_prev = plant.step(s, e), ctrl.step(z, e, xin), xin
+    return Trajectory(_structured(rows[: k + 1], sc.signals), status)
+
+
+def _solve(sc: Scenario, rhs, span, w0, times, event, what: str):
+    """One solve_ivp of the continuous loop; ``event`` is made terminal."""
+
+    def terminal_event(t, w):
+        return event(t, w)
+
+    terminal_event.terminal = True
+    sol = scipy.integrate.solve_ivp(rhs, span, w0, method="DOP853", t_eval=times, rtol=CT_RTOL,
+                                    atol=CT_ATOL, events=terminal_event)
+    if not sol.success:
+        raise DivergenceError(f"scenario {sc.name!r}: continuous-time solve ({what}) failed: "
+                              f"{sol.message}")
+    return sol
+
+
+class _ContinuousLoop:
+    """The loop with e = f(x(t)): free flight (state [s, z]) and held at the face ([i, z])."""
+
+    def __init__(self, sc: Scenario):
+        self.sc, self.plant, self.ctrl = sc, sc.plant, sc.controller
+        self.idx, self.nz = list(sc.controller.inputs), 3 if sc.controller.observer else 0
+
+    def initial(self) -> np.ndarray:
+        z0 = self.ctrl.initial_state()
+        s0 = self.plant.initial_state()
+        return s0 if z0 is None else np.concatenate([s0, z0])
+
+    def free(self, w):  # w = [plant state (3), estimate (nz)] -> (x, e, extra)
+        x = self.plant.output(w[:3])
+        return (x, *self.ctrl.output(w[3:] if self.nz else None, x[self.idx]))
+
+    def held(self, w):  # w = [i, estimate (nz)]
+        x = np.array([self.plant.y_min, 0.0, w[0]])
+        return (x, *self.ctrl.output(w[1:] if self.nz else None, x[self.idx]))
+
+    def rhs_free(self, t, w):
+        x, e, _ = self.free(w)
+        ds = self.plant.deriv(w[:3], e)
+        return np.concatenate([ds, self.ctrl.deriv(w[3:], e, x[self.idx])]) if self.nz else ds
+
+    def rhs_held(self, t, w):
+        x, e, _ = self.held(w)
+        di = [self.plant.held_current_deriv(w[0], e)]
+        if self.nz:
+            return np.concatenate([di, self.ctrl.deriv(w[1:], e, x[self.idx])])
+        return np.array(di)
+
+    def face(self, t, w):
+        return self.plant.output(w[:3])[0] - self.plant.y_min
+
+    def release(self, t, w):
+        return abs(w[0]) - models.release_current(self.plant.params)
+
+
+def simulate_continuous(sc: Scenario, times: np.ndarray) -> np.ndarray:
+    """The continuous-time loop (e = f(x(t)), observer continuous) evaluated at ``times`` (s).
+
+    Free flight until y reaches y_min; from there the ball is held (y = y_min, v = 0) and only
+    the current (and the estimate) evolve, as in the plant FMU.  Same columns as
+    :func:`simulate_sampled`.
+    """
+    loop, name = _ContinuousLoop(sc), sc.name
+    w0 = loop.initial()
+    if len(times) == 1:
+        return _ct_rows(sc, loop, times, [w0[None, :]], 0)
+    sol = _solve(sc, loop.rhs_free, (times[0], times[-1]), w0, times, loop.face, "free flight")
+    if sol.status != 1:
+        return _ct_rows(sc, loop, times, [sol.y.T], 0)
+    t_c, w_c = float(sol.t_events[0][0]), sol.y_events[0][0]
+    if sc.plant.linear:
+        raise ContactError(f"scenario {name!r}: continuous-time ball reaches y_min at t = {t_c!r}"
+                           f"; contact of {sc.plant.fmu} is not modelled by the reference")
+    if loop.release(t_c, w_c) <= 0:
+        raise ContactError(f"scenario {name!r}: continuous-time ball touches the face at t = "
+                           f"{t_c!r} and is released at once: not modelled")
+    rest = times[len(sol.t):]
+    h0 = np.concatenate([[w_c[2]], w_c[3:]])
+    sol2 = _solve(sc, loop.rhs_held, (t_c, rest[-1]), h0, rest, loop.release, "held at the face")
+    if sol2.status == 1:
+        raise ContactError(f"scenario {name!r}: continuous-time ball released from the face at "
+                           f"t = {float(sol2.t_events[0][0])!r}: release is not modelled")
+    return _ct_rows(sc, loop, times, [sol.y.T, sol2.y.T], len(rest))
+
+
+def _ct_rows(sc: Scenario, loop: _ContinuousLoop, times, states, held_rows: int) -> np.ndarray:
+    rows = np.empty((len(times), 1 + len(sc.signals)))
+    n_free = len(times) - held_rows
+    for k, t in enumerate(times):
+        is_held = k >= n_free
+        x, e, extra = loop.held(states[1][k - n_free]) if is_held else loop.free(states[0][k])
+        if not is_held:
+            _check_state(sc, t, x, "continuous-time")
+        rows[k, 0], rows[k, 1:4], rows[k, 4], rows[k, 5] = t, x, float(is_held), e
+        rows[k, 6:] = extra
+    return _structured(rows, sc.signals)

@@ -1,0 +1,209 @@
+"""The scenario schema (``reference/scenario_schema.toml``) and the checks it implies.
+
+:func:`problems` validates a scenario document (the table :mod:`tomllib` returns) against the
+schema and returns what is wrong as data (:class:`Problem`, never a bare boolean). Both scenario
+readers, :mod:`harness.scenario` and :mod:`reference.scenario`, call it and raise their own typed
+exception from the first problem, so they accept and reject the same files with the same words.
+
+The module is in reference/ because reference/ is the lowest layer: the harness imports it, and
+it imports nothing from harness/ or fmu_src/ (the reference generator stays independent of both).
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from importlib import resources
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
+
+__all__ = [
+    "ALGORITHMS",
+    "OUTCOMES",
+    "OUTCOME_STATUS",
+    "SCHEMA",
+    "STATUSES",
+    "Problem",
+    "check_tolerances",
+    "default",
+    "default_rtol",
+    "problems",
+    "run_setting_problems",
+]
+
+SCHEMA: dict = tomllib.loads(
+    resources.files("reference").joinpath("scenario_schema.toml").read_text(encoding="utf-8")
+)
+ALGORITHMS: tuple[str, ...] = tuple(SCHEMA["choices"]["algorithm"])
+OUTCOMES: tuple[str, ...] = tuple(SCHEMA["choices"]["expect.outcome"])
+#: How a run ends: ``ok``, ``bound``, ``contact`` (legitimate ends) and ``error`` (a failure).
+STATUSES: tuple[str, ...] = tuple(SCHEMA["statuses"])
+#: The status each expected outcome requires, e.g. ``crosses_bound`` -> ``bound``.
+OUTCOME_STATUS: dict[str, str] = dict(SCHEMA["outcome_status"])
+
+# TOML type names of the Python values tomllib returns (exact types: bool is not an integer).
+_TOML_TYPES = {bool: "boolean", int: "integer", float: "float", str: "string"}
+_RANGES = {
+    "finite": math.isfinite,
+    "not_nan": lambda x: not math.isnan(x),
+    "nonnegative": lambda x: math.isfinite(x) and x >= 0,
+}
+_REQUIRED = tuple(path.rpartition(".") for path in SCHEMA["required"]["keys"])
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One way a scenario breaks the schema.
+
+    Attributes
+    ----------
+    kind : str
+        ``"missing"`` (a required key), ``"unknown"`` (a key the schema does not know),
+        ``"type"`` (a value of the wrong type) or ``"value"`` (the right type, a wrong value).
+    key : str
+        Dotted path of the offending key, e.g. ``"expect.outcome"``.
+    text, tail : str
+        What is wrong (``"expected a number"``) and what follows the location
+        (``", got str '1 ms'"``); see :meth:`message`.
+    """
+
+    kind: str
+    key: str
+    text: str
+    tail: str = ""
+
+    def message(self, where: str) -> str:
+        """``"<key>: <text> in <where><tail>"``; ``where`` names the scenario (file or name)."""
+        return f"{self.key}: {self.text} in {where}{self.tail}"
+
+
+def default(path: str):
+    """The value the schema gives an omitted optional key (dotted ``path``)."""
+    return SCHEMA["defaults"][path]
+
+
+def default_rtol(plant_fmu: str) -> float:
+    """The ``[check]`` rtol of a scenario that gives none, by plant FMU (``"*"``: any other)."""
+    rtols = SCHEMA["defaults"]["check_rtol"]
+    return rtols.get(plant_fmu, rtols["*"])
+
+
+def problems(data: Mapping) -> list[Problem]:
+    """Problems of a scenario document, in file order; empty if it follows the schema.
+
+    The structure comes first (required and unknown keys, value kinds, choices); a document with
+    a structural problem is not checked further. Then the run settings
+    (:func:`run_setting_problems`) and what the expected outcome needs (``[outcome_needs]``).
+    """
+    found = _table_problems(data, SCHEMA["keys"], prefix="")
+    if found:
+        return found
+    settings = {k: data.get(k, SCHEMA["defaults"].get(k))
+                for k in ("start_time", "stop_time", "step", "algorithm")}
+    return run_setting_problems(**settings) or _outcome_problems(data)
+
+
+def run_setting_problems(*, start_time: float, stop_time: float, step: float,
+                         algorithm: str) -> list[Problem]:
+    """Problems of a run's settings (times in s): a known algorithm, and a grid
+    t_k = t0 + k h with h > 0 that ends exactly at stop_time > start_time."""
+    if algorithm not in ALGORITHMS:
+        return [_choice_problem("algorithm", algorithm, ALGORITHMS)]
+    for key, value in (("start_time", start_time), ("stop_time", stop_time), ("step", step)):
+        if not math.isfinite(value):
+            return [Problem("value", key, "expected a finite number", f", got {value!r}")]
+    if not step > 0:
+        return [Problem("value", "step", "expected a positive number", f", got {step!r}")]
+    if not stop_time > start_time:
+        return [Problem("value", "stop_time", f"expected a time after start_time = "
+                        f"{start_time!r}", f", got {stop_time!r}")]
+    steps = (stop_time - start_time) / step
+    # The grid must end exactly at stop_time: (stop - t0) must be a whole number of steps.
+    if abs(round(steps) * step - (stop_time - start_time)) > 1e-9 * max(1.0, abs(stop_time)):
+        return [Problem("value", "step", "expected (stop_time - start_time) to be a whole "
+                        "number of steps", f", got {steps!r} steps")]
+    return []
+
+
+def check_tolerances(check: Mapping, plant_fmu: str) -> tuple[tuple[float, float],
+                                                                dict[str, tuple[float, float]]]:
+    """The reference-check tolerances of a validated ``[check]`` table.
+
+    Returns
+    -------
+    (rtol, atol), per_signal
+        The pair for every signal (rtol relative to the signal's range, default by plant FMU
+        from ``[defaults.check_rtol]``; atol in the signal's unit) and ``{signal: (rtol,
+        atol)}`` for each ``[check.<signal>]`` table, whose omitted entries are the table's.
+    """
+    rtol = float(check.get("rtol", default_rtol(plant_fmu)))
+    atol = float(check.get("atol", default("check.atol")))
+    per_signal = {name: (float(t.get("rtol", rtol)), float(t.get("atol", atol)))
+                  for name, t in check.items() if isinstance(t, Mapping)}
+    return (rtol, atol), per_signal
+
+
+def _table_problems(data: Mapping, spec: Mapping, *, prefix: str) -> list[Problem]:
+    table = prefix.rstrip(".")
+    for parent, _, key in _REQUIRED:
+        if parent == table and key not in data:
+            where = f" (table [{table}])" if table else ""
+            return [Problem("missing", f"{prefix}{key}", "missing required key", where)]
+    for key, value in data.items():
+        full = f"{prefix}{key}"
+        kind = spec.get(key, spec.get("*"))
+        if kind is None:
+            where = f"table [{table}]" if table else "the top level"
+            return [Problem("unknown", full, "unknown key", f" ({where}){_nearest(key, spec)}; "
+                            f"expected one of: {', '.join(spec)}")]
+        found = _value_problems(full, value, kind)
+        if found:
+            return found
+    return []
+
+
+def _value_problems(key: str, value, kind: str | Mapping) -> list[Problem]:
+    got = f", got {type(value).__name__} {value!r}"
+    if isinstance(kind, Mapping):
+        if not isinstance(value, Mapping):
+            return [Problem("type", key, "expected a table", got)]
+        return _table_problems(value, kind, prefix=f"{key}.")
+    spec = SCHEMA["kinds"][kind]
+    if _TOML_TYPES.get(type(value)) not in spec["types"]:
+        return [Problem("type", key, f"expected {spec['expected']}", got)]
+    admits = _RANGES.get(spec.get("range", ""))
+    if admits is not None and not admits(value):
+        return [Problem("value", key, f"expected {SCHEMA['ranges'][spec['range']]}",
+                        f", got {value!r}")]
+    choices = SCHEMA["choices"].get(key)
+    if choices is not None and value not in choices:
+        return [_choice_problem(key, value, choices)]
+    return []
+
+
+def _outcome_problems(data: Mapping) -> list[Problem]:
+    if "expect" not in data:
+        return []
+    outcome = data["expect"]["outcome"]
+    for path in SCHEMA["outcome_needs"][outcome]:
+        table, _, key = path.partition(".")
+        if key not in data.get(table, {}):
+            if table == "expect":
+                return [Problem("value", path, f"required for outcome = {outcome!r}")]
+            return [Problem("value", "expect.outcome", f"{outcome!r} needs {path}")]
+    return []
+
+
+def _choice_problem(key: str, value, choices) -> Problem:
+    return Problem("value", key, f"expected one of {', '.join(choices)}",
+                   f", got {value!r}{_nearest(str(value), choices)}")
+
+
+def _nearest(name: str, candidates) -> str:
+    match = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.6)
+    return f"; did you mean '{match[0]}'?" if match else ""

@@ -2,15 +2,17 @@
 
 Every signal of the reference is compared two ways, at the reference's stored points:
 
-* **tight**: ``max |trace - reference| <= atol + rtol * range`` with the per-signal tolerances of
-  the ``<scenario>_ref.opt`` sidecar (at most 1e-9 of the range for linear pairs, 1e-7 for
-  nonlinear pairs);
+* **tight**: ``max |trace - reference| <= atol + rtol * range`` with the scenario's ``[check]``
+  tolerances (defaults by plant FMU in the scenario schema: 1e-9 of the range for the linear
+  plant, 1e-7 for the nonlinear one), which the ``<scenario>_ref.opt`` sidecar repeats;
 * **band**: the FMI Cross-Check band method of ``fmpy.util`` (``validate_signal``, the method
   behind ``validate_result``): zero outliers.
 
 A missing signal, a trace that ends before the reference (or after it), a time grid that does not
-match the reference's, a different end status, or a stale reference (the scenario file changed
-since it was generated) is a named failure, never skipped.
+match the reference's, a different end status, or a stale reference (the scenario file or its
+tolerances changed since it was generated) is a named failure, never skipped. A reference that is
+missing or does not read is an error (:class:`~harness.errors.ReferenceNotFoundError`,
+:class:`~harness.errors.ReferenceFormatError`), raised before anything is simulated.
 """
 
 from __future__ import annotations
@@ -21,15 +23,16 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.errors import ReferenceFormatError, ReferenceNotFoundError
 from harness.result import SIGNAL_UNITS, SimulationResult
 from harness.scenario import Scenario
 
-__all__ = ["REFERENCE_DIR", "CheckedRun", "ScenarioCheck", "SignalCheck", "check_result",
-           "format_table", "plot_overlay", "read_reference", "reference_paths", "run_and_check"]
+__all__ = ["REFERENCE_DIR", "CheckedRun", "ScenarioCheck", "SignalCheck", "StoredReference",
+           "check_result", "format_table", "load_reference", "plot_overlay", "read_reference",
+           "reference_paths", "run_and_check"]
 
 
 REFERENCE_DIR = Path(__file__).resolve().parents[1] / "reference"
-_END_STATUS = {"completed": "ok", "bound": "bound", "contact": "contact"}
 
 
 @dataclass(frozen=True)
@@ -58,69 +61,147 @@ class ScenarioCheck:
         return not self.problems and bool(self.signals) and all(s.passed for s in self.signals)
 
 
-def reference_paths(scenario: str, ref_dir: Path = REFERENCE_DIR) -> dict[str, Path]:
-    """``{"ref", "ct", "opt"}`` paths of a scenario's reference files."""
+@dataclass(frozen=True)
+class StoredReference:
+    """A scenario's reference as stored: its ``_ref.opt`` fields and its ``_ref.csv`` rows
+    (a structured array, ``time`` first, then the sidecar's ``Signals``)."""
+
+    name: str
+    opt: dict
+    ref: np.ndarray
+
+
+def reference_paths(scenario: str, ref_dir: Path | None = None) -> dict[str, Path]:
+    """``{"ref", "ct", "opt"}`` paths of a scenario's reference files (default folder:
+    :data:`REFERENCE_DIR`)."""
+    ref_dir = REFERENCE_DIR if ref_dir is None else Path(ref_dir)
     return {"ref": ref_dir / f"{scenario}_ref.csv", "ct": ref_dir / f"{scenario}_ct.csv",
             "opt": ref_dir / f"{scenario}_ref.opt"}
 
 
-def read_reference(name: str, kind: str, ref_dir: Path = REFERENCE_DIR):
-    """The stored reference ``kind`` ("ref" or "ct") of a scenario, or None if there is none."""
+def read_reference(name: str, kind: str, ref_dir: Path | None = None):
+    """The stored reference ``kind`` ("ref" or "ct") of a scenario, or None if there is none.
+
+    Raises
+    ------
+    ReferenceFormatError
+        The file exists but is not a CSV that ``fmpy.util.read_csv`` reads.
+    """
     from fmpy.util import read_csv
 
     path = reference_paths(name, ref_dir)[kind]
-    return read_csv(str(path)) if path.is_file() else None
+    if not path.is_file():
+        return None
+    try:
+        return read_csv(str(path))
+    except (OSError, ValueError, IndexError) as exc:  # IndexError: fewer than two lines
+        raise ReferenceFormatError(f"{path}: not a reference CSV ({exc}); run "
+                                   f"python -m reference.generate {name}") from None
 
 
-def check_result(result: SimulationResult, *, ref_dir: Path = REFERENCE_DIR,
-                 scenario_file: Path | None = None, rtol: float | None = None) -> ScenarioCheck:
-    """Compare ``result`` with ``reference/<scenario>_ref.csv`` under its sidecar's tolerances.
+def load_reference(name: str, ref_dir: Path | None = None) -> StoredReference:
+    """Read a scenario's ``_ref.opt`` and ``_ref.csv`` and check that they match each other.
 
-    ``rtol`` overrides the sidecar's relative tolerance for every signal (for studies).
+    Raises
+    ------
+    ReferenceNotFoundError
+        Either file is missing.
+    ReferenceFormatError
+        Either file does not read, or the CSV's columns or rows are not the sidecar's.
     """
-
+    from reference.errors import SidecarError
     from reference.opt import read_opt
 
-    check = ScenarioCheck(result.scenario)
-    paths = reference_paths(result.scenario, ref_dir)
-    missing = [str(p) for p in (paths["ref"], paths["opt"]) if not p.is_file()]
+    paths = reference_paths(name, ref_dir)
+    missing = [p for p in (paths["ref"], paths["opt"]) if not p.is_file()]
     if missing:
-        check.problems.append(f"{result.scenario}: no reference file {missing[0]}; "
-                              "run python -m reference.generate")
-        return check
-    opt, ref = read_opt(paths["opt"]), read_reference(result.scenario, "ref", ref_dir)
-    _check_provenance(check, opt, result, scenario_file)
-    rows = _matching_rows(check, result, ref, opt)
+        raise ReferenceNotFoundError(f"{name}: no reference file {missing[0]}; run "
+                                     f"python -m reference.generate {name}")
+    try:
+        opt = read_opt(paths["opt"])
+    except SidecarError as exc:
+        raise ReferenceFormatError(str(exc)) from None
+    ref = read_reference(name, "ref", ref_dir)
+    columns = ("time", *opt["Signals"])
+    if ref.dtype.names != columns or len(ref) != opt["Rows"]:
+        raise ReferenceFormatError(
+            f"{paths['ref']}: expected the columns {', '.join(columns)} and {opt['Rows']} rows "
+            f"of its sidecar, got {', '.join(ref.dtype.names)} and {len(ref)} rows; run "
+            f"python -m reference.generate {name}")
+    return StoredReference(name, opt, ref)
+
+
+def check_result(result: SimulationResult, *, scenario: Scenario | None = None,
+                 stored: StoredReference | None = None, ref_dir: Path | None = None,
+                 rtol: float | None = None) -> ScenarioCheck:
+    """Compare ``result`` with its scenario's stored reference.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The trace; its ``scenario`` names the reference.
+    scenario : Scenario, optional
+        The scenario it ran: its file must be the one the reference was generated from (else the
+        reference is stale) and its ``[check]`` tolerances are applied (else the sidecar's).
+    stored : StoredReference, optional
+        The reference, if already read by :func:`load_reference` (else read from ``ref_dir``).
+    rtol : float, optional
+        Overrides the relative tolerance of every signal (for studies).
+
+    Raises
+    ------
+    ReferenceNotFoundError, ReferenceFormatError
+        As :func:`load_reference`.
+    """
+    stored = load_reference(result.scenario, ref_dir) if stored is None else stored
+    opt, check = stored.opt, ScenarioCheck(result.scenario)
+    _check_provenance(check, opt, result, scenario)
+    rows = _matching_rows(check, result, stored.ref, opt)
     if rows is None:
         return check
     rows, shared = rows
-    ref = ref[shared]
+    ref = stored.ref[shared]
     for name in opt["Signals"]:
         if name not in result.names:
             check.problems.append(f"{name}: signal missing from the trace "
                                   f"(trace has {', '.join(result.names)})")
             continue
-        tol = opt["signals"][name]
-        if rtol is not None:
-            tol = {**tol, "tol": tol["atol"] + rtol * tol["range"]}
+        tol = _tolerance(name, opt["signals"][name], scenario, rtol)
         check.signals.append(_compare_signal(name, result.array[rows], ref, tol))
     return check
 
 
-def _check_provenance(check, opt, result, scenario_file) -> None:
+def _tolerance(name: str, stored: dict, scenario: Scenario | None, rtol: float | None) -> dict:
+    """The signal's ``{"range", "tol"}``: the scenario's (rtol, atol) times the stored range."""
+    own = stored["rtol"], stored["atol"]
+    s_rtol, s_atol = own if scenario is None else scenario.check.tolerance(name)
+    s_rtol = s_rtol if rtol is None else rtol
+    return {"range": stored["range"], "tol": s_atol + s_rtol * stored["range"]}
+
+
+def _check_provenance(check, opt, result, scenario) -> None:
     if opt["Algorithm"] != result.algorithm:
         check.problems.append(f"algorithm: trace ran {result.algorithm}, the reference is "
                               f"{opt['Algorithm']}")
-    if scenario_file is not None and Path(scenario_file).is_file():
-        digest = hashlib.sha256(Path(scenario_file).read_bytes()).hexdigest()
-        if digest != opt["ScenarioSha256"]:
-            check.problems.append(f"{result.scenario}: the reference is stale (the scenario "
-                                  "file changed since it was generated); run "
-                                  f"python -m reference.generate {result.scenario}")
-    expected = _END_STATUS.get(opt["Status"], opt["Status"])
-    if result.status != expected:
+    if scenario is not None:
+        _check_scenario_file(check, opt, scenario)
+    if result.status != opt["Status"]:
         check.problems.append(f"status: trace ended '{result.status}' ({result.message}), the "
-                              f"reference ended '{expected}'")
+                              f"reference ended '{opt['Status']}'")
+
+
+def _check_scenario_file(check, opt, scenario: Scenario) -> None:
+    """The reference must come from this very file, and know every ``[check.<signal>]``."""
+    name = check.scenario
+    if scenario.path is not None and Path(scenario.path).is_file():
+        digest = hashlib.sha256(Path(scenario.path).read_bytes()).hexdigest()
+        if digest != opt["ScenarioSha256"]:
+            check.problems.append(f"{name}: the reference is stale (the scenario file changed "
+                                  f"since it was generated); run python -m reference.generate "
+                                  f"{name}")
+    for signal in sorted(set(scenario.check.signals) - set(opt["Signals"])):
+        check.problems.append(f"check.{signal}: the reference has no signal {signal!r} "
+                              f"(it has {', '.join(opt['Signals'])})")
 
 
 def _matching_rows(check, result, ref, opt):
@@ -182,18 +263,24 @@ class CheckedRun:
 
 def run_and_check(names, *, fmu_dir=None, fmu_paths=None, figures_dir=None):
     """Simulate each scenario, check it, and (with ``figures_dir``) write
-    ``<figures_dir>/<name>_check.png`` overlays; returns the :class:`CheckedRun` list."""
+    ``<figures_dir>/<name>_check.png`` overlays; returns the :class:`CheckedRun` list.
+
+    Every scenario and its reference are read before the first simulation, so a bad name or a
+    missing or broken reference fails at once (the typed errors of :func:`load_scenario` and
+    :func:`load_reference`).
+    """
     from harness.master import simulate
     from harness.scenario import load_scenario
 
+    scenarios = [load_scenario(name) for name in names]
+    stored = [load_reference(scenario.name) for scenario in scenarios]
     runs = []
-    for name in names:
-        scenario = load_scenario(name)
+    for scenario, reference in zip(scenarios, stored):
         result = simulate(scenario, fmu_dir=fmu_dir, fmu_paths=fmu_paths)
-        runs.append(CheckedRun(scenario, result, check_result(result,
-                                                              scenario_file=scenario.path)))
+        check = check_result(result, scenario=scenario, stored=reference)
+        runs.append(CheckedRun(scenario, result, check))
         if figures_dir is not None:
-            plot_overlay(result, Path(figures_dir) / f"{name}_check.png")
+            plot_overlay(result, Path(figures_dir) / f"{scenario.name}_check.png")
     return runs
 
 

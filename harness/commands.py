@@ -1,35 +1,170 @@
-"""The ``mbss`` subcommands beyond ``list`` and ``run``: check, paper, report, ssp.
+"""The ``mbss`` subcommands, as data: :data:`COMMANDS` maps a name to a :class:`Subcommand`.
 
-Each is ``(help, add_arguments, handler)``; :mod:`harness.cli` registers them.  The handlers only
-parse and format: the work is done by :func:`harness.check.run_and_check`, :mod:`harness.paper`,
-:func:`harness.paper.report.write_report` and :mod:`harness.ssp`.
+Each entry is a help text, a function adding its arguments to an ``argparse`` parser and a
+handler ``handler(args) -> exit code``; :mod:`harness.cli` builds the parser from the table, so
+adding a subcommand is adding one entry. The handlers only parse and format: the work is done by
+functions that Python and the tests call directly (:func:`list_lines`, :func:`run_scenario`,
+:func:`harness.check.run_and_check`, :mod:`harness.paper`,
+:func:`harness.paper.report.write_report`, :mod:`harness.ssp`).
+
+Exit codes: :data:`EXIT_OK` (0) success, :data:`EXIT_FAILED` (1) a failed simulation or check
+(including an unmet expectation), :data:`EXIT_USAGE` (2) bad usage, configuration or input (any
+:class:`~harness.errors.MbssError`: one line on stderr, ``mbss: error: <message>``).
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
 
 from harness.errors import UsageError
+from harness.fmus import ensure_fmus, resolve_fmu_dir
+from harness.master import simulate
+from harness.result import SimulationResult, write_csv
+from harness.scenario import ALGORITHMS, list_scenarios, load_scenario
+from harness.summary import Summary, format_summary, summarize
 
-__all__ = ["COMMANDS"]
+__all__ = ["COMMANDS", "EXIT_FAILED", "EXIT_OK", "EXIT_USAGE", "RunOutput", "Subcommand",
+           "list_lines", "run_scenario"]
 
-EXIT_OK, EXIT_FAILED = 0, 1
-
-
-def _ensure_fmus_for(names, fmu_dir):
-    """The FMU folder, with the FMUs the scenarios need built there if missing."""
-    from harness.fmus import ensure_fmus, resolve_fmu_dir
-    from harness.scenario import load_scenario
-
-    scenarios = [load_scenario(n) for n in names]
-    needed = sorted({s.plant.fmu for s in scenarios} | {s.controller.fmu for s in scenarios})
-    return ensure_fmus(resolve_fmu_dir(fmu_dir), names=needed,
-                       log=lambda msg: print(msg, file=sys.stderr))
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
 
-def _fmu_dir_arg(parser):
+@dataclass(frozen=True)
+class Subcommand:
+    """One ``mbss`` subcommand: help text, ``add_arguments(parser)``, ``handler(args) -> int``."""
+
+    help: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    handler: Callable[[argparse.Namespace], int]
+
+
+def _stderr(message: str) -> None:
+    print(message, file=sys.stderr)
+
+
+# ---------------------------------------------------------------------------------------------
+# The functions behind list and run
+
+
+def list_lines() -> list[str]:
+    """One line per shipped scenario: name and the first line of its description."""
+    scenarios = list_scenarios()
+    width = max((len(s.name) for s in scenarios), default=0)
+    return [f"{s.name:<{width}}  {s.title}" for s in scenarios]
+
+
+@dataclass(frozen=True)
+class RunOutput:
+    """What :func:`run_scenario` produced. ``csv``/``png`` are None if nothing was written."""
+
+    result: SimulationResult
+    summary: Summary
+    csv: Path | None
+    png: Path | None
+
+
+def run_scenario(
+    name_or_file: str | Path,
+    *,
+    output_dir: str | Path = "out",
+    algorithm: str | None = None,
+    step: float | None = None,
+    stop_time: float | None = None,
+    fmu_dir: str | Path | None = None,
+    build: bool = True,
+    log: Callable[[str], None] | None = None,
+) -> RunOutput:
+    """Load a scenario, run it, write ``<output_dir>/<name>.csv`` and ``.png``, summarise it.
+
+    FMUs are taken from ``fmu_dir`` (default ``$MBSS_FMU_DIR`` or ``<repo>/dist``) and built
+    there first if missing (``build=True``; ``log`` is told). A failed simulation (status
+    ``error``) writes nothing: a trace that ends early is never left as if it were a result.
+
+    Raises
+    ------
+    ConfigurationError
+        (subclasses of) for a bad scenario name/file, override, FMU, parameter or connection.
+    """
+    scenario = load_scenario(name_or_file).with_overrides(
+        algorithm=algorithm, step=step, stop_time=stop_time
+    )
+    folder = resolve_fmu_dir(fmu_dir)
+    if build:
+        names = (scenario.plant.fmu, scenario.controller.fmu)
+        folder = ensure_fmus(folder, names=names, log=log)
+    result = simulate(scenario, fmu_dir=folder)
+    summary = summarize(result, scenario)
+    csv = png = None
+    if result.ok:
+        out = Path(output_dir)
+        csv = write_csv(result, out / f"{scenario.name}.csv")
+        from harness.plot import plot_result
+
+        png = plot_result(result, out / f"{scenario.name}.png", title=scenario.title)
+    return RunOutput(result=result, summary=summary, csv=csv, png=png)
+
+
+# ---------------------------------------------------------------------------------------------
+# Arguments and handlers
+
+
+def _fmu_dir_arg(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fmu-dir", metavar="DIR",
                         help="FMU folder (default: $MBSS_FMU_DIR or <repo>/dist)")
+
+
+def _list_args(parser: argparse.ArgumentParser) -> None:
+    del parser  # no options
+
+
+def _list(args: argparse.Namespace) -> int:
+    for line in list_lines():
+        print(line)
+    return EXIT_OK
+
+
+def _run_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", metavar="NAME|FILE", help="scenario name or .toml file")
+    parser.add_argument("-o", "--output-dir", default="out", metavar="DIR",
+                        help="folder for NAME.csv and NAME.png (default: out)")  # fmt: skip
+    parser.add_argument("--algorithm", choices=ALGORITHMS, help="override the master algorithm")
+    parser.add_argument("--step", type=_positive_float, metavar="H",
+                        help="override the communication step [s]")  # fmt: skip
+    parser.add_argument("--stop", type=_positive_float, metavar="T",
+                        help="override the stop time [s]")  # fmt: skip
+    _fmu_dir_arg(parser)
+
+
+def _run(args: argparse.Namespace) -> int:
+    out = run_scenario(args.scenario, output_dir=args.output_dir, algorithm=args.algorithm,
+                       step=args.step, stop_time=args.stop, fmu_dir=args.fmu_dir, log=_stderr)
+    print(format_summary(out.summary))
+    if out.csv is not None:
+        print(f"wrote:          {out.csv}, {out.png}")
+    else:
+        _stderr(f"mbss: {out.result.scenario}: simulation failed, no output written")
+    return EXIT_OK if out.summary.success else EXIT_FAILED
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a number") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a positive number")
+    return value
+
+
+def _ensure_fmus_for(names, fmu_dir) -> Path:
+    """The FMU folder, with the FMUs the scenarios need built there if missing."""
+    scenarios = [load_scenario(n) for n in names]
+    needed = sorted({s.plant.fmu for s in scenarios} | {s.controller.fmu for s in scenarios})
+    return ensure_fmus(resolve_fmu_dir(fmu_dir), names=needed, log=_stderr)
 
 
 def _check_args(parser):
@@ -85,7 +220,7 @@ def _report(args) -> int:
                           names=names)
     print(f"wrote {report.path} (open it in a browser)")
     if not report.passed:
-        print("mbss report: some scenarios failed their check; see section 3", file=sys.stderr)
+        _stderr("mbss report: some scenarios failed their check; see section 3")
     return EXIT_OK if report.passed else EXIT_FAILED
 
 
@@ -98,12 +233,11 @@ def _ssp_args(parser):
 
 
 def _ssp(args) -> int:
-    from harness.fmus import ensure_fmus, resolve_fmu_dir
     from harness.ssp import write_all_ssp, write_ssp
 
     if args.all == bool(args.scenarios) or len(args.scenarios) > 1:
         raise UsageError("mbss ssp: name one scenario (-o FILE.ssp) or give --all (-o DIR)")
-    folder = ensure_fmus(resolve_fmu_dir(args.fmu_dir), log=lambda m: print(m, file=sys.stderr))
+    folder = ensure_fmus(resolve_fmu_dir(args.fmu_dir), log=_stderr)
     if args.all:
         written = list(write_all_ssp(args.output, fmu_dir=folder).values())
     else:
@@ -115,10 +249,14 @@ def _ssp(args) -> int:
     return EXIT_OK
 
 
-COMMANDS: dict[str, tuple[str, object, object]] = {
-    "check": ("run scenarios and check them against the references", _check_args, _check),
-    "paper": ("the paper's printed numbers beside their recomputation", _paper_args, _paper),
-    "report": ("write the HTML reproduction report", _report_args, _report),
-    "ssp": ("write SSP 1.0 packages of scenarios (for libcosim, Ecos, OMSimulator)", _ssp_args,
-            _ssp),
+COMMANDS: dict[str, Subcommand] = {
+    "list": Subcommand("list the scenarios with one-line descriptions", _list_args, _list),
+    "run": Subcommand("run a scenario: CSV, PNG and a summary", _run_args, _run),
+    "check": Subcommand("run scenarios and check them against the references", _check_args,
+                        _check),
+    "paper": Subcommand("the paper's printed numbers beside their recomputation", _paper_args,
+                        _paper),
+    "report": Subcommand("write the HTML reproduction report", _report_args, _report),
+    "ssp": Subcommand("write SSP 1.0 packages of scenarios (for libcosim, Ecos, OMSimulator)",
+                      _ssp_args, _ssp),
 }

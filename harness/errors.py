@@ -1,9 +1,10 @@
 """Typed exceptions of the harness, all in one place.
 
-Every exception that means "the input is wrong" derives from :class:`ConfigurationError`
-(the CLI maps it to exit code 2 and a one-line message) and from the builtin that fits the
-kind of mistake, so that callers can also catch ``LookupError``, ``TypeError`` and so on.
-Messages lead with the offending name, then say what was expected.
+Every exception mbss raises on purpose derives from :class:`MbssError` (the CLI maps it to exit
+code 2 and a one-line message) and from the builtin that fits the kind of mistake, so that
+callers can also catch ``LookupError``, ``TypeError`` and so on. Those that mean "the input is
+wrong" derive from :class:`ConfigurationError`. Messages lead with the offending name, then say
+what was expected.
 
 A simulation that fails numerically or because an FMU reports an error is *not* an exception:
 it is returned as data (``SimulationResult.status == "error"``, see :mod:`harness.result`).
@@ -15,6 +16,7 @@ import difflib
 from collections.abc import Iterable
 
 __all__ = [
+    "MbssError",
     "ConfigurationError",
     "UsageError",
     "UnknownScenarioError",
@@ -27,11 +29,18 @@ __all__ = [
     "UnknownVariableError",
     "UnknownParameterError",
     "nearest",
+    "ReferenceNotFoundError",
+    "ReferenceFormatError",
+    "OutputError",
 ]
 
 
-class ConfigurationError(Exception):
-    """Base class: bad usage or configuration (CLI exit code 2)."""
+class MbssError(Exception):
+    """Base class of every error mbss raises on purpose (CLI exit code 2, one stderr line)."""
+
+
+class ConfigurationError(MbssError):
+    """Bad usage or configuration (CLI exit code 2)."""
 
 
 class UsageError(ConfigurationError, ValueError):
@@ -100,3 +109,16 @@ class PaperRecomputationError(ConfigurationError, RuntimeError):
 
 
 __all__ += ["PaperDataError", "PaperRecomputationError"]
+
+
+class ReferenceNotFoundError(ConfigurationError, FileNotFoundError):
+    """A scenario to check that has no reference files (``reference/<name>_ref.csv``, ``.opt``)."""
+
+
+class ReferenceFormatError(MbssError, ValueError):
+    """A reference file (``_ref.csv`` or ``_ref.opt``) that does not read or does not match its
+    sidecar (columns, rows)."""
+
+
+class OutputError(MbssError, OSError):
+    """An output file or folder that cannot be created (e.g. ``-o`` names a read-only place)."""

@@ -10,11 +10,14 @@ import math
 
 from harness.result import SimulationResult
 from harness.scenario import Expectation
+from reference.schema import OUTCOME_STATUS
 
 __all__ = ["check_expectation"]
 
-#: The status each ending outcome requires: y > y_max, or the ball at the magnet face.
-ENDING_STATUS = {"crosses_bound": "bound", "contact": "contact"}
+#: The status each ending outcome requires (the scenario schema's ``[outcome_status]``):
+#: ``bound`` (y > y_max) or ``contact`` (the ball at the magnet face).
+ENDING_STATUS = {outcome: status for outcome, status in OUTCOME_STATUS.items()
+                 if outcome != "settles"}
 
 
 def check_expectation(result: SimulationResult, expect: Expectation | None) -> list[str]:
@@ -37,7 +40,7 @@ def check_expectation(result: SimulationResult, expect: Expectation | None) -> l
 
 
 def _settles(result: SimulationResult, expect: Expectation) -> list[str]:
-    if result.status != "ok":
+    if result.status != OUTCOME_STATUS["settles"]:
         return [
             f"{expect.signal}: expected to settle at {expect.value:g}, but the run ended with "
             f"status {result.status} at t = {result.end_time:g} s ({result.message})"

@@ -9,20 +9,21 @@ writer (:func:`write_csv`), the plotter (:mod:`harness.plot`), the summary
 from __future__ import annotations
 
 import contextlib
-import os
-import tempfile
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from harness.errors import OutputError
+from reference import atomic, schema
+
 __all__ = ["SIGNAL_UNITS", "STATUSES", "SimulationResult", "atomic_output", "write_csv"]
 
 #: ``ok``: ran to the stop time. ``bound`` / ``contact``: ended on a physical bound
 #: (a legitimate end, see harness/CONTRACT.md). ``error``: an FMU error, discard or
-#: non-finite value.
-STATUSES = ("ok", "bound", "contact", "error")
+#: non-finite value. The scenario schema's words, which the references' sidecars use too.
+STATUSES = schema.STATUSES
 #: Units of the recorded signals (the FMU variables of the same name).
 SIGNAL_UNITS = {"y": "m", "v": "m/s", "i": "A", "e": "V", "y_hat": "m", "v_hat": "m/s",
                 "i_hat": "A"}
@@ -101,22 +102,23 @@ class SimulationResult:
 
 
 @contextlib.contextmanager
-def atomic_output(path: str | Path):
+def atomic_output(path: str | Path) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; on success move it onto ``path``.
 
-    The final file appears complete or not at all (``os.replace`` is atomic on one file
-    system); on an exception the temporary file is removed.
+    The final file appears complete or not at all; on an exception the temporary file is
+    removed (:func:`reference.atomic.atomic_output`, the one implementation).
+
+    Raises
+    ------
+    OutputError
+        The folder or the temporary file cannot be created there.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        yield Path(tmp)
-        os.replace(tmp, path)
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
+    with contextlib.ExitStack() as stack:
+        try:
+            tmp = stack.enter_context(atomic.atomic_output(path))
+        except OSError as exc:
+            raise OutputError(f"{path}: cannot write there ({exc.strerror or exc})") from None
+        yield tmp
 
 
 def write_csv(result: SimulationResult, path: str | Path) -> Path:

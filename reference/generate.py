@@ -71,7 +71,7 @@ import scipy
 from fmpy.util import read_csv, write_csv
 
 from reference.atomic import atomic_output
-from reference.errors import ReferenceGeneratorError
+from reference.errors import ReferenceGeneratorError, SidecarError
 from reference.loops import CT_RTOL, simulate_continuous, simulate_sampled
 from reference.models import INTERVAL_RTOL
 from reference.opt import format_opt, read_opt
@@ -230,12 +230,18 @@ def _compare(fname: str, path: Path, content: bytes, reference: Reference) -> li
     """Tolerant comparison for files that are not byte-identical (another platform's rounding)."""
     fresh = reference.opt_fields()
     if fname.endswith(".opt"):
-        stored = read_opt(path)
+        try:
+            stored = read_opt(path)
+        except SidecarError as exc:
+            return [f"{fname}: {exc}"]
         keys = [k for k in fresh if k not in ("Libraries", "signals")]
         diff = [k for k in keys if stored.get(k) != fresh[k]]
         return [f"{fname}: {k} is {stored.get(k)!r}, expected {fresh[k]!r}" for k in diff]
     new = reference.ref if fname.endswith("_ref.csv") else reference.ct
-    old = read_csv(path)
+    try:
+        old = read_csv(path)
+    except (ValueError, IndexError) as exc:  # IndexError: fewer than two lines
+        return [f"{fname}: does not read as a CSV ({exc})"]
     if old.dtype.names != new.dtype.names or len(old) != len(new):
         return [f"{fname}: columns/rows {old.dtype.names}/{len(old)}, expected "
                 f"{new.dtype.names}/{len(new)}"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 
@@ -83,3 +84,68 @@ def test_report_command_writes_the_page_and_exits_on_its_checks(fmus_env, tmp_pa
 
     n = len(scenario_names())
     assert f"{n} of {n} scenarios pass" in (tmp_path / "index.html").read_text()
+
+
+# -- bad input: a typed error, exit code 2 and one line on stderr ------------------------------
+
+def one_error_line(capsys) -> str:
+    """The single stderr line of a failed command, without its ``mbss: error: `` prefix."""
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1, err
+    assert err.startswith("mbss: error: "), err
+    return err.removeprefix("mbss: error: ").strip()
+
+
+def broken_references(tmp_path, monkeypatch, name: str, kind: str, edit) -> None:
+    """Point harness.check at a copy of the references in which ``<name>_<kind>`` is edited."""
+    import harness.check
+
+    for path in harness.check.REFERENCE_DIR.glob(f"{name}_*"):
+        (tmp_path / path.name).write_bytes(path.read_bytes())
+    target = tmp_path / f"{name}_{kind}"
+    target.write_text(edit(target.read_text()))
+    monkeypatch.setattr(harness.check, "REFERENCE_DIR", tmp_path)
+
+
+def test_check_without_a_reference_is_exit_2(fmus_env, tmp_path, capsys):
+    from harness.scenario import load_scenario
+
+    orphan = tmp_path / "orphan.toml"  # a valid scenario that has no reference files
+    orphan.write_bytes(load_scenario("linear_lqr").path.read_bytes())
+    assert main(["check", str(orphan), "-o", str(tmp_path / "figs")]) == 2
+    assert re.match(r"orphan: no reference file .*orphan_ref\.csv; run python -m "
+                    r"reference\.generate orphan$", one_error_line(capsys))
+    assert not (tmp_path / "figs").exists()  # nothing was simulated
+
+
+@pytest.mark.parametrize("kind, edit, pattern", [
+    ("ref.opt", lambda t: t.replace("Signals, ", "Signals "),
+     r".*linear_lqr_ref\.opt:\d+: expected 'Key, value', got 'Signals y v i e'$"),
+    ("ref.opt", lambda t: t.replace("Status, ok", "Status, completed"),
+     r".*linear_lqr_ref\.opt: Status 'completed' is not one of ok, bound, contact; regenerate"),
+    ("ref.csv", lambda t: t[: len(t) // 2],
+     r".*linear_lqr_ref\.csv: not a reference CSV \(could not convert string to float"),
+    ("ref.csv", lambda t: t.replace('"e"', '"u"', 1),
+     r".*linear_lqr_ref\.csv: expected the columns time, y, v, i, e and 5001 rows of its "
+     r"sidecar, got time, y, v, i, u and 5001 rows"),
+], ids=["opt_bad_line", "opt_old_status", "csv_cut", "csv_renamed_column"])
+def test_check_with_a_broken_reference_is_exit_2(fmus_env, tmp_path, monkeypatch, capsys,
+                                                 kind, edit, pattern):
+    broken_references(tmp_path, monkeypatch, "linear_lqr", kind, edit)
+    assert main(["check", "linear_lqr", "-o", str(tmp_path / "figs")]) == 2
+    assert re.match(pattern, one_error_line(capsys))
+
+
+def test_check_unknown_scenario_is_one_line(fmus_env, capsys):
+    assert main(["check", "--all", "linear_lqr"]) == 2
+    assert one_error_line(capsys) == "mbss check: name scenarios or give --all (not both)"
+    assert main(["check", "nonexistent"]) == 2
+    assert one_error_line(capsys).startswith("nonexistent: unknown scenario (known: linear_lqr")
+
+
+def test_run_into_an_unwritable_place_is_exit_2(fmus_env, tmp_path, capsys):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    assert main(["run", "linear_lqr", "--stop", "0.01", "-o", str(blocker / "out")]) == 2
+    assert re.match(r".*a_file/out/linear_lqr\.csv: cannot write there \(",
+                    one_error_line(capsys))

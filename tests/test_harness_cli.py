@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv
 
-from harness.cli import SUBCOMMANDS, list_lines, main, run_scenario
+from harness.cli import build_parser, main
+from harness.commands import COMMANDS, Subcommand, list_lines, run_scenario
 from harness.result import write_csv
 from harness.scenario import scenario_names
 
@@ -27,9 +28,20 @@ def test_list(capsys):
 
 
 def test_subcommands_are_data():
-    assert {"list", "run"} <= set(SUBCOMMANDS)
-    for command in SUBCOMMANDS.values():
+    assert {"list", "run", "check", "paper", "report", "ssp"} <= set(COMMANDS)
+    for command in COMMANDS.values():
+        assert isinstance(command, Subcommand)
         assert command.help and callable(command.add_arguments) and callable(command.handler)
+    # the parser has exactly the table's subcommands: one entry adds one
+    subparsers = next(a for a in build_parser()._actions if a.dest == "command")
+    assert list(subparsers.choices) == list(COMMANDS)
+
+
+def test_every_subcommand_with_fmus_has_the_one_fmu_dir_option():
+    subparsers = next(a for a in build_parser()._actions if a.dest == "command")
+    with_option = {name for name, p in subparsers.choices.items()
+                   if any("--fmu-dir" in a.option_strings for a in p._actions)}
+    assert with_option == {"run", "check", "report", "ssp"}
 
 
 @pytest.mark.parametrize(

@@ -14,6 +14,10 @@ from harness.cli import main
 from harness.errors import (
     ConfigurationError,
     FMUNotFoundError,
+    MbssError,
+    OutputError,
+    ReferenceFormatError,
+    ReferenceNotFoundError,
     ScenarioSyntaxError,
     ScenarioTypeError,
     ScenarioValueError,
@@ -143,6 +147,11 @@ def test_errors_subclass_builtins():
     assert str(UnknownKeyError("x: msg")) == "x: msg"  # not KeyError's quoted repr
     for exc in (UnknownParameterError, UnknownVariableError, ScenarioSyntaxError):
         assert issubclass(exc, ConfigurationError)
+    assert issubclass(ReferenceNotFoundError, FileNotFoundError)
+    assert issubclass(ReferenceFormatError, ValueError)
+    assert issubclass(OutputError, OSError)
+    for exc in (ConfigurationError, ReferenceNotFoundError, ReferenceFormatError, OutputError):
+        assert issubclass(exc, MbssError)  # what the CLI turns into exit code 2
 
 
 # ------------------------------------------------------------------------------------------
@@ -301,6 +310,15 @@ def test_atomic_output_leaves_nothing_on_failure(tmp_path):
     with atomic_output(target) as tmp:
         tmp.write_text("whole")
     assert target.read_text() == "whole" and list(tmp_path.iterdir()) == [target]
+
+
+def test_atomic_output_into_an_unwritable_place_is_a_typed_error(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    with pytest.raises(OutputError, match=r"^.*a_file/x\.csv: cannot write there \("), \
+            atomic_output(blocker / "x.csv"):
+        pass
+    assert list(tmp_path.iterdir()) == [blocker]
 
 
 def test_each_message_is_attributed_to_the_fmu_that_logged_it(fmu_dir):

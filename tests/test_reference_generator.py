@@ -6,6 +6,7 @@ Fast (a few seconds): nothing here reruns a full 50 s nonlinear scenario.
 from __future__ import annotations
 
 import hashlib
+import re
 import shutil
 from pathlib import Path
 
@@ -271,3 +272,32 @@ def test_bad_scenario_input_names_the_offender(change, match):
 def test_unknown_scenario_name_is_an_error(capsys):
     assert main(["no_such_scenario"]) == 2
     assert "scenario 'no_such_scenario'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("fname, text, problem", [
+    ("_ref.opt", "StartTime, 0.0\nStride 10\n", r"_ref\.opt: .*_ref\.opt:2: expected 'Key, value'"),
+    ("_ref.opt", None, r"_ref\.opt: .*: Status 'completed' is not one of ok, bound, contact"),
+    ("_ref.csv", '"time","y"\n', r"_ref\.csv: does not read as a CSV"),
+])
+def test_check_only_reports_a_broken_stored_file_as_stale(tmp_path, capsys, fname, text, problem):
+    name = "nonlinear_observer_nominal_08"
+    for kind in ("_ref.csv", "_ct.csv", "_ref.opt"):
+        shutil.copy(REFERENCE_DIR / f"{name}{kind}", tmp_path / f"{name}{kind}")
+    target = tmp_path / f"{name}{fname}"
+    target.write_text(text if text is not None else
+                      target.read_text().replace("Status, contact", "Status, completed"))
+    assert main(["--check-only", "--out-dir", str(tmp_path), name]) == 1
+    out = capsys.readouterr().out
+    assert re.search(rf"STALE {name}{problem}", out), out
+
+
+def test_read_opt_raises_a_typed_error_for_a_missing_key_or_file(tmp_path):
+    from reference.errors import SidecarError
+
+    path = tmp_path / "x_ref.opt"
+    text = (REFERENCE_DIR / "linear_lqr_ref.opt").read_text()
+    path.write_text(text.replace("\ntol.e, ", "\ntolerance.e, "))
+    with pytest.raises(SidecarError, match=r"x_ref\.opt: missing tol\.e; regenerate"):
+        read_opt(path)
+    with pytest.raises(SidecarError, match=r"nothing_ref\.opt: cannot read the sidecar"):
+        read_opt(tmp_path / "nothing_ref.opt")

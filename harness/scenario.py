@@ -198,6 +198,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
             data = tomllib.load(f)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioSyntaxError(_syntax_message(path, exc)) from None
+    except UnicodeDecodeError as exc:  # TOML is UTF-8
+        raise ScenarioSyntaxError(f"{path}: not UTF-8 text ({exc.reason} at byte "
+                                  f"{exc.start})") from None
     _raise_first(schema.problems(data), where=str(path))
     return _build(data, path)
 

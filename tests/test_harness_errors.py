@@ -35,7 +35,7 @@ BASE = load_scenario("linear_state_feedback").path.read_text()
 
 def scenario_file(tmp_path, text: str, name: str = "bad"):
     path = tmp_path / f"{name}.toml"
-    path.write_text(text)
+    path.write_bytes(text.encode("utf-8", errors="surrogateescape"))  # "\udcff": a 0xff byte
     return path
 
 
@@ -59,6 +59,11 @@ FILE_CASES = {
         edited("stop_time = 50.0", "stop_time = = 50.0"),
         ScenarioSyntaxError,
         r"bad\.toml:\d+: TOML syntax error at line \d+, column \d+",
+    ),
+    "not_utf8": (
+        BASE.replace("Paper", "Paper \udcff", 1),
+        ScenarioSyntaxError,
+        r"bad\.toml: not UTF-8 text \(invalid start byte at byte \d+\)",
     ),
     "unknown_top_key": (
         edited("stop_time = 50.0", "stop_tme = 50.0\nstop_time = 50.0"),

@@ -3,7 +3,7 @@
     python -m harness.bench [--scenario NAME] [--steps N] [--repeat R] [--fmu-dir DIR]
 
 Both loops run the same two FMUs, set up the same way, with the same Gauss-Seidel exchange,
-and must produce the same trace (checked). The lean loop is :func:`harness.master._run_loop`:
+and must produce the same trace (checked). The lean loop is :func:`harness.loop.run_loop`:
 one ``fmi2GetReal``/``fmi2SetReal`` per FMU and step on preallocated ctypes buffers. The naive
 loop uses fmpy's convenience methods per variable (``slave.getReal([vr])[0]``,
 ``slave.setReal([vr], [value])``, ``getBoolean``), which build ctypes arrays and Python lists
@@ -23,9 +23,10 @@ import time
 
 import numpy as np
 
-from harness import master
 from harness.fmus import resolve_fmu_dir
+from harness.loop import run_loop
 from harness.scenario import load_scenario
+from harness.session import Session
 
 __all__ = ["measure", "main"]
 
@@ -33,20 +34,12 @@ __all__ = ["measure", "main"]
 @contextlib.contextmanager
 def _initialised(scenario, fmu_dir):
     """Both FMUs instantiated, initialised and after the initial exchange; closed on exit."""
-    errors: list = []
-    insts, conns = master._prepare(scenario, fmu_dir, None, errors)
-    lp = master._make_loop(scenario, insts, conns, errors)
-    try:
-        master._initialise(insts, scenario, errors)
-        master._initial_exchange(lp)
-        yield lp
-    finally:
-        for inst in insts.values():
-            inst.close()
+    with Session(scenario, fmu_dir=fmu_dir) as session:
+        yield session.prepare()
 
 
 def _lean(lp) -> np.ndarray:
-    n_rows, status, message = master._run_loop(lp, jacobi=False)
+    n_rows, status, message = run_loop(lp, jacobi=False)
     if status != "ok":
         raise RuntimeError(f"lean loop ended {status}: {message}")
     return lp.data[:n_rows]
@@ -54,19 +47,19 @@ def _lean(lp) -> np.ndarray:
 
 def _naive(lp) -> np.ndarray:
     """Gauss-Seidel with fmpy's per-variable convenience calls (what a first host looks like)."""
-    plant, ctrl = lp.plant, lp.controller
+    plant, ctrl = lp.plant.inst, lp.controller.inst
     ps, cs = plant.slave, ctrl.slave
     vr = {(r, n): i.vars[n].valueReference for r, i in (("p", plant), ("c", ctrl)) for n in i.vars}
     p_real, c_real = plant.real_outputs, ctrl.real_outputs
     p_bool = plant.bool_outputs
     # (input name, index of the source output); the benchmark scenarios use the default
     # wiring: controller inputs from plant outputs, plant inputs from controller outputs.
-    if any(src is not lp.pp.real_out for _, src, _ in lp.cp.plan) or any(
-        src is not lp.cp.real_out for _, src, _ in lp.pp.plan
-    ):
+    # A plan's source index i counts the plant's Real outputs first, then the controller's.
+    n_p = len(p_real)
+    if any(i >= n_p for _, i in lp.controller.plan) or any(i < n_p for _, i in lp.plant.plan):
         raise ValueError("the naive loop supports the default plant <-> controller wiring only")
-    c_conn = [(ctrl.real_inputs[j], i) for j, _, i in lp.cp.plan]
-    p_conn = [(plant.real_inputs[j], i) for j, _, i in lp.pp.plan]
+    c_conn = [(ctrl.real_inputs[j], i) for j, i in lp.controller.plan]
+    p_conn = [(plant.real_inputs[j], i - n_p) for j, i in lp.plant.plan]
     rows = []
     for k in range(lp.n + 1):
         t = lp.t0 + k * lp.h
@@ -87,7 +80,7 @@ def _naive(lp) -> np.ndarray:
 
 
 def _steps_only(lp) -> None:
-    ps, cs = lp.plant.slave, lp.controller.slave
+    ps, cs = lp.plant.inst.slave, lp.controller.inst.slave
     for k in range(lp.n):
         t = lp.t0 + k * lp.h
         ps.doStep(t, lp.h)

@@ -26,6 +26,7 @@ __all__ = [
     "FMUBuildError",
     "UnknownVariableError",
     "UnknownParameterError",
+    "SessionClosedError",
     "nearest",
 ]
 
@@ -75,6 +76,10 @@ class UnknownVariableError(ConfigurationError, LookupError):
 
 class UnknownParameterError(UnknownVariableError):
     """A parameter name that the FMU does not have (or that cannot be set)."""
+
+
+class SessionClosedError(ConfigurationError, ValueError):
+    """A run asked of a :class:`harness.session.Session` that was already closed."""
 
 
 def nearest(name: str, candidates: Iterable[str]) -> str:

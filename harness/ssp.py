@@ -6,7 +6,7 @@ The package (a zip) holds
   after their role as in the harness) with *all* their connectors, kind and type taken from the
   FMUs' model descriptions (``input`` / ``output`` / ``parameter`` / ``calculatedParameter``,
   ``ssc:Real`` with its unit or ``ssc:Boolean``); the connections of the scenario (the harness's
-  defaults with the scenario's ``[connections]`` applied, :func:`harness.master.plan_connections`);
+  defaults with the scenario's ``[connections]`` applied, :func:`harness.wiring.plan_connections`);
   the scenario's parameter values as an ``ssv:ParameterSet`` inline in each component's
   ``ssd:ParameterBindings`` (both sets carry the scenario's name, so engines that select parameter
   sets by name, such as Ecos, apply both with one name); the units; and the
@@ -38,9 +38,9 @@ from xml.etree import ElementTree as ET
 from fmpy import read_model_description
 
 from harness.fmus import fmu_path
-from harness.master import check_parameters, plan_connections
 from harness.result import atomic_output
 from harness.scenario import PAPER_SCENARIOS, Scenario, load_scenario
+from harness.wiring import ROLES, FMUInterface, check_parameters, plan_connections
 
 __all__ = [
     "OSP_NS",
@@ -64,7 +64,6 @@ for _prefix, _uri in _PREFIXES.items():
 
 #: File name of the system structure inside the package (the SSP default).
 SSD_NAME = "SystemStructure.ssd"
-ROLES = ("plant", "controller")
 # FMI 2.0 causality -> SSD connector kind (local and independent variables are not connectors)
 _KINDS = {
     "input": "input",
@@ -74,15 +73,6 @@ _KINDS = {
 }
 _SSC_TYPES = {"Real": "Real", "Boolean": "Boolean", "Integer": "Integer", "String": "String"}
 _BASE_UNIT_EXPONENTS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
-
-
-@dataclass(frozen=True)
-class _Interface:
-    """What :func:`harness.master.plan_connections` needs to know of one FMU."""
-
-    name: str
-    real_inputs: list[str]
-    real_outputs: list[str]
 
 
 @dataclass(frozen=True)
@@ -102,15 +92,8 @@ class _Component:
     def source(self) -> str:
         return f"resources/{self.path.name}"
 
-    def interface(self) -> _Interface:
-        def names(causality):
-            return [
-                v.name
-                for v in self.md.modelVariables
-                if v.causality == causality and v.type == "Real"
-            ]
-
-        return _Interface(self.identifier, names("input"), names("output"))
+    def interface(self) -> FMUInterface:
+        return FMUInterface.of(self.md)
 
 
 def _q(prefix: str, tag: str) -> str:

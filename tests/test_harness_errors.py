@@ -9,7 +9,7 @@ from types import MappingProxyType
 
 import pytest
 
-import harness.master
+import harness.loop
 from harness.cli import main
 from harness.errors import (
     ConfigurationError,
@@ -269,7 +269,7 @@ def test_design_error_logged_at_initialisation_is_a_failure(fmu_dir):
 
 def test_discard_in_do_step_names_the_fmu_and_time(fmu_dir, monkeypatch):
     # Without the check of logged errors the first doStep returns fmi2Discard (harness/CONTRACT.md).
-    monkeypatch.setattr(harness.master, "_check_logged_errors", lambda errors, t: None)
+    monkeypatch.setattr(harness.loop, "check_logged_errors", lambda errors, t: None)
     result = simulate(with_params("controller", p1=-5.0, p2=-5.0, p3=-5.0), fmu_dir=fmu_dir)
     assert result.status == "error"
     assert result.message.startswith(

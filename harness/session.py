@@ -1,0 +1,348 @@
+"""A co-simulation session: two FMUs loaded and instantiated once, then many runs.
+
+Lifecycle::
+
+    with Session(scenario, fmu_dir=...) as session:    # check, load, instantiate (once)
+        a = session.run()                              # the scenario as it is
+        b = session.run({"controller.p1": -4.0, "plant.y_start": 0.07}, stop_time=5.0)
+    # closed: both instances terminated and freed
+
+* ``Session(...)`` reads both model descriptions and checks the scenario's parameters,
+  connections and bounds (:class:`~harness.errors.ConfigurationError` subclasses, before
+  anything is loaded), then extracts, loads and instantiates both FMUs.
+* ``run(...)`` checks its overrides and settings (again before any FMU call), then, for every
+  run but the first, resets both FMUs (``fmi2Reset``, which brings a pythonfmu FMU back to a
+  freshly constructed slave; an instance that cannot be reset, or that returned fmi2Fatal, is
+  freed and instantiated again) and runs exactly what :func:`harness.master.simulate` runs:
+  setupExperiment, enterInitializationMode, the parameters, exitInitializationMode, the
+  initial exchange, the stepping loop (:mod:`harness.loop`). Every run starts from the FMUs'
+  own defaults: overrides of one run do not carry over to the next.
+* A run's result holds only that run's log messages and errors; a failed run (an FMU error,
+  a discard, a non-finite value) is a result with status ``"error"``, and the next run of the
+  same session starts clean.
+* ``close()`` terminates and frees both instances; it is idempotent, and the context manager
+  calls it on every exit, also on an exception.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+
+from harness.errors import (
+    ScenarioTypeError,
+    SessionClosedError,
+    UnknownParameterError,
+    UnknownVariableError,
+    nearest,
+)
+from harness.fmus import fmu_path
+from harness.instance import FMUFailureError, Instance, call
+from harness.loop import Loop, initial_exchange, initialise, make_sides, run_loop
+from harness.result import SimulationResult
+from harness.scenario import FMUSpec, Scenario
+from harness.wiring import ROLES, check_parameters, column_names, plan_connections
+
+__all__ = ["Session"]
+
+_SETTINGS = ("start_time", "stop_time", "step")  # the numeric run settings of run()
+
+
+class Session:
+    """A plant FMU and a controller FMU loaded and instantiated once; many runs, reset between.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The base of every run (see :func:`harness.scenario.load_scenario`).
+    fmu_dir : path, optional
+        Folder with ``<Name>.fmu`` (default ``$MBSS_FMU_DIR`` or ``<repo>/dist``).
+    fmu_paths : mapping, optional
+        ``{model identifier: path}``, taking precedence over ``fmu_dir``.
+
+    Raises
+    ------
+    ConfigurationError
+        (subclasses of) for a missing FMU file, an unknown parameter or connection endpoint,
+        a value of the wrong type, or a bound on an output the plant lacks; nothing is loaded
+        then.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        *,
+        fmu_dir: str | Path | None = None,
+        fmu_paths: Mapping[str, Path] | None = None,
+    ) -> None:
+        self._scenario = scenario
+        self._errors: list = []  # error-status messages of the current run, both FMUs
+        self._insts: dict[str, Instance] = {}
+        self._closed = True  # until loaded: close() then has nothing to free
+        insts = {
+            role: Instance(
+                role,
+                fmu_path(getattr(scenario, role).fmu, fmu_dir=fmu_dir, fmu_paths=fmu_paths),
+                self._errors,
+            )
+            for role in ROLES
+        }
+        for role, inst in insts.items():
+            check_parameters(inst.vars, getattr(scenario, role).parameters, _who(inst))
+        conns = plan_connections(insts["plant"].interface, insts["controller"].interface,
+                                 scenario.connections)
+        if scenario.bounds.y_max is not None and "y" not in insts["plant"].real_outputs:
+            raise UnknownVariableError(
+                f"bounds.y_max: {insts['plant'].name} (plant) has no Real output 'y' to bound"
+            )
+        self._sides, self._out, self._bool_out = make_sides(
+            insts["plant"], insts["controller"], conns
+        )
+        self._insts, self._closed, self._used = insts, False, False
+        try:
+            for inst in insts.values():
+                inst.load()
+        except BaseException:
+            self.close()
+            raise
+
+    @property
+    def scenario(self) -> Scenario:
+        """The scenario every run starts from."""
+        return self._scenario
+
+    @property
+    def closed(self) -> bool:
+        """True once :meth:`close` was called (or loading failed)."""
+        return self._closed
+
+    def run(
+        self,
+        overrides: Mapping[str, object] | None = None,
+        *,
+        start_time: float | None = None,
+        stop_time: float | None = None,
+        step: float | None = None,
+        algorithm: str | None = None,
+    ) -> SimulationResult:
+        """One co-simulation run of the scenario, with parameters and settings changed.
+
+        Parameters
+        ----------
+        overrides : mapping, optional
+            ``{"plant.<parameter>": value, "controller.<parameter>": value}``, applied over the
+            scenario's own parameters for this run only (start values such as
+            ``plant.y_start`` are parameters too). Checked like a scenario file: the name must
+            be a settable parameter of that FMU and the value must fit its type (a numpy
+            scalar counts as the Python number it holds).
+        start_time, stop_time, step : float, optional
+            [s] replace the scenario's (the grid must still end on ``stop_time``).
+        algorithm : str, optional
+            ``"gauss-seidel"`` or ``"jacobi"``.
+
+        Returns
+        -------
+        SimulationResult
+            Bit for bit what :func:`harness.master.simulate` returns for the scenario with
+            those parameters and settings (except ``wall_time``: here the reset, the
+            initialisation and the loop, in s). Status ``error`` for an FMU failure or a
+            non-finite value; the session stays usable.
+
+        Raises
+        ------
+        UnknownParameterError
+            An override key that names no role or no settable parameter ("did you mean").
+        ScenarioTypeError
+            An override value or setting of the wrong type.
+        ScenarioValueError
+            Settings that give no valid grid (e.g. a negative step).
+        SessionClosedError
+            The session was closed.
+        """
+        scenario = self._configured(overrides or {}, start_time=start_time,
+                                    stop_time=stop_time, step=step, algorithm=algorithm)
+        t_start = time.perf_counter()
+        lp = self._new_loop(scenario)
+        parameters: dict = {}
+        n_rows, status, message = 0, "ok", ""
+        try:
+            self._begin(scenario, lp, parameters)
+            n_rows, status, message = run_loop(lp, jacobi=scenario.algorithm == "jacobi")
+        except FMUFailureError as failure:
+            status, message = "error", failure.message()
+            n_rows = lp.rows
+        return SimulationResult(
+            array=self._to_array(lp, n_rows),
+            status=status,
+            message=message,
+            scenario=scenario.name,
+            algorithm=scenario.algorithm,
+            step=scenario.step,
+            start_time=scenario.start_time,
+            stop_time=scenario.stop_time,
+            parameters=parameters,
+            log=tuple(line for inst in self._insts.values() for line in inst.formatted_log()),
+            wall_time=time.perf_counter() - t_start,
+        )
+
+    def prepare(self, overrides: Mapping[str, object] | None = None, **settings) -> Loop:
+        """Reset and initialise for a run and do the initial exchange; return the loop's state.
+
+        For hosts that step the FMUs themselves (the benchmark): the returned
+        :class:`harness.loop.Loop` is ready for :func:`harness.loop.run_loop`, and its sides'
+        ``inst.slave`` are the fmpy slaves. ``overrides`` and ``settings`` are those of
+        :meth:`run`. Raises :class:`harness.instance.FMUFailureError` if the FMUs fail.
+        """
+        scenario = self._configured(overrides or {}, **settings)
+        lp = self._new_loop(scenario)
+        self._begin(scenario, lp, {})
+        return lp
+
+    def close(self) -> None:
+        """Terminate and free both instances (the libraries stay loaded); idempotent."""
+        self._closed = True
+        insts, self._insts = self._insts, {}
+        for inst in insts.values():
+            inst.close()
+
+    def __enter__(self) -> Session:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        state = "closed" if self._closed else "open"
+        return f"<Session {self._scenario.name!r} ({state})>"
+
+    # -- one run ----------------------------------------------------------------------------
+
+    def _configured(self, overrides: Mapping[str, object], *, algorithm: str | None = None,
+                    **settings: float | None) -> Scenario:
+        """The scenario of one run: overrides and settings checked and applied (no FMU call)."""
+        if self._closed:
+            raise SessionClosedError(
+                f"{self._scenario.name}: the session is closed; expected an open Session"
+            )
+        base = self._scenario
+        for key, value in settings.items():
+            if value is not None and (isinstance(value, bool)
+                                      or not isinstance(value, (int, float))):
+                raise ScenarioTypeError(
+                    f"{key}: expected a number, got {type(value).__name__} {value!r}"
+                )
+        params = {role: dict(getattr(base, role).parameters) for role in ROLES}
+        for key, value in overrides.items():
+            role, name = self._parameter(key, value)
+            params[role][name] = _plain(value)
+        specs = {
+            role: FMUSpec(getattr(base, role).fmu, MappingProxyType(params[role]))
+            for role in ROLES
+        }
+        start = settings.get("start_time")
+        scenario = dataclasses.replace(
+            base, start_time=base.start_time if start is None else float(start), **specs
+        )
+        return scenario.with_overrides(
+            algorithm=algorithm,
+            step=_float(settings.get("step")),
+            stop_time=_float(settings.get("stop_time")),
+        )
+
+    def _parameter(self, key: str, value: object) -> tuple[str, str]:
+        """(role, name) of one override, checked against that FMU's parameters."""
+        role, _, name = str(key).partition(".")
+        if role not in self._insts or not name:
+            known = [f"{r}.{n}" for r, inst in self._insts.items() for n in _settable(inst)]
+            raise UnknownParameterError(
+                f"{key}: expected 'plant.<parameter>' or 'controller.<parameter>'"
+                f"{nearest(str(key), known)}"
+            )
+        inst = self._insts[role]
+        try:
+            check_parameters(inst.vars, {name: _plain(value)}, _who(inst))
+        except (UnknownParameterError, ScenarioTypeError) as exc:
+            raise type(exc)(f"{role}.{exc}") from None
+        return role, name
+
+    def _new_loop(self, scenario: Scenario) -> Loop:
+        n = scenario.n_steps
+        return Loop(
+            plant=self._sides["plant"],
+            controller=self._sides["controller"],
+            out=self._out,
+            bool_out=self._bool_out,
+            data=np.zeros((n + 1, len(self._out))),
+            bdata=np.zeros((n + 1, len(self._bool_out)), dtype=np.int32),
+            errors=self._errors,
+            t0=scenario.start_time,
+            h=scenario.step,
+            n=n,
+            y_max=scenario.bounds.y_max,
+        )
+
+    def _begin(self, scenario: Scenario, lp: Loop, parameters: dict) -> None:
+        """Reset (after a first run), initialise, read the parameters, exchange once.
+
+        ``parameters`` receives the Real parameters and calculated parameters of both FMUs,
+        by role, as soon as they are read (a failing initial exchange keeps them).
+        """
+        if self._used:  # the FMUs are dirty: every call since the last reset counts
+            for inst in self._insts.values():
+                inst.clear_log()
+                inst.reset()
+        self._errors.clear()
+        self._used = True
+        initialise(self._insts, scenario, self._errors)
+        for role, inst in self._insts.items():
+            parameters[role] = call(inst, scenario.start_time, inst.read_reals,
+                                    ("parameter", "calculatedParameter"))
+        for side in self._sides.values():
+            side.bind(self._out)  # the component may be new after a re-instantiation
+        initial_exchange(lp)
+        return parameters
+
+    def _to_array(self, lp: Loop, n_rows: int) -> np.ndarray:
+        """The structured trace: ``time`` then every output column (see column_names)."""
+        plant, controller = self._insts["plant"], self._insts["controller"]
+        real_pos, bool_pos = {}, {}
+        for role in ROLES:
+            for name in self._insts[role].real_outputs:
+                real_pos[(role, name)] = len(real_pos)
+            for name in self._insts[role].bool_outputs:
+                bool_pos[(role, name)] = len(bool_pos)
+        cols = column_names(plant.interface, controller.interface)
+        dtype = [("time", np.float64)] + [
+            (col, np.bool_ if (role, var) in bool_pos else np.float64) for role, var, col in cols
+        ]
+        arr = np.zeros(n_rows, dtype=dtype)
+        arr["time"] = lp.times(n_rows)
+        for role, var, col in cols:
+            if (role, var) in bool_pos:
+                arr[col] = lp.bdata[:n_rows, bool_pos[(role, var)]] != 0
+            else:
+                arr[col] = lp.data[:n_rows, real_pos[(role, var)]]
+        return arr
+
+
+def _who(inst: Instance) -> str:
+    return f"{inst.name} ({inst.role})"
+
+
+def _settable(inst: Instance) -> list[str]:
+    return [n for n, v in inst.vars.items()
+            if v.causality == "parameter" and v.variability != "constant"]
+
+
+def _plain(value: object) -> object:
+    """A numpy scalar as the Python scalar it holds (sweeps pass numpy values)."""
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def _float(value: float | None) -> float | None:
+    return None if value is None else float(value)

@@ -100,13 +100,14 @@ class Side:
     read: Callable[[], None] = None
     write: Callable[[], None] = None
     step: Callable[[float, float], None] = None
+    _functions: tuple = ()  # (the library, its four loop functions), made once per library
 
     def bind(self, shared_out: ctypes.Array) -> None:
         """Bind :attr:`read`, :attr:`write` and :attr:`step` to the instance's component."""
-        inst, comp = self.inst, self.inst.slave.component
-        get_real, get_bool, set_real, do_step = (
-            _c_function(inst.slave.dll, name) for name in _C_ARGS
-        )
+        inst, dll, comp = self.inst, self.inst.slave.dll, self.inst.slave.component
+        if not self._functions or self._functions[0] is not dll:
+            self._functions = (dll, tuple(_c_function(dll, name) for name in _C_ARGS))
+        get_real, get_bool, set_real, do_step = self._functions[1]
         out, n_out, out_vr = self.out, len(self.out), _vrs(inst, inst.real_outputs)
         bout, n_bool, bool_vr = self.bool_out, len(self.bool_out), _vrs(inst, inst.bool_outputs)
         inp, n_in, in_vr, plan = self.inp, len(self.inp), _vrs(inst, inst.real_inputs), self.plan

@@ -71,6 +71,15 @@ class Session:
         (subclasses of) for a missing FMU file, an unknown parameter or connection endpoint,
         a value of the wrong type, or a bound on an output the plant lacks; nothing is loaded
         then.
+
+    Notes
+    -----
+    Overrides (:meth:`run`) are ``{"plant.<parameter>": value, "controller.<parameter>":
+    value}``, applied over the scenario's own parameter values for one run; start values
+    such as ``plant.y_start`` are parameters too. They are checked like a scenario file: the
+    name must be a settable parameter of that FMU (else :class:`UnknownParameterError`, with
+    the nearest name) and the value must fit its FMI type (else :class:`ScenarioTypeError`);
+    a numpy scalar counts as the Python number it holds.
     """
 
     def __init__(
@@ -135,11 +144,8 @@ class Session:
         Parameters
         ----------
         overrides : mapping, optional
-            ``{"plant.<parameter>": value, "controller.<parameter>": value}``, applied over the
-            scenario's own parameters for this run only (start values such as
-            ``plant.y_start`` are parameters too). Checked like a scenario file: the name must
-            be a settable parameter of that FMU and the value must fit its type (a numpy
-            scalar counts as the Python number it holds).
+            ``{"plant.<parameter>": value, "controller.<parameter>": value}`` for this run
+            only (see the class docstring).
         start_time, stop_time, step : float, optional
             [s] replace the scenario's (the grid must still end on ``stop_time``).
         algorithm : str, optional
@@ -149,18 +155,13 @@ class Session:
         -------
         SimulationResult
             Bit for bit what :func:`harness.master.simulate` returns for the scenario with
-            those parameters and settings (except ``wall_time``: here the reset, the
-            initialisation and the loop, in s). Status ``error`` for an FMU failure or a
-            non-finite value; the session stays usable.
+            those parameters and settings, except ``wall_time`` (here: reset, initialisation
+            and loop [s]). Status ``error`` for an FMU failure or a non-finite value.
 
         Raises
         ------
-        UnknownParameterError
-            An override key that names no role or no settable parameter ("did you mean").
-        ScenarioTypeError
-            An override value or setting of the wrong type.
-        ScenarioValueError
-            Settings that give no valid grid (e.g. a negative step).
+        UnknownParameterError, ScenarioTypeError, ScenarioValueError
+            A bad override or setting (before any FMU call; the session stays as it was).
         SessionClosedError
             The session was closed.
         """
@@ -169,25 +170,17 @@ class Session:
         t_start = time.perf_counter()
         lp = self._new_loop(scenario)
         parameters: dict = {}
-        n_rows, status, message = 0, "ok", ""
         try:
             self._begin(scenario, lp, parameters)
             n_rows, status, message = run_loop(lp, jacobi=scenario.algorithm == "jacobi")
         except FMUFailureError as failure:
-            status, message = "error", failure.message()
-            n_rows = lp.rows
+            n_rows, status, message = lp.rows, "error", failure.message()
         return SimulationResult(
-            array=self._to_array(lp, n_rows),
-            status=status,
-            message=message,
-            scenario=scenario.name,
-            algorithm=scenario.algorithm,
-            step=scenario.step,
-            start_time=scenario.start_time,
-            stop_time=scenario.stop_time,
-            parameters=parameters,
+            array=self._to_array(lp, n_rows), status=status, message=message,
+            scenario=scenario.name, parameters=parameters,
             log=tuple(line for inst in self._insts.values() for line in inst.formatted_log()),
             wall_time=time.perf_counter() - t_start,
+            **{key: getattr(scenario, key) for key in ("algorithm", *_SETTINGS)},
         )
 
     def prepare(self, overrides: Mapping[str, object] | None = None, **settings) -> Loop:

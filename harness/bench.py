@@ -1,6 +1,7 @@
 """Benchmark (not a test): the master's lean stepping loop against a naive fmpy loop.
 
     python -m harness.bench [--scenario NAME] [--steps N] [--repeat R] [--fmu-dir DIR]
+    python -m harness.bench --session [--scenario NAME] [--stop T] [--repeat R]
 
 Both loops run the same two FMUs, set up the same way, with the same Gauss-Seidel exchange,
 and must produce the same trace (checked). The lean loop is :func:`harness.loop.run_loop`:
@@ -13,29 +14,27 @@ the same on any trajectory; only indicative for the nonlinear one, whose adaptiv
 the open-loop trajectory there). Each FMI call into a pythonfmu FMU costs a few microseconds
 inside the FMU (C++ into Python), so the lean loop's five calls per step dominate what is left
 above the floor. Times are the best of ``--repeat`` runs, in microseconds per communication step.
+All loops run in one :class:`harness.session.Session` (reset between them).
+
+``--session`` measures instead what one point of a sweep costs: a fresh
+:func:`harness.master.simulate` against :meth:`harness.session.Session.run` in an open session
+and against the stepping loop alone, in milliseconds per run up to ``--stop``.
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import time
 
 import numpy as np
 
 from harness.fmus import resolve_fmu_dir
 from harness.loop import run_loop
+from harness.master import simulate
 from harness.scenario import load_scenario
 from harness.session import Session
 
-__all__ = ["measure", "main"]
-
-
-@contextlib.contextmanager
-def _initialised(scenario, fmu_dir):
-    """Both FMUs instantiated, initialised and after the initial exchange; closed on exit."""
-    with Session(scenario, fmu_dir=fmu_dir) as session:
-        yield session.prepare()
+__all__ = ["measure", "measure_session", "main"]
 
 
 def _lean(lp) -> np.ndarray:
@@ -108,9 +107,10 @@ def measure(
     best = {"lean": np.inf, "naive": np.inf, "steps_only": np.inf}
     traces = {}
     loops = {"lean": _lean, "naive": _naive, "steps_only": _steps_only}
-    for _ in range(repeat):
-        for name, loop in loops.items():  # interleaved, so drifting machine load hits all
-            with _initialised(scenario, folder) as lp:
+    with Session(scenario, fmu_dir=folder) as session:
+        for _ in range(repeat):
+            for name, loop in loops.items():  # interleaved, so drifting machine load hits all
+                lp = session.prepare()  # reset, initialised, after the initial exchange
                 t0 = time.perf_counter()
                 traces[name] = loop(lp)
                 best[name] = min(best[name], time.perf_counter() - t0)
@@ -128,15 +128,73 @@ def measure(
     }
 
 
+def measure_session(
+    scenario_name: str = "nonlinear_state_feedback_keep_gap",
+    *,
+    stop_time: float = 5.0,
+    repeat: int = 3,
+    fmu_dir=None,
+) -> dict[str, float]:
+    """Best-of-``repeat`` milliseconds per point (one run of the scenario up to ``stop_time``).
+
+    Returns
+    -------
+    dict
+        ``simulate_ms`` (a fresh :func:`harness.master.simulate`: read, load, instantiate,
+        run, free), ``run_ms`` (:meth:`harness.session.Session.run` in an open session: reset,
+        initialise, run, result), ``loop_ms`` (the stepping loop alone), ``overhead_ms``
+        (``run_ms - loop_ms``: what a point of a sweep costs above its steps), ``steps``.
+    """
+    scenario = load_scenario(scenario_name).with_overrides(stop_time=stop_time)
+    folder = resolve_fmu_dir(fmu_dir)
+    jacobi = scenario.algorithm == "jacobi"
+    best = {"simulate": np.inf, "run": np.inf, "loop": np.inf}
+    with Session(scenario, fmu_dir=folder) as session:
+        session.run()  # the first run of a session: no reset before it
+        for _ in range(repeat):  # interleaved, so drifting machine load hits all
+            t0 = time.perf_counter()
+            session.run()
+            best["run"] = min(best["run"], time.perf_counter() - t0)
+            lp = session.prepare()
+            t0 = time.perf_counter()
+            run_loop(lp, jacobi=jacobi)
+            best["loop"] = min(best["loop"], time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            simulate(scenario, fmu_dir=folder)
+            best["simulate"] = min(best["simulate"], time.perf_counter() - t0)
+    ms = {f"{k}_ms": v * 1e3 for k, v in best.items()}
+    return {**ms, "overhead_ms": ms["run_ms"] - ms["loop_ms"], "steps": scenario.n_steps}
+
+
+def _print_session(args) -> None:
+    name = args.scenario or "nonlinear_state_feedback_keep_gap"
+    r = measure_session(name, stop_time=args.stop, repeat=args.repeat, fmu_dir=args.fmu_dir)
+    print(f"scenario {name}, stop {args.stop:g} s ({r['steps']} communication steps), "
+          f"best of {args.repeat}")  # fmt: skip
+    print(f"  fresh simulate() (load, instantiate, run, free): {r['simulate_ms']:8.2f} ms/point")
+    print(f"  Session.run() (reset, initialise, run):          {r['run_ms']:8.2f} ms/point")
+    print(f"  the stepping loop alone:                         {r['loop_ms']:8.2f} ms/point")
+    print(f"  overhead of Session.run() over the loop:         {r['overhead_ms']:8.2f} ms/point")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m harness.bench", description=__doc__.split("\n")[0]
     )
-    parser.add_argument("--scenario", default="linear_state_feedback")
+    parser.add_argument("--scenario", default=None,
+                        help="default linear_state_feedback (nonlinear_state_feedback_keep_gap "
+                             "with --session)")  # fmt: skip
     parser.add_argument("--steps", type=int, default=20_000)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--fmu-dir", default=None)
+    parser.add_argument("--session", action="store_true",
+                        help="measure the cost of a point: fresh simulate() vs Session.run()")
+    parser.add_argument("--stop", type=float, default=5.0, help="stop time with --session [s]")
     args = parser.parse_args(argv)
+    if args.session:
+        _print_session(args)
+        return 0
+    args.scenario = args.scenario or "linear_state_feedback"
     r = measure(args.scenario, steps=args.steps, repeat=args.repeat, fmu_dir=args.fmu_dir)
     print(f"scenario {args.scenario}, {r['steps']} communication steps, best of {args.repeat}")
     print(f"  lean loop  (master):         {r['lean_us']:8.2f} us/step")

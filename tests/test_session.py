@@ -260,3 +260,12 @@ def test_bad_scenario_raises_before_anything_is_loaded(fmu_dir, monkeypatch):
     with pytest.raises(UnknownParameterError, match=r"^p9: is not a variable of MaglevState"):
         Session(dataclasses.replace(scenario, controller=spec), fmu_dir=fmu_dir)
     assert loads == []
+
+
+def test_benchmark_runs_on_the_public_session(fmu_dir):
+    from harness import bench
+
+    loops = bench.measure(steps=50, repeat=1, fmu_dir=fmu_dir)  # raises if traces differ
+    assert loops["steps"] == 50 and loops["lean_us"] > 0 and loops["steps_only_us"] > 0
+    point = bench.measure_session(stop_time=0.05, repeat=1, fmu_dir=fmu_dir)
+    assert point["steps"] == 50 and point["loop_ms"] > 0 and point["simulate_ms"] > 0

@@ -156,7 +156,7 @@ def make_sides(plant: Instance, controller: Instance, conns: list[Connection]):
     sides = {
         role: Side(
             inst=inst,
-            out=(fmi2Real * n_real[role]).from_buffer(out, 8 * first[role]),
+            out=(fmi2Real * n_real[role]).from_buffer(out, ctypes.sizeof(fmi2Real) * first[role]),
             bool_out=(fmi2Boolean * n_bool[role]).from_buffer(
                 bool_out, ctypes.sizeof(fmi2Boolean) * bfirst[role]),
             inp=(fmi2Real * len(inst.real_inputs))(),
@@ -202,8 +202,8 @@ def initialise(insts: Mapping[str, Instance], scenario: Scenario, errors: list) 
     for inst in insts.values():
         call(inst, t0, inst.setup, t0, stop)
     for inst in insts.values():
-        inst.initialized = True
         call(inst, t0, inst.slave.enterInitializationMode)
+        inst.initialized = True
     for role, inst in insts.items():
         call(inst, t0, inst.set_parameters, specs[role].parameters)
     for inst in insts.values():

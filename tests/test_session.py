@@ -13,7 +13,7 @@ from types import MappingProxyType
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave, fmi2Error
+from fmpy.fmi2 import FMU2Slave, fmi2Error, fmi2Fatal
 
 import harness.loop
 import harness.session
@@ -143,6 +143,28 @@ def test_an_instance_that_cannot_be_reset_is_instantiated_again(fmu_dir, monkeyp
         monkeypatch.setattr(FMU2Slave, "reset", refuse)
         again = session.run()
     assert count == [1, 1]  # both freed and instantiated once more
+    assert_same_run(again, good)
+
+
+def test_a_fatal_instance_is_instantiated_again_not_reset(fmu_dir, monkeypatch):
+    scenario = base("linear_state_feedback")
+
+    def fatal(self):
+        raise FMICallException("fmi2ExitInitializationMode", fmi2Fatal)
+
+    with Session(scenario, fmu_dir=fmu_dir) as session:
+        good = session.run()
+        monkeypatch.setattr(FMU2Slave, "exitInitializationMode", fatal)
+        failed = session.run()
+        monkeypatch.undo()
+        instantiations = counting(monkeypatch, FMU2Slave, "instantiate")
+        resets = counting(monkeypatch, FMU2Slave, "reset")
+        again = session.run()
+    assert failed.status == "error" and failed.message.startswith(
+        "MaglevLinearPlant (plant) failed at t = 0 s: fmi2ExitInitializationMode failed with "
+        "status 4 (fatal)"
+    )
+    assert (len(instantiations), len(resets)) == (1, 1)  # the plant afresh, the controller reset
     assert_same_run(again, good)
 
 

@@ -18,7 +18,7 @@ All loops run in one :class:`harness.session.Session` (reset between them).
 
 ``--session`` measures instead what one point of a sweep costs: a fresh
 :func:`harness.master.simulate` against :meth:`harness.session.Session.run` in an open session
-and against the stepping loop alone, in milliseconds per run up to ``--stop``.
+and against the stepping loop alone, in CPU milliseconds per run up to ``--stop``.
 """
 
 from __future__ import annotations
@@ -103,17 +103,20 @@ def measure(
     """
     base = load_scenario(scenario_name)
     scenario = base.with_overrides(stop_time=base.start_time + steps * base.step)
-    folder = resolve_fmu_dir(fmu_dir)
-    best = {"lean": np.inf, "naive": np.inf, "steps_only": np.inf}
     traces = {}
+
+    def timed(name, loop):
+        def job() -> float:
+            lp = session.prepare()  # reset, initialised, after the initial exchange
+            t0 = time.perf_counter()
+            traces[name] = loop(lp)
+            return time.perf_counter() - t0
+
+        return job
+
     loops = {"lean": _lean, "naive": _naive, "steps_only": _steps_only}
-    with Session(scenario, fmu_dir=folder) as session:
-        for _ in range(repeat):
-            for name, loop in loops.items():  # interleaved, so drifting machine load hits all
-                lp = session.prepare()  # reset, initialised, after the initial exchange
-                t0 = time.perf_counter()
-                traces[name] = loop(lp)
-                best[name] = min(best[name], time.perf_counter() - t0)
+    with Session(scenario, fmu_dir=resolve_fmu_dir(fmu_dir)) as session:
+        best = _best_times(repeat, {name: timed(name, loop) for name, loop in loops.items()})
     if not np.array_equal(traces["lean"], traces["naive"]):
         raise RuntimeError("the lean and the naive loop produced different traces")
     us = {k: v / steps * 1e6 for k, v in best.items()}
@@ -128,40 +131,50 @@ def measure(
     }
 
 
+def _best_times(repeat: int, jobs) -> dict[str, float]:
+    """Best of ``repeat`` of each ``job()`` (which returns the seconds it timed), by name.
+
+    The jobs take turns, so drifting machine load hits all of them alike.
+    """
+    best = dict.fromkeys(jobs, np.inf)
+    for _ in range(repeat):
+        for name, job in jobs.items():
+            best[name] = min(best[name], job())
+    return best
+
+
+def _cpu_seconds(fn, *args, **kwargs) -> float:
+    """CPU seconds of this process spent in ``fn(*args, **kwargs)`` (other load hardly counts)."""
+    t0 = time.process_time()
+    fn(*args, **kwargs)
+    return time.process_time() - t0
+
+
 def measure_session(
     scenario_name: str = "nonlinear_state_feedback_keep_gap",
     *,
     stop_time: float = 5.0,
-    repeat: int = 3,
     fmu_dir=None,
+    repeat: int = 3,
 ) -> dict[str, float]:
-    """Best-of-``repeat`` milliseconds per point (one run of the scenario up to ``stop_time``).
+    """What one point of a sweep costs: CPU milliseconds per run up to ``stop_time``, best of
+    ``repeat``, in one open session against a fresh :func:`harness.master.simulate`.
 
-    Returns
-    -------
-    dict
-        ``simulate_ms`` (a fresh :func:`harness.master.simulate`: read, load, instantiate,
-        run, free), ``run_ms`` (:meth:`harness.session.Session.run` in an open session: reset,
-        initialise, run, result), ``loop_ms`` (the stepping loop alone), ``overhead_ms``
-        (``run_ms - loop_ms``: what a point of a sweep costs above its steps), ``steps``.
+    Returns a dict of ``simulate_ms`` (a fresh :func:`harness.master.simulate`: read, load,
+    instantiate, run, free), ``run_ms`` (:meth:`harness.session.Session.run`: reset,
+    initialise, run, result), ``loop_ms`` (the stepping loop alone), ``overhead_ms``
+    (``run_ms - loop_ms``: what a point of a sweep costs above its steps) and ``steps``.
     """
     scenario = load_scenario(scenario_name).with_overrides(stop_time=stop_time)
     folder = resolve_fmu_dir(fmu_dir)
     jacobi = scenario.algorithm == "jacobi"
-    best = {"simulate": np.inf, "run": np.inf, "loop": np.inf}
     with Session(scenario, fmu_dir=folder) as session:
         session.run()  # the first run of a session: no reset before it
-        for _ in range(repeat):  # interleaved, so drifting machine load hits all
-            t0 = time.perf_counter()
-            session.run()
-            best["run"] = min(best["run"], time.perf_counter() - t0)
-            lp = session.prepare()
-            t0 = time.perf_counter()
-            run_loop(lp, jacobi=jacobi)
-            best["loop"] = min(best["loop"], time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            simulate(scenario, fmu_dir=folder)
-            best["simulate"] = min(best["simulate"], time.perf_counter() - t0)
+        best = _best_times(repeat, {
+            "run": lambda: _cpu_seconds(session.run),
+            "loop": lambda: _cpu_seconds(run_loop, session.prepare(), jacobi=jacobi),
+            "simulate": lambda: _cpu_seconds(simulate, scenario, fmu_dir=folder),
+        })  # fmt: skip
     ms = {f"{k}_ms": v * 1e3 for k, v in best.items()}
     return {**ms, "overhead_ms": ms["run_ms"] - ms["loop_ms"], "steps": scenario.n_steps}
 

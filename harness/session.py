@@ -223,6 +223,11 @@ class Session:
                 f"{self._scenario.name}: the session is closed; expected an open Session"
             )
         base = self._scenario
+        if not isinstance(overrides, Mapping):
+            raise ScenarioTypeError(
+                f"overrides: expected a mapping of 'role.parameter' to values, "
+                f"got {type(overrides).__name__} {overrides!r}"
+            )
         for key, value in settings.items():
             if value is not None and (isinstance(value, bool)
                                       or not isinstance(value, (int, float))):

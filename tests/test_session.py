@@ -210,6 +210,8 @@ BAD_OVERRIDES = {
     "number_for_bool": ({"controller.paper_matrices": 1}, ScenarioTypeError,
                         r"^controller\.paper_matrices: expected a Boolean value"),
 }  # fmt: skip
+BAD_OVERRIDES["not_a_mapping"] = ([("plant.y_start", 0.07)], ScenarioTypeError,
+                                  r"^overrides: expected a mapping")
 BAD_SETTINGS = {
     "stop_text": ({"stop_time": "5"}, ScenarioTypeError, r"^stop_time: expected a number"),
     "step_grid": ({"step": 0.0007}, ScenarioValueError,

@@ -144,8 +144,7 @@ class Session:
         Parameters
         ----------
         overrides : mapping, optional
-            ``{"plant.<parameter>": value, "controller.<parameter>": value}`` for this run
-            only (see the class docstring).
+            ``{"plant.<parameter>": value, ...}`` for this run only (see the class notes).
         start_time, stop_time, step : float, optional
             [s] replace the scenario's (the grid must still end on ``stop_time``).
         algorithm : str, optional
@@ -167,9 +166,7 @@ class Session:
         """
         scenario = self._configured(overrides or {}, start_time=start_time,
                                     stop_time=stop_time, step=step, algorithm=algorithm)
-        t_start = time.perf_counter()
-        lp = self._new_loop(scenario)
-        parameters: dict = {}
+        t_start, lp, parameters = time.perf_counter(), self._new_loop(scenario), {}
         try:
             self._begin(scenario, lp, parameters)
             n_rows, status, message = run_loop(lp, jacobi=scenario.algorithm == "jacobi")

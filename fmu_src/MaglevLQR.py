@@ -10,16 +10,15 @@ paper drops MATLAB's scale factor and writes u* = -K x).
 from __future__ import annotations
 
 import mbss_design
-from mbss_controller_core import COMMON_VARIABLES, gain_variables
-from mbss_controller_core import StateFeedbackSlave as Fmi2Slave
+from mbss_controller_core import COMMON_VARIABLES, StateFeedbackSlave, gain_variables
 from mbss_fmu_base import PARAMETER, Var
 
 
-class MaglevLQR(Fmi2Slave):
+class MaglevLQR(StateFeedbackSlave):
     """LQR state feedback (paper sec. III.c)."""
 
     description = "MBSS LQR state feedback (sec. III.c), e = e_op + K (x - x_op)"
-    VARIABLES = Fmi2Slave.IO_VARIABLES + (
+    VARIABLES = StateFeedbackSlave.IO_VARIABLES + (
         Var("Q1", PARAMETER, "V2/m2", "State weight on (y - y_op)^2", 9.0),
         Var("Q2", PARAMETER, "V2.s2/m2", "State weight on v^2", 0.0),
         Var("Q3", PARAMETER, "V2/A2", "State weight on (i - i_op)^2", 0.0),
@@ -28,8 +27,5 @@ class MaglevLQR(Fmi2Slave):
 
     def design(self) -> None:
         A, B, _ = self.plant_matrices()
-        try:
-            k, _ = mbss_design.lqr_gain(A, B, (self.Q1, self.Q2, self.Q3), self.Ru)
-        except mbss_design.DesignError as exc:
-            raise ValueError(str(exc)) from None
+        k, _ = mbss_design.lqr_gain(A, B, (self.Q1, self.Q2, self.Q3), self.Ru)
         self.gain = tuple(float(g) for g in k)

@@ -13,20 +13,17 @@ from __future__ import annotations
 
 import mbss_design
 import numpy as np
-import scipy.linalg
 from mbss_fmu_base import OPERATING_POINT_VARIABLES
 from mbss_plant_core import (
     PHYSICAL_VARIABLES,
     PLANT_IO_VARIABLES,
     START_VARIABLES,
-    Fmi2Slave,
+    PlantSlave,
     locate_contact,
 )
 
-_CACHE_SIZE = 8
 
-
-class MaglevLinearPlant(Fmi2Slave):
+class MaglevLinearPlant(PlantSlave):
     """Linearised MBSS plant (eq. 20), exact zero-order-hold stepping."""
 
     description = "Magnetic ball suspension system, linearised model of eq. (20)"
@@ -35,7 +32,7 @@ class MaglevLinearPlant(Fmi2Slave):
 
     def __init__(self, **kwargs):
         self.A = self.B = None
-        self.discretised = {}
+        self.zoh = None
         super().__init__(**kwargs)
 
     def initialise_model(self) -> None:
@@ -44,49 +41,29 @@ class MaglevLinearPlant(Fmi2Slave):
         A, B, _ = mbss_design.plant_matrices(paper_matrices=bool(self.paper_matrices),
                                              y_op=self.y_op, i_op=self.i_op, e_op=self.e_op, p=p)
         self.A, self.B = A, B.reshape(3)
-        self.discretised = {}
+        self.zoh = mbss_design.HeldInputZOH(self.A, self.B)
 
     def state_restored(self) -> None:
         self.initialise_model()
 
-    def zoh(self, h):
-        """``(Ad, Bd)`` as nested tuples of floats for a held input over ``h`` seconds."""
-        hit = self.discretised.get(h)
-        if hit is None:
-            aug = np.zeros((4, 4))
-            aug[:3, :3], aug[:3, 3] = self.A, self.B
-            phi = scipy.linalg.expm(aug * h)
-            hit = (tuple(tuple(float(a) for a in row) for row in phi[:3, :3]),
-                   tuple(float(b) for b in phi[:3, 3]))
-            if len(self.discretised) >= _CACHE_SIZE:
-                self.discretised.pop(next(iter(self.discretised)))
-            self.discretised[h] = hit
-        return hit
-
-    def advance(self, x, e, tau):
-        (a0, a1, a2), bd = self.zoh(tau)
+    def advance(self, x, e, tau, *, cached=True):
+        """The absolute state after ``tau`` seconds from ``x`` with ``e`` held (exact)."""
+        (a0, a1, a2), ((b0,), (b1,), (b2,)) = (self.zoh if cached else self.zoh.matrices)(tau)
         d = (x[0] - self.y_op, x[1], x[2] - self.i_op)
         du = e - self.e_op
-        nd = [a0[0] * d[0] + a0[1] * d[1] + a0[2] * d[2] + bd[0] * du,
-              a1[0] * d[0] + a1[1] * d[1] + a1[2] * d[2] + bd[1] * du,
-              a2[0] * d[0] + a2[1] * d[1] + a2[2] * d[2] + bd[2] * du]
+        nd = [a0[0] * d[0] + a0[1] * d[1] + a0[2] * d[2] + b0 * du,
+              a1[0] * d[0] + a1[1] * d[1] + a1[2] * d[2] + b1 * du,
+              a2[0] * d[0] + a2[1] * d[1] + a2[2] * d[2] + b2 * du]
         return (self.y_op + nd[0], nd[1], self.i_op + nd[2])
 
     def free_flight(self, x, e, tau_max):
         x_end = self.advance(x, e, tau_max)
         if x_end[0] >= self.y_min:
             return x_end, tau_max, False
-        tau, x_hit = locate_contact(lambda s: self.advance_uncached(x, e, s) if s else x,
+        # the bisection tries many step sizes: compute them without flooding the cache
+        tau, x_hit = locate_contact(lambda s: self.advance(x, e, s, cached=False) if s else x,
                                     tau_max, self.y_min)
         return x_hit, tau, True
-
-    def advance_uncached(self, x, e, tau):
-        saved = self.discretised
-        self.discretised = {}
-        try:
-            return self.advance(x, e, tau)
-        finally:
-            self.discretised = saved
 
     def contact_current_ode(self, e):
         a = float(self.A[2, 2])

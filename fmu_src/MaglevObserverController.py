@@ -17,14 +17,11 @@ import math
 
 import mbss_design
 import numpy as np
-import scipy.linalg
-from mbss_controller_core import COMMON_VARIABLES, Fmi2Slave, gain_variables, pole_variables
+from mbss_controller_core import COMMON_VARIABLES, ControllerSlave, gain_variables, pole_variables
 from mbss_fmu_base import CALCULATED, INPUT, OUTPUT, PARAMETER, Var
 
-_CACHE_SIZE = 8
 
-
-class MaglevObserverController(Fmi2Slave):
+class MaglevObserverController(ControllerSlave):
     """Luenberger observer on y with state feedback on the estimate (paper sec. III.b)."""
 
     description = "MBSS full-order observer + state feedback (sec. III.b), measures y only"
@@ -45,13 +42,12 @@ class MaglevObserverController(Fmi2Slave):
             "(eq. 32 convention: x_hat' = (A + G C) x_hat + B u - G y)")
         for j, unit in enumerate(("1/s", "1/s2", "A/(m.s)"))
     )
-    STATE = Fmi2Slave.STATE + ("z", "observer_gain")
+    STATE = ControllerSlave.STATE + ("z", "observer_gain")
 
     def __init__(self, **kwargs):
         self.z = (0.0, 0.0, 0.0)
         self.observer_gain = (0.0, 0.0, 0.0)
-        self.discretised = {}
-        self.matrices = None
+        self.zoh = None
         super().__init__(**kwargs)
 
     @property
@@ -99,15 +95,14 @@ class MaglevObserverController(Fmi2Slave):
 
     def design(self) -> None:
         A, B, C = self.plant_matrices()
-        try:
-            k = mbss_design.place_gain(A, B, (self.p1, self.p2, self.p3))
-            g = mbss_design.observer_gain(A, C, (self.q1, self.q2, self.q3))
-        except mbss_design.DesignError as exc:
-            raise ValueError(str(exc)) from None
+        k = mbss_design.place_gain(A, B, (self.p1, self.p2, self.p3))
+        g = mbss_design.observer_gain(A, C, (self.q1, self.q2, self.q3))
         self.gain = tuple(float(x) for x in k)
         self.observer_gain = tuple(float(x) for x in g)
-        self.matrices = (A, B.reshape(3), C.reshape(3))
-        self.discretised = {}
+        G = np.array(self.observer_gain)
+        # z' = (A + G C) z + [B, -G] [du, dy]
+        self.zoh = mbss_design.HeldInputZOH(A + np.outer(G, C.reshape(3)),
+                                            np.column_stack([B.reshape(3), -G]))
 
     def initialise(self) -> None:
         super().initialise()
@@ -118,23 +113,6 @@ class MaglevObserverController(Fmi2Slave):
 
     def state_restored(self) -> None:
         self.design()
-
-    def zoh(self, h):
-        """``(Fd, Hd)`` as nested tuples: ``z+ = Fd z + Hd [du, dy]`` over a held step ``h``."""
-        hit = self.discretised.get(h)
-        if hit is None:
-            A, B, C = self.matrices
-            G = np.array(self.observer_gain)
-            aug = np.zeros((5, 5))
-            aug[:3, :3] = A + np.outer(G, C)
-            aug[:3, 3], aug[:3, 4] = B, -G
-            phi = scipy.linalg.expm(aug * h)
-            hit = (tuple(tuple(float(a) for a in row) for row in phi[:3, :3]),
-                   tuple(tuple(float(b) for b in row) for row in phi[:3, 3:]))
-            if len(self.discretised) >= _CACHE_SIZE:
-                self.discretised.pop(next(iter(self.discretised)))
-            self.discretised[h] = hit
-        return hit
 
     def step(self, t: float, h: float) -> None:
         y = float(self.y)

@@ -17,7 +17,7 @@ from mbss_plant_core import (
     PHYSICAL_VARIABLES,
     PLANT_IO_VARIABLES,
     START_VARIABLES,
-    Fmi2Slave,
+    PlantSlave,
     locate_contact,
 )
 
@@ -39,14 +39,14 @@ ATOL = (1e-15, 1e-15, 1e-15)
 _MAX_SUBSTEPS = 200_000
 
 
-class MaglevPlant(Fmi2Slave):
+class MaglevPlant(PlantSlave):
     """Nonlinear MBSS plant (eq. 9) with a magnet-face stop at ``y_min``."""
 
     description = "Magnetic ball suspension system, nonlinear model of eq. (9)"
     VARIABLES = PLANT_IO_VARIABLES + PHYSICAL_VARIABLES + START_VARIABLES + (
         Var("rtol", PARAMETER, "1", "Relative error tolerance of the internal integrator", RTOL),
     )
-    STATE = Fmi2Slave.STATE + ("h_sub",)
+    STATE = PlantSlave.STATE + ("h_sub",)
 
     def __init__(self, **kwargs):
         self.h_sub = 0.0

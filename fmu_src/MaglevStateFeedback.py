@@ -10,21 +10,22 @@ paper's eq. (30) recomputed: K = [4268.07, 242.60, -281.67].
 from __future__ import annotations
 
 import mbss_design
-from mbss_controller_core import COMMON_VARIABLES, gain_variables, pole_variables
-from mbss_controller_core import StateFeedbackSlave as Fmi2Slave
+from mbss_controller_core import (
+    COMMON_VARIABLES,
+    StateFeedbackSlave,
+    gain_variables,
+    pole_variables,
+)
 
 
-class MaglevStateFeedback(Fmi2Slave):
+class MaglevStateFeedback(StateFeedbackSlave):
     """Pole-placement state feedback, u = K x (paper sec. III.a)."""
 
     description = "MBSS pole-placement state feedback (sec. III.a), e = e_op + K (x - x_op)"
-    VARIABLES = (Fmi2Slave.IO_VARIABLES + pole_variables("p", "closed-loop") + COMMON_VARIABLES
-                 + gain_variables("pole placement"))
+    VARIABLES = (StateFeedbackSlave.IO_VARIABLES + pole_variables("p", "closed-loop")
+                 + COMMON_VARIABLES + gain_variables("pole placement"))
 
     def design(self) -> None:
         A, B, _ = self.plant_matrices()
-        try:
-            k = mbss_design.place_gain(A, B, (self.p1, self.p2, self.p3))
-        except mbss_design.DesignError as exc:
-            raise ValueError(str(exc)) from None
+        k = mbss_design.place_gain(A, B, (self.p1, self.p2, self.p3))
         self.gain = tuple(float(g) for g in k)

@@ -5,8 +5,7 @@ the plant matrices their design uses, and the output law
 
 (the paper's convention ``u = K x``).  Gains are computed when initialisation ends, from the
 parameters then in force, so a user who changes poles or weights in any tool gets the matching
-design.  The class is imported by the FMU scripts under the name ``Fmi2Slave`` (see
-``mbss_fmu_base`` for why).
+design.
 """
 
 from __future__ import annotations
@@ -15,10 +14,17 @@ import contextlib
 import math
 
 import mbss_design
-from mbss_fmu_base import CALCULATED, INPUT, OPERATING_POINT_VARIABLES, OUTPUT, PARAMETER, Var
-from mbss_fmu_base import Fmi2Slave as _Base
+from mbss_fmu_base import (
+    CALCULATED,
+    INPUT,
+    OPERATING_POINT_VARIABLES,
+    OUTPUT,
+    PARAMETER,
+    MbssSlave,
+    Var,
+)
 
-__all__ = ["Fmi2Slave", "StateFeedbackSlave", "COMMON_VARIABLES", "STATE_INPUTS",
+__all__ = ["ControllerSlave", "StateFeedbackSlave", "COMMON_VARIABLES", "STATE_INPUTS",
            "gain_variables", "pole_variables"]
 
 STATE_INPUTS = (
@@ -55,7 +61,7 @@ def pole_variables(prefix: str, what: str):
                      pole) for j, pole in enumerate((-5.0, -10.0, -20.0)))
 
 
-class Fmi2Slave(_Base):
+class ControllerSlave(MbssSlave):
     """Controller base: the design is done by ``design()`` at the end of initialisation."""
 
     STATE = ("gain",)
@@ -117,11 +123,10 @@ class Fmi2Slave(_Base):
         raise NotImplementedError
 
 
-class StateFeedbackSlave(Fmi2Slave):
+class StateFeedbackSlave(ControllerSlave):
     """A controller that measures the full state: inputs y, v, i and a feedthrough output e.
 
-    Imported by MaglevStateFeedback and MaglevLQR under the name ``Fmi2Slave``; they differ in
-    ``design()`` only.
+    The base of MaglevStateFeedback and MaglevLQR; they differ in ``design()`` only.
     """
 
     IO_VARIABLES = STATE_INPUTS + (

@@ -11,6 +11,9 @@ in V, and
 * the observer is ``x_hat' = (A + G C) x_hat + B u - G y`` (so ``G = -place(A^T, C^T, q)^T``);
 * LQR gains are returned in the same output convention ``u = K x`` (``K = -lqr(A, B, Q, R)``),
   which is minus the paper's printed LQR gain (the paper writes ``u* = -K x`` for LQR).
+
+:class:`HeldInputZOH` steps a linear system exactly over a held input (the linear plant and the
+observer use it).
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import scipy.signal
 
 __all__ = [
     "DesignError",
+    "HeldInputZOH",
     "PhysicalParameters",
     "PAPER_A",
     "PAPER_B",
@@ -47,6 +51,48 @@ C_OUT = (1.0, 0.0, 0.0)
 
 class DesignError(ValueError):
     """An impossible or ill-posed design; the message leads with the offending parameter."""
+
+
+class HeldInputZOH:
+    """Exact zero-order-hold stepping of ``x' = a x + b u`` with ``u`` held over a step ``h``.
+
+    ``zoh(h)`` returns ``(ad, bd)``, nested tuples of floats of shapes (n, n) and (n, m), with
+    ``[ad bd; 0 I] = expm([[a, b], [0, 0]] h)``; the matrices of the last :attr:`CACHE_SIZE`
+    step sizes are kept (a fixed-step master uses one or two).  :meth:`matrices` computes them
+    without touching the cache (for the many step sizes of a contact search).
+
+    Parameters
+    ----------
+    a : array_like, shape (n, n)
+        System matrix [1/s].
+    b : array_like, shape (n,) or (n, m)
+        Input matrix.
+    """
+
+    CACHE_SIZE = 8
+
+    def __init__(self, a, b):
+        self.a = np.asarray(a, dtype=float)
+        self.b = np.asarray(b, dtype=float).reshape(len(self.a), -1)
+        self._cache: dict[float, tuple] = {}
+
+    def __call__(self, h: float):
+        hit = self._cache.get(h)
+        if hit is None:
+            hit = self.matrices(h)
+            if len(self._cache) >= self.CACHE_SIZE:
+                self._cache.pop(next(iter(self._cache)))
+            self._cache[h] = hit
+        return hit
+
+    def matrices(self, h: float):
+        """``(ad, bd)`` for a held step of ``h`` seconds, computed afresh."""
+        n, m = self.b.shape
+        aug = np.zeros((n + m, n + m))
+        aug[:n, :n], aug[:n, n:] = self.a, self.b
+        phi = scipy.linalg.expm(aug * h)
+        return (tuple(tuple(float(x) for x in row) for row in phi[:n, :n]),
+                tuple(tuple(float(x) for x in row) for row in phi[:n, n:]))
 
 
 @dataclass(frozen=True)

@@ -1,14 +1,15 @@
-"""Base class shared by the MBSS FMU slaves.
+"""Base class shared by the MBSS FMU slaves: one variable table, one error policy, full state.
 
-pythonfmu 0.7.0's native loader finds the slave class in the FMU script with the regular
-expression ``class (\\w+)\\(\\s*Fmi2Slave\\s*\\)\\s*:``.  So that every slave can share this base
-(one variable table, one error policy, one FMU-state mechanism) the base class is *named*
-``Fmi2Slave`` and each script imports it under that name::
+Each FMU script subclasses it (through the plant or controller base) under its own name::
 
-    from mbss_fmu_base import Fmi2Slave, Var
+    from mbss_plant_core import PlantSlave
 
-    class MaglevPlant(Fmi2Slave):
+    class MaglevPlant(PlantSlave):
         ...
+
+pythonfmu 0.7.0 finds the model class both at build time and in its native loader as the class of
+the script whose ``__mro__`` holds pythonfmu's ``Fmi2Slave`` and is the longest, so the bases in
+between may carry names of their own.
 
 The error policy: no exception ever escapes a callback.  pythonfmu turns an escaping Python
 exception into ``fmi2Fatal`` and leaves the instance unusable, so every callback catches, logs the
@@ -32,7 +33,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Real
 from pythonfmu import Fmi2Slave as _PythonFmuSlave
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-__all__ = ["Fmi2Slave", "Var", "PARAMETER", "INPUT", "OUTPUT", "CALCULATED",
+__all__ = ["MbssSlave", "Var", "PARAMETER", "INPUT", "OUTPUT", "CALCULATED",
            "OPERATING_POINT_VARIABLES"]
 
 PARAMETER = "parameter"
@@ -77,7 +78,7 @@ _CAUSALITY = {
 }
 
 
-class Fmi2Slave(_PythonFmuSlave):
+class MbssSlave(_PythonFmuSlave):
     """Common machinery: variable table, guarded callbacks, full FMU state.
 
     Subclasses define ``VARIABLES`` (a tuple of :class:`Var`), ``STATE`` (names of the internal

@@ -8,19 +8,17 @@ during contact in both plants, so the contact phase and the release instant are 
 
 Subclasses implement the free flight (``free_flight``), the contact-phase current ODE
 (``contact_current_ode``) and the range of currents for which the net force points away from
-the magnet (``release_interval``).  The class is imported by the FMU scripts under the name
-``Fmi2Slave`` (see ``mbss_fmu_base`` for why).
+the magnet (``release_interval``).
 """
 
 from __future__ import annotations
 
 import math
 
-from mbss_fmu_base import INPUT, OUTPUT, PARAMETER, Var
-from mbss_fmu_base import Fmi2Slave as _Base
+from mbss_fmu_base import INPUT, OUTPUT, PARAMETER, MbssSlave, Var
 from pythonfmu.enums import Fmi2Status
 
-__all__ = ["Fmi2Slave", "PHYSICAL_VARIABLES", "PLANT_IO_VARIABLES", "START_VARIABLES",
+__all__ = ["PlantSlave", "PHYSICAL_VARIABLES", "PLANT_IO_VARIABLES", "START_VARIABLES",
            "contact_phase", "hold_current", "locate_contact"]
 
 PLANT_IO_VARIABLES = (
@@ -108,7 +106,7 @@ def hold_current(i0, a, b, tau):
     return i_inf + (i0 - i_inf) * math.exp(a * tau)
 
 
-class Fmi2Slave(_Base):
+class PlantSlave(MbssSlave):
     """Plant base: start values, contact handling, the communication step."""
 
     STATE = ("x", "in_contact", "time")

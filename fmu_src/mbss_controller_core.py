@@ -64,6 +64,7 @@ def pole_variables(prefix: str, what: str):
 class ControllerSlave(MbssSlave):
     """Controller base: the design is done by ``design()`` at the end of initialisation."""
 
+    ROLE = "controller"
     STATE = ("gain",)
 
     def __init__(self, **kwargs):

@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Real
+from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Variability, Real
 from pythonfmu import Fmi2Slave as _PythonFmuSlave
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
@@ -90,9 +90,12 @@ class MbssSlave(_PythonFmuSlave):
 
     VARIABLES: tuple[Var, ...] = ()
     STATE: tuple[str, ...] = ()
+    ROLE = ""  # "plant" or "controller": the scenario table the FMU fills
     author = "mbss developers"
     license = "MIT"
     version = "0.1.0"
+    # pythonfmu writes it to the modelDescription: 0..50 s at a 1 ms communication step
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=50.0, step_size=0.001)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -109,6 +109,7 @@ def hold_current(i0, a, b, tau):
 class PlantSlave(MbssSlave):
     """Plant base: start values, contact handling, the communication step."""
 
+    ROLE = "plant"
     STATE = ("x", "in_contact", "time")
 
     def __init__(self, **kwargs):

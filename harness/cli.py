@@ -16,6 +16,7 @@ import sys
 
 from harness.commands import COMMANDS, EXIT_OK, EXIT_USAGE
 from harness.errors import MbssError, UsageError
+from harness.fmus import package_version
 
 __all__ = ["build_parser", "main"]
 
@@ -30,6 +31,7 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     """The ``mbss`` parser with every subcommand of :data:`~harness.commands.COMMANDS`."""
     parser = _Parser(prog="mbss", description="Magnetic ball suspension system co-simulation.")
+    parser.add_argument("--version", action="version", version=f"mbss {package_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for name, command in COMMANDS.items():

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from harness.errors import UsageError
-from harness.fmus import ensure_fmus, resolve_fmu_dir
+from harness.fmus import FMU_DIR_HELP, FMU_DIR_LOOKUP, ensure_fmus, resolve_fmu_dir
 from harness.master import simulate
 from harness.result import SimulationResult, write_csv
 from harness.scenario import ALGORITHMS, list_scenarios, load_scenario
@@ -80,7 +80,7 @@ def run_scenario(
 ) -> RunOutput:
     """Load a scenario, run it, write ``<output_dir>/<name>.csv`` and ``.png``, summarise it.
 
-    FMUs are taken from ``fmu_dir`` (default ``$MBSS_FMU_DIR`` or ``<repo>/dist``) and built
+    FMUs are taken from ``fmu_dir`` (default: the lookup order of :mod:`harness.fmus`) and built
     there first if missing (``build=True``; ``log`` is told). A failed simulation (status
     ``error``) writes nothing: a trace that ends early is never left as if it were a result.
 
@@ -113,8 +113,7 @@ def run_scenario(
 
 
 def _fmu_dir_arg(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--fmu-dir", metavar="DIR",
-                        help="FMU folder (default: $MBSS_FMU_DIR or <repo>/dist)")
+    parser.add_argument("--fmu-dir", metavar="DIR", help=FMU_DIR_HELP)
 
 
 def _list_args(parser: argparse.ArgumentParser) -> None:
@@ -249,6 +248,27 @@ def _ssp(args) -> int:
     return EXIT_OK
 
 
+def _build_args(parser):
+    from harness.registry import FMU_NAMES
+
+    parser.add_argument("--dest", metavar="DIR",
+                        help=f"folder for the .fmu files (default: {FMU_DIR_LOOKUP})")
+    parser.add_argument("--only", nargs="+", metavar="NAME", choices=FMU_NAMES,
+                        help="build only these FMUs")
+    parser.add_argument("--markdown", action="store_true",
+                        help="print the README's variable tables and exit (builds nothing)")
+
+
+def _build(args) -> int:
+    from harness.build import build_all, markdown_tables
+
+    if args.markdown:
+        print(markdown_tables())
+    else:
+        build_all(resolve_fmu_dir(args.dest), args.only, log=print)
+    return EXIT_OK
+
+
 COMMANDS: dict[str, Subcommand] = {
     "list": Subcommand("list the scenarios with one-line descriptions", _list_args, _list),
     "run": Subcommand("run a scenario: CSV, PNG and a summary", _run_args, _run),
@@ -259,4 +279,6 @@ COMMANDS: dict[str, Subcommand] = {
     "report": Subcommand("write the HTML reproduction report", _report_args, _report),
     "ssp": Subcommand("write SSP 1.0 packages of scenarios (for libcosim, Ecos, OMSimulator)",
                       _ssp_args, _ssp),
+    "build": Subcommand("build the FMUs from their sources in fmu_src/ (into the FMU folder)",
+                        _build_args, _build),
 }

@@ -1,52 +1,96 @@
 """Where the built FMUs live, and building them when they are missing.
 
-The FMU folder is, in this order: an explicit argument (``--fmu-dir``), the environment
-variable ``MBSS_FMU_DIR``, or ``<repo>/dist``. FMU files are named after their model
-identifier: ``<dir>/<Name>.fmu``.
+The FMU folder is the same for every command (run, check, report, ssp, sweep, bench): the first
+of
+
+1. an explicit folder (``--fmu-dir DIR``, the ``fmu_dir`` argument);
+2. the environment variable ``MBSS_FMU_DIR``;
+3. ``dist/`` of the repository when mbss runs from a clone (:func:`clone_root`);
+4. the per-user data folder of an installed mbss (:func:`user_fmu_dir`, e.g.
+   ``~/.local/share/mbss/<version>/fmus`` on Linux, or under ``$XDG_DATA_HOME``).
+
+FMU files are named after their model identifier: ``<dir>/<Name>.fmu``. A missing FMU is built
+into that folder on first use (:func:`ensure_fmus`), so an installed mbss never writes into its
+own site-packages.
 """
 
 from __future__ import annotations
 
-import importlib.util
 import os
-import sys
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 from harness.errors import FMUBuildError, FMUNotFoundError, nearest
+from harness.registry import FMU_NAMES
 
 __all__ = [
+    "FMU_DIR_HELP",
+    "FMU_DIR_LOOKUP",
     "FMU_NAMES",
     "REPO_ROOT",
+    "clone_root",
     "default_fmu_dir",
     "ensure_fmus",
     "fmu_path",
     "install_exit_guard",
     "missing_fmus",
+    "package_version",
     "release_pythonfmu_libraries",
     "resolve_fmu_dir",
     "track_library",
+    "user_fmu_dir",
 ]
 
+#: The folder above the package: the repository in a clone, site-packages when installed.
 REPO_ROOT = Path(__file__).resolve().parents[1]
-#: The five model identifiers of harness/CONTRACT.md (build_fmu.py builds exactly these).
-FMU_NAMES = (
-    "MaglevPlant",
-    "MaglevLinearPlant",
-    "MaglevStateFeedback",
-    "MaglevObserverController",
-    "MaglevLQR",
-)
+#: The lookup order in words, for help texts; ``FMU_DIR_HELP`` is that of every ``--fmu-dir``.
+FMU_DIR_LOOKUP = ("$MBSS_FMU_DIR, else dist/ of the repository clone, else the per-user data "
+                  "folder of an installed mbss")
+FMU_DIR_HELP = f"FMU folder (default: {FMU_DIR_LOOKUP})"
+
+
+def package_version() -> str:
+    """The installed version of mbss (``"unknown"`` when it runs from a clone not installed)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("mbss")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def clone_root() -> Path | None:
+    """The repository when mbss runs from a clone, else None.
+
+    A clone is recognised by the folder above the package holding ``build_fmu.py`` and
+    ``pyproject.toml``, outside any ``site-packages``/``dist-packages`` folder.
+    """
+    installed = {"site-packages", "dist-packages"} & set(REPO_ROOT.parts)
+    markers = all((REPO_ROOT / f).is_file() for f in ("build_fmu.py", "pyproject.toml"))
+    return REPO_ROOT if markers and not installed else None
+
+
+def user_fmu_dir() -> Path:
+    """The FMU folder of an installed mbss: ``<user data dir>/mbss/<version>/fmus``.
+
+    One folder per version, so FMUs built by an older mbss are never picked up by a newer one.
+    """
+    from platformdirs import user_data_path
+
+    return user_data_path("mbss", appauthor=False, version=package_version()) / "fmus"
 
 
 def default_fmu_dir() -> Path:
-    """``$MBSS_FMU_DIR`` if set, else ``<repo>/dist``."""
+    """``$MBSS_FMU_DIR`` if set, else ``<clone>/dist`` in a clone, else :func:`user_fmu_dir`."""
     given = os.environ.get("MBSS_FMU_DIR")
-    return Path(given) if given else REPO_ROOT / "dist"
+    if given:
+        return Path(given)
+    root = clone_root()
+    return root / "dist" if root is not None else user_fmu_dir()
 
 
 def resolve_fmu_dir(fmu_dir: str | Path | None) -> Path:
-    """The explicit folder if given, else :func:`default_fmu_dir`."""
+    """The explicit folder if given, else :func:`default_fmu_dir` (the module's lookup order)."""
     return Path(fmu_dir) if fmu_dir is not None else default_fmu_dir()
 
 
@@ -63,10 +107,10 @@ def fmu_path(
     name : str
         Model identifier such as ``"MaglevPlant"``, or a path to an ``.fmu`` file.
     fmu_dir : path, optional
-        Folder to look in (default: :func:`default_fmu_dir`).
+        Folder to look in (default: :func:`resolve_fmu_dir`'s lookup order).
     fmu_paths : mapping, optional
         ``{model identifier: path}`` that takes precedence over ``fmu_dir``
-        (e.g. what ``build_fmu.build_all`` returns).
+        (e.g. what :func:`harness.build.build_all` returns).
 
     Raises
     ------
@@ -87,7 +131,7 @@ def fmu_path(
     if name not in FMU_NAMES and not name.endswith(".fmu"):
         expected = f"expected one of {', '.join(FMU_NAMES)}"
     else:
-        expected = "build it with `python build_fmu.py --dest DIR`"
+        expected = "build it with `mbss build --dest DIR`"
     held = f"{folder} holds {', '.join(present)}" if present else f"{folder} holds no FMUs"
     raise FMUNotFoundError(f"{name}: no FMU file {path}{hint} ({held}; {expected})")
 
@@ -104,16 +148,16 @@ def ensure_fmus(
     names: Iterable[str] = FMU_NAMES,
     log=None,
 ) -> Path:
-    """Make sure the named FMUs exist in the folder; build all five there if any is missing.
+    """Make sure the named FMUs exist in the folder; build all of them there if any is missing.
 
     Parameters
     ----------
     fmu_dir : path, optional
-        Folder (default: :func:`default_fmu_dir`).
+        Folder (default: :func:`resolve_fmu_dir`'s lookup order).
     names : iterable of str
-        The FMUs needed; only names among the five buildable ones trigger a build.
+        The FMUs needed; only names of the registry (:data:`FMU_NAMES`) trigger a build.
     log : callable, optional
-        ``log(message)`` told about a build (the CLI passes a printer to stderr).
+        ``log(message)`` told about a build in one line (the CLI passes a printer to stderr).
 
     Returns
     -------
@@ -123,35 +167,26 @@ def ensure_fmus(
     Raises
     ------
     FMUBuildError
-        build_fmu.py is not available or the build failed.
+        The build failed.
     """
     folder = resolve_fmu_dir(fmu_dir)
     missing = missing_fmus(folder, [n for n in names if n in FMU_NAMES])
     if not missing:
         return folder
     if log is not None:
-        log(f"FMUs missing in {folder} ({', '.join(missing)}): building them with build_fmu.py")
-    build_fmu = _import_build_fmu()
+        log(f"FMUs missing in {folder} ({', '.join(missing)}): building them (mbss build)")
     try:
-        build_fmu.build_all(dest=folder)
+        _import_build_fmu().build_all(dest=folder)
     except Exception as exc:  # a failed build is reported, whatever raised it
-        raise FMUBuildError(f"build_fmu.build_all: building into {folder} failed: {exc}") from exc
+        raise FMUBuildError(f"mbss build: building into {folder} failed: {exc}") from exc
     return folder
 
 
 def _import_build_fmu():
-    script = REPO_ROOT / "build_fmu.py"
-    if "build_fmu" in sys.modules:
-        return sys.modules["build_fmu"]
-    if not script.is_file():
-        raise FMUBuildError(
-            f"build_fmu.py: not found at {script} (the FMUs can only be built from the repository)"
-        )
-    spec = importlib.util.spec_from_file_location("build_fmu", script)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["build_fmu"] = module
-    spec.loader.exec_module(module)
-    return module
+    """The build code, :mod:`harness.build` (imported on first use: it pulls in pythonfmu)."""
+    from harness import build
+
+    return build
 
 
 # ---------------------------------------------------------------------------------------------

@@ -27,7 +27,6 @@ Everything here is a pure function (the CLI only maps ``mbss ssp`` onto :func:`w
 
 from __future__ import annotations
 
-import math
 import shutil
 import zipfile
 from collections.abc import Iterable, Mapping
@@ -41,6 +40,7 @@ from harness.fmus import fmu_path
 from harness.result import atomic_output
 from harness.scenario import PAPER_SCENARIOS, Scenario, load_scenario
 from harness.wiring import ROLES, FMUInterface, check_parameters, plan_connections
+from harness.xsd import xs_double
 
 __all__ = [
     "OSP_NS",
@@ -106,12 +106,7 @@ def _sub(parent: ET.Element, prefix: str, tag: str, **attrs) -> ET.Element:
 
 def _real_text(value: float) -> str:
     """xs:double lexical form; shortest round-trip decimal for finite values."""
-    value = float(value)
-    if math.isnan(value):
-        return "NaN"
-    if math.isinf(value):
-        return "INF" if value > 0 else "-INF"
-    return repr(value)
+    return xs_double(value)
 
 
 def _components(

@@ -40,6 +40,8 @@ __all__ = [
 ]
 
 ALGORITHMS = schema.ALGORITHMS
+# The FMUs this package implements a second time, by role (a test checks them against the FMU
+# scripts in fmu_src/, the registry of the FMUs).
 PLANT_FMUS = ("MaglevPlant", "MaglevLinearPlant")
 CONTROLLER_FMUS = ("MaglevStateFeedback", "MaglevObserverController", "MaglevLQR")
 PLANT_OUTPUTS = ("y", "v", "i")

@@ -25,20 +25,21 @@ install_exit_guard()
 
 @pytest.fixture(scope="session")
 def built_fmus(tmp_path_factory) -> dict[str, Path]:
-    """``{model identifier: path}`` of the five FMUs, built once per test session.
+    """``{model identifier: path}`` of every FMU of the registry, built once per test session.
 
     With ``MBSS_FMU_DIR`` set, the FMUs already in that folder are used instead.
     """
-    import build_fmu
+    from harness.build import build_all
+    from harness.registry import FMU_NAMES
 
     given = os.environ.get("MBSS_FMU_DIR")
     if given:
-        paths = {name: Path(given) / f"{name}.fmu" for name in build_fmu.FMUS}
+        paths = {name: Path(given) / f"{name}.fmu" for name in FMU_NAMES}
         missing = [str(p) for p in paths.values() if not p.is_file()]
         if missing:
-            pytest.fail(f"MBSS_FMU_DIR={given} lacks {missing}; run python build_fmu.py")
+            pytest.fail(f"MBSS_FMU_DIR={given} lacks {missing}; run mbss build --dest {given}")
         return paths
-    return build_fmu.build_all(tmp_path_factory.mktemp("fmus"))
+    return build_all(tmp_path_factory.mktemp("fmus"))
 
 
 @pytest.fixture(scope="session")

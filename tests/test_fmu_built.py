@@ -12,8 +12,9 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Discard
 from fmpy.validation import validate_fmu
 
-NAMES = ("MaglevPlant", "MaglevLinearPlant", "MaglevStateFeedback", "MaglevObserverController",
-         "MaglevLQR")
+from harness.registry import FMU_NAMES as NAMES
+from harness.registry import FMU_SOURCES
+
 _EXTRACTED = {}
 
 
@@ -104,7 +105,10 @@ def test_model_description_is_complete(built_fmus, name):
     initial = {int(u.get("index")) for u in structure.find("InitialUnknowns")}
     assert set(outputs) <= initial
     with zipfile.ZipFile(built_fmus[name]) as z:
-        assert "numpy" in z.read("resources/requirements.txt").decode()
+        text = z.read("resources/requirements.txt").decode()
+    # what the FMU really imports: tests/test_fmu_requirements.py
+    assert [line for line in text.splitlines() if not line.startswith("#")] == \
+        FMU_SOURCES[name].requirements()
 
 
 @pytest.mark.parametrize("name, feedthrough", [("MaglevStateFeedback", {"y", "v", "i"}),

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import build_fmu
+from harness.build import markdown_tables
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
@@ -24,4 +24,4 @@ def test_ci_runs_the_readme_test_command():
 
 
 def test_readme_fmu_tables_match_the_variable_tables():
-    assert build_fmu.markdown_tables() in README
+    assert markdown_tables() in README

@@ -1,0 +1,131 @@
+"""The FMU registry: the scripts in ``fmu_src/`` are the one list of FMUs.
+
+A model is a file ``fmu_src/<Name>.py`` that defines the slave class ``<Name>`` (the model
+identifier, the ``.fmu`` file name and the class name are one name). The build, the harness, the
+README tables and the cross-checks of the independent reference all read this registry; nothing
+else lists the FMUs. The other modules of ``fmu_src/`` (``mbss_*.py``) are shared helpers: each
+FMU ships the ones its script imports, directly or through another helper.
+
+The registry is found by reading the sources (:mod:`ast`), without importing them: the harness
+process never imports the FMU scripts by their top-level names, which the FMUs themselves use
+inside the same interpreter. :meth:`FMUSource.slave_class` imports one when the build or a test
+needs its variable table.
+"""
+
+from __future__ import annotations
+
+import ast
+import importlib
+import importlib.util
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from harness.errors import FMUBuildError
+
+__all__ = ["FMU_NAMES", "FMU_SOURCES", "REQUIREMENTS", "SOURCE_DIR", "FMUSource", "discover"]
+
+#: The folder of the FMU scripts (the ``fmu_src`` package: in the clone or in site-packages).
+SOURCE_DIR = Path(importlib.util.find_spec("fmu_src").origin).resolve().parent
+#: Packages an FMU module may import at run time -> its line in ``resources/requirements.txt``.
+REQUIREMENTS = {"numpy": "numpy>=1.24", "scipy": "scipy>=1.10"}
+#: Imports that need no requirement: pythonfmu copies itself into every FMU's resources/.
+_EMBEDDED = frozenset({"pythonfmu"})
+
+
+@dataclass(frozen=True)
+class FMUSource:
+    """One FMU of the registry.
+
+    Attributes
+    ----------
+    name : str
+        Model identifier = script stem = slave class name.
+    script : Path
+        ``fmu_src/<name>.py``.
+    modules : tuple of Path
+        The helper modules of ``fmu_src/`` it imports (directly or not): shipped in resources/.
+    packages : tuple of str
+        The other packages the script and those modules import (top-level names), beyond the
+        standard library and the embedded pythonfmu.
+    """
+
+    name: str
+    script: Path
+    modules: tuple[Path, ...]
+    packages: tuple[str, ...]
+
+    def requirements(self) -> list[str]:
+        """The lines of ``resources/requirements.txt``: one per package, from REQUIREMENTS.
+
+        Raises
+        ------
+        FMUBuildError
+            A package has no entry in :data:`REQUIREMENTS`.
+        """
+        unknown = [p for p in self.packages if p not in REQUIREMENTS]
+        if unknown:
+            raise FMUBuildError(f"{self.name}: imports {unknown[0]!r}, which has no requirement "
+                                f"line; expected one of {', '.join(REQUIREMENTS)} "
+                                "(harness.registry.REQUIREMENTS)")
+        return [REQUIREMENTS[p] for p in self.packages]
+
+    def slave_class(self):
+        """The slave class, imported as inside the FMU (helpers by their top-level names)."""
+        folder = str(self.script.parent)
+        if folder not in sys.path:
+            sys.path.insert(0, folder)
+        return getattr(importlib.import_module(self.name), self.name)
+
+    @property
+    def role(self) -> str:
+        """``"plant"`` or ``"controller"``: the scenario table the FMU can fill."""
+        return self.slave_class().ROLE
+
+    def parameter_defaults(self) -> dict[str, float | bool]:
+        """``{parameter name: default}`` from the variable table (causality ``parameter``)."""
+        return {v.name: v.start for v in self.slave_class().VARIABLES
+                if v.causality == "parameter"}
+
+
+def discover(src_dir: Path = SOURCE_DIR) -> dict[str, FMUSource]:
+    """Every FMU script in ``src_dir``, ``{model identifier: FMUSource}`` sorted by name."""
+    scripts = sorted(p for p in src_dir.glob("*.py") if _defines_own_class(p))
+    return {p.stem: _source(p, src_dir) for p in scripts}
+
+
+def _defines_own_class(path: Path) -> bool:
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    return any(isinstance(n, ast.ClassDef) and n.name == path.stem for n in tree.body)
+
+
+def _source(script: Path, src_dir: Path) -> FMUSource:
+    helpers, packages, todo = set(), set(), [script]
+    while todo:
+        path = todo.pop()
+        for module in _imported_modules(path):
+            local = src_dir / f"{module}.py"
+            if local.is_file():
+                if local not in helpers and local != script:
+                    helpers.add(local)
+                    todo.append(local)
+            elif module not in sys.stdlib_module_names and module not in _EMBEDDED:
+                packages.add(module)
+    return FMUSource(script.stem, script, tuple(sorted(helpers)), tuple(sorted(packages)))
+
+
+def _imported_modules(path: Path) -> set[str]:
+    """The top-level names of the absolute imports anywhere in the module."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name.partition(".")[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names.add(node.module.partition(".")[0])
+    return names
+
+
+FMU_SOURCES = discover()
+#: The model identifiers of the FMUs, sorted.
+FMU_NAMES = tuple(FMU_SOURCES)

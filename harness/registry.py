@@ -6,10 +6,10 @@ README tables and the cross-checks of the independent reference all read this re
 else lists the FMUs. The other modules of ``fmu_src/`` (``mbss_*.py``) are shared helpers: each
 FMU ships the ones its script imports, directly or through another helper.
 
-The registry is found by reading the sources (:mod:`ast`), without importing them: the harness
-process never imports the FMU scripts by their top-level names, which the FMUs themselves use
-inside the same interpreter. :meth:`FMUSource.slave_class` imports one when the build or a test
-needs its variable table.
+The registry is found by reading the sources (:mod:`ast`), without importing them, so that
+listing the FMUs never imports the scripts under the top-level names the FMUs themselves use
+inside the same interpreter; only the build and the tests import one
+(:meth:`FMUSource.slave_class`), for its variable table and its role.
 """
 
 from __future__ import annotations

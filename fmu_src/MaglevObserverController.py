@@ -32,11 +32,14 @@ class MaglevObserverController(ControllerSlave):
         Var("v_hat", OUTPUT, "m/s", "Estimated velocity"),
         Var("i_hat", OUTPUT, "A", "Estimated coil current"),
     ) + pole_variables("p", "closed-loop") + pole_variables("q", "observer") + (
+        Var("estimate_from_operating_point", PARAMETER, "",
+            "True (the default): the gap and current estimates start at the operating point "
+            "y_op, i_op; false: at y_hat_start, i_hat_start", True, kind="Boolean"),
         Var("y_hat_start", PARAMETER, "m",
-            "Initial gap estimate (NaN, the default: the operating point y_op)", math.nan),
+            "Initial gap estimate (used when estimate_from_operating_point = false)", 0.06),
         Var("v_hat_start", PARAMETER, "m/s", "Initial velocity estimate", 0.0),
         Var("i_hat_start", PARAMETER, "A",
-            "Initial current estimate (NaN, the default: the operating point i_op)", math.nan),
+            "Initial current estimate (used when estimate_from_operating_point = false)", 0.8),
     ) + COMMON_VARIABLES + gain_variables("pole placement") + tuple(
         Var(f"G{j + 1}", CALCULATED, unit, f"Observer gain on the output error, row {j + 1} "
             "(eq. 32 convention: x_hat' = (A + G C) x_hat + B u - G y)")
@@ -73,25 +76,25 @@ class MaglevObserverController(ControllerSlave):
 
     @property
     def y_hat(self):
-        return self.y_op + self.estimate[0]
+        return self.finite_output("y_hat", self.y_op + self.estimate[0])
 
     @property
     def v_hat(self):
-        return self.estimate[1]
+        return self.finite_output("v_hat", self.estimate[1])
 
     @property
     def i_hat(self):
-        return self.i_op + self.estimate[2]
+        return self.finite_output("i_hat", self.i_op + self.estimate[2])
 
     @property
     def e(self):
         return self.control(*self.estimate)
 
     def start_estimate(self):
-        """z at the start: the start parameters, NaN meaning the operating point."""
-        y0 = self.y_op if math.isnan(self.y_hat_start) else self.y_hat_start
-        i0 = self.i_op if math.isnan(self.i_hat_start) else self.i_hat_start
-        return (y0 - self.y_op, float(self.v_hat_start), i0 - self.i_op)
+        """z at the start: the operating point, or the start parameters (the switch)."""
+        if self.estimate_from_operating_point:
+            return (0.0, float(self.v_hat_start), 0.0)
+        return (self.y_hat_start - self.y_op, float(self.v_hat_start), self.i_hat_start - self.i_op)
 
     def design(self) -> None:
         A, B, C = self.plant_matrices()
@@ -104,12 +107,15 @@ class MaglevObserverController(ControllerSlave):
         self.zoh = mbss_design.HeldInputZOH(A + np.outer(G, C.reshape(3)),
                                             np.column_stack([B.reshape(3), -G]))
 
+    def no_design(self) -> None:
+        super().no_design()
+        self.observer_gain = (math.nan, math.nan, math.nan)
+
     def initialise(self) -> None:
         super().initialise()
-        z = self.start_estimate()
-        self.y_hat_start, self.i_hat_start = self.y_op + z[0], self.i_op + z[2]
         self.require_finite("y_hat_start", "v_hat_start", "i_hat_start", "y")
-        self.z = z
+        self.warn_unused("estimate_from_operating_point", False, ("y_hat_start", "i_hat_start"))
+        self.z = self.start_estimate()
 
     def state_restored(self) -> None:
         self.design()
@@ -121,6 +127,9 @@ class MaglevObserverController(ControllerSlave):
         du, dy = self.e - self.e_op, y - self.y_op
         (f0, f1, f2), (h0, h1, h2) = self.zoh(h)
         z = self.z
-        self.z = (f0[0] * z[0] + f0[1] * z[1] + f0[2] * z[2] + h0[0] * du + h0[1] * dy,
-                  f1[0] * z[0] + f1[1] * z[1] + f1[2] * z[2] + h1[0] * du + h1[1] * dy,
-                  f2[0] * z[0] + f2[1] * z[1] + f2[2] * z[2] + h2[0] * du + h2[1] * dy)
+        z = (f0[0] * z[0] + f0[1] * z[1] + f0[2] * z[2] + h0[0] * du + h0[1] * dy,
+             f1[0] * z[0] + f1[1] * z[1] + f1[2] * z[2] + h1[0] * du + h1[1] * dy,
+             f2[0] * z[0] + f2[1] * z[1] + f2[2] * z[2] + h2[0] * du + h2[1] * dy)
+        if not math.isfinite(z[0] + z[1] + z[2]):  # one check: NaN and inf propagate to the sum
+            raise ValueError(f"the estimate became non-finite: {z}")
+        self.z = z

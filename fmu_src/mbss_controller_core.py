@@ -10,7 +10,6 @@ design.
 
 from __future__ import annotations
 
-import contextlib
 import math
 
 import mbss_design
@@ -23,6 +22,7 @@ from mbss_fmu_base import (
     MbssSlave,
     Var,
 )
+from pythonfmu.enums import Fmi2Status
 
 __all__ = ["ControllerSlave", "StateFeedbackSlave", "COMMON_VARIABLES", "STATE_INPUTS",
            "gain_variables", "pole_variables"]
@@ -41,9 +41,13 @@ COMMON_VARIABLES = OPERATING_POINT_VARIABLES + (
     Var("L", PARAMETER, "H", "Coil inductance constant (used when paper_matrices = false)", 0.5),
     Var("g", PARAMETER, "m/s2", "Gravitational acceleration (used when paper_matrices = false)",
         9.8),
-    Var("e_min", PARAMETER, "V", "Lower voltage limit (-INF: no limit)", -math.inf),
-    Var("e_max", PARAMETER, "V", "Upper voltage limit (+INF: no limit)", math.inf),
+    Var("limit_voltage", PARAMETER, "",
+        "True: the voltage command is clipped to [e_min, e_max]; false (the default): no limit",
+        False, kind="Boolean"),
+    Var("e_min", PARAMETER, "V", "Lower voltage limit (used when limit_voltage = true)", 0.0),
+    Var("e_max", PARAMETER, "V", "Upper voltage limit (used when limit_voltage = true)", 20.0),
 )
+_NO_GAIN = (math.nan, math.nan, math.nan)
 _GAIN_UNITS = ("V/m", "V.s/m", "V/A")
 
 
@@ -73,7 +77,7 @@ class ControllerSlave(MbssSlave):
         try:
             self.design()
         except Exception:  # noqa: BLE001 - defaults always design; keep instantiation total
-            self.gain = (0.0, 0.0, 0.0)
+            self.no_design()
 
     @property
     def K1(self):
@@ -89,12 +93,18 @@ class ControllerSlave(MbssSlave):
 
     def current_gain(self):
         """The gains; before initialisation ends, redesigned from the parameters as set now
-        (a master may read outputs and calculated parameters in initialisation mode)."""
+        (a master may read outputs and calculated parameters in initialisation mode).  NaN when
+        the parameters admit no design (it is reported at exitInitializationMode)."""
         if not self.initialised:
-            # a bad design is reported at exitInitializationMode; until then keep the last gains
-            with contextlib.suppress(Exception):
+            try:
                 self.design()
+            except Exception:  # noqa: BLE001 - reported at exitInitializationMode
+                self.no_design()
         return self.gain
+
+    def no_design(self) -> None:
+        """The calculated parameters of a failed design: NaN (a subclass adds its own)."""
+        self.gain = _NO_GAIN
 
     def plant_matrices(self):
         self.require_finite("y_op", "i_op", "e_op", "M", "K", "R", "L", "g")
@@ -113,12 +123,30 @@ class ControllerSlave(MbssSlave):
     def initialise(self) -> None:
         self.check_limits()
         self.design()
+        self.warn_unused("limit_voltage", True, ("e_min", "e_max"))
+
+    def initialisation_failed(self) -> str:
+        self.no_design()
+        names = [v.name for v in self.VARIABLES if v.causality == CALCULATED]
+        return f"; the calculated parameters {', '.join(names)} read NaN"
+
+    def warn_unused(self, switch: str, used_when: bool, names: tuple[str, ...]) -> None:
+        """Warn about parameters set away from their defaults that ``switch`` leaves unused."""
+        if bool(getattr(self, switch)) == used_when:
+            return
+        defaults = {v.name: v.start for v in self.VARIABLES}
+        unused = [n for n in names if getattr(self, n) != defaults[n]]
+        if unused:
+            self.log(f"{', '.join(unused)}: set but not used, because {switch} = "
+                     f"{str(not used_when).lower()}", Fmi2Status.warning)
 
     def control(self, dy, dv, di):
         """The output law for state deviations ``(dy, dv, di)``."""
         k1, k2, k3 = self.current_gain()
         e = self.e_op + k1 * dy + k2 * dv + k3 * di
-        return min(max(e, self.e_min), self.e_max)
+        if self.limit_voltage:
+            e = min(max(e, self.e_min), self.e_max)
+        return self.finite_output("e", e)
 
     def design(self) -> None:  # pragma: no cover - abstract
         raise NotImplementedError

@@ -11,17 +11,26 @@ pythonfmu 0.7.0 finds the model class both at build time and in its native loade
 the script whose ``__mro__`` holds pythonfmu's ``Fmi2Slave`` and is the longest, so the bases in
 between may carry names of their own.
 
-The error policy: no exception ever escapes a callback.  pythonfmu turns an escaping Python
-exception into ``fmi2Fatal`` and leaves the instance unusable, so every callback catches, logs the
-reason (status ``fmi2Error``, naming the variable) and degrades:
+The error policy: no exception ever escapes a callback.  pythonfmu 0.7.0 returns fmi2Fatal for an
+escaping Python exception (the instance is then unusable), fmi2Discard for a falsy ``do_step``
+and fmi2OK for everything else; it forwards the log messages only while debug logging is on
+(``loggingOn`` / ``fmi2SetDebugLogging``), whatever their status.  It cannot return fmi2Error, and
+it tracks no FMI state: the slave does (``phase``), and
 
-* a failure in ``exitInitializationMode`` (an impossible design, a bad start value) cannot be
-  returned as ``fmi2Error`` by pythonfmu 0.7.0 without going fatal: the call returns ``fmi2OK``
-  with an ``fmi2Error`` log message, and the instance is *failed*: every later ``fmi2DoStep``
-  returns ``fmi2Discard`` and logs the reason again;
-* a failure in ``fmi2DoStep`` (a non-finite input, a diverging integration) returns
-  ``fmi2Discard`` and fails the instance;
-* a bad value reference in a get/set call logs an error; a get returns NaN for it.
+* a call the FMI 2 state machine forbids now, or one with a bad argument, is *refused*: it
+  changes nothing and logs, with status ``fmi2Error``, the call with its own arguments and the
+  reason ("fmi2DoStep at t = 0.0 s with step_size = 0.0 s refused: step_size must be ...");
+* a refused call of the state machine (setupExperiment, enter/exitInitializationMode, doStep)
+  and a failure (``exitInitializationMode`` finds an impossible design or a bad start value,
+  ``doStep`` a non-finite input or a diverging integration) put the instance in the *error state*
+  (``failure``, FMI 2's "error"): every later fmi2DoStep returns fmi2Discard (pythonfmu also
+  reports fmi2Terminated = true) and logs its own arguments and the first cause.  fmi2Reset
+  (pythonfmu builds a fresh slave) or fmi2SetFMUstate with a state saved before leave it;
+* a refused set (a fixed parameter after initialisation, any variable after fmi2Terminate, a
+  non-finite input) ignores the value; a bad value reference in a get/set call logs an error (a
+  get returns NaN for it);
+* an output that cannot be computed as a finite number reads 0.0 and logs why, so no output is
+  ever non-finite with status fmi2OK.
 """
 
 from __future__ import annotations
@@ -29,17 +38,26 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import mbss_host_exit
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Variability, Real
 from pythonfmu import Fmi2Slave as _PythonFmuSlave
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 __all__ = ["MbssSlave", "Var", "PARAMETER", "INPUT", "OUTPUT", "CALCULATED",
-           "OPERATING_POINT_VARIABLES"]
+           "OPERATING_POINT_VARIABLES", "INSTANTIATED", "INITIALISATION", "STEPPING",
+           "TERMINATED"]
 
 PARAMETER = "parameter"
 INPUT = "input"
 OUTPUT = "output"
 CALCULATED = "calculatedParameter"
+
+# The FMI 2 co-simulation states the slave goes through (``MbssSlave.phase``); the error state is
+# ``MbssSlave.failure`` being set, in any of them.
+INSTANTIATED = "instantiated"
+INITIALISATION = "initialization mode"
+STEPPING = "initialized"  # stepComplete: doStep allowed
+TERMINATED = "terminated"
 
 
 @dataclass(frozen=True)
@@ -99,8 +117,13 @@ class MbssSlave(_PythonFmuSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.failure = ""
+        resources = kwargs.get("resources")
+        mbss_host_exit.drop_repeated_path(resources)
+        mbss_host_exit.protect_host_exit(resources, type(self).__name__)
+        self.failure = ""  # set: the error state, with its first cause
         self.initialised = False
+        self.phase = INSTANTIATED
+        self.bad_outputs: set[str] = set()  # outputs that read 0.0 for want of a finite value
         self.units = {v.name: v.unit for v in self.VARIABLES}
         self._getters = []
         self._setters = []
@@ -133,47 +156,113 @@ class MbssSlave(_PythonFmuSlave):
         self._setters.append(setter)
 
     def _make_setter(self, var: Var):
-        name, fixed = var.name, var.causality == PARAMETER
+        name, call = var.name, f"fmi2Set{var.kind}"
+        fixed = var.causality == PARAMETER
+        real_input = var.causality == INPUT and var.kind == "Real"
 
         def setter(value):
-            if fixed and self.initialised:
-                self.log(f"{name}: parameter is fixed after initialisation; "
-                         f"value {value!r} ignored", Fmi2Status.warning)
+            if self.phase == TERMINATED:
+                why = "the instance is terminated: only fmi2Reset and fmi2FreeInstance follow"
+            elif fixed and self.initialised:
+                why = "parameter is fixed after initialisation"
+            elif real_input and not math.isfinite(value):
+                why = f"an input must be a finite number, got {value!r}"
+            else:
+                setattr(self, name, value)
                 return
-            setattr(self, name, value)
+            self.log(f"{call} refused: {name}: {why}; value {value!r} ignored", Fmi2Status.error)
 
         return setter
 
     # -- guarded FMI callbacks ----------------------------------------------------------------
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        """fmi2SetupExperiment; returns True when accepted (a subclass then does its part)."""
+        call = f"fmi2SetupExperiment(startTime={start_time!r})"
+        if self.refused(call, (INSTANTIATED,)) or self.refused_if(
+                not math.isfinite(start_time), call, "startTime must be finite"):
+            return False
         self.start_time = float(start_time)
+        return True
+
+    def enter_initialization_mode(self):
+        if not self.refused("fmi2EnterInitializationMode", (INSTANTIATED,)):
+            self.phase = INITIALISATION
 
     def exit_initialization_mode(self):
+        if self.refused("fmi2ExitInitializationMode", (INITIALISATION,)):
+            return
         try:
             self.initialise()
-            self.initialised = True
         except Exception as exc:  # noqa: BLE001 - nothing may escape into pythonfmu
-            self.fail(f"exitInitializationMode: {_reason(exc)}")
-            self.initialised = True
+            note = self.initialisation_failed()
+            self.fail(f"exitInitializationMode: {_reason(exc)}{note}")
+        self.initialised = True
+        self.phase = STEPPING
+
+    def terminate(self):
+        if not self.refused("fmi2Terminate", (STEPPING,), error_state_ok=True):
+            self.phase = TERMINATED
 
     def do_step(self, current_time, step_size):
-        if self.failure:
-            self.log(f"doStep refused at t={current_time!r}: {self.failure}", Fmi2Status.error)
-            return False
+        # the usual case is checked first, without formatting anything
+        if (self.failure or self.phase != STEPPING or not 0.0 < step_size < math.inf
+                or not -math.inf < current_time < math.inf):
+            return self._refuse_step(current_time, step_size)
         try:
-            if not (step_size > 0 and math.isfinite(step_size)):
-                raise ValueError(f"step_size must be positive and finite, got {step_size!r}")
             self.step(float(current_time), float(step_size))
             return True
         except Exception as exc:  # noqa: BLE001
-            self.fail(f"doStep at t={current_time!r}, h={step_size!r}: {_reason(exc)}")
+            self.fail(f"{_step_call(current_time, step_size)}: {_reason(exc)}")
             return False
 
+    def _refuse_step(self, t, h) -> bool:
+        call = _step_call(t, h)
+        if not self.refused(call, (STEPPING,)):
+            why = ("step_size must be positive and finite" if not 0.0 < h < math.inf
+                   else "currentCommunicationPoint must be finite")
+            self.refused_if(True, call, why)
+        return False
+
+    def refused(self, call: str, phases: tuple[str, ...], *, error_state_ok=False) -> bool:
+        """Refuse ``call`` (log, enter the error state) unless the FMU is in one of ``phases``
+        and, unless ``error_state_ok``, not in the error state; returns True when refused."""
+        if self.failure and not error_state_ok:
+            why = (f"the instance is in the error state since {self.failure}; fmi2Reset (or "
+                   "fmi2SetFMUstate with a state saved before) continues")
+        elif self.phase not in phases:
+            why = f"not allowed in the state {self.phase!r} (allowed in: {', '.join(phases)})"
+        else:
+            return False
+        self.log(f"{call} refused: {why}", Fmi2Status.error)
+        if not self.failure:
+            self.failure = f"{call} refused: {why}"
+        return True
+
+    def refused_if(self, condition: bool, call: str, why: str) -> bool:
+        """Refuse ``call`` for a bad argument (``why``) when ``condition`` holds."""
+        if condition:
+            self.fail(f"{call} refused: {why}")
+        return condition
+
     def fail(self, message: str) -> None:
-        """Enter the failed state: log with status error; every later doStep is discarded."""
-        self.failure = message
+        """Enter the error state: log with status error; every later doStep is discarded."""
+        if not self.failure:
+            self.failure = message
         self.log(message, Fmi2Status.error)
+
+    def finite_output(self, name: str, value: float) -> float:
+        """``value`` if finite; else 0.0, the reason logged (once until it is finite again)."""
+        if math.isfinite(value):
+            if self.bad_outputs:
+                self.bad_outputs.discard(name)
+            return value
+        if name not in self.bad_outputs:
+            self.bad_outputs.add(name)
+            cause = f" (the error state since {self.failure})" if self.failure else ""
+            self.log(f"{name}: the output is not a finite number ({value!r}) with the parameters "
+                     f"and inputs as set{cause}; it reads 0.0", Fmi2Status.error)
+        return 0.0
 
     def get_real(self, vrs):
         return self._get(vrs, "Real", float, math.nan)
@@ -222,7 +311,7 @@ class MbssSlave(_PythonFmuSlave):
 
     def _state_names(self):
         names = [v.name for v in self.VARIABLES if v.causality in (PARAMETER, INPUT)]
-        return names + ["failure", "initialised", *self.STATE]
+        return names + ["failure", "initialised", "phase", *self.STATE]
 
     def _get_fmu_state(self):
         try:
@@ -246,6 +335,10 @@ class MbssSlave(_PythonFmuSlave):
     def state_restored(self) -> None:
         """Hook: rebuild derived caches after a state was set (default: nothing)."""
 
+    def initialisation_failed(self) -> str:
+        """Hook: ``initialise()`` raised; returns a note for the message (default: nothing)."""
+        return ""
+
     # -- to implement --------------------------------------------------------------------------
 
     def initialise(self) -> None:  # pragma: no cover - abstract
@@ -268,6 +361,10 @@ class MbssSlave(_PythonFmuSlave):
             value = getattr(self, name)
             if isinstance(value, bool) or not math.isfinite(value):
                 raise ValueError(f"{name} must be a finite number, got {value!r}")
+
+
+def _step_call(t, h) -> str:
+    return f"fmi2DoStep at t = {t!r} s with step_size = {h!r} s"
 
 
 def _reason(exc: BaseException) -> str:

@@ -122,25 +122,28 @@ class PlantSlave(MbssSlave):
     # Outputs read the state directly: a plant has no direct feedthrough.  Before
     # initialisation ends they report the start values as set (masters such as libcosim and
     # Ecos exchange values in initialisation mode; InitialUnknowns says y depends on y_start).
+    # After initialisation the state is finite (a step that would make it not is refused).
     @property
     def y(self):
-        return self.x[0] if self.initialised else self.y_start
+        return self.x[0] if self.initialised else self.finite_output("y", self.y_start)
 
     @property
     def v(self):
-        return self.x[1] if self.initialised else self.v_start
+        return self.x[1] if self.initialised else self.finite_output("v", self.v_start)
 
     @property
     def i(self):
-        return self.x[2] if self.initialised else self.i_start
+        return self.x[2] if self.initialised else self.finite_output("i", self.i_start)
 
     @property
     def contact(self):
         return self.in_contact
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        super().setup_experiment(start_time, stop_time, tolerance)
-        self.time = float(start_time)
+        accepted = super().setup_experiment(start_time, stop_time, tolerance)
+        if accepted:
+            self.time = self.start_time
+        return accepted
 
     def initialise(self) -> None:
         self.require_finite("M", "K", "R", "L", "g", "y_start", "v_start", "i_start", "y_min",

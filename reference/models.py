@@ -55,7 +55,8 @@ C_OUT = np.array([[1.0, 0.0, 0.0]])
 
 _PHYSICAL = {"M": 0.2, "K": 0.01, "R": 10.0, "L": 0.5, "g": 9.8}
 _OPERATING = {"y_op": 0.06, "i_op": 0.8, "e_op": 8.0, "paper_matrices": True}
-_LIMITS = {"e_min": -math.inf, "e_max": math.inf}
+# The voltage limits apply only with limit_voltage = true (the default is no limit).
+_LIMITS = {"limit_voltage": False, "e_min": 0.0, "e_max": 20.0}
 _POLES = {"p1": -5.0, "p2": -10.0, "p3": -20.0}
 _START = {"y_start": 0.06, "v_start": 0.0, "i_start": 0.8, "y_min": 0.005}
 # Ball within this distance (m) of the magnet face at the end of a hold interval: the interval is
@@ -63,10 +64,10 @@ _START = {"y_start": 0.06, "v_start": 0.0, "i_start": 0.8, "y_min": 0.005}
 # inside one interval h if it moves upward slower than g h / 2 there; 0.1 mm covers that by far.
 CONTACT_MARGIN = 1e-4
 
-# The documented parameter defaults of each FMU (harness/CONTRACT.md, "The five FMUs").
-# ``None`` means "follows another parameter" (the observer's estimate start follows y_op / i_op
-# unless set).
-FMU_PARAMETERS: dict[str, dict[str, float | bool | None]] = {
+# The documented parameter defaults of each FMU (harness/CONTRACT.md, "The five FMUs").  The
+# observer's estimate starts at the operating point y_op / i_op unless
+# estimate_from_operating_point = false, which makes it start at y_hat_start / i_hat_start.
+FMU_PARAMETERS: dict[str, dict[str, float | bool]] = {
     # rtol: the FMU's own integrator setting; accepted in scenarios, not used by the reference.
     "MaglevPlant": {**_PHYSICAL, **_START, "rtol": 1e-12},
     "MaglevLinearPlant": {**_PHYSICAL, **_START, **_OPERATING},
@@ -74,7 +75,8 @@ FMU_PARAMETERS: dict[str, dict[str, float | bool | None]] = {
     "MaglevObserverController": {
         **_POLES,
         "q1": -5.0, "q2": -10.0, "q3": -20.0,
-        "y_hat_start": None, "v_hat_start": 0.0, "i_hat_start": None,
+        "estimate_from_operating_point": True,
+        "y_hat_start": 0.06, "v_hat_start": 0.0, "i_hat_start": 0.8,
         **_OPERATING, **_PHYSICAL, **_LIMITS,
     },
     "MaglevLQR": {"Q1": 9.0, "Q2": 0.0, "Q3": 0.0, "Ru": 1.0, **_OPERATING, **_PHYSICAL, **_LIMITS},
@@ -177,9 +179,9 @@ def observer_zoh(A, B, C, G, h: float) -> tuple[np.ndarray, np.ndarray]:
     return zoh(Ao, Bo, h)
 
 
-def clip_voltage(e: float, e_min: float, e_max: float) -> float:
-    """The voltage limit of the controllers: ``min(max(e, e_min), e_max)``."""
-    return min(max(e, e_min), e_max)
+def clip_voltage(e: float, e_min: float, e_max: float, *, limit: bool = True) -> float:
+    """The voltage limit of the controllers: ``min(max(e, e_min), e_max)`` when ``limit``."""
+    return min(max(e, e_min), e_max) if limit else e
 
 
 def advance_nonlinear(f, x: np.ndarray, e: float, h: float, *, method: str = "DOP853",

@@ -164,11 +164,14 @@ class Controller:
         if not self.observer:
             return None
         p = self.params
+        if p["estimate_from_operating_point"]:
+            return np.array([0.0, p["v_hat_start"], 0.0])
         return np.array([p["y_hat_start"], p["v_hat_start"], p["i_hat_start"]]) - self.x_op
 
     def _voltage(self, dx: np.ndarray) -> float:
         p = self.params
-        return models.clip_voltage(p["e_op"] + float(self.K @ dx), p["e_min"], p["e_max"])
+        return models.clip_voltage(p["e_op"] + float(self.K @ dx), p["e_min"], p["e_max"],
+                                   limit=p["limit_voltage"])
 
     def output(self, z, xin) -> tuple[float, tuple]:
         if self.observer:
@@ -274,18 +277,12 @@ def _parameters(fmu: str, given: dict, who: str) -> dict:
         if key not in defaults:
             raise ScenarioError(f"{who}: {key!r} is not a parameter of {fmu}; expected one of "
                                 f"{sorted(defaults)}")
-        if key == "paper_matrices":
+        if isinstance(defaults[key], bool):  # the switches: paper_matrices, limit_voltage, ...
             if not isinstance(value, bool):
-                raise ScenarioError(f"{who}: paper_matrices must be true or false, got {value!r}")
+                raise ScenarioError(f"{who}: {key} must be true or false, got {value!r}")
             params[key] = value
         else:
             params[key] = _number(value, f"{who}: {key}", allow_inf=key in _UNBOUNDED)
-    if fmu == "MaglevObserverController":
-        # The estimate starts at the operating point unless set (harness/CONTRACT.md).
-        if params["y_hat_start"] is None:
-            params["y_hat_start"] = params["y_op"]
-        if params["i_hat_start"] is None:
-            params["i_hat_start"] = params["i_op"]
     return params
 
 

@@ -206,7 +206,8 @@ def test_state_get_set_and_serialise_continue_bit_identically(built_fmus, name):
 @pytest.mark.parametrize("name", ["MaglevPlant", "MaglevObserverController"])
 def test_reset_restores_the_start(built_fmus, name):
     inst = Instance(built_fmus[name], "reset")
-    params = {"y_start": 0.065} if name == "MaglevPlant" else {"y_hat_start": 0.065}
+    params = ({"y_start": 0.065} if name == "MaglevPlant"
+              else {"estimate_from_operating_point": False, "y_hat_start": 0.065})
     inst.init(**params)
     watch = "y" if name == "MaglevPlant" else "y_hat"
     start = inst.get(watch)

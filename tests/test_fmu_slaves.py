@@ -174,7 +174,7 @@ def test_state_feedback_defaults_and_feedthrough():
 
 
 def test_voltage_limits_clip_the_output():
-    c = make(MaglevLQR, e_min=0.0, e_max=12.0)
+    c = make(MaglevLQR, limit_voltage=True, e_min=0.0, e_max=12.0)
     c.y = 0.07
     assert c.e == 12.0
     c.y = 0.05
@@ -199,7 +199,7 @@ def test_lqr_defaults_are_the_paper_times_minus_1e3():
 
 def test_observer_estimate_is_exact_discretisation():
     c = make(MaglevObserverController)
-    assert (c.y_hat, c.v_hat, c.i_hat) == (0.06, 0.0, 0.8)  # NaN starts mean the operating point
+    assert (c.y_hat, c.v_hat, c.i_hat) == (0.06, 0.0, 0.8)  # the estimate starts at the op. point
     A = np.array([[0, 1, 0], [296.29, 0, -22.2], [0, 0, -1.2]])
     B, Cm = np.array([0, 0, 0.12]), np.array([1.0, 0, 0])
     G, K = np.array([c.G1, c.G2, c.G3]), np.array([c.K1, c.K2, c.K3])
@@ -221,7 +221,8 @@ def test_observer_estimate_is_exact_discretisation():
 
 
 def test_observer_uses_the_saturated_voltage():
-    free, limited = make(MaglevObserverController), make(MaglevObserverController, e_max=9.0)
+    free = make(MaglevObserverController)
+    limited = make(MaglevObserverController, limit_voltage=True, e_min=-math.inf, e_max=9.0)
     for c in (free, limited):
         c.y = 0.07
         for k in range(50):
@@ -314,6 +315,7 @@ def test_controller_outputs_follow_parameters_in_initialisation_mode():
     s.setup_experiment(0.0, None, None)
     s.enter_initialization_mode()
     before = s.K1
+    s.set_boolean([s.value_reference("estimate_from_operating_point")], [False])
     s.set_real([s.value_reference("p1"), s.value_reference("y_hat_start")], [-8.0, 0.065])
     assert abs(s.K1 - before) > 1e-6 * abs(before)
     assert s.y_hat == 0.065

@@ -147,7 +147,8 @@ CASES = {
                                 outputs=["e", "K1", "K2", "K3"], n=3),
     "MaglevLQR": dict(params={"Q1": 9.0, "Ru": 2.0}, inputs={"y": 0.065, "v": 0.01, "i": 0.81},
                       outputs=["e", "K1", "K2", "K3"], n=3),
-    "MaglevObserverController": dict(params={"y_hat_start": 0.06}, inputs={"y": 0.065},
+    "MaglevObserverController": dict(params={"estimate_from_operating_point": False,
+                                             "y_hat_start": 0.06}, inputs={"y": 0.065},
                                      outputs=["e", "y_hat", "v_hat", "i_hat"], n=100),
 }
 

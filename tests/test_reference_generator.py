@@ -145,7 +145,7 @@ def test_grid_final_row_and_bound_rule():
     np.testing.assert_array_equal(run.data["time"], np.arange(11) * 0.001)
     bound = scenario(plant="MaglevPlant", stop=2.0, bounds={"y_max": 0.07},
                      ctrl_params={"i_op": 0.84, "e_op": 8.4, "paper_matrices": False,
-                                  "e_min": 0.0, "e_max": 15.0})
+                                  "limit_voltage": True, "e_min": 0.0, "e_max": 15.0})
     run = simulate_sampled(bound)
     assert run.status == "bound" and run.data["y"][-1] > 0.07 >= run.data["y"][-2]
 

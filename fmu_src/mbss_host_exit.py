@@ -1,0 +1,98 @@
+"""What an MBSS FMU does for the process that hosts it: a clean exit, a bounded ``sys.path``.
+
+pythonfmu 0.7.0 and process exit
+    Every pythonfmu binary keeps a static ``std::shared_ptr<PyState>`` and also resets it in a
+    library destructor, ``finalizePythonInterpreter``.  When the library is still loaded at
+    process exit (a script that never calls ``fmi2FreeInstance``, or a host that never unloads
+    it), glibc runs the C++ static destructors (``__cxa_atexit``, which release the state) before
+    the library destructors (``_dl_fini``), so the second release decrements a counter in freed
+    memory; now and then the process then aborts in ``free()`` after all its work is done
+    (PythonFMU #228).  Calling ``finalizePythonInterpreter`` once while Python is still
+    alive makes both later releases no-ops.
+
+    :func:`protect_host_exit` registers that call with :mod:`atexit` when, and only when, the host
+    is a Python program: its interpreter runs the atexit handlers while it is still alive.  In a
+    host that is not Python, pythonfmu started the interpreter itself and finalises it from the
+    very release the handler would trigger, so nothing is registered there.  The library is found
+    from the FMU's resources folder (``<fmu>/binaries/<platform>/<model identifier>.<ext>``) and
+    opened with ``RTLD_NOLOAD`` at exit only, so the FMU never loads a library, never keeps one
+    loaded, and leaves one the host already unloaded alone.
+
+pythonfmu 0.7.0 and ``sys.path``
+    Each ``fmi2Instantiate`` inserts the FMU's resources folder at the front of ``sys.path``
+    again, so a host that instantiates an FMU many times grows it without bound (and every later
+    import of a new module searches each copy).  :func:`drop_repeated_path` keeps the first copy.
+"""
+
+from __future__ import annotations
+
+import atexit
+import ctypes
+import os
+import sys
+from pathlib import Path
+
+__all__ = ["drop_repeated_path", "host_is_python", "library_path", "protect_host_exit"]
+
+#: sys.platform prefix -> (binaries folder, library suffix) of an FMI 2.0 binary
+_PLATFORMS = {"linux": ("linux64", ".so"), "darwin": ("darwin64", ".dylib")}
+_PROTECTED: set[str] = set()  # libraries whose release is registered in this process
+
+
+def host_is_python() -> bool:
+    """True when the interpreter was started by a Python executable, i.e. the host is Python.
+
+    ``sys.orig_argv`` holds the command line the Python executable was started with.  pythonfmu
+    starts an embedded interpreter with a bare ``Py_Initialize()`` in a host that is not Python
+    (a C or C++ program), and there it is empty.
+    """
+    return bool(getattr(sys, "orig_argv", None))
+
+
+def library_path(resources: str | None, model_identifier: str) -> Path | None:
+    """The FMU's own binary next to its resources folder, or None (unknown platform, no file)."""
+    platform = next((v for k, v in _PLATFORMS.items() if sys.platform.startswith(k)), None)
+    if not resources or platform is None:
+        return None
+    folder, suffix = platform
+    path = Path(resources).resolve().parent / "binaries" / folder / f"{model_identifier}{suffix}"
+    return path if path.is_file() else None
+
+
+def protect_host_exit(resources: str | None, model_identifier: str) -> bool:
+    """Register the early release of the FMU's binary at exit of a Python host (once per file).
+
+    Returns True when a release is registered (now or before) for this FMU's binary.
+    """
+    if not host_is_python():
+        return False
+    path = library_path(resources, model_identifier)
+    if path is None:
+        return False
+    key = str(path)
+    if key not in _PROTECTED:
+        _PROTECTED.add(key)
+        atexit.register(release_library, key)
+    return True
+
+
+def release_library(path: str) -> bool:
+    """Call ``finalizePythonInterpreter`` of the library at ``path`` if it is still loaded.
+
+    Returns True when it was called.  Never loads a library, never raises (it runs at exit).
+    """
+    try:  # RTLD_NOLOAD: a handle only to a library that is loaded already
+        dll = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_LAZY)
+        finalize = dll.finalizePythonInterpreter
+    except (OSError, AttributeError):
+        return False  # unloaded by the host (its own destructor ran), or not a pythonfmu binary
+    finalize.restype = None
+    finalize()
+    return True
+
+
+def drop_repeated_path(resources: str | None) -> None:
+    """Keep only the first copy of the resources folder in ``sys.path``."""
+    if resources and sys.path.count(resources) > 1:
+        first = sys.path.index(resources) + 1
+        sys.path[first:] = [p for p in sys.path[first:] if p != resources]

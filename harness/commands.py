@@ -10,6 +10,7 @@ from __future__ import annotations
 import sys
 
 from harness.errors import UsageError
+from harness.sweep import cli as sweep_cli
 
 __all__ = ["COMMANDS"]
 
@@ -121,4 +122,6 @@ COMMANDS: dict[str, tuple[str, object, object]] = {
     "report": ("write the HTML reproduction report", _report_args, _report),
     "ssp": ("write SSP 1.0 packages of scenarios (for libcosim, Ecos, OMSimulator)", _ssp_args,
             _ssp),
+    "sweep": ("run a parameter sweep or a shipped study on Dask", sweep_cli.add_arguments,
+              sweep_cli.handle),
 }

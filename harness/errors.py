@@ -26,6 +26,11 @@ __all__ = [
     "FMUBuildError",
     "UnknownVariableError",
     "UnknownParameterError",
+    "UnknownSweepError",
+    "SweepSpecError",
+    "EmptyGridError",
+    "UnknownDistributionError",
+    "SweepResultsMismatchError",
     "nearest",
 ]
 
@@ -89,3 +94,27 @@ def nearest(name: str, candidates: Iterable[str]) -> str:
     """
     match = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.6)
     return f"; did you mean '{match[0]}'?" if match else ""
+
+
+# ---------------------------------------------------------------------------------------------
+# Sweep specs (harness.sweep)
+
+
+class UnknownSweepError(ConfigurationError, LookupError):
+    """A sweep name that is neither a spec file nor one of the shipped studies."""
+
+
+class SweepSpecError(ConfigurationError, ValueError):
+    """A sweep spec value of the right type but not usable (group lengths differ, ...)."""
+
+
+class EmptyGridError(SweepSpecError):
+    """A sweep spec that gives no point: an empty [grid], an empty list, ``num = 0``."""
+
+
+class UnknownDistributionError(SweepSpecError, LookupError):
+    """A [sample] distribution that the sweep does not know."""
+
+
+class SweepResultsMismatchError(ConfigurationError, FileExistsError):
+    """A results folder that holds the results of a different sweep spec."""

@@ -1,0 +1,9 @@
+"""Parameter sweeps and the shipped studies, run on Dask (``mbss sweep``).
+
+* :mod:`harness.sweep.spec` - the sweep spec (TOML, data only) and its points in spec order;
+* :mod:`harness.sweep.validate` - the spec checked against its scenarios and FMUs;
+* :mod:`harness.sweep.engine` - the points on a Dask cluster, streamed to a results folder;
+* :mod:`harness.sweep.store` - that folder: results.csv (resumable), results.parquet;
+* :mod:`harness.sweep.metrics` - the numbers of one point;
+* :mod:`harness.sweep.studies` - the shipped studies: figures, headline numbers, verdicts.
+"""

@@ -1,0 +1,80 @@
+"""``mbss sweep NAME|SPEC.toml [-o DIR] [--workers N] [--scheduler ADDRESS] [--resume]``.
+
+Parses and formats only: the work is :func:`harness.sweep.engine.run_sweep`. Exit code 0 when
+every point has a row (failed points are rows too), 2 for a bad spec, option or folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from harness.errors import UsageError
+
+__all__ = ["add_arguments", "handle", "list_lines"]
+
+EXIT_OK = 0
+
+
+def list_lines() -> list[str]:
+    """One line per shipped spec: name, number of points, first line of its description."""
+    from harness.sweep.spec import load_spec, spec_names
+
+    specs = [load_spec(name) for name in spec_names()]
+    width = max((len(s.name) for s in specs), default=0)
+    return [f"{s.name:<{width}}  {s.n_points:>6} points  {s.title}" for s in specs]
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a number >= 0")
+    return value
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``mbss sweep``."""
+    parser.add_argument("spec", nargs="?", metavar="NAME|SPEC.toml",
+                        help="a shipped sweep (see --list) or a spec file")
+    parser.add_argument("-o", "--output-dir", metavar="DIR",
+                        help="results folder (default: out/sweep/NAME)")
+    parser.add_argument("--workers", type=_count, metavar="N",
+                        help="local Dask worker processes (default: one per core; "
+                             "0: run in this process, without Dask)")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="run on an existing Dask cluster, e.g. tcp://HOST:8786")
+    parser.add_argument("--resume", action="store_true",
+                        help="keep the rows already in DIR, run only the missing points")
+    parser.add_argument("--list", action="store_true", help="list the shipped sweeps")
+    parser.add_argument("--fmu-dir", metavar="DIR",
+                        help="FMU folder (default: $MBSS_FMU_DIR or <repo>/dist)")
+
+
+def handle(args: argparse.Namespace) -> int:
+    """Run the sweep the arguments name (or list the shipped ones)."""
+    if args.list:
+        for line in list_lines():
+            print(line)
+        return EXIT_OK
+    if not args.spec:
+        raise UsageError("mbss sweep: name a sweep or a SPEC.toml (or give --list)")
+    if args.scheduler and args.workers is not None:
+        raise UsageError("mbss sweep: --workers is for a local cluster; not with --scheduler")
+    from harness.fmus import ensure_fmus, resolve_fmu_dir
+    from harness.sweep.engine import SweepOptions, run_sweep
+    from harness.sweep.spec import load_spec
+
+    spec = load_spec(args.spec)
+    folder = ensure_fmus(resolve_fmu_dir(args.fmu_dir),
+                         log=lambda m: print(m, file=sys.stderr))
+    out = args.output_dir or f"out/sweep/{spec.name}"
+    options = SweepOptions(workers=args.workers, scheduler=args.scheduler,
+                           resume=args.resume, fmu_dir=folder)
+    outcome = run_sweep(spec, out, options=options)
+    if args.resume:
+        print(f"resumed: {outcome.reused} of {outcome.n_points} points reused from {out}")
+    print(outcome.summary_line())
+    return EXIT_OK

@@ -1,0 +1,300 @@
+"""Run a sweep's points on Dask: a local cluster of worker processes, or a running cluster.
+
+:func:`run_sweep` checks the spec (:mod:`harness.sweep.validate`) before anything runs, opens
+the results folder (:mod:`harness.sweep.store`), submits the points still to do in batches
+(one Dask task per batch, so the scheduler handles tens of tasks, not thousands), and appends
+each batch's rows as it finishes. On a worker, :func:`run_batch` runs its points one by one on
+a co-simulation kept in a process-wide cache per (scenario, bound, FMU files): the FMUs are
+loaded and instantiated once per worker and reset between points.
+
+Failures are data: a point whose run fails (design error, contact, bound, non-finite value,
+an FMU discard) or raises is a row with its status and message. A batch whose worker dies is
+resubmitted once (Dask ``retries=1``; on a local cluster the scheduler gives up on a task
+after one death, ``allowed-failures = 0``, so that retry is the only one); if it fails again
+its points become rows with status ``error`` naming what happened.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import logging
+import math
+import os
+import sys
+import time
+from collections import Counter
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+from harness.scenario import SCENARIO_DIR, Bounds, FMUSpec, Scenario, load_scenario
+from harness.sweep.metrics import METRICS, point_metrics
+from harness.sweep.spec import RUN_KEYS, Point, SweepSpec, load_spec
+from harness.sweep.store import ResultsStore
+from harness.sweep.validate import CheckedSweep, check_sweep
+
+__all__ = ["SweepJob", "SweepOptions", "SweepOutcome", "run_batch", "run_point", "run_sweep"]
+
+#: A batch holds at most this many points (and at least one).
+MAX_BATCH = 64
+#: Aim for this many batches per worker, so that fast workers take more of them.
+BATCHES_PER_WORKER = 4
+
+
+@dataclass(frozen=True)
+class SweepJob:
+    """What a worker needs besides the points (picklable: plain strings, numbers, tuples).
+
+    ``sources`` maps each scenario name of the spec to what :func:`load_scenario` is given on
+    the worker (the name of a shipped scenario, else an absolute path); ``settings`` are the
+    run settings of [sweep]; ``fmu_paths`` the FMU files, ``(model identifier, path)``.
+    """
+
+    scenario: str
+    sources: tuple[tuple[str, str], ...]
+    settings: tuple[tuple[str, Any], ...]
+    fmu_paths: tuple[tuple[str, str], ...]
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """How to run: ``workers`` local worker processes (0: in this process, no Dask; None:
+    one per core), or the ``scheduler`` address of a running cluster; ``progress`` True/False
+    forces the bar on/off (None: on a terminal)."""
+
+    workers: int | None = None
+    scheduler: str | None = None
+    resume: bool = False
+    fmu_dir: str | Path | None = None
+    fmu_paths: Mapping[str, Path] | None = None
+    progress: bool | None = None
+
+
+@dataclass(frozen=True)
+class SweepOutcome:
+    """What a sweep did: its points, how many were reused from an earlier run, the counts."""
+
+    name: str
+    folder: Path
+    files: list[Path]
+    n_points: int
+    reused: int
+    ran: int
+    statuses: Mapping[str, int]
+    wall_s: float
+    lost_batches: int = 0
+    where: str = ""
+    spec: SweepSpec | None = field(default=None, repr=False)
+
+    def summary_line(self) -> str:
+        """One line: points, reused, statuses, time, rate, where the results are."""
+        counts = ", ".join(f"{k} {v}" for k, v in sorted(self.statuses.items()))
+        rate = self.ran / self.wall_s if self.wall_s > 0 else math.nan
+        lost = f"; {self.lost_batches} batch(es) lost with their worker" if self.lost_batches else ""
+        return (f"mbss sweep {self.name}: {self.n_points} points ({self.reused} reused, "
+                f"{self.ran} run{self.where}) in {self.wall_s:.1f} s ({rate:.1f} points/s): "
+                f"{counts or 'nothing run'}{lost}; results in {self.files[0]}")
+
+
+# ---------------------------------------------------------------------------------------------
+# On a worker
+
+_CACHE: dict[tuple, Any] = {}  # worker-process-wide: (source, y_max, fmu_paths) -> co-simulation
+
+
+def _base_scenario(source: str, y_max: float | None) -> Scenario:
+    scenario = load_scenario(source)
+    if y_max is not None:
+        scenario = dataclasses.replace(scenario, bounds=Bounds(y_max=float(y_max)))
+    return scenario
+
+
+def _with_parameters(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
+    params = {"plant": dict(scenario.plant.parameters),
+              "controller": dict(scenario.controller.parameters)}
+    for key, value in overrides.items():
+        role, _, name = key.partition(".")
+        params[role][name] = value
+    return dataclasses.replace(
+        scenario,
+        plant=FMUSpec(scenario.plant.fmu, MappingProxyType(params["plant"])),
+        controller=FMUSpec(scenario.controller.fmu, MappingProxyType(params["controller"])),
+    )
+
+
+def _simulate_point(job: SweepJob, settings: Mapping[str, Any], overrides: Mapping[str, Any]):
+    """The one place a point meets the co-simulation: returns its SimulationResult."""
+    from harness.master import simulate
+
+    source = dict(job.sources)[settings["scenario"]]
+    key = (source, settings.get("y_max"), job.fmu_paths)
+    if key not in _CACHE:
+        _CACHE[key] = _base_scenario(source, settings.get("y_max"))
+    scenario = _with_parameters(_CACHE[key], overrides).with_overrides(
+        stop_time=settings.get("stop_time"), step=settings.get("step"),
+        algorithm=settings.get("algorithm"))
+    return simulate(scenario, fmu_paths={k: Path(v) for k, v in job.fmu_paths})
+
+
+def run_point(job: SweepJob, point: Point) -> dict[str, Any]:
+    """Run one point; its row (``point``, its values, :data:`METRICS`). Never raises."""
+    t0 = time.perf_counter()
+    settings = {"scenario": job.scenario, **dict(job.settings)}
+    settings.update({k: v for k, v in point.values.items() if k in RUN_KEYS})
+    overrides = {k: v for k, v in point.values.items() if k not in RUN_KEYS}
+    row: dict[str, Any] = {"point": point.index, **point.values}
+    try:
+        result = _simulate_point(job, settings, overrides)
+        row.update(point_metrics(result, wall_s=0.0))
+    except Exception as exc:  # noqa: BLE001 - a failing point is a row, never a stopped sweep
+        row.update(_error_metrics(f"{type(exc).__name__}: {exc}"))
+    row["wall_s"] = time.perf_counter() - t0
+    return row
+
+
+def run_batch(job: SweepJob, batch: Sequence[Point]) -> list[dict[str, Any]]:
+    """Rows of the points of one batch, in order (the Dask task)."""
+    return [run_point(job, p) for p in batch]
+
+
+def _error_metrics(message: str) -> dict[str, Any]:
+    row = {m: math.nan for m in METRICS}
+    row.update(status="error", message=" ".join(message.split()))
+    return row
+
+
+# ---------------------------------------------------------------------------------------------
+# On the client
+
+
+def make_job(checked: CheckedSweep) -> SweepJob:
+    """The picklable job of a checked sweep."""
+    sources = []
+    for name, scenario in checked.scenarios.items():
+        shipped = scenario.path is not None and scenario.path.parent == SCENARIO_DIR
+        sources.append((name, name if shipped else str(Path(scenario.path).resolve())))
+    spec = checked.spec
+    return SweepJob(scenario=spec.scenario, sources=tuple(sources),
+                    settings=tuple(sorted(spec.settings.items())),
+                    fmu_paths=tuple(sorted(checked.fmu_paths.items())))
+
+
+def batches(pending: Sequence[Point], n_workers: int) -> list[list[Point]]:
+    """Consecutive points in batches of about ``len / (BATCHES_PER_WORKER * n_workers)``."""
+    size = math.ceil(len(pending) / (BATCHES_PER_WORKER * max(1, n_workers)))
+    size = max(1, min(MAX_BATCH, size))
+    return [list(pending[i:i + size]) for i in range(0, len(pending), size)]
+
+
+@contextlib.contextmanager
+def _client(options: SweepOptions):
+    """A dask.distributed Client: to ``options.scheduler``, or on a new LocalCluster."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    if options.scheduler:
+        with Client(options.scheduler, timeout="20s") as client:
+            yield client, f" on {options.scheduler}"
+        return
+    n = options.workers or os.cpu_count() or 1
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}), \
+            LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                         dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
+            Client(cluster) as client:
+        yield client, f" on {n} local worker process{'es' if n > 1 else ''}"
+
+
+def _run_on_dask(job, todo, store, progress, options, task) -> tuple[int, str]:
+    from distributed import as_completed
+
+    lost = 0
+    with _client(options) as (client, where):
+        n_workers = max(1, sum(client.nthreads().values()))
+        groups = batches(todo, n_workers)
+        futures = {client.submit(task, job, b, retries=1, pure=False): b for b in groups}
+        for future in as_completed(futures):
+            batch = futures.pop(future)
+            if future.status == "finished":
+                rows = future.result()
+            else:
+                lost += 1
+                why = f"worker failed twice running this batch: {future.exception()!r}"
+                rows = [{"point": p.index, **p.values, **_error_metrics(why)} for p in batch]
+            store.append(rows)
+            progress(len(rows))
+    return lost, where
+
+
+def _run_here(job, todo, store, progress, task) -> tuple[int, str]:
+    for batch in batches(todo, 1):
+        rows = task(job, batch)
+        store.append(rows)
+        progress(len(rows))
+    return 0, " in this process"
+
+
+def run_sweep(spec: SweepSpec | str | Path, out_dir: str | Path, *,
+              options: SweepOptions = SweepOptions(),
+              task: Callable = run_batch) -> SweepOutcome:
+    """Run every point of ``spec`` not yet in ``out_dir``; results in ``out_dir/results.csv``.
+
+    Parameters
+    ----------
+    spec : SweepSpec, shipped name or path
+        The sweep.
+    out_dir : path
+        The results folder (see :mod:`harness.sweep.store`).
+    options : SweepOptions
+        Workers or scheduler, ``resume``, FMU folder, progress bar.
+    task : callable
+        ``task(job, batch) -> rows``, :func:`run_batch` (replaceable for tests of failures).
+
+    Raises
+    ------
+    ConfigurationError
+        (subclasses) for a bad spec, parameter, scenario or FMU, or a results folder of a
+        different spec; nothing has run then.
+    """
+    t0 = time.perf_counter()
+    spec = spec if isinstance(spec, SweepSpec) else load_spec(spec)
+    checked = check_sweep(spec, fmu_dir=options.fmu_dir, fmu_paths=options.fmu_paths)
+    columns = ["point", *checked.spec.columns, *METRICS]
+    store = ResultsStore(out_dir, columns, {"name": spec.name, "digest": checked.digest,
+                                            "points": len(checked.points)})
+    reused = store.open(resume=options.resume)
+    todo = [p for p in checked.points if p.index not in store.done]
+    job = make_job(checked)
+    with _progress(len(checked.points), reused, options.progress) as progress:
+        try:
+            if not todo:
+                lost, where = 0, ""
+            elif options.workers == 0 and not options.scheduler:
+                lost, where = _run_here(job, todo, store, progress, task)
+            else:
+                lost, where = _run_on_dask(job, todo, store, progress, options, task)
+        finally:
+            store.close()
+    files = store.finish()
+    statuses = Counter(store.done[p.index][columns.index("status")] for p in todo)
+    return SweepOutcome(name=spec.name, folder=Path(out_dir), files=files,
+                        n_points=len(checked.points), reused=reused, ran=len(todo),
+                        statuses=dict(statuses), wall_s=time.perf_counter() - t0,
+                        lost_batches=lost, where=where, spec=checked.spec)
+
+
+@contextlib.contextmanager
+def _progress(total: int, initial: int, enabled: bool | None):
+    """``update(n)`` of a tqdm bar on stderr when it is a terminal (or when forced)."""
+    if enabled is None:
+        enabled = sys.stderr.isatty()
+    if not enabled:
+        yield lambda n: None
+        return
+    from tqdm import tqdm
+
+    with tqdm(total=total, initial=initial, unit="pt", file=sys.stderr, smoothing=0.1,
+              dynamic_ncols=True) as bar:
+        yield bar.update

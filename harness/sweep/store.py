@@ -1,0 +1,179 @@
+"""The results folder of a sweep: rows streamed to CSV as points finish, resumable.
+
+``DIR/sweep.json`` (written atomically before any point runs) names the spec and its digest;
+``DIR/results.csv`` gets one line per finished point, appended in batches of complete lines,
+each batch flushed and fsynced, so a sweep killed at any moment leaves a readable file whose
+only damage can be a last line without its newline (dropped on resume). At the end the file is
+rewritten (atomically) in point order, and ``DIR/results.parquet`` written if pyarrow is there.
+
+Cells: floats in their shortest round-trip form (``repr``: ``float(cell)`` gives the value back
+exactly), ``nan``/``inf`` as Python spells them, an empty cell for a parameter the point did
+not vary, messages on one line.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from harness.errors import SweepResultsMismatchError
+from harness.result import atomic_output
+
+__all__ = ["MANIFEST", "RESULTS", "ResultsStore", "format_cell", "read_results"]
+
+RESULTS = "results.csv"
+MANIFEST = "sweep.json"
+
+
+def format_cell(value) -> str:
+    """One CSV cell: ``repr`` for floats (exact round trip), ``""`` for a missing value."""
+    if value is None:
+        return ""
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))
+    return " ".join(str(value).split())
+
+
+class ResultsStore:
+    """Rows of one sweep in ``folder``; :meth:`open` it, :meth:`append` rows, :meth:`finish`.
+
+    Parameters
+    ----------
+    folder : path
+        The results folder (created).
+    columns : sequence of str
+        The CSV header: ``point``, the varied parameters, the metrics.
+    manifest : mapping
+        What identifies the sweep (``name``, ``digest``, ``points``); stored as sweep.json.
+    """
+
+    def __init__(self, folder, columns: Sequence[str], manifest: Mapping) -> None:
+        self.folder = Path(folder)
+        self.columns = list(columns)
+        self.manifest = dict(manifest)
+        self.done: dict[int, list[str]] = {}  # point -> its cells, as on disk
+        self._file = None
+
+    @property
+    def csv_path(self) -> Path:
+        return self.folder / RESULTS
+
+    def open(self, *, resume: bool) -> int:
+        """Refuse a folder of another spec; with ``resume`` keep its rows. Returns rows kept.
+
+        Raises
+        ------
+        SweepResultsMismatchError
+            The folder holds results of a different spec (or an unreadable header).
+        """
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self._check_manifest()
+        if resume and self.csv_path.is_file():
+            self._load_complete_lines()
+        else:
+            self.done = {}
+            self._write_all([])
+        with atomic_output(self.folder / MANIFEST) as tmp:
+            tmp.write_text(json.dumps(self.manifest, indent=2) + "\n")
+        self._file = self.csv_path.open("a", encoding="utf-8", newline="")
+        return len(self.done)
+
+    def append(self, rows: Iterable[Mapping]) -> None:
+        """Write complete lines for ``rows`` (dicts by column), flush and fsync them."""
+        buf = io.StringIO()
+        writer = csv.writer(buf, lineterminator="\n")
+        for row in rows:
+            cells = [format_cell(row.get(c)) for c in self.columns]
+            self.done[int(row["point"])] = cells
+            writer.writerow(cells)
+        self._file.write(buf.getvalue())
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def finish(self) -> list[Path]:
+        """Close; rewrite results.csv in point order; write results.parquet if possible."""
+        self.close()
+        rows = [self.done[k] for k in sorted(self.done)]
+        self._write_all(rows)
+        written = [self.csv_path]
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:
+            return written
+        frame = read_results(self.folder)
+        parquet = self.folder / "results.parquet"
+        with atomic_output(parquet) as tmp:
+            frame.to_parquet(tmp, index=False)
+        return written + [parquet]
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+    def _check_manifest(self) -> None:
+        path = self.folder / MANIFEST
+        if not path.is_file():
+            if self.csv_path.is_file():
+                raise SweepResultsMismatchError(
+                    f"{self.folder}: holds a {RESULTS} without {MANIFEST}; expected an empty "
+                    f"folder or one of sweep {self.manifest['name']!r} (use another -o DIR)")
+            return
+        try:
+            old = json.loads(path.read_text())
+        except (OSError, ValueError):
+            old = {}
+        if old.get("digest") != self.manifest["digest"]:
+            raise SweepResultsMismatchError(
+                f"{self.folder}: holds results of a different sweep spec "
+                f"({old.get('name', '?')}, digest {str(old.get('digest', '?'))[:12]}); "
+                f"expected {self.manifest['name']} (digest {self.manifest['digest'][:12]}): "
+                f"use another -o DIR or remove that one")
+
+    def _load_complete_lines(self) -> None:
+        """Keep the rows of complete lines; cut a partial last line off the file."""
+        data = self.csv_path.read_bytes()
+        end = data.rfind(b"\n") + 1
+        if end < len(data):
+            with self.csv_path.open("r+b") as f:
+                f.truncate(end)
+        lines = data[:end].decode("utf-8").splitlines()
+        reader = csv.reader(lines)
+        header = next(reader, None)
+        if header != self.columns:
+            raise SweepResultsMismatchError(
+                f"{self.csv_path}: header {header} is not this sweep's; expected {self.columns}")
+        self.done = {}
+        for cells in reader:
+            if len(cells) == len(self.columns):
+                self.done[int(cells[0])] = cells
+
+    def _write_all(self, rows: list[list[str]]) -> None:
+        with atomic_output(self.csv_path) as tmp:
+            with tmp.open("w", encoding="utf-8", newline="") as f:
+                writer = csv.writer(f, lineterminator="\n")
+                writer.writerow(self.columns)
+                writer.writerows(rows)
+                f.flush()
+                os.fsync(f.fileno())
+
+
+def read_results(folder):
+    """``DIR/results.csv`` as a pandas DataFrame, floats parsed exactly (round trip).
+
+    ``folder`` may also be the CSV file itself. Empty parameter cells are NaN.
+    """
+    import pandas as pd
+
+    path = Path(folder)
+    if path.is_dir():
+        path = path / RESULTS
+    frame = pd.read_csv(path, float_precision="round_trip", dtype={"message": str})
+    frame["message"] = frame["message"].fillna("")
+    return frame

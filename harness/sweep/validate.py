@@ -1,0 +1,167 @@
+"""A sweep spec checked against its scenarios and the FMUs' model descriptions, before any run.
+
+Every varied ``plant.<name>`` / ``controller.<name>`` must be a settable parameter of that FMU
+in every scenario the sweep runs, and every value must fit its type (an int given for a Real
+parameter is applied as that float, and recorded so). Run settings are checked point by point
+as the harness would (a step that does not divide the run, an unknown algorithm, ...). The
+errors are the harness's typed ones (:mod:`harness.errors`), raised before any point runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from fmpy import read_model_description
+
+from harness.errors import ScenarioTypeError, UnknownParameterError, nearest
+from harness.fmus import fmu_path
+from harness.scenario import Scenario, accepts, load_scenario
+from harness.sweep.spec import RUN_KEYS, Axis, Point, SweepSpec, points
+
+__all__ = ["CheckedSweep", "check_sweep", "run_settings"]
+
+
+@dataclass(frozen=True)
+class CheckedSweep:
+    """A spec that passed every check, its points, and what a results folder is keyed by.
+
+    ``fmu_paths`` maps model identifiers to the FMU files the points use; ``digest`` hashes
+    the spec's data together with the scenario files it names (a changed scenario is a
+    different sweep).
+    """
+
+    spec: SweepSpec
+    points: list[Point]
+    fmu_paths: Mapping[str, str]
+    scenarios: Mapping[str, Scenario]
+    digest: str
+
+
+def run_settings(spec: SweepSpec, point: Point) -> dict[str, Any]:
+    """The scenario and run settings of one point: [sweep]'s, with the point's own on top."""
+    settings = {"scenario": spec.scenario, **spec.settings}
+    settings.update({k: v for k, v in point.values.items() if k in RUN_KEYS})
+    return settings
+
+
+def check_sweep(spec: SweepSpec, *, fmu_dir=None, fmu_paths=None) -> CheckedSweep:
+    """Check ``spec`` against its scenarios and FMUs; returns the normalised sweep.
+
+    Raises
+    ------
+    UnknownScenarioError, UnknownParameterError, ScenarioTypeError, ScenarioValueError,
+    FMUNotFoundError
+        The first problem found, naming the spec key and what was expected.
+    """
+    names = _scenario_names(spec)
+    scenarios = {n: load_scenario(n) for n in names}
+    tables, paths = {}, {}
+    for scenario in scenarios.values():
+        for role in ("plant", "controller"):
+            fmu = getattr(scenario, role).fmu
+            path = fmu_path(fmu, fmu_dir=fmu_dir, fmu_paths=fmu_paths)
+            paths[fmu] = str(path.resolve())
+            if fmu not in tables:
+                tables[fmu] = _parameters(path)
+    types = _column_types(spec, scenarios, tables)
+    spec = _normalised(spec, types)
+    pts = points(spec)
+    _check_run_settings(spec, pts, scenarios)
+    return CheckedSweep(spec=spec, points=pts, fmu_paths=paths, scenarios=scenarios,
+                        digest=_digest(spec, scenarios))
+
+
+def _scenario_names(spec: SweepSpec) -> list[str]:
+    names = [spec.scenario]
+    for axis in spec.axes:
+        if "scenario" in axis.columns:
+            j = axis.columns.index("scenario")
+            names += [level[j] for level in axis.levels]
+    return list(dict.fromkeys(names))
+
+
+def _parameters(path: Path) -> dict[str, str]:
+    """Settable parameters of the FMU file: name -> FMI type."""
+    md = read_model_description(str(path))
+    return {v.name: v.type for v in md.modelVariables
+            if v.causality == "parameter" and v.variability != "constant"}
+
+
+def _column_types(spec: SweepSpec, scenarios: Mapping[str, Scenario],
+                  tables: Mapping[str, dict]) -> dict[str, str]:
+    """FMI type of every varied parameter, the same in every scenario that runs it."""
+    types = {}
+    for column in spec.columns:
+        if column in RUN_KEYS:
+            continue
+        role, _, name = column.partition(".")
+        for scenario in scenarios.values():
+            fmu = getattr(scenario, role).fmu
+            table = tables[fmu]
+            if name not in table:
+                raise UnknownParameterError(
+                    f"{column}: {name!r} is not a settable parameter of {fmu} ({role} of "
+                    f"scenario {scenario.name}){nearest(name, table)}; expected one of: "
+                    f"{', '.join(table)}")
+            types.setdefault(column, table[name])
+    return types
+
+
+def _normalised(spec: SweepSpec, types: Mapping[str, str]) -> SweepSpec:
+    """Values checked against their FMI types; numbers for Real parameters made floats."""
+    axes = []
+    for axis in spec.axes:
+        levels = tuple(tuple(_applied(c, v, types, spec) for c, v in zip(axis.columns, level))
+                       for level in axis.levels)
+        axes.append(Axis(axis.name, axis.columns, levels))
+    for d in spec.distributions:
+        if types.get(d.column) != "Real":
+            raise ScenarioTypeError(f"{d.column}: a distribution gives Real values; the "
+                                    f"parameter is {types.get(d.column)} in {_where(spec)}")
+    return dataclasses.replace(spec, axes=tuple(axes))
+
+
+def _applied(column: str, value, types: Mapping[str, str], spec: SweepSpec):
+    kind = types.get(column)
+    if kind is None:  # a run setting
+        return float(value) if RUN_KEYS[column] == "number" else value
+    if not accepts(kind, value):
+        raise ScenarioTypeError(f"{column}: expected a {kind} value in {_where(spec)}, "
+                                f"got {type(value).__name__} {value!r}")
+    return float(value) if kind == "Real" else value
+
+
+def _check_run_settings(spec: SweepSpec, pts: list[Point],
+                        scenarios: Mapping[str, Scenario]) -> None:
+    """Each distinct (scenario, stop_time, step, algorithm) as the harness would check it."""
+    seen = set()
+    for point in pts:
+        s = run_settings(spec, point)
+        key = (s["scenario"], s.get("stop_time"), s.get("step"), s.get("algorithm"))
+        if key in seen:
+            continue
+        seen.add(key)
+        scenarios[s["scenario"]].with_overrides(
+            stop_time=s.get("stop_time"), step=s.get("step"), algorithm=s.get("algorithm"))
+        y_max = s.get("y_max")
+        if y_max is not None and not (math.isfinite(y_max) and y_max > 0):
+            raise ScenarioTypeError(f"sweep.y_max: expected a positive number in "
+                                    f"{_where(spec)}, got {y_max!r}")
+
+
+def _where(spec: SweepSpec) -> str:
+    return str(spec.path) if spec.path is not None else f"sweep {spec.name!r}"
+
+
+def _digest(spec: SweepSpec, scenarios: Mapping[str, Scenario]) -> str:
+    h = hashlib.sha256(spec.digest.encode())
+    for name in sorted(scenarios):
+        path = scenarios[name].path
+        h.update(name.encode() + b"\0" + (path.read_bytes() if path else b""))
+    return h.hexdigest()

@@ -93,7 +93,8 @@ class SweepOutcome:
         """One line: points, reused, statuses, time, rate, where the results are."""
         counts = ", ".join(f"{k} {v}" for k, v in sorted(self.statuses.items()))
         rate = self.ran / self.wall_s if self.wall_s > 0 else math.nan
-        lost = f"; {self.lost_batches} batch(es) lost with their worker" if self.lost_batches else ""
+        lost = (f"; {self.lost_batches} batch(es) lost with their worker"
+                if self.lost_batches else "")
         return (f"mbss sweep {self.name}: {self.n_points} points ({self.reused} reused, "
                 f"{self.ran} run{self.where}) in {self.wall_s:.1f} s ({rate:.1f} points/s): "
                 f"{counts or 'nothing run'}{lost}; results in {self.files[0]}")

@@ -155,13 +155,13 @@ class ResultsStore:
                 self.done[int(cells[0])] = cells
 
     def _write_all(self, rows: list[list[str]]) -> None:
-        with atomic_output(self.csv_path) as tmp:
-            with tmp.open("w", encoding="utf-8", newline="") as f:
-                writer = csv.writer(f, lineterminator="\n")
-                writer.writerow(self.columns)
-                writer.writerows(rows)
-                f.flush()
-                os.fsync(f.fileno())
+        with atomic_output(self.csv_path) as tmp, tmp.open("w", encoding="utf-8",
+                                                            newline="") as f:
+            writer = csv.writer(f, lineterminator="\n")
+            writer.writerow(self.columns)
+            writer.writerows(rows)
+            f.flush()
+            os.fsync(f.fileno())
 
 
 def read_results(folder):

@@ -9,9 +9,10 @@ loaded and instantiated once per worker and reset between points.
 
 Failures are data: a point whose run fails (design error, contact, bound, non-finite value,
 an FMU discard) or raises is a row with its status and message. A batch whose worker dies is
-resubmitted once (Dask ``retries=1``; on a local cluster the scheduler gives up on a task
-after one death, ``allowed-failures = 0``, so that retry is the only one); if it fails again
-its points become rows with status ``error`` naming what happened.
+run once more elsewhere (a local cluster's scheduler has ``allowed-failures = 1``: the second
+death ends the task with ``KilledWorker``; a running cluster keeps its own setting, Dask's
+default is 3) and a batch whose task raises is resubmitted once (``retries=1``); if it fails
+again its points become rows with status ``error`` naming what happened.
 """
 
 from __future__ import annotations
@@ -201,9 +202,12 @@ def _client(options: SweepOptions):
             yield client, f" on {options.scheduler}"
         return
     n = options.workers or os.cpu_count() or 1
-    with dask.config.set({"distributed.scheduler.allowed-failures": 0}), \
+    # a task whose worker dies is rescheduled once, then reported (KilledWorker)
+    # one task at a time per worker thread: a dying worker takes no queued batch with it
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1,
+                          "distributed.scheduler.worker-saturation": 1.0}), \
             LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                         dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
+                         dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
         yield client, f" on {n} local worker process{'es' if n > 1 else ''}"
 

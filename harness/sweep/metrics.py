@@ -12,6 +12,8 @@ Columns (units m, m/s, A, V, s) after the point index and the varied parameters:
 * ``overshoot``: the largest excursion of y past its final value, on the side opposite the
   start, as a fraction of ``|y(0) - y(t_end)|`` (0 for a monotone response; NaN if the run did
   not complete or y did not move);
+* ``swings``: how many times y crosses from one side of its final value to the other by more
+  than that 2 % band (0: no oscillation; NaN if the run did not complete or y did not move);
 * ``peak_e``, ``peak_i``: ``max |e|``, ``max |i|`` over the run;
 * ``effort``: ``integral of (e - e_op)^2 dt`` [V^2 s] over the run, exact for the
   zero-order-held voltage (row k's e is applied over ``[t_k, t_k + h]``);
@@ -30,7 +32,8 @@ from harness.summary import settling_time
 __all__ = ["METRICS", "SETTLED_FRACTION", "point_metrics"]
 
 METRICS = ("status", "message", "t_end", "final_y", "final_v", "final_i", "final_e", "offset",
-           "settling_time", "overshoot", "peak_e", "peak_i", "effort", "wall_s")  # fmt: skip
+           "settling_time", "overshoot", "swings", "peak_e", "peak_i", "effort",
+           "wall_s")  # fmt: skip
 #: A settling time later than this fraction of the run means "not settled" (NaN).
 SETTLED_FRACTION = 0.9
 _NAN = math.nan
@@ -47,7 +50,7 @@ def point_metrics(result: SimulationResult, *, wall_s: float) -> dict[str, objec
         row[f"final_{name}"] = result.final(name) if name in names and len(arr) else _NAN
     y_op = controller.get("y_op", _NAN)
     row["offset"] = row["final_y"] - y_op
-    row["settling_time"], row["overshoot"] = _settling(result)
+    row["settling_time"], row["overshoot"], row["swings"] = _settling(result)
     for name in ("e", "i"):
         row[f"peak_{name}"] = float(np.max(np.abs(arr[name]))) if len(arr) else _NAN
     row["effort"] = _effort(result, controller.get("e_op", _NAN))
@@ -55,19 +58,22 @@ def point_metrics(result: SimulationResult, *, wall_s: float) -> dict[str, objec
     return row
 
 
-def _settling(result: SimulationResult) -> tuple[float, float]:
+def _settling(result: SimulationResult) -> tuple[float, float, float]:
+    """Settling time [s], overshoot (fraction) and swings of y (NaN if undefined)."""
     arr = result.array
     if not result.complete or "y" not in result.names or len(arr) < 2:
-        return _NAN, _NAN
+        return _NAN, _NAN, _NAN
     t, y = arr["time"], arr["y"]
     change = y[0] - y[-1]
     if change == 0:
-        return _NAN, _NAN
+        return _NAN, _NAN, _NAN
     ts = settling_time(t, y)
     if ts > t[0] + SETTLED_FRACTION * (t[-1] - t[0]):
         ts = _NAN
     past = np.max((y[-1] - y) * math.copysign(1.0, change))  # beyond the final value
-    return float(ts), max(0.0, float(past)) / float(abs(change))
+    side = np.sign(y - y[-1])[np.abs(y - y[-1]) > 0.02 * abs(change)]
+    swings = float(np.count_nonzero(side[1:] != side[:-1]))
+    return float(ts), max(0.0, float(past)) / float(abs(change)), swings
 
 
 def _effort(result: SimulationResult, e_op: float) -> float:

@@ -1,0 +1,274 @@
+"""Each shipped study's headline tables, figures and numbers, from its results folders.
+
+Every ``*_tables`` function takes ``{spec name: results DataFrame}`` and returns small
+DataFrames (shared with the verdicts of :mod:`harness.sweep.claims`); every ``*_headline``
+function draws the figures into a folder and returns ``(text, figures, numbers)``, where
+``numbers`` is a list of ``(what, value)`` strings.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from harness.summary import settling_time
+from harness.sweep import figures, zoh
+from harness.sweep.analysis import (
+    design_label,
+    largest_stable,
+    outcome,
+    recoverable_ranges,
+    suspended,
+    suspended_stats,
+)
+
+__all__ = ["design_labels", "gap_headline", "gap_tables", "monte_carlo_headline",
+           "monte_carlo_tables", "observer_headline", "observer_tables", "rho_table",
+           "roa_headline", "roa_tables", "sampling_headline", "sampling_tables"]  # fmt: skip
+
+Frames = Mapping[str, pd.DataFrame]
+#: Designs of the sampling-period study on the linear plant (eq. 20 as printed).
+LINEAR = {"linear_state_feedback": "state_feedback", "linear_lqr": "lqr",
+          "linear_observer": "observer"}  # fmt: skip
+INITIAL_OFFSET = 0.005  # m: the linear scenarios start 5 mm below y_op
+MONTE_CARLO = ("monte_carlo_state_feedback", "monte_carlo_lqr", "monte_carlo_observer")
+
+
+def _mm(value: float) -> str:
+    return "n/a" if not math.isfinite(value) else f"{value * 1e3:.3g} mm"
+
+
+def design_labels(frame: pd.DataFrame) -> pd.Series:
+    """:func:`harness.sweep.analysis.design_label` of each row (scenario and supply limit)."""
+    e_max = frame["controller.e_max"] if "controller.e_max" in frame else pd.Series(
+        math.inf, index=frame.index)
+    return pd.Series([design_label(s, m) for s, m in zip(frame["scenario"], e_max)],
+                     index=frame.index)
+
+
+# ---------------------------------------------------------------------------------------------
+# Region of attraction
+
+
+def roa_tables(frames: Frames) -> dict[str, pd.DataFrame]:
+    """``ranges``: recoverable y_start at rest per design; ``estimate``: per observer point."""
+    out = {}
+    if "region_of_attraction" in frames:
+        f = frames["region_of_attraction"].assign(design=lambda d: design_labels(d))
+        at_rest = f[f["plant.v_start"] == 0.0]
+        out["ranges"] = recoverable_ranges(at_rest, ["design", "scenario"])
+        out["roa"] = f
+    if "region_of_attraction_estimate" in frames:
+        f = frames["region_of_attraction_estimate"].assign(design=lambda d: design_labels(d))
+        rows = []
+        for design, group in f.groupby("design", sort=False):
+            y_op = float(np.nanmedian(group["final_y"] - group["offset"]))
+            hats = group["controller.y_hat_start"].to_numpy()
+            near = hats[np.argmin(np.abs(hats - y_op))]
+            line = recoverable_ranges(group[group["controller.y_hat_start"] == near],
+                                      ["design"]).iloc[0]
+            rows.append({"design": design, "y_op": y_op, "below": line["below"],
+                         "above": line["above"], "estimate_at": near})
+        out["estimate"] = pd.DataFrame(rows)
+        out["roa_estimate"] = f
+    return out
+
+
+def roa_headline(frames: Frames, folder: Path):
+    t = roa_tables(frames)
+    figs, numbers = [], []
+    if "roa" in t:
+        panels = {d: g for d, g in t["roa"].groupby("design", sort=False)}
+        figs.append(figures.heatmaps(
+            panels, folder / "region_of_attraction.png", x="plant.y_start", y="plant.v_start",
+            title="Outcome by initial gap and velocity (3 s runs, estimate at the operating point)",
+            x_label="y_start [mm]", y_label="v_start [mm/s]"))
+        for _, r in t["ranges"].iterrows():
+            numbers.append((f"recoverable y_start at rest, {r['design']}",
+                            f"{_mm(r['above'])} above, {_mm(r['below'])} below "
+                            f"y_op = {r['y_op'] * 1e3:.4g} mm"))
+    if "roa_estimate" in t:
+        panels = {d: g for d, g in t["roa_estimate"].groupby("design", sort=False)}
+        figs.append(figures.heatmaps(
+            panels, folder / "region_of_attraction_estimate.png", x="plant.y_start",
+            y="controller.y_hat_start", title="Observer: outcome by initial gap and estimate",
+            x_label="y_start [mm]", y_label="y_hat_start [mm]"))
+        for _, r in t["estimate"].iterrows():
+            numbers.append((f"recoverable y_start, {r['design']}, estimate at "
+                            f"{r['estimate_at'] * 1e3:.4g} mm",
+                            f"{_mm(r['above'])} above, {_mm(r['below'])} below"))
+    text = ("Each design on the nonlinear plant, started at rest or moving at every grid point; "
+            "'recovered' means back within 2 % of y_op and at rest after 3 s. The recoverable "
+            "range is the run of recovered grid starts around y_op (grid resolution).")
+    return text, figs, numbers
+
+
+# ---------------------------------------------------------------------------------------------
+# Monte Carlo
+
+
+def monte_carlo_tables(frames: Frames) -> pd.DataFrame:
+    """One row per design: :func:`harness.sweep.analysis.suspended_stats`."""
+    rows = []
+    for name in MONTE_CARLO:
+        if name in frames:
+            design = name.removeprefix("monte_carlo_").replace("_", " ")
+            rows.append({"design": "LQR" if design == "lqr" else design,
+                         **suspended_stats(frames[name])})
+    return pd.DataFrame(rows)
+
+
+def monte_carlo_headline(frames: Frames, folder: Path):
+    table = monte_carlo_tables(frames)
+    panels = {r: frames[n] for r, n in zip(table["design"], [n for n in MONTE_CARLO
+                                                              if n in frames])}
+    figs = [figures.histograms(panels, folder / "monte_carlo.png",
+                               title="Steady offset under +-20 % errors in M, K, R, L")]
+    numbers = [(f"{r['design']}: recovered / suspended of {int(r['n'])} draws",
+                f"{r['recovered']:.1%} / {r['suspended']:.1%}; |offset| median "
+                f"{_mm(r['offset_median'])}, 95 % {_mm(r['offset_p95'])}; effort median "
+                f"{r['effort_median']:.3g} V^2 s") for _, r in table.iterrows()]
+    text = ("The plant's M, K, R, L drawn uniformly within +-20 % (the same draws for every "
+            "design), the design at nominal values; 5 s runs from 5 mm below y_op (observer: "
+            "2 mm, inside its region).")
+    return text, figs, numbers
+
+
+# ---------------------------------------------------------------------------------------------
+# Sampling period
+
+
+def _continuous_settling(kind: str) -> tuple[float, float]:
+    """Settling time [s] and peak |e| [V] of the continuous-time design (linear plant)."""
+    d = zoh.design(kind, *zoh.paper_plant())
+    t = np.linspace(0.0, 6.0, 60001)
+    dy, du = zoh.continuous_response(d, [INITIAL_OFFSET, 0.0, 0.0], t)
+    return settling_time(t, 0.06 + dy), float(np.max(np.abs(8.0 + du)))
+
+
+def rho_table(steps=None) -> pd.DataFrame:
+    """Spectral radius of the exact ZOH loop per linear design, algorithm and h."""
+    steps = np.geomspace(1e-4, 0.06, 61) if steps is None else np.asarray(steps)
+    A, B = zoh.paper_plant()
+    rows = []
+    for scenario, kind in LINEAR.items():
+        d = zoh.design(kind, A, B)
+        for algorithm in ("gauss-seidel", "jacobi"):
+            for h in steps:
+                rows.append({"design": design_label(scenario), "kind": kind,
+                             "algorithm": algorithm, "step": float(h),
+                             "rho": zoh.spectral_radius(d, float(h), algorithm)})
+    return pd.DataFrame(rows)
+
+
+def sampling_tables(frames: Frames) -> dict[str, pd.DataFrame]:
+    """``rho`` (exact), ``fmu`` (distance per point), ``largest`` (largest stable h)."""
+    rho = rho_table()
+    out = {"rho": rho}
+    if "sampling_period" not in frames:
+        return out
+    f = frames["sampling_period"].assign(design=lambda d: design_labels(d),
+                                         recovered=lambda d: outcome(d) == "recovered")
+    ct = {s: _continuous_settling(k)[0] for s, k in LINEAR.items()}
+    finest = f.loc[f["step"] == f["step"].min()].set_index(["scenario", "algorithm"])
+    ref = [ct.get(s, finest["settling_time"].get((s, a), math.nan))
+           for s, a in zip(f["scenario"], f["algorithm"])]
+    f["distance"] = (f["settling_time"] / np.array(ref) - 1.0).abs()
+    out["fmu"] = f
+    rows = []
+    for (design, scenario, algorithm), group in f.groupby(["design", "scenario", "algorithm"],
+                                                          sort=False):
+        row = {"design": design, "algorithm": algorithm, "fmu_largest": largest_stable(group)}
+        if scenario in LINEAR:
+            d = zoh.design(LINEAR[scenario], *zoh.paper_plant())
+            row["zoh_largest"] = zoh.largest_stable_step(d, algorithm, np.geomspace(1e-4, 0.1, 400))
+            row["rho_1ms"] = zoh.spectral_radius(d, 0.001, algorithm)
+        rows.append(row)
+    out["largest"] = pd.DataFrame(rows)
+    return out
+
+
+def sampling_headline(frames: Frames, folder: Path):
+    t = sampling_tables(frames)
+    figs, numbers = [], []
+    if "fmu" in t:
+        figs.append(figures.sampling_figure(t["rho"], t["fmu"], folder / "sampling_period.png"))
+        for _, r in t["largest"].iterrows():
+            exact = (f"; exact ZOH loop stable up to {r['zoh_largest'] * 1e3:.3g} ms, "
+                     f"rho(1 ms) = {r['rho_1ms']:.6f}" if "zoh_largest" in r and
+                     math.isfinite(r.get("zoh_largest", math.nan)) else "")
+            numbers.append((f"largest h recovered, {r['design']} ({r['algorithm']})",
+                            f"{r['fmu_largest'] * 1e3:.3g} ms (grid){exact}"))
+    text = ("h from 0.1 ms to 60 ms on a grid that divides the 6 s run. Left: the spectral "
+            "radius of the exact sampled-data loop of the linear plant (numpy/scipy, no FMU). "
+            "Right: the FMU runs' 2 % settling time relative to the continuous-time design "
+            "(linear plant: computed exactly; nonlinear plant: the 0.1 ms run stands for it).")
+    return text, figs, numbers
+
+
+# ---------------------------------------------------------------------------------------------
+# Observer poles and operating gap
+
+
+def observer_tables(frames: Frames, *, start_offset: float = 0.002) -> pd.DataFrame:
+    """Per observer pole set: speed |q1|, recoverable range, peak |e| from ``start_offset``."""
+    f = frames["observer_poles"]
+    ranges = recoverable_ranges(f, ["controller.q1", "controller.q2", "controller.q3"])
+    rows = []
+    for _, r in ranges.iterrows():
+        group = f[f["controller.q1"] == r["controller.q1"]]
+        starts = group["plant.y_start"].to_numpy()
+        k = int(np.argmin(np.abs(starts - (r["y_op"] + start_offset))))
+        rows.append({"speed": abs(r["controller.q1"]), "below": r["below"],
+                     "above": r["above"], "peak_e": float(group["peak_e"].iloc[k]),
+                     "start_mm": round((starts[k] - r["y_op"]) * 1e3, 3)})
+    return pd.DataFrame(rows)
+
+
+def observer_headline(frames: Frames, folder: Path):
+    table = observer_tables(frames)
+    figs = [figures.observer_figure(table, folder / "observer_poles.png")]
+    numbers = [(f"observer poles |q| = {r['speed']:g}, {2 * r['speed']:g}, {4 * r['speed']:g}",
+                f"recovers {_mm(r['above'])} above to {_mm(r['below'])} below; peak |e| "
+                f"{r['peak_e']:.3g} V from {r['start_mm']:g} mm") for _, r in table.iterrows()]
+    text = ("Observer poles q = s (-5, -10, -20), controller poles fixed, keep-gap point on the "
+            "nonlinear plant, estimate started at the operating point.")
+    return text, figs, numbers
+
+
+def gap_tables(frames: Frames) -> dict[str, pd.DataFrame]:
+    """``ranges`` per design and y_op; ``robust``: fraction of the 16 corners suspended."""
+    out = {}
+    if "operating_gap" in frames:
+        f = frames["operating_gap"].assign(design=lambda d: design_labels(d).str.split(",").str[0])
+        out["ranges"] = recoverable_ranges(f, ["design", "controller.y_op"],
+                                           y_op="controller.y_op")
+    if "operating_gap_robustness" in frames:
+        f = frames["operating_gap_robustness"].assign(
+            design=lambda d: design_labels(d).str.split(",").str[0],
+            suspended=suspended)
+        out["robust"] = (f.groupby(["design", "controller.y_op"], sort=False)["suspended"]
+                         .mean().reset_index().rename(columns={"controller.y_op": "y_op"}))
+    return out
+
+
+def gap_headline(frames: Frames, folder: Path):
+    t = gap_tables(frames)
+    figs, numbers = [], []
+    if "ranges" in t:
+        figs.append(figures.gap_figure(t["ranges"], t.get("robust"),
+                                       folder / "operating_gap.png"))
+        for _, r in t["ranges"].iterrows():
+            numbers.append((f"{r['design']} at y_op = {r['y_op'] * 1e3:.3g} mm",
+                            f"recovers {_mm(r['above'])} above to {_mm(r['below'])} below"))
+    for _, r in t.get("robust", pd.DataFrame()).iterrows():
+        numbers.append((f"{r['design']} at y_op = {r['y_op'] * 1e3:.3g} mm, +-20 % corners",
+                        f"{r['suspended']:.0%} stay suspended"))
+    text = ("Consistent equilibria y_op = 0.02 .. 0.10 m (i_op = 14 y_op, e_op = 10 i_op), each "
+            "design redone there; recoverable starts at rest (3 mm grid), and the 16 corners of "
+            "+-20 % in M, K, R, L from 10 % of y_op below.")
+    return text, figs, numbers

@@ -1,0 +1,173 @@
+"""The shipped studies: their specs, headline figures and numbers, verdicts, a coarse run.
+
+A study is one or more shipped specs (harness/sweep/studies/*.toml) whose results folders sit
+side by side under one root, ``ROOT/<spec name>/results.csv`` (what ``mbss sweep NAME`` writes
+by default under ``out/sweep``). For a report:
+
+* :func:`study_sections` reads those folders and returns one :class:`StudySection` per study
+  (title, text, figure paths, headline numbers, and where the numbers came from);
+* :func:`claim_verdicts` returns the paper's qualitative claims, each judged from the results
+  (:mod:`harness.sweep.claims`);
+* :func:`run_coarse` runs a thinned version of every spec (a few points per axis) within a
+  small budget, for a report that has no full results; its sections say so.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from harness.sweep import headlines
+from harness.sweep.spec import Axis, SweepSpec, load_spec
+from harness.sweep.store import RESULTS, read_results
+
+__all__ = ["STUDIES", "Study", "StudySection", "claim_verdicts", "coarse_spec", "load_frames",
+           "run_coarse", "study_sections"]  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Study:
+    """A shipped study: its specs and the function drawing its headline."""
+
+    key: str
+    title: str
+    specs: tuple[str, ...]
+    headline: Callable
+
+
+@dataclass(frozen=True)
+class StudySection:
+    """What a report shows of one study.
+
+    ``numbers`` are ``(what, value)`` strings; ``source`` says which results they come from
+    (a full ``mbss sweep`` run or a coarse one, and the folders); ``missing`` lists the specs
+    without results (then ``figures``/``numbers`` cover the others, or are empty).
+    """
+
+    key: str
+    title: str
+    text: str
+    figures: tuple[Path, ...]
+    numbers: tuple[tuple[str, str], ...]
+    source: str
+    missing: tuple[str, ...] = ()
+
+
+STUDIES: dict[str, Study] = {s.key: s for s in (
+    Study("region_of_attraction", "Region of attraction",
+          ("region_of_attraction", "region_of_attraction_estimate"), headlines.roa_headline),
+    Study("monte_carlo", "Monte Carlo robustness", headlines.MONTE_CARLO,
+          headlines.monte_carlo_headline),
+    Study("sampling_period", "Sampling period", ("sampling_period",),
+          headlines.sampling_headline),
+    Study("observer_poles", "Observer poles", ("observer_poles",), headlines.observer_headline),
+    Study("operating_gap", "Operating gap", ("operating_gap", "operating_gap_robustness"),
+          headlines.gap_headline),
+)}
+
+
+def load_frames(results_root: str | Path, names: Sequence[str] | None = None) -> dict:
+    """``{spec name: DataFrame}`` of every ``ROOT/<name>/results.csv`` that exists."""
+    root = Path(results_root)
+    names = names or [n for s in STUDIES.values() for n in s.specs]
+    return {n: read_results(root / n) for n in names if (root / n / RESULTS).is_file()}
+
+
+def study_sections(results_root: str | Path, *, figures_dir: str | Path | None = None,
+                   source: str | None = None) -> list[StudySection]:
+    """One section per study of :data:`STUDIES`, from the results under ``results_root``.
+
+    Parameters
+    ----------
+    results_root : path
+        Folder holding ``<spec name>/results.csv`` (``mbss sweep NAME -o ROOT/NAME``).
+    figures_dir : path, optional
+        Where the PNGs go (default ``results_root/figures``).
+    source : str, optional
+        How the results were made, for the sections' ``source`` (default: a full
+        ``mbss sweep`` run).
+    """
+    root = Path(results_root)
+    folder = Path(figures_dir) if figures_dir is not None else root / "figures"
+    frames = load_frames(root)
+    sections = []
+    for study in STUDIES.values():
+        have = {n: frames[n] for n in study.specs if n in frames}
+        missing = tuple(n for n in study.specs if n not in frames)
+        how = source or "results of `mbss sweep` (full resolution)"
+        if not have:
+            sections.append(StudySection(study.key, study.title, "", (), (),
+                                         f"no results under {root}: run "
+                                         + "; ".join(f"`mbss sweep {n}`" for n in missing),
+                                         missing))
+            continue
+        text, figs, numbers = study.headline(have, folder)
+        sections.append(StudySection(study.key, study.title, text, tuple(figs),
+                                     tuple(numbers), f"{how}, read from {root}", missing))
+    return sections
+
+
+def claim_verdicts(results_root: str | Path) -> list:
+    """The paper's qualitative claims judged from the results (:func:`claims.verdicts`)."""
+    from harness.sweep.claims import verdicts
+
+    return verdicts(load_frames(results_root))
+
+
+# ---------------------------------------------------------------------------------------------
+# Coarse versions
+
+
+def _thinnable(axis: Axis) -> bool:
+    """A one-parameter numeric axis (a design list or run settings are kept whole)."""
+    return len(axis.columns) == 1 and axis.columns[0] not in ("scenario", "algorithm") and all(
+        isinstance(level[0], float) for level in axis.levels)
+
+
+def _thin(axis: Axis, keep: int) -> Axis:
+    """``keep`` levels evenly spread over the axis (the middle one if ``keep`` is 1)."""
+    n = len(axis.levels)
+    picks = [n // 2] if keep == 1 else np.unique(np.linspace(0, n - 1, keep).round().astype(int))
+    return Axis(axis.name, axis.columns, tuple(axis.levels[int(k)] for k in picks))
+
+
+def coarse_spec(spec: SweepSpec, *, max_points: int) -> SweepSpec:
+    """``spec`` thinned to at most about ``max_points``: numeric axes lose levels (the longest
+    first), the sample keeps its first draws; designs and run settings are kept whole."""
+    axes = list(spec.axes)
+    fixed = math.prod(len(a.levels) for a in axes if not _thinnable(a)) if axes else 1
+    while axes and math.prod(len(a.levels) for a in axes) > max(max_points, fixed):
+        k = max((i for i, a in enumerate(axes) if _thinnable(a) and len(a.levels) > 1),
+                key=lambda i: len(axes[i].levels), default=None)
+        if k is None:
+            break
+        axes[k] = _thin(axes[k], max(1, len(axes[k].levels) // 2))
+    digest = f"{spec.digest}-coarse-{max_points}"
+    return dataclasses.replace(spec, axes=tuple(axes),
+                               n_samples=min(spec.n_samples, max_points), digest=digest)
+
+
+def run_coarse(out_root: str | Path, *, max_points: int = 16, options=None,
+               specs: Sequence[str] | None = None) -> list[StudySection]:
+    """Run every shipped spec thinned by :func:`coarse_spec` into ``out_root/<name>``.
+
+    Returns :func:`study_sections` of those results, marked as coarse. ``options`` is a
+    :class:`harness.sweep.engine.SweepOptions` (default: in this process, no Dask; a coarse
+    run is too small to pay for starting a cluster). About 140 points in all with the default
+    ``max_points``: roughly 10 s on one core.
+    """
+    from harness.sweep.engine import SweepOptions, run_sweep
+
+    options = options or SweepOptions(workers=0, progress=False)
+    root = Path(out_root)
+    names = specs or [n for s in STUDIES.values() for n in s.specs]
+    for name in names:
+        coarse = coarse_spec(load_spec(name), max_points=max_points)
+        run_sweep(coarse, root / name, options=dataclasses.replace(options, resume=True))
+    return study_sections(root, source=f"a coarse run (at most about {max_points} points per "
+                                       f"spec, `harness.sweep.studies.run_coarse`)")

@@ -1,9 +1,10 @@
 """Benchmark (not a test): the master's lean stepping loop against a naive fmpy loop.
 
     python -m harness.bench [--scenario NAME] [--steps N] [--repeat R] [--fmu-dir DIR]
+    python -m harness.bench --session [--scenario NAME] [--stop T] [--repeat R]
 
 Both loops run the same two FMUs, set up the same way, with the same Gauss-Seidel exchange,
-and must produce the same trace (checked). The lean loop is :func:`harness.master._run_loop`:
+and must produce the same trace (checked). The lean loop is :func:`harness.loop.run_loop`:
 one ``fmi2GetReal``/``fmi2SetReal`` per FMU and step on preallocated ctypes buffers. The naive
 loop uses fmpy's convenience methods per variable (``slave.getReal([vr])[0]``,
 ``slave.setReal([vr], [value])``, ``getBoolean``), which build ctypes arrays and Python lists
@@ -13,40 +14,31 @@ the same on any trajectory; only indicative for the nonlinear one, whose adaptiv
 the open-loop trajectory there). Each FMI call into a pythonfmu FMU costs a few microseconds
 inside the FMU (C++ into Python), so the lean loop's five calls per step dominate what is left
 above the floor. Times are the best of ``--repeat`` runs, in microseconds per communication step.
+All loops run in one :class:`harness.session.Session` (reset between them).
+
+``--session`` measures instead what one point of a sweep costs: a fresh
+:func:`harness.master.simulate` against :meth:`harness.session.Session.run` in an open session
+and against the stepping loop alone, in milliseconds per run up to ``--stop``.
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import time
 
 import numpy as np
 
-from harness import master
 from harness.fmus import resolve_fmu_dir
+from harness.loop import run_loop
+from harness.master import simulate
 from harness.scenario import load_scenario
+from harness.session import Session
 
-__all__ = ["measure", "main"]
-
-
-@contextlib.contextmanager
-def _initialised(scenario, fmu_dir):
-    """Both FMUs instantiated, initialised and after the initial exchange; closed on exit."""
-    errors: list = []
-    insts, conns = master._prepare(scenario, fmu_dir, None, errors)
-    lp = master._make_loop(scenario, insts, conns, errors)
-    try:
-        master._initialise(insts, scenario, errors)
-        master._initial_exchange(lp)
-        yield lp
-    finally:
-        for inst in insts.values():
-            inst.close()
+__all__ = ["measure", "measure_session", "main"]
 
 
 def _lean(lp) -> np.ndarray:
-    n_rows, status, message = master._run_loop(lp, jacobi=False)
+    n_rows, status, message = run_loop(lp, jacobi=False)
     if status != "ok":
         raise RuntimeError(f"lean loop ended {status}: {message}")
     return lp.data[:n_rows]
@@ -54,19 +46,19 @@ def _lean(lp) -> np.ndarray:
 
 def _naive(lp) -> np.ndarray:
     """Gauss-Seidel with fmpy's per-variable convenience calls (what a first host looks like)."""
-    plant, ctrl = lp.plant, lp.controller
+    plant, ctrl = lp.plant.inst, lp.controller.inst
     ps, cs = plant.slave, ctrl.slave
     vr = {(r, n): i.vars[n].valueReference for r, i in (("p", plant), ("c", ctrl)) for n in i.vars}
     p_real, c_real = plant.real_outputs, ctrl.real_outputs
     p_bool = plant.bool_outputs
     # (input name, index of the source output); the benchmark scenarios use the default
     # wiring: controller inputs from plant outputs, plant inputs from controller outputs.
-    if any(src is not lp.pp.real_out for _, src, _ in lp.cp.plan) or any(
-        src is not lp.cp.real_out for _, src, _ in lp.pp.plan
-    ):
+    # A plan's source index i counts the plant's Real outputs first, then the controller's.
+    n_p = len(p_real)
+    if any(i >= n_p for _, i in lp.controller.plan) or any(i < n_p for _, i in lp.plant.plan):
         raise ValueError("the naive loop supports the default plant <-> controller wiring only")
-    c_conn = [(ctrl.real_inputs[j], i) for j, _, i in lp.cp.plan]
-    p_conn = [(plant.real_inputs[j], i) for j, _, i in lp.pp.plan]
+    c_conn = [(ctrl.real_inputs[j], i) for j, i in lp.controller.plan]
+    p_conn = [(plant.real_inputs[j], i - n_p) for j, i in lp.plant.plan]
     rows = []
     for k in range(lp.n + 1):
         t = lp.t0 + k * lp.h
@@ -87,7 +79,7 @@ def _naive(lp) -> np.ndarray:
 
 
 def _steps_only(lp) -> None:
-    ps, cs = lp.plant.slave, lp.controller.slave
+    ps, cs = lp.plant.inst.slave, lp.controller.inst.slave
     for k in range(lp.n):
         t = lp.t0 + k * lp.h
         ps.doStep(t, lp.h)
@@ -115,9 +107,10 @@ def measure(
     best = {"lean": np.inf, "naive": np.inf, "steps_only": np.inf}
     traces = {}
     loops = {"lean": _lean, "naive": _naive, "steps_only": _steps_only}
-    for _ in range(repeat):
-        for name, loop in loops.items():  # interleaved, so drifting machine load hits all
-            with _initialised(scenario, folder) as lp:
+    with Session(scenario, fmu_dir=folder) as session:
+        for _ in range(repeat):
+            for name, loop in loops.items():  # interleaved, so drifting machine load hits all
+                lp = session.prepare()  # reset, initialised, after the initial exchange
                 t0 = time.perf_counter()
                 traces[name] = loop(lp)
                 best[name] = min(best[name], time.perf_counter() - t0)
@@ -135,15 +128,73 @@ def measure(
     }
 
 
+def measure_session(
+    scenario_name: str = "nonlinear_state_feedback_keep_gap",
+    *,
+    stop_time: float = 5.0,
+    repeat: int = 3,
+    fmu_dir=None,
+) -> dict[str, float]:
+    """Best-of-``repeat`` milliseconds per point (one run of the scenario up to ``stop_time``).
+
+    Returns
+    -------
+    dict
+        ``simulate_ms`` (a fresh :func:`harness.master.simulate`: read, load, instantiate,
+        run, free), ``run_ms`` (:meth:`harness.session.Session.run` in an open session: reset,
+        initialise, run, result), ``loop_ms`` (the stepping loop alone), ``overhead_ms``
+        (``run_ms - loop_ms``: what a point of a sweep costs above its steps), ``steps``.
+    """
+    scenario = load_scenario(scenario_name).with_overrides(stop_time=stop_time)
+    folder = resolve_fmu_dir(fmu_dir)
+    jacobi = scenario.algorithm == "jacobi"
+    best = {"simulate": np.inf, "run": np.inf, "loop": np.inf}
+    with Session(scenario, fmu_dir=folder) as session:
+        session.run()  # the first run of a session: no reset before it
+        for _ in range(repeat):  # interleaved, so drifting machine load hits all
+            t0 = time.perf_counter()
+            session.run()
+            best["run"] = min(best["run"], time.perf_counter() - t0)
+            lp = session.prepare()
+            t0 = time.perf_counter()
+            run_loop(lp, jacobi=jacobi)
+            best["loop"] = min(best["loop"], time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            simulate(scenario, fmu_dir=folder)
+            best["simulate"] = min(best["simulate"], time.perf_counter() - t0)
+    ms = {f"{k}_ms": v * 1e3 for k, v in best.items()}
+    return {**ms, "overhead_ms": ms["run_ms"] - ms["loop_ms"], "steps": scenario.n_steps}
+
+
+def _print_session(args) -> None:
+    name = args.scenario or "nonlinear_state_feedback_keep_gap"
+    r = measure_session(name, stop_time=args.stop, repeat=args.repeat, fmu_dir=args.fmu_dir)
+    print(f"scenario {name}, stop {args.stop:g} s ({r['steps']} communication steps), "
+          f"best of {args.repeat}")  # fmt: skip
+    print(f"  fresh simulate() (load, instantiate, run, free): {r['simulate_ms']:8.2f} ms/point")
+    print(f"  Session.run() (reset, initialise, run):          {r['run_ms']:8.2f} ms/point")
+    print(f"  the stepping loop alone:                         {r['loop_ms']:8.2f} ms/point")
+    print(f"  overhead of Session.run() over the loop:         {r['overhead_ms']:8.2f} ms/point")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m harness.bench", description=__doc__.split("\n")[0]
     )
-    parser.add_argument("--scenario", default="linear_state_feedback")
+    parser.add_argument("--scenario", default=None,
+                        help="default linear_state_feedback (nonlinear_state_feedback_keep_gap "
+                             "with --session)")  # fmt: skip
     parser.add_argument("--steps", type=int, default=20_000)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--fmu-dir", default=None)
+    parser.add_argument("--session", action="store_true",
+                        help="measure the cost of a point: fresh simulate() vs Session.run()")
+    parser.add_argument("--stop", type=float, default=5.0, help="stop time with --session [s]")
     args = parser.parse_args(argv)
+    if args.session:
+        _print_session(args)
+        return 0
+    args.scenario = args.scenario or "linear_state_feedback"
     r = measure(args.scenario, steps=args.steps, repeat=args.repeat, fmu_dir=args.fmu_dir)
     print(f"scenario {args.scenario}, {r['steps']} communication steps, best of {args.repeat}")
     print(f"  lean loop  (master):         {r['lean_us']:8.2f} us/step")

@@ -17,6 +17,7 @@ again its points become rows with status ``error`` naming what happened.
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import dataclasses
 import logging
@@ -28,10 +29,9 @@ from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import MappingProxyType
 from typing import Any
 
-from harness.scenario import SCENARIO_DIR, Bounds, FMUSpec, Scenario, load_scenario
+from harness.scenario import SCENARIO_DIR, Bounds, Scenario, load_scenario
 from harness.sweep.metrics import METRICS, point_metrics
 from harness.sweep.spec import RUN_KEYS, Point, SweepSpec, load_spec
 from harness.sweep.store import ResultsStore
@@ -104,7 +104,7 @@ class SweepOutcome:
 # ---------------------------------------------------------------------------------------------
 # On a worker
 
-_CACHE: dict[tuple, Any] = {}  # worker-process-wide: (source, y_max, fmu_paths) -> co-simulation
+_SESSIONS: dict[tuple, Any] = {}  # worker-process-wide: (source, y_max, fmu_paths) -> Session
 
 
 def _base_scenario(source: str, y_max: float | None) -> Scenario:
@@ -114,31 +114,34 @@ def _base_scenario(source: str, y_max: float | None) -> Scenario:
     return scenario
 
 
-def _with_parameters(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
-    params = {"plant": dict(scenario.plant.parameters),
-              "controller": dict(scenario.controller.parameters)}
-    for key, value in overrides.items():
-        role, _, name = key.partition(".")
-        params[role][name] = value
-    return dataclasses.replace(
-        scenario,
-        plant=FMUSpec(scenario.plant.fmu, MappingProxyType(params["plant"])),
-        controller=FMUSpec(scenario.controller.fmu, MappingProxyType(params["controller"])),
-    )
+def _session(job: SweepJob, source: str, y_max: float | None):
+    """This worker's Session for (scenario, bound, FMU files), opened on first use."""
+    from harness.session import Session
+
+    key = (source, y_max, job.fmu_paths)
+    session = _SESSIONS.get(key)
+    if session is None or session.closed:
+        session = Session(_base_scenario(source, y_max),
+                          fmu_paths={k: Path(v) for k, v in job.fmu_paths})
+        _SESSIONS[key] = session
+    return session
 
 
 def _simulate_point(job: SweepJob, settings: Mapping[str, Any], overrides: Mapping[str, Any]):
     """The one place a point meets the co-simulation: returns its SimulationResult."""
-    from harness.master import simulate
-
     source = dict(job.sources)[settings["scenario"]]
-    key = (source, settings.get("y_max"), job.fmu_paths)
-    if key not in _CACHE:
-        _CACHE[key] = _base_scenario(source, settings.get("y_max"))
-    scenario = _with_parameters(_CACHE[key], overrides).with_overrides(
-        stop_time=settings.get("stop_time"), step=settings.get("step"),
-        algorithm=settings.get("algorithm"))
-    return simulate(scenario, fmu_paths={k: Path(v) for k, v in job.fmu_paths})
+    session = _session(job, source, settings.get("y_max"))
+    return session.run(overrides, stop_time=settings.get("stop_time"), step=settings.get("step"),
+                       algorithm=settings.get("algorithm"))
+
+
+def close_sessions() -> None:
+    """Close this process's cached sessions (registered to run at exit)."""
+    while _SESSIONS:
+        _SESSIONS.popitem()[1].close()
+
+
+atexit.register(close_sessions)
 
 
 def run_point(job: SweepJob, point: Point) -> dict[str, Any]:

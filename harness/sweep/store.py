@@ -174,6 +174,8 @@ def read_results(folder):
     path = Path(folder)
     if path.is_dir():
         path = path / RESULTS
-    frame = pd.read_csv(path, float_precision="round_trip", dtype={"message": str})
+    # pandas 3 parses floats exactly by default (and deprecates the option that pandas 2 needs)
+    exact = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
+    frame = pd.read_csv(path, dtype={"message": str}, **exact)
     frame["message"] = frame["message"].fillna("")
     return frame

@@ -4,11 +4,20 @@ Everything here takes the DataFrame of one results.csv (:func:`harness.sweep.sto
 and returns plain numbers or small DataFrames; the figures (:mod:`harness.sweep.figures`) and
 the verdicts (:mod:`harness.sweep.claims`) are drawn from these.
 
-A point is *recovered* when its run reached the stop time with the ball back at its set point:
-``|final_y - y_op| <= RECOVERED_FRACTION * y_op`` (the 2 % band of the settling time, taken
-around the set point) and ``|final_v| <= RECOVERED_SPEED``. A completed run that came to rest
-elsewhere (another equilibrium: the paper's operating point is not one) is ``elsewhere``; one
-still moving is ``moving``; contact, bound and error keep the harness's status.
+Outcomes of a point (:func:`outcome`), for runs that reached their stop time:
+
+* ``recovered``: the ball is back at its set point, ``|final_y - y_op| <= RECOVERED_FRACTION
+  * y_op`` (the 2 % band of the settling time, taken around the set point) and
+  ``|final_v| <= RECOVERED_SPEED``;
+* ``converging``: not yet, but closer to y_op than it started and moving toward it (a slow
+  design, e.g. LQR with Q = diag(9, 0, 0), within a short run; needs the varied
+  ``plant.y_start``);
+* ``elsewhere``: at rest (``|final_v| <= RESTING_SPEED``) away from the set point: another
+  equilibrium (the paper's operating point is not one);
+* ``moving``: anything else;
+
+and otherwise the harness's status: ``contact``, ``bound``, ``error``. A start is
+*recoverable* when its outcome is recovered or converging.
 """
 
 from __future__ import annotations
@@ -20,14 +29,16 @@ import pandas as pd
 
 from harness.sweep.zoh import last_good
 
-__all__ = ["OUTCOMES", "RECOVERED_FRACTION", "RECOVERED_SPEED", "design_label", "largest_stable",
-           "outcome", "recoverable_range", "recoverable_ranges", "suspended",
-           "suspended_stats"]  # fmt: skip
+__all__ = ["OUTCOMES", "RECOVERABLE", "RECOVERED_FRACTION", "RECOVERED_SPEED", "RESTING_SPEED",
+           "design_label", "largest_stable", "outcome", "recoverable_range", "recoverable_ranges",
+           "suspended", "suspended_stats"]  # fmt: skip
 
 RECOVERED_FRACTION = 0.02
 RECOVERED_SPEED = 0.01  # m/s
+RESTING_SPEED = 1e-4  # m/s
 #: Outcome categories in the order figures draw them.
-OUTCOMES = ("recovered", "elsewhere", "moving", "contact", "bound", "error")
+OUTCOMES = ("recovered", "converging", "elsewhere", "moving", "contact", "bound", "error")
+RECOVERABLE = ("recovered", "converging")
 
 _DESIGNS = {"state_feedback": "state feedback", "lqr": "LQR", "observer": "observer"}
 _POINTS = {"keep_gap": "keep gap", "keep_voltage": "keep voltage", "keep_gap_2mm": "keep gap"}
@@ -36,12 +47,15 @@ _POINTS = {"keep_gap": "keep gap", "keep_voltage": "keep voltage", "keep_gap_2mm
 def outcome(frame: pd.DataFrame) -> pd.Series:
     """One of :data:`OUTCOMES` per row."""
     y_op = frame["final_y"] - frame["offset"]
-    at_rest = frame["final_v"].abs() <= RECOVERED_SPEED
-    home = frame["offset"].abs() <= RECOVERED_FRACTION * y_op
     ok = frame["status"] == "ok"
     out = frame["status"].where(~ok, "moving").astype(object)
-    out[ok & at_rest] = "elsewhere"
-    out[ok & at_rest & home] = "recovered"
+    out[ok & (frame["final_v"].abs() <= RESTING_SPEED)] = "elsewhere"
+    if "plant.y_start" in frame:
+        closer = frame["offset"].abs() < (frame["plant.y_start"] - y_op).abs()
+        toward = frame["final_v"] * frame["offset"] < 0
+        out[ok & closer & toward] = "converging"
+    home = frame["offset"].abs() <= RECOVERED_FRACTION * y_op
+    out[ok & home & (frame["final_v"].abs() <= RECOVERED_SPEED)] = "recovered"
     return out
 
 
@@ -65,16 +79,16 @@ def design_label(scenario: str, e_max: float | None = None) -> str:
 
 def recoverable_range(frame: pd.DataFrame, *, along: str = "plant.y_start",
                       y_op: float | None = None) -> tuple[float, float]:
-    """The contiguous range of ``along`` around the set point in which every point recovers.
+    """The contiguous range of ``along`` around the set point in which every start is recoverable.
 
     ``frame`` holds one line of the grid (other parameters fixed). The range is the run of
-    recovered points that contains the grid value nearest ``y_op`` (default: each row's
+    recoverable points that contains the grid value nearest ``y_op`` (default: each row's
     ``final_y - offset``), as ``(low, high)`` in the units of ``along``; ``(nan, nan)`` if
     that point does not recover. Resolution: the grid spacing.
     """
     rows = frame.sort_values(along)
     values = rows[along].to_numpy(dtype=float)
-    good = (outcome(rows) == "recovered").to_numpy()
+    good = outcome(rows).isin(RECOVERABLE).to_numpy()
     if y_op is None:
         y_op = float(np.nanmedian((rows["final_y"] - rows["offset"]).to_numpy()))
     k = int(np.argmin(np.abs(values - y_op)))
@@ -93,8 +107,9 @@ def recoverable_ranges(frame: pd.DataFrame, by: list[str], *, along: str = "plan
     """:func:`recoverable_range` per group of ``by``; columns low, high, y_op, below, above.
 
     ``below``/``above`` are how far [m] below the set point (larger gap, away from the magnet)
-    and above it (toward the magnet) the ball may start; ``y_op`` names a column holding the
-    set point, else it is read from the results.
+    and above it (toward the magnet) the ball may start; ``open_below``/``open_above`` say the
+    range reaches the end of the grid (the true range is larger). ``y_op`` names a column
+    holding the set point, else it is read from the results.
     """
     rows = []
     for key, group in frame.groupby(by, sort=False, dropna=False):
@@ -102,8 +117,10 @@ def recoverable_ranges(frame: pd.DataFrame, by: list[str], *, along: str = "plan
             np.nanmedian((group["final_y"] - group["offset"]).to_numpy()))
         lo, hi = recoverable_range(group, along=along, y_op=op)
         key = key if isinstance(key, tuple) else (key,)
+        grid = group[along]
         rows.append({**dict(zip(by, key)), "y_op": op, "low": lo, "high": hi,
-                     "below": hi - op, "above": op - lo})
+                     "below": hi - op, "above": op - lo,
+                     "open_below": hi == grid.max(), "open_above": lo == grid.min()})
     return pd.DataFrame(rows)
 
 
@@ -131,9 +148,9 @@ def suspended_stats(frame: pd.DataFrame) -> dict[str, float]:
 
 
 def suspended(frame: pd.DataFrame) -> pd.Series:
-    """Whether each run ended with the ball at rest, held by the magnet (no contact, no bound),
-    at its set point or at another equilibrium."""
-    return outcome(frame).isin(["recovered", "elsewhere"])
+    """Whether each run ended with the ball held (status ok: no contact, no bound, no error)
+    and nearly at rest, ``|final_v| <= RECOVERED_SPEED``, wherever it is."""
+    return (frame["status"] == "ok") & (frame["final_v"].abs() <= RECOVERED_SPEED)
 
 
 def largest_stable(frame: pd.DataFrame, *, along: str = "step") -> float:

@@ -127,27 +127,34 @@ def _linear(frames: Frames) -> tuple[str, str]:
 
 
 def _smallest(frames: Frames) -> tuple[str, str]:
+    """Is the smallest consistent gap the best? Judged on the recoverable start toward the
+    magnet (relative to y_op; below y_op the range runs into the grid's end) and on the
+    fraction of +-20 % parameter corners that stay suspended."""
     t = headlines.gap_tables(frames)
     if "ranges" not in t:
         return _missing("operating_gap")
-    r = t["ranges"].assign(span=lambda d: (d["below"] + d["above"]) / d["y_op"])
+    r = t["ranges"].assign(rel=lambda d: d["above"] / d["y_op"])
     hits, of, parts = 0, 0, []
     for design, g in r.groupby("design", sort=False):
         g = g.sort_values("y_op")
         lo, hi = g.iloc[0], g.iloc[-1]
-        parts.append(f"{design}: recoverable span {lo['span']:.0%} of y_op at "
-                     f"{lo['y_op'] * 1e3:.3g} mm vs {hi['span']:.0%} at {hi['y_op'] * 1e3:.3g} mm "
-                     f"({lo['span'] * lo['y_op'] * 1e3:.3g} vs {hi['span'] * hi['y_op'] * 1e3:.3g}"
-                     " mm)")
-        hits += int(lo["span"] >= g["span"].max())
+        parts.append(f"{design}: recoverable start toward the magnet {lo['above'] * 1e3:.3g} mm "
+                     f"({lo['rel']:.0%} of y_op) at y_op = {lo['y_op'] * 1e3:.3g} mm vs "
+                     f"{hi['above'] * 1e3:.3g} mm ({hi['rel']:.0%}) at {hi['y_op'] * 1e3:.3g} mm"
+                     f"; away from it {'>= ' if lo['open_below'] else ''}"
+                     f"{lo['below'] * 1e3:.3g} vs {'>= ' if hi['open_below'] else ''}"
+                     f"{hi['below'] * 1e3:.3g} mm")
+        hits += int(lo["rel"] >= g["rel"].max())
         of += 1
-    for design, g in t.get("robust", pd.DataFrame(columns=["design"])).groupby("design"):
+    for design, g in t.get("robust", pd.DataFrame(columns=["design"])).groupby("design",
+                                                                            sort=False):
         g = g.sort_values("y_op")
         parts.append(f"{design}: +-20 % corners suspended {g['suspended'].iloc[0]:.0%} at the "
                      f"smallest vs {g['suspended'].iloc[-1]:.0%} at the largest gap")
         hits += int(g["suspended"].iloc[0] >= g["suspended"].max())
         of += 1
-    return "; ".join(parts) + " (supported where the smallest gap is the best)", _grade(hits, of)
+    return ("; ".join(parts) + " (supported where the smallest gap is the best: "
+            f"{hits} of {of} comparisons)"), _grade(hits, of)
 
 
 def _oscillations(frames: Frames) -> tuple[str, str]:
@@ -161,7 +168,7 @@ def _oscillations(frames: Frames) -> tuple[str, str]:
         y_op = float(np.nanmedian(g["final_y"] - g["offset"]))
         k = (g["plant.y_start"] - (y_op + START_OFFSET)).abs().idxmin()
         row = g.loc[k]
-        if row["kind"] in ("recovered", "elsewhere"):
+        if row["kind"] in ("recovered", "converging", "elsewhere"):
             settled += 1
             oscillating += int(row["swings"] >= SWINGS_SIGNIFICANT)
             parts.append(f"{design}: {row['kind']}, {row['swings']:.0f} swings, overshoot "

@@ -10,12 +10,12 @@ import numpy as np
 import pandas as pd
 
 from harness.result import atomic_output
-from harness.sweep.analysis import OUTCOMES, outcome
+from harness.sweep.analysis import OUTCOMES, outcome, suspended
 
 __all__ = ["gap_figure", "heatmaps", "histograms", "observer_figure", "sampling_figure"]
 
 #: One colour per outcome of :data:`harness.sweep.analysis.OUTCOMES`.
-COLOURS = ("#2ca02c", "#bcbd22", "#17becf", "#d62728", "#9467bd", "#7f7f7f")
+COLOURS = ("#2ca02c", "#98df8a", "#bcbd22", "#17becf", "#d62728", "#9467bd", "#7f7f7f")
 
 
 def _figure(n_panels: int, *, cols: int = 3, size=(4.0, 3.0)):
@@ -74,11 +74,10 @@ def histograms(panels: Mapping[str, pd.DataFrame], path, *, title: str) -> Path:
     """Monte Carlo: the steady offset |y - y_op| [mm] of the suspended runs, per design."""
     fig, axes = _figure(len(panels))
     for ax, (label, frame) in zip(axes, panels.items()):
-        kind = outcome(frame)
-        rest = frame.loc[kind.isin(["recovered", "elsewhere"]), "offset"] * 1e3
-        ax.hist(rest, bins=30, color=COLOURS[0])
+        kind, held = outcome(frame), suspended(frame)
+        ax.hist(frame.loc[held, "offset"] * 1e3, bins=30, color=COLOURS[0])
         ax.set(title=f"{label}\n{(kind == 'recovered').mean():.0%} recovered, "
-                     f"{kind.isin(['recovered', 'elsewhere']).mean():.0%} suspended",
+                     f"{held.mean():.0%} suspended",
                xlabel="final y - y_op [mm]", ylabel="draws")
         ax.title.set_fontsize(9)
     fig.suptitle(title)

@@ -38,8 +38,16 @@ INITIAL_OFFSET = 0.005  # m: the linear scenarios start 5 mm below y_op
 MONTE_CARLO = ("monte_carlo_state_feedback", "monte_carlo_lqr", "monte_carlo_observer")
 
 
-def _mm(value: float) -> str:
-    return "n/a" if not math.isfinite(value) else f"{value * 1e3:.3g} mm"
+def _mm(value: float, open_ended: bool = False) -> str:
+    if not math.isfinite(value):
+        return "n/a"
+    return f"{'>= ' if open_ended else ''}{value * 1e3:.3g} mm"
+
+
+def _span(r) -> str:
+    """'3 mm above to >= 98 mm below' of a recoverable_ranges row."""
+    return (f"{_mm(r['above'], r.get('open_above', False))} above to "
+            f"{_mm(r['below'], r.get('open_below', False))} below")
 
 
 def design_labels(frame: pd.DataFrame) -> pd.Series:
@@ -71,8 +79,8 @@ def roa_tables(frames: Frames) -> dict[str, pd.DataFrame]:
             near = hats[np.argmin(np.abs(hats - y_op))]
             line = recoverable_ranges(group[group["controller.y_hat_start"] == near],
                                       ["design"]).iloc[0]
-            rows.append({"design": design, "y_op": y_op, "below": line["below"],
-                         "above": line["above"], "estimate_at": near})
+            rows.append({"design": design, "y_op": y_op, "estimate_at": near,
+                         **{k: line[k] for k in ("below", "above", "open_below", "open_above")}})
         out["estimate"] = pd.DataFrame(rows)
         out["roa_estimate"] = f
     return out
@@ -89,8 +97,7 @@ def roa_headline(frames: Frames, folder: Path):
             x_label="y_start [mm]", y_label="v_start [mm/s]"))
         for _, r in t["ranges"].iterrows():
             numbers.append((f"recoverable y_start at rest, {r['design']}",
-                            f"{_mm(r['above'])} above, {_mm(r['below'])} below "
-                            f"y_op = {r['y_op'] * 1e3:.4g} mm"))
+                            f"{_span(r)} y_op = {r['y_op'] * 1e3:.4g} mm"))
     if "roa_estimate" in t:
         panels = {d: g for d, g in t["roa_estimate"].groupby("design", sort=False)}
         figs.append(figures.heatmaps(
@@ -99,11 +106,11 @@ def roa_headline(frames: Frames, folder: Path):
             x_label="y_start [mm]", y_label="y_hat_start [mm]"))
         for _, r in t["estimate"].iterrows():
             numbers.append((f"recoverable y_start, {r['design']}, estimate at "
-                            f"{r['estimate_at'] * 1e3:.4g} mm",
-                            f"{_mm(r['above'])} above, {_mm(r['below'])} below"))
-    text = ("Each design on the nonlinear plant, started at rest or moving at every grid point; "
-            "'recovered' means back within 2 % of y_op and at rest after 3 s. The recoverable "
-            "range is the run of recovered grid starts around y_op (grid resolution).")
+                            f"{r['estimate_at'] * 1e3:.4g} mm", _span(r)))
+    text = ("Each design on the nonlinear plant, started at rest or moving at every grid point "
+            "for 3 s: 'recovered' is back within 2 % of y_op and at rest, 'converging' closer to "
+            "y_op than at the start and moving toward it. The recoverable range is the run of "
+            "recovered or converging starts at rest around y_op (grid resolution).")
     return text, figs, numbers
 
 
@@ -223,9 +230,9 @@ def observer_tables(frames: Frames, *, start_offset: float = 0.002) -> pd.DataFr
         group = f[f["controller.q1"] == r["controller.q1"]]
         starts = group["plant.y_start"].to_numpy()
         k = int(np.argmin(np.abs(starts - (r["y_op"] + start_offset))))
-        rows.append({"speed": abs(r["controller.q1"]), "below": r["below"],
-                     "above": r["above"], "peak_e": float(group["peak_e"].iloc[k]),
-                     "start_mm": round((starts[k] - r["y_op"]) * 1e3, 3)})
+        rows.append({"speed": abs(r["controller.q1"]), "peak_e": float(group["peak_e"].iloc[k]),
+                     "start_mm": round((starts[k] - r["y_op"]) * 1e3, 3),
+                     **{c: r[c] for c in ("below", "above", "open_below", "open_above")}})
     return pd.DataFrame(rows)
 
 
@@ -233,8 +240,8 @@ def observer_headline(frames: Frames, folder: Path):
     table = observer_tables(frames)
     figs = [figures.observer_figure(table, folder / "observer_poles.png")]
     numbers = [(f"observer poles |q| = {r['speed']:g}, {2 * r['speed']:g}, {4 * r['speed']:g}",
-                f"recovers {_mm(r['above'])} above to {_mm(r['below'])} below; peak |e| "
-                f"{r['peak_e']:.3g} V from {r['start_mm']:g} mm") for _, r in table.iterrows()]
+                f"recovers {_span(r)}; peak |e| {r['peak_e']:.3g} V from {r['start_mm']:g} mm")
+               for _, r in table.iterrows()]
     text = ("Observer poles q = s (-5, -10, -20), controller poles fixed, keep-gap point on the "
             "nonlinear plant, estimate started at the operating point.")
     return text, figs, numbers
@@ -264,7 +271,7 @@ def gap_headline(frames: Frames, folder: Path):
                                        folder / "operating_gap.png"))
         for _, r in t["ranges"].iterrows():
             numbers.append((f"{r['design']} at y_op = {r['y_op'] * 1e3:.3g} mm",
-                            f"recovers {_mm(r['above'])} above to {_mm(r['below'])} below"))
+                            f"recovers {_span(r)}"))
     for _, r in t.get("robust", pd.DataFrame()).iterrows():
         numbers.append((f"{r['design']} at y_op = {r['y_op'] * 1e3:.3g} mm, +-20 % corners",
                         f"{r['suspended']:.0%} stay suspended"))

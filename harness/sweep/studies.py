@@ -72,10 +72,11 @@ STUDIES: dict[str, Study] = {s.key: s for s in (
 
 
 def load_frames(results_root: str | Path, names: Sequence[str] | None = None) -> dict:
-    """``{spec name: DataFrame}`` of every ``ROOT/<name>/results.csv`` that exists."""
+    """``{spec name: DataFrame}`` of every ``ROOT/<name>/results.csv`` that has rows."""
     root = Path(results_root)
     names = names or [n for s in STUDIES.values() for n in s.specs]
-    return {n: read_results(root / n) for n in names if (root / n / RESULTS).is_file()}
+    frames = {n: read_results(root / n) for n in names if (root / n / RESULTS).is_file()}
+    return {n: f for n, f in frames.items() if len(f)}
 
 
 def study_sections(results_root: str | Path, *, figures_dir: str | Path | None = None,

@@ -98,13 +98,12 @@ def sampling_figure(rho: pd.DataFrame, fmu: pd.DataFrame, path) -> Path:
     for (label, algorithm), group in fmu.groupby(["design", "algorithm"], sort=False):
         style = "-" if algorithm == "gauss-seidel" else "--"
         ok = group["recovered"].to_numpy()
-        line, = right.plot(group["step"] * 1e3, group["distance"], style, alpha=0.6)
-        right.plot(group["step"][ok] * 1e3, group["distance"][ok], "o", color=line.get_color(),
-                   label=f"{label} ({algorithm})")
-        right.plot(group["step"][~ok] * 1e3, np.ones((~ok).sum()), "x", color=line.get_color())
-    right.set(xscale="log", yscale="symlog", xlabel="h [ms]",
+        h, distance = group["step"] * 1e3, np.maximum(group["distance"], 1e-5)
+        line, = right.plot(h[ok], distance[ok], style + "o", label=f"{label} ({algorithm})")
+        right.plot(h[~ok], np.full((~ok).sum(), 2.0), "x", color=line.get_color())
+    right.set(xscale="log", yscale="log", xlabel="h [ms]", ylim=(5e-6, 5.0),
               ylabel="|settling(h) / settling(continuous) - 1|",
-              title="FMU co-simulation (x: lost)")
+              title="FMU co-simulation (x at the top: not recovered)")
     if fmu["recovered"].any():
         right.legend(fontsize=7)
     return _save(fig, path)

@@ -5,5 +5,9 @@
 * :mod:`harness.sweep.engine` - the points on a Dask cluster, streamed to a results folder;
 * :mod:`harness.sweep.store` - that folder: results.csv (resumable), results.parquet;
 * :mod:`harness.sweep.metrics` - the numbers of one point;
-* :mod:`harness.sweep.studies` - the shipped studies: figures, headline numbers, verdicts.
+* :mod:`harness.sweep.studies` - the shipped studies for a report: sections, verdicts, a
+  coarse run (built on :mod:`~harness.sweep.analysis`, :mod:`~harness.sweep.headlines`,
+  :mod:`~harness.sweep.figures`, :mod:`~harness.sweep.claims` and the exact sampled-data loops
+  of the linear plant, :mod:`~harness.sweep.zoh`);
+* :mod:`harness.sweep.bench` - throughput and per-point overhead (a benchmark, not a test).
 """

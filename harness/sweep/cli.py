@@ -1,7 +1,10 @@
 """``mbss sweep NAME|SPEC.toml [-o DIR] [--workers N] [--scheduler ADDRESS] [--resume]``.
 
-Parses and formats only: the work is :func:`harness.sweep.engine.run_sweep`. Exit code 0 when
-every point has a row (failed points are rows too), 2 for a bad spec, option or folder.
+Also ``mbss sweep --list`` (the shipped specs) and ``mbss sweep --studies [-o ROOT]`` (the
+studies' figures, headline numbers and the paper's claims judged, from ``ROOT/<spec>/``).
+Parses and formats only: the work is :func:`harness.sweep.engine.run_sweep` and
+:mod:`harness.sweep.studies`. Exit code 0 when every point has a row (failed points are rows
+too), 2 for a bad spec, option or folder.
 """
 
 from __future__ import annotations
@@ -11,7 +14,7 @@ import sys
 
 from harness.errors import UsageError
 
-__all__ = ["add_arguments", "handle", "list_lines"]
+__all__ = ["add_arguments", "handle", "list_lines", "studies_lines"]
 
 EXIT_OK = 0
 
@@ -23,6 +26,24 @@ def list_lines() -> list[str]:
     specs = [load_spec(name) for name in spec_names()]
     width = max((len(s.name) for s in specs), default=0)
     return [f"{s.name:<{width}}  {s.n_points:>6} points  {s.title}" for s in specs]
+
+
+def studies_lines(root: str) -> list[str]:
+    """The studies' sections (figures written under ROOT/figures) and the verdicts, as text."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from harness.sweep.studies import claim_verdicts, study_sections
+
+    lines = []
+    for section in study_sections(root):
+        lines += [f"## {section.title}", f"   ({section.source})"]
+        lines += [f"   {what}: {value}" for what, value in section.numbers]
+        lines += [f"   figure: {path}" for path in section.figures]
+    lines.append("## The paper's claims")
+    for v in claim_verdicts(root):
+        lines += [f"   [{v.verdict}] \"{v.claim}\" ({v.where})", f"      {v.evidence}"]
+    return lines
 
 
 def _count(text: str) -> int:
@@ -49,6 +70,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--resume", action="store_true",
                         help="keep the rows already in DIR, run only the missing points")
     parser.add_argument("--list", action="store_true", help="list the shipped sweeps")
+    parser.add_argument("--studies", action="store_true",
+                        help="figures, headline numbers and verdicts of the shipped studies "
+                             "from the results under -o ROOT (default: out/sweep)")
     parser.add_argument("--fmu-dir", metavar="DIR",
                         help="FMU folder (default: $MBSS_FMU_DIR or <repo>/dist)")
 
@@ -57,6 +81,10 @@ def handle(args: argparse.Namespace) -> int:
     """Run the sweep the arguments name (or list the shipped ones)."""
     if args.list:
         for line in list_lines():
+            print(line)
+        return EXIT_OK
+    if args.studies:
+        for line in studies_lines(args.output_dir or "out/sweep"):
             print(line)
         return EXIT_OK
     if not args.spec:

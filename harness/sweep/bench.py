@@ -54,6 +54,18 @@ def _single_runs(points: int, stop: float, fmu_dir) -> tuple[float, float]:
     return statistics.median(runs), statistics.median(fresh)
 
 
+def _cluster_start(workers: int) -> float:
+    """Seconds to start and stop a local cluster of ``workers`` processes (0: none)."""
+    if workers == 0:
+        return 0.0
+    from harness.sweep.engine import _client
+
+    t0 = time.perf_counter()
+    with _client(SweepOptions(workers=workers)):
+        pass
+    return time.perf_counter() - t0
+
+
 def _sweep(points: int, stop: float, workers: int, fmu_dir) -> tuple[float, float, float]:
     """(points/s end to end, points/s in the workers, median seconds per point)."""
     with tempfile.TemporaryDirectory() as out:
@@ -78,11 +90,15 @@ def main(argv=None) -> int:
     print(f"single run, {args.stop:g} s at 1 ms: Session.run {run * 1e3:.1f} ms, "
           f"fresh simulate() {fresh * 1e3:.1f} ms")
     for workers in [0, *args.workers]:
+        start = _cluster_start(workers)
         end_to_end, busy, per_point = _sweep(args.points, args.stop, workers, args.fmu_dir)
         where = "in this process" if workers == 0 else f"{workers} worker(s)"
-        print(f"{args.points} points, {where}: {end_to_end:.2f} points/s end to end, "
-              f"{busy:.2f} points/s in the workers; per point {per_point * 1e3:.1f} ms, "
-              f"overhead over Session.run {(per_point - run) * 1e3:+.1f} ms")
+        # end to end, less the cluster's start and stop, per point and worker
+        net = (args.points / end_to_end - start) / args.points * max(1, workers)
+        print(f"{args.points} points, {where}: {end_to_end:.2f} points/s end to end "
+              f"(cluster start and stop {start:.1f} s), {busy:.2f} points/s in the workers; "
+              f"per point in a worker {per_point * 1e3:.1f} ms ({(per_point - run) * 1e3:+.1f} ms "
+              f"over Session.run), end to end {net * 1e3:.1f} ms ({(net - run) * 1e3:+.1f} ms)")
     return 0
 
 

@@ -174,7 +174,7 @@ def _oscillations(frames: Frames) -> tuple[str, str]:
             parts.append(f"{design}: {row['kind']}, {row['swings']:.0f} swings, overshoot "
                          f"{row['overshoot']:.0%}")
         else:
-            parts.append(f"{design}: {row['kind']} (no stabilisation)")
+            parts.append(f"{design}: {row['kind']} at t = {row['t_end']:g} s (not stabilised)")
     evidence = ("nonlinear runs from about 5 mm below y_op at rest (3 s): " + "; ".join(parts)
                 + f". An oscillation: >= {SWINGS_SIGNIFICANT} crossings of the final value "
                 "beyond the 2 % band")

@@ -153,14 +153,14 @@ def coarse_spec(spec: SweepSpec, *, max_points: int) -> SweepSpec:
                                n_samples=min(spec.n_samples, max_points), digest=digest)
 
 
-def run_coarse(out_root: str | Path, *, max_points: int = 16, options=None,
+def run_coarse(out_root: str | Path, *, max_points: int = 8, options=None,
                specs: Sequence[str] | None = None) -> list[StudySection]:
     """Run every shipped spec thinned by :func:`coarse_spec` into ``out_root/<name>``.
 
     Returns :func:`study_sections` of those results, marked as coarse. ``options`` is a
     :class:`harness.sweep.engine.SweepOptions` (default: in this process, no Dask; a coarse
-    run is too small to pay for starting a cluster). About 140 points in all with the default
-    ``max_points``: roughly 10 s on one core.
+    run is too small to pay for starting a cluster). About 100 points in all with the default
+    ``max_points`` (the designs of the region-of-attraction specs are never thinned).
     """
     from harness.sweep.engine import SweepOptions, run_sweep
 

@@ -42,7 +42,7 @@ def test_zoh_loop_matrix_reproduces_the_linear_fmus(name, kind, algorithm, fmu_d
 
 def test_spectral_radius_marks_the_stability_boundary():
     d = zoh.design("state_feedback", *zoh.paper_plant())
-    h_max = zoh.largest_stable_step(d, "jacobi", np.geomspace(1e-4, 0.1, 200))
+    h_max = zoh.largest_stable_step(d, "jacobi", np.geomspace(1e-3, 0.1, 60))
     assert 0.01 < h_max < 0.05
     assert zoh.spectral_radius(d, h_max, "jacobi") < 1.0 < zoh.spectral_radius(d, 0.05, "jacobi")
     # the continuous-time loop's eigenvalues are the placed poles

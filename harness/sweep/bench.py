@@ -6,9 +6,11 @@ Runs N points of a 5 s scenario at 1 ms (state feedback at the keep-gap point, y
 over +-2 mm so every point is a full run) in this process, then on local clusters of the given
 sizes, and prints points per second end to end (cluster start included) and in the workers
 (the sum of the points' own times). The per-point overhead is the median time a point takes in
-the sweep (run on the worker's Session, metrics, row) minus the median of the same runs done
-directly with :meth:`harness.session.Session.run`; a fresh :func:`harness.master.simulate`
-(load and instantiate every time) is shown beside it.
+the sweep (run on the worker's Session, metrics, row) minus the same run done directly with
+:meth:`harness.session.Session.run`, back to back in the same process (here and on a Dask
+worker), so that a busy machine slows both alike; end to end, the Dask scheduling, transfer
+and CSV writes come on top (the machine's other load too). A fresh
+:func:`harness.master.simulate` (load and instantiate every time) is shown beside them.
 """
 
 from __future__ import annotations
@@ -22,9 +24,10 @@ from pathlib import Path
 from harness.master import simulate
 from harness.scenario import load_scenario
 from harness.session import Session
-from harness.sweep.engine import SweepOptions, run_sweep
+from harness.sweep.engine import SweepOptions, make_job, run_point, run_sweep
 from harness.sweep.spec import parse_spec
 from harness.sweep.store import read_results
+from harness.sweep.validate import check_sweep
 
 SCENARIO = "nonlinear_state_feedback_keep_gap"
 
@@ -52,6 +55,37 @@ def _single_runs(points: int, stop: float, fmu_dir) -> tuple[float, float]:
         simulate(scenario, fmu_dir=fmu_dir)
         fresh.append(time.perf_counter() - t0)
     return statistics.median(runs), statistics.median(fresh)
+
+
+def interleaved(job, pts) -> list[float]:
+    """Per point: seconds of run_point minus seconds of the bare Session.run, back to back
+    on the same process (so that a busy machine slows both alike)."""
+    from harness.sweep import engine
+
+    run_point(job, pts[0])  # opens this process's Session
+    session = next(iter(engine._SESSIONS.values()))
+    extra = []
+    for point in pts:
+        t0 = time.perf_counter()
+        session.run(dict(point.values), stop_time=dict(job.settings).get("stop_time"))
+        t1 = time.perf_counter()
+        run_point(job, point)
+        extra.append((time.perf_counter() - t1) - (t1 - t0))
+    return extra
+
+
+def _overheads(points: int, stop: float, fmu_dir) -> tuple[float, float]:
+    """Median per-point overhead of run_point over Session.run: here and on a Dask worker."""
+    from distributed import Client, LocalCluster
+
+    checked = check_sweep(_spec(points, stop), fmu_dir=fmu_dir)
+    job = make_job(checked)
+    here = statistics.median(interleaved(job, checked.points))
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=":0") as cluster, Client(cluster) as client:
+        there = statistics.median(client.submit(interleaved, job, checked.points,
+                                                pure=False).result())
+    return here, there
 
 
 def _cluster_start(workers: int) -> float:
@@ -89,6 +123,9 @@ def main(argv=None) -> int:
     run, fresh = _single_runs(min(args.points, 10), args.stop, args.fmu_dir)
     print(f"single run, {args.stop:g} s at 1 ms: Session.run {run * 1e3:.1f} ms, "
           f"fresh simulate() {fresh * 1e3:.1f} ms")
+    here, there = _overheads(min(args.points, 20), args.stop, args.fmu_dir)
+    print(f"per-point overhead of the sweep's run_point over Session.run (same point, back to "
+          f"back): {here * 1e3:+.2f} ms in this process, {there * 1e3:+.2f} ms on a Dask worker")
     for workers in [0, *args.workers]:
         start = _cluster_start(workers)
         end_to_end, busy, per_point = _sweep(args.points, args.stop, workers, args.fmu_dir)

@@ -95,11 +95,16 @@ def sampling_figure(rho: pd.DataFrame, fmu: pd.DataFrame, path) -> Path:
     left.set(xscale="log", xlabel="h [ms]", ylabel="spectral radius of the loop matrix",
              title="exact ZOH loop, linear plant", ylim=(0.9, 1.2))
     left.legend(fontsize=7)
-    for (label, algorithm), group in fmu.groupby(["design", "algorithm"], sort=False):
+    import matplotlib
+
+    palette = matplotlib.colormaps["tab20"].colors
+    groups = fmu.groupby(["design", "algorithm"], sort=False)
+    for k, ((label, algorithm), group) in enumerate(groups):
         style = "-" if algorithm == "gauss-seidel" else "--"
         ok = group["recovered"].to_numpy()
         h, distance = group["step"] * 1e3, np.maximum(group["distance"], 1e-5)
-        line, = right.plot(h[ok], distance[ok], style + "o", label=f"{label} ({algorithm})")
+        line, = right.plot(h[ok], distance[ok], style + "o", color=palette[k % len(palette)],
+                           label=f"{label} ({algorithm})")
         right.plot(h[~ok], np.full((~ok).sum(), 2.0), "x", color=line.get_color())
     right.set(xscale="log", yscale="log", xlabel="h [ms]", ylim=(5e-6, 5.0),
               ylabel="|settling(h) / settling(continuous) - 1|",

@@ -215,6 +215,19 @@ def _client(options: SweepOptions):
         yield client, f" on {n} local worker process{'es' if n > 1 else ''}"
 
 
+def _batch_rows(future, batch) -> list[dict] | None:
+    """The rows of a finished batch; error rows if it failed for good; None if its result
+    was lost with a worker that died after running it (Dask computes it again)."""
+    if future.status != "error":
+        try:
+            return future.result()
+        except Exception:  # noqa: BLE001 - whatever happened, the status below says it
+            if future.status != "error":
+                return None
+    why = f"worker failed twice running this batch: {future.exception()!r}"
+    return [{"point": p.index, **p.values, **_error_metrics(why)} for p in batch]
+
+
 def _run_on_dask(job, todo, store, progress, options, task) -> tuple[int, str]:
     from distributed import as_completed
 
@@ -223,14 +236,14 @@ def _run_on_dask(job, todo, store, progress, options, task) -> tuple[int, str]:
         n_workers = max(1, sum(client.nthreads().values()))
         groups = batches(todo, n_workers)
         futures = {client.submit(task, job, b, retries=1, pure=False): b for b in groups}
-        for future in as_completed(futures):
-            batch = futures.pop(future)
-            if future.status == "finished":
-                rows = future.result()
-            else:
-                lost += 1
-                why = f"worker failed twice running this batch: {future.exception()!r}"
-                rows = [{"point": p.index, **p.values, **_error_metrics(why)} for p in batch]
+        pending = as_completed(futures)
+        for future in pending:
+            rows = _batch_rows(future, futures[future])
+            if rows is None:
+                pending.add(future)  # yielded again once it is recomputed
+                continue
+            lost += future.status == "error"
+            del futures[future]
             store.append(rows)
             progress(len(rows))
     return lost, where

@@ -67,7 +67,8 @@ def roa_tables(frames: Frames) -> dict[str, pd.DataFrame]:
     out = {}
     if "region_of_attraction" in frames:
         f = frames["region_of_attraction"].assign(design=lambda d: design_labels(d))
-        at_rest = f[f["plant.v_start"] == 0.0]
+        speeds = f["plant.v_start"].to_numpy()
+        at_rest = f[f["plant.v_start"] == speeds[np.argmin(np.abs(speeds))]]
         out["ranges"] = recoverable_ranges(at_rest, ["design", "scenario"])
         out["roa"] = f
     if "region_of_attraction_estimate" in frames:

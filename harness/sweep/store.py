@@ -74,13 +74,13 @@ class ResultsStore:
         """
         self.folder.mkdir(parents=True, exist_ok=True)
         self._check_manifest()
+        with atomic_output(self.folder / MANIFEST) as tmp:  # before any row: claims the folder
+            tmp.write_text(json.dumps(self.manifest, indent=2) + "\n")
         if resume and self.csv_path.is_file():
             self._load_complete_lines()
         else:
             self.done = {}
             self._write_all([])
-        with atomic_output(self.folder / MANIFEST) as tmp:
-            tmp.write_text(json.dumps(self.manifest, indent=2) + "\n")
         self._file = self.csv_path.open("a", encoding="utf-8", newline="")
         return len(self.done)
 

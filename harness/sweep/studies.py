@@ -20,8 +20,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from harness.sweep import headlines
 from harness.sweep.spec import Axis, SweepSpec, load_spec
 from harness.sweep.store import RESULTS, read_results
@@ -131,10 +129,11 @@ def _thinnable(axis: Axis) -> bool:
 
 
 def _thin(axis: Axis, keep: int) -> Axis:
-    """``keep`` levels evenly spread over the axis (the middle one if ``keep`` is 1)."""
-    n = len(axis.levels)
-    picks = [n // 2] if keep == 1 else np.unique(np.linspace(0, n - 1, keep).round().astype(int))
-    return Axis(axis.name, axis.columns, tuple(axis.levels[int(k)] for k in picks))
+    """About ``keep`` levels evenly spaced around (and always including) the middle one."""
+    n, mid = len(axis.levels), len(axis.levels) // 2
+    stride = n if keep <= 1 else math.ceil((n - 1) / (keep - 1))
+    picks = [k for k in range(mid % stride, n, stride)]
+    return Axis(axis.name, axis.columns, tuple(axis.levels[k] for k in picks))
 
 
 def coarse_spec(spec: SweepSpec, *, max_points: int) -> SweepSpec:

@@ -35,6 +35,7 @@ CLAIMS = (
 PAPER_STEP = 0.001  # s: the paper's runs, and the shipped scenarios'
 SWINGS_SIGNIFICANT = 2  # crossings of the final value beyond the 2 % band: an oscillation
 START_OFFSET = 0.005  # m: the paper's start, 5 mm below y_op
+RESTING = ("recovered", "converging", "elsewhere")  # outcomes of a loop that stabilised
 
 Frames = Mapping[str, pd.DataFrame]
 
@@ -168,13 +169,23 @@ def _oscillations(frames: Frames) -> tuple[str, str]:
         y_op = float(np.nanmedian(g["final_y"] - g["offset"]))
         k = (g["plant.y_start"] - (y_op + START_OFFSET)).abs().idxmin()
         row = g.loc[k]
-        if row["kind"] in ("recovered", "converging", "elsewhere"):
+        if row["kind"] in RESTING:
             settled += 1
             oscillating += int(row["swings"] >= SWINGS_SIGNIFICANT)
             parts.append(f"{design}: {row['kind']}, {row['swings']:.0f} swings, overshoot "
                          f"{row['overshoot']:.0%}")
         else:
             parts.append(f"{design}: {row['kind']} at t = {row['t_end']:g} s (not stabilised)")
+    if "observer_poles" in frames:  # the observer from inside its region: 2 mm, paper poles
+        f = frames["observer_poles"].assign(kind=outcome)
+        f = f[f["controller.q1"] == -5.0]
+        if len(f):
+            row = f.loc[(f["plant.y_start"] - 0.062).abs().idxmin()]
+            settled += row["kind"] in RESTING
+            oscillating += row["kind"] in RESTING and row["swings"] >= SWINGS_SIGNIFICANT
+            parts.append(f"observer, keep gap, from {(row['plant.y_start'] - 0.06) * 1e3:.3g} mm: "
+                         f"{row['kind']}, {row['swings']:.0f} swings, overshoot "
+                         f"{row['overshoot']:.0%}")
     evidence = ("nonlinear runs from about 5 mm below y_op at rest (3 s): " + "; ".join(parts)
                 + f". An oscillation: >= {SWINGS_SIGNIFICANT} crossings of the final value "
                 "beyond the 2 % band")

@@ -1,9 +1,10 @@
 """Typed exceptions of the harness, all in one place.
 
-Every exception that means "the input is wrong" derives from :class:`ConfigurationError`
-(the CLI maps it to exit code 2 and a one-line message) and from the builtin that fits the
-kind of mistake, so that callers can also catch ``LookupError``, ``TypeError`` and so on.
-Messages lead with the offending name, then say what was expected.
+Every exception mbss raises on purpose derives from :class:`MbssError` (the CLI maps it to exit
+code 2 and a one-line message) and from the builtin that fits the kind of mistake, so that
+callers can also catch ``LookupError``, ``TypeError`` and so on. Those that mean "the input is
+wrong" derive from :class:`ConfigurationError`. Messages lead with the offending name, then say
+what was expected.
 
 A simulation that fails numerically or because an FMU reports an error is *not* an exception:
 it is returned as data (``SimulationResult.status == "error"``, see :mod:`harness.result`).
@@ -15,6 +16,7 @@ import difflib
 from collections.abc import Iterable
 
 __all__ = [
+    "MbssError",
     "ConfigurationError",
     "UsageError",
     "UnknownScenarioError",
@@ -27,17 +29,19 @@ __all__ = [
     "UnknownVariableError",
     "UnknownParameterError",
     "SessionClosedError",
-    "UnknownSweepError",
-    "SweepSpecError",
-    "EmptyGridError",
-    "UnknownDistributionError",
-    "SweepResultsMismatchError",
     "nearest",
+    "ReferenceNotFoundError",
+    "ReferenceFormatError",
+    "OutputError",
 ]
 
 
-class ConfigurationError(Exception):
-    """Base class: bad usage or configuration (CLI exit code 2)."""
+class MbssError(Exception):
+    """Base class of every error mbss raises on purpose (CLI exit code 2, one stderr line)."""
+
+
+class ConfigurationError(MbssError):
+    """Bad usage or configuration (CLI exit code 2)."""
 
 
 class UsageError(ConfigurationError, ValueError):
@@ -101,6 +105,30 @@ def nearest(name: str, candidates: Iterable[str]) -> str:
     return f"; did you mean '{match[0]}'?" if match else ""
 
 
+class PaperDataError(ConfigurationError, ValueError):
+    """A malformed transcription of the paper (``paper_printed.toml`` or a dict like it)."""
+
+
+class PaperRecomputationError(ConfigurationError, RuntimeError):
+    """A recomputation of a printed artefact that fails on the transcribed data."""
+
+
+__all__ += ["PaperDataError", "PaperRecomputationError"]
+
+
+class ReferenceNotFoundError(ConfigurationError, FileNotFoundError):
+    """A scenario to check that has no reference files (``reference/<name>_ref.csv``, ``.opt``)."""
+
+
+class ReferenceFormatError(MbssError, ValueError):
+    """A reference file (``_ref.csv`` or ``_ref.opt``) that does not read or does not match its
+    sidecar (columns, rows)."""
+
+
+class OutputError(MbssError, OSError):
+    """An output file or folder that cannot be created (e.g. ``-o`` names a read-only place)."""
+
+
 # ---------------------------------------------------------------------------------------------
 # Sweep specs (harness.sweep)
 
@@ -123,3 +151,7 @@ class UnknownDistributionError(SweepSpecError, LookupError):
 
 class SweepResultsMismatchError(ConfigurationError, FileExistsError):
     """A results folder that holds the results of a different sweep spec."""
+
+
+__all__ += ["UnknownSweepError", "SweepSpecError", "EmptyGridError", "UnknownDistributionError",
+            "SweepResultsMismatchError"]

@@ -18,8 +18,8 @@ The files follow the SSP 1.0 XSDs (a test validates them) and use the namespace 
 ``ssd:``, ``ssc:``, ``ssv:``, which libcosim and Ecos look for literally.
 
 What an SSP cannot carry: the harness's master algorithm and bounds. Engines use their own
-master (libcosim and Ecos: Jacobi-like, see /work/spec/README-interop.md); ``[bounds]`` and
-``[expect]`` are harness checks and are not exported.
+master (libcosim and Ecos: Jacobi-like, see the README's section "What differs between
+engines"); ``[bounds]`` and ``[expect]`` are harness checks and are not exported.
 
 Everything here is a pure function (the CLI only maps ``mbss ssp`` onto :func:`write_ssp` and
 :func:`write_all_ssp`).
@@ -27,7 +27,6 @@ Everything here is a pure function (the CLI only maps ``mbss ssp`` onto :func:`w
 
 from __future__ import annotations
 
-import math
 import shutil
 import zipfile
 from collections.abc import Iterable, Mapping
@@ -41,6 +40,7 @@ from harness.fmus import fmu_path
 from harness.result import atomic_output
 from harness.scenario import PAPER_SCENARIOS, Scenario, load_scenario
 from harness.wiring import ROLES, FMUInterface, check_parameters, plan_connections
+from harness.xsd import xs_double
 
 __all__ = [
     "OSP_NS",
@@ -106,12 +106,7 @@ def _sub(parent: ET.Element, prefix: str, tag: str, **attrs) -> ET.Element:
 
 def _real_text(value: float) -> str:
     """xs:double lexical form; shortest round-trip decimal for finite values."""
-    value = float(value)
-    if math.isnan(value):
-        return "NaN"
-    if math.isinf(value):
-        return "INF" if value > 0 else "-INF"
-    return repr(value)
+    return xs_double(value)
 
 
 def _components(

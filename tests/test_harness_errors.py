@@ -14,6 +14,10 @@ from harness.cli import main
 from harness.errors import (
     ConfigurationError,
     FMUNotFoundError,
+    MbssError,
+    OutputError,
+    ReferenceFormatError,
+    ReferenceNotFoundError,
     ScenarioSyntaxError,
     ScenarioTypeError,
     ScenarioValueError,
@@ -31,7 +35,7 @@ BASE = load_scenario("linear_state_feedback").path.read_text()
 
 def scenario_file(tmp_path, text: str, name: str = "bad"):
     path = tmp_path / f"{name}.toml"
-    path.write_text(text)
+    path.write_bytes(text.encode("utf-8", errors="surrogateescape"))  # "\udcff": a 0xff byte
     return path
 
 
@@ -55,6 +59,11 @@ FILE_CASES = {
         edited("stop_time = 50.0", "stop_time = = 50.0"),
         ScenarioSyntaxError,
         r"bad\.toml:\d+: TOML syntax error at line \d+, column \d+",
+    ),
+    "not_utf8": (
+        BASE.replace("Paper", "Paper \udcff", 1),
+        ScenarioSyntaxError,
+        r"bad\.toml: not UTF-8 text \(invalid start byte at byte \d+\)",
     ),
     "unknown_top_key": (
         edited("stop_time = 50.0", "stop_tme = 50.0\nstop_time = 50.0"),
@@ -143,6 +152,11 @@ def test_errors_subclass_builtins():
     assert str(UnknownKeyError("x: msg")) == "x: msg"  # not KeyError's quoted repr
     for exc in (UnknownParameterError, UnknownVariableError, ScenarioSyntaxError):
         assert issubclass(exc, ConfigurationError)
+    assert issubclass(ReferenceNotFoundError, FileNotFoundError)
+    assert issubclass(ReferenceFormatError, ValueError)
+    assert issubclass(OutputError, OSError)
+    for exc in (ConfigurationError, ReferenceNotFoundError, ReferenceFormatError, OutputError):
+        assert issubclass(exc, MbssError)  # what the CLI turns into exit code 2
 
 
 # ------------------------------------------------------------------------------------------
@@ -301,6 +315,15 @@ def test_atomic_output_leaves_nothing_on_failure(tmp_path):
     with atomic_output(target) as tmp:
         tmp.write_text("whole")
     assert target.read_text() == "whole" and list(tmp_path.iterdir()) == [target]
+
+
+def test_atomic_output_into_an_unwritable_place_is_a_typed_error(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    with pytest.raises(OutputError, match=r"^.*a_file/x\.csv: cannot write there \("), \
+            atomic_output(blocker / "x.csv"):
+        pass
+    assert list(tmp_path.iterdir()) == [blocker]
 
 
 def test_each_message_is_attributed_to_the_fmu_that_logged_it(fmu_dir):

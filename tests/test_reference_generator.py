@@ -6,6 +6,7 @@ Fast (a few seconds): nothing here reruns a full 50 s nonlinear scenario.
 from __future__ import annotations
 
 import hashlib
+import re
 import shutil
 from pathlib import Path
 
@@ -23,10 +24,9 @@ from reference.generate import (
     evaluate_expect,
     main,
     render_files,
-    simulate_continuous,
-    simulate_sampled,
     with_horizon,
 )
+from reference.loops import simulate_continuous, simulate_sampled
 from reference.opt import format_opt
 from reference.scenario import load_scenario, parse_scenario
 
@@ -40,7 +40,7 @@ PHYS = models.FMU_PARAMETERS["MaglevPlant"]
 def scenario(*, plant="MaglevLinearPlant", controller="MaglevStateFeedback", stop=0.05,
              step=1e-3, algorithm="gauss-seidel", plant_params=None, ctrl_params=None, **extra):
     """A scenario dict following harness/CONTRACT.md's schema, parsed."""
-    data = {"stop_time": stop, "step": step, "algorithm": algorithm,
+    data = {"description": "test", "stop_time": stop, "step": step, "algorithm": algorithm,
             "plant": {"fmu": plant, "parameters": {"y_start": 0.065, **(plant_params or {})}},
             "controller": {"fmu": controller, "parameters": dict(ctrl_params or {})}, **extra}
     return parse_scenario(data, name="test")
@@ -137,8 +137,11 @@ def test_jacobi_equals_gauss_seidel_for_the_observer():
 
 
 def test_grid_final_row_and_bound_rule():
-    run = simulate_sampled(scenario(stop=0.0105, step=0.001))
-    assert len(run.data) == 11 and run.status == "completed"  # N = round(10.5) = 10
+    with pytest.raises(ScenarioError, match=r"step: expected \(stop_time - start_time\) to be a "
+                       r"whole number of steps in test, got 10\.5\d* steps"):
+        scenario(stop=0.0105, step=0.001)  # the grid must end at stop_time, as in the harness
+    run = simulate_sampled(scenario(stop=0.010, step=0.001))
+    assert len(run.data) == 11 and run.status == "ok"  # N = 10 steps, 11 rows
     np.testing.assert_array_equal(run.data["time"], np.arange(11) * 0.001)
     bound = scenario(plant="MaglevPlant", stop=2.0, bounds={"y_max": 0.07},
                      ctrl_params={"i_op": 0.84, "e_op": 8.4, "paper_matrices": False,
@@ -246,19 +249,22 @@ def test_generation_is_deterministic_and_writes_nothing_else(tmp_path):
 # -- bad input ----------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("change, match", [
-    ({"algorithm": "gauss"}, r"algorithm 'gauss' is unknown"),
+    ({"algorithm": "gauss"}, r"^scenario 'bad': algorithm: expected one of gauss-seidel, jacobi "
+                             r"in bad, got 'gauss'$"),
     ({"plant": {"fmu": "MaglevPlantX"}}, r"\[plant\] fmu 'MaglevPlantX' is unknown"),
     ({"controller": {"fmu": "PID"}}, r"\[controller\] fmu 'PID' is unknown"),
     ({"controller": {"fmu": "MaglevLQR", "parameters": {"q1": -5.0}}},
      r"'q1' is not a parameter of MaglevLQR"),
     ({"controller": {"fmu": "MaglevLQR", "parameters": {"Ru": 0.0}}}, r"Ru must be > 0"),
     ({"connections": {"controller.y": "plant.e"}}, r"controller.y = 'plant.e' is not supported"),
-    ({"stop": 1.0}, r"unknown top-level key\(s\) \['stop'\]"),
-    ({"step": "1ms"}, r"step must be a number"),
+    ({"stop": 1.0}, r"^scenario 'bad': stop: unknown key in bad \(the top level\); did you "
+                    r"mean 'step'\?"),
+    ({"step": "1ms"}, r"^scenario 'bad': step: expected a number in bad, got str '1ms'"),
 ])
 def test_bad_scenario_input_names_the_offender(change, match):
-    data = {"stop_time": 1.0, "step": 1e-3, "plant": {"fmu": "MaglevPlant"},
-            "controller": {"fmu": "MaglevStateFeedback"}, **change}
+    data = {"description": "bad", "stop_time": 1.0, "step": 1e-3,
+            "plant": {"fmu": "MaglevPlant"}, "controller": {"fmu": "MaglevStateFeedback"},
+            **change}
     with pytest.raises(ScenarioError, match=match):
         parse_scenario(data, name="bad")
 
@@ -266,3 +272,32 @@ def test_bad_scenario_input_names_the_offender(change, match):
 def test_unknown_scenario_name_is_an_error(capsys):
     assert main(["no_such_scenario"]) == 2
     assert "scenario 'no_such_scenario'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("fname, text, problem", [
+    ("_ref.opt", "StartTime, 0.0\nStride 10\n", r"_ref\.opt: .*_ref\.opt:2: expected 'Key, value'"),
+    ("_ref.opt", None, r"_ref\.opt: .*: Status 'completed' is not one of ok, bound, contact"),
+    ("_ref.csv", '"time","y"\n', r"_ref\.csv: does not read as a CSV"),
+])
+def test_check_only_reports_a_broken_stored_file_as_stale(tmp_path, capsys, fname, text, problem):
+    name = "nonlinear_observer_nominal_08"
+    for kind in ("_ref.csv", "_ct.csv", "_ref.opt"):
+        shutil.copy(REFERENCE_DIR / f"{name}{kind}", tmp_path / f"{name}{kind}")
+    target = tmp_path / f"{name}{fname}"
+    target.write_text(text if text is not None else
+                      target.read_text().replace("Status, contact", "Status, completed"))
+    assert main(["--check-only", "--out-dir", str(tmp_path), name]) == 1
+    out = capsys.readouterr().out
+    assert re.search(rf"STALE {name}{problem}", out), out
+
+
+def test_read_opt_raises_a_typed_error_for_a_missing_key_or_file(tmp_path):
+    from reference.errors import SidecarError
+
+    path = tmp_path / "x_ref.opt"
+    text = (REFERENCE_DIR / "linear_lqr_ref.opt").read_text()
+    path.write_text(text.replace("\ntol.e, ", "\ntolerance.e, "))
+    with pytest.raises(SidecarError, match=r"x_ref\.opt: missing tol\.e; regenerate"):
+        read_opt(path)
+    with pytest.raises(SidecarError, match=r"nothing_ref\.opt: cannot read the sidecar"):
+        read_opt(tmp_path / "nothing_ref.opt")

@@ -13,7 +13,7 @@ from types import MappingProxyType
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave, fmi2Error
+from fmpy.fmi2 import FMU2Slave, fmi2Error, fmi2Fatal
 
 import harness.loop
 import harness.session
@@ -146,6 +146,28 @@ def test_an_instance_that_cannot_be_reset_is_instantiated_again(fmu_dir, monkeyp
     assert_same_run(again, good)
 
 
+def test_a_fatal_instance_is_instantiated_again_not_reset(fmu_dir, monkeypatch):
+    scenario = base("linear_state_feedback")
+
+    def fatal(self):
+        raise FMICallException("fmi2ExitInitializationMode", fmi2Fatal)
+
+    with Session(scenario, fmu_dir=fmu_dir) as session:
+        good = session.run()
+        monkeypatch.setattr(FMU2Slave, "exitInitializationMode", fatal)
+        failed = session.run()
+        monkeypatch.undo()
+        instantiations = counting(monkeypatch, FMU2Slave, "instantiate")
+        resets = counting(monkeypatch, FMU2Slave, "reset")
+        again = session.run()
+    assert failed.status == "error" and failed.message.startswith(
+        "MaglevLinearPlant (plant) failed at t = 0 s: fmi2ExitInitializationMode failed with "
+        "status 4 (fatal)"
+    )
+    assert (len(instantiations), len(resets)) == (1, 1)  # the plant afresh, the controller reset
+    assert_same_run(again, good)
+
+
 def counting(monkeypatch, cls, method: str) -> list:
     """Count the calls of ``cls.method`` (per call a 1 in the returned list)."""
     calls, original = [], getattr(cls, method)
@@ -188,6 +210,8 @@ BAD_OVERRIDES = {
     "number_for_bool": ({"controller.paper_matrices": 1}, ScenarioTypeError,
                         r"^controller\.paper_matrices: expected a Boolean value"),
 }  # fmt: skip
+BAD_OVERRIDES["not_a_mapping"] = ([("plant.y_start", 0.07)], ScenarioTypeError,
+                                  r"^overrides: expected a mapping")
 BAD_SETTINGS = {
     "stop_text": ({"stop_time": "5"}, ScenarioTypeError, r"^stop_time: expected a number"),
     "step_grid": ({"step": 0.0007}, ScenarioValueError,

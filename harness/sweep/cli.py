@@ -13,6 +13,7 @@ import argparse
 import sys
 
 from harness.errors import UsageError
+from harness.fmus import FMU_DIR_HELP
 
 __all__ = ["add_arguments", "handle", "list_lines", "studies_lines"]
 
@@ -30,9 +31,6 @@ def list_lines() -> list[str]:
 
 def studies_lines(root: str) -> list[str]:
     """The studies' sections (figures written under ROOT/figures) and the verdicts, as text."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     from harness.sweep.studies import claim_verdicts, study_sections
 
     lines = []
@@ -73,8 +71,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--studies", action="store_true",
                         help="figures, headline numbers and verdicts of the shipped studies "
                              "from the results under -o ROOT (default: out/sweep)")
-    parser.add_argument("--fmu-dir", metavar="DIR",
-                        help="FMU folder (default: $MBSS_FMU_DIR or <repo>/dist)")
+    parser.add_argument("--fmu-dir", metavar="DIR", help=FMU_DIR_HELP)
 
 
 def handle(args: argparse.Namespace) -> int:

@@ -127,3 +127,31 @@ class ReferenceFormatError(MbssError, ValueError):
 
 class OutputError(MbssError, OSError):
     """An output file or folder that cannot be created (e.g. ``-o`` names a read-only place)."""
+
+
+# ---------------------------------------------------------------------------------------------
+# Sweep specs (harness.sweep)
+
+
+class UnknownSweepError(ConfigurationError, LookupError):
+    """A sweep name that is neither a spec file nor one of the shipped studies."""
+
+
+class SweepSpecError(ConfigurationError, ValueError):
+    """A sweep spec value of the right type but not usable (group lengths differ, ...)."""
+
+
+class EmptyGridError(SweepSpecError):
+    """A sweep spec that gives no point: an empty [grid], an empty list, ``num = 0``."""
+
+
+class UnknownDistributionError(SweepSpecError, LookupError):
+    """A [sample] distribution that the sweep does not know."""
+
+
+class SweepResultsMismatchError(ConfigurationError, FileExistsError):
+    """A results folder that holds the results of a different sweep spec."""
+
+
+__all__ += ["UnknownSweepError", "SweepSpecError", "EmptyGridError", "UnknownDistributionError",
+            "SweepResultsMismatchError"]

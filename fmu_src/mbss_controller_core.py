@@ -73,11 +73,10 @@ class ControllerSlave(MbssSlave):
 
     def __init__(self, **kwargs):
         self.gain = (0.0, 0.0, 0.0)
+        self.parameter_names = tuple(v.name for v in self.VARIABLES if v.causality == PARAMETER)
+        self.designed_for = None  # the parameters of the last design before initialisation
         super().__init__(**kwargs)
-        try:
-            self.design()
-        except Exception:  # noqa: BLE001 - defaults always design; keep instantiation total
-            self.no_design()
+        self.current_gain()  # the defaults' design: what the outputs read until parameters change
 
     @property
     def K1(self):
@@ -96,10 +95,15 @@ class ControllerSlave(MbssSlave):
         (a master may read outputs and calculated parameters in initialisation mode).  NaN when
         the parameters admit no design (it is reported at exitInitializationMode)."""
         if not self.initialised:
-            try:
-                self.design()
-            except Exception:  # noqa: BLE001 - reported at exitInitializationMode
-                self.no_design()
+            # pythonfmu reads every variable while registering it and masters read outputs in
+            # initialisation mode: design again only when a parameter changed
+            given = tuple(getattr(self, n) for n in self.parameter_names)
+            if given != self.designed_for:
+                self.designed_for = given
+                try:
+                    self.design()
+                except Exception:  # noqa: BLE001 - reported at exitInitializationMode
+                    self.no_design()
         return self.gain
 
     def no_design(self) -> None:

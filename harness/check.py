@@ -18,6 +18,7 @@ missing or does not read is an error (:class:`~harness.errors.ReferenceNotFoundE
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -26,6 +27,7 @@ import numpy as np
 from harness.errors import ReferenceFormatError, ReferenceNotFoundError
 from harness.result import SIGNAL_UNITS, SimulationResult
 from harness.scenario import Scenario
+from reference.opt import format_overrides
 
 __all__ = ["REFERENCE_DIR", "CheckedRun", "ScenarioCheck", "SignalCheck", "StoredReference",
            "check_result", "format_table", "load_reference", "plot_overlay", "read_reference",
@@ -133,7 +135,8 @@ def load_reference(name: str, ref_dir: Path | None = None) -> StoredReference:
 
 def check_result(result: SimulationResult, *, scenario: Scenario | None = None,
                  stored: StoredReference | None = None, ref_dir: Path | None = None,
-                 rtol: float | None = None) -> ScenarioCheck:
+                 rtol: float | None = None,
+                 overrides: Mapping[str, object] | None = None) -> ScenarioCheck:
     """Compare ``result`` with its scenario's stored reference.
 
     Parameters
@@ -147,6 +150,10 @@ def check_result(result: SimulationResult, *, scenario: Scenario | None = None,
         The reference, if already read by :func:`load_reference` (else read from ``ref_dir``).
     rtol : float, optional
         Overrides the relative tolerance of every signal (for studies).
+    overrides : mapping, optional
+        The parameters the run set over the scenario file's (``{"controller.p1": -3.0}``):
+        the reference must have been generated with the same ones (its sidecar's
+        ``Overrides``), else the check fails naming both.
 
     Raises
     ------
@@ -156,6 +163,7 @@ def check_result(result: SimulationResult, *, scenario: Scenario | None = None,
     stored = load_reference(result.scenario, ref_dir) if stored is None else stored
     opt, check = stored.opt, ScenarioCheck(result.scenario)
     _check_provenance(check, opt, result, scenario)
+    _check_overrides(check, opt, overrides or {})
     rows = _matching_rows(check, result, stored.ref, opt)
     if rows is None:
         return check
@@ -188,6 +196,17 @@ def _check_provenance(check, opt, result, scenario) -> None:
     if result.status != opt["Status"]:
         check.problems.append(f"status: trace ended '{result.status}' ({result.message}), the "
                               f"reference ended '{opt['Status']}'")
+
+
+def _check_overrides(check, opt, overrides: Mapping[str, object]) -> None:
+    """The run and the reference must set the same parameters over the scenario file."""
+    run, ref = format_overrides(overrides), opt.get("Overrides", "")
+    if run != ref:
+        sets = "".join(f" --set {item}" for item in run.split())
+        check.problems.append(
+            f"overrides: the run set {run or 'none'}, the reference was generated with "
+            f"{ref or 'none'}; generate a matching one with python -m reference.generate "
+            f"{check.scenario}{sets} --out DIR and check with --references DIR")
 
 
 def _check_scenario_file(check, opt, scenario: Scenario) -> None:
@@ -261,34 +280,102 @@ class CheckedRun:
     check: ScenarioCheck
 
 
-def run_and_check(names, *, fmu_dir=None, fmu_paths=None, figures_dir=None):
-    """Simulate each scenario, check it, and (with ``figures_dir``) write
-    ``<figures_dir>/<name>_check.png`` overlays; returns the :class:`CheckedRun` list.
+@dataclass(frozen=True)
+class CheckTask:
+    """One scenario to run and check (what a worker process needs; it pickles).
 
-    Every scenario and its reference are read before the first simulation, so a bad name or a
-    missing or broken reference fails at once (the typed errors of :func:`load_scenario` and
-    :func:`load_reference`).
+    ``scenario`` is a shipped name or a path; ``stored`` its reference, already read;
+    ``figures_dir`` where its overlay goes (None: no figure); ``overrides`` as for
+    :func:`check_result`.
     """
-    from harness.master import simulate
+
+    scenario: str
+    stored: StoredReference
+    fmu_dir: Path | None = None
+    fmu_paths: Mapping[str, Path] | None = None
+    figures_dir: Path | None = None
+    ref_dir: Path | None = None
+    overrides: Mapping[str, object] | None = None
+
+    def cost(self) -> float:
+        """Rough run time: communication steps, the nonlinear plant's about twice as dear."""
+        nonlinear = self.stored.opt["Plant"] == "MaglevPlant"
+        return self.stored.opt["Steps"] * (2.0 if nonlinear else 1.0)
+
+
+def check_one(task: CheckTask) -> tuple[SimulationResult, ScenarioCheck]:
+    """Run one scenario and check it (and draw its overlay); for :func:`run_and_check`."""
+    from harness.runs import run_session
+    from harness.scenario import load_scenario
+
+    scenario = load_scenario(task.scenario)
+    result = run_session(scenario, task.overrides, fmu_dir=task.fmu_dir,
+                         fmu_paths=task.fmu_paths)
+    check = check_result(result, scenario=scenario, stored=task.stored,
+                         overrides=task.overrides)
+    if task.figures_dir is not None:
+        plot_overlay(result, Path(task.figures_dir) / f"{scenario.name}_check.png",
+                     ref_dir=task.ref_dir)
+    return result, check
+
+
+def check_tasks(names, *, ref_dir: Path | None = None, **options) -> list[CheckTask]:
+    """A :class:`CheckTask` per scenario; every scenario and reference is read here, so a bad
+    name or a missing or broken reference fails before anything is simulated. ``options``
+    are the other fields of :class:`CheckTask`."""
     from harness.scenario import load_scenario
 
     scenarios = [load_scenario(name) for name in names]
-    stored = [load_reference(scenario.name) for scenario in scenarios]
-    runs = []
-    for scenario, reference in zip(scenarios, stored):
-        result = simulate(scenario, fmu_dir=fmu_dir, fmu_paths=fmu_paths)
-        check = check_result(result, scenario=scenario, stored=reference)
-        runs.append(CheckedRun(scenario, result, check))
-        if figures_dir is not None:
-            plot_overlay(result, Path(figures_dir) / f"{scenario.name}_check.png")
-    return runs
+    ref_dir = REFERENCE_DIR if ref_dir is None else Path(ref_dir)  # as seen here, for workers
+    return [CheckTask(str(name), load_reference(s.name, ref_dir), ref_dir=ref_dir, **options)
+            for name, s in zip(names, scenarios, strict=True)]
 
 
-def plot_overlay(result: SimulationResult, path: Path) -> Path | None:
+def run_and_check(names, *, fmu_dir=None, fmu_paths=None, figures_dir=None, ref_dir=None,
+                  overrides=None, workers: int | None = 1,
+                  progress: Callable[[str], None] | None = None) -> list[CheckedRun]:
+    """Simulate each scenario, check it, and (with ``figures_dir``) write
+    ``<figures_dir>/<name>_check.png`` overlays; returns the :class:`CheckedRun` list.
+
+    ``ref_dir`` is where the references are (default: the package's); ``overrides`` apply to
+    every scenario (:func:`check_result`). ``workers`` processes run the scenarios
+    (:func:`harness.parallel.run_parallel`; None: every core); ``progress`` gets one line per
+    scenario as it finishes. Every scenario and its reference are read before the first
+    simulation, so a bad name or a missing or broken reference fails at once (the typed errors
+    of :func:`load_scenario` and :func:`load_reference`).
+    """
+    from harness.parallel import run_parallel
+    from harness.scenario import load_scenario
+
+    tasks = check_tasks(names, ref_dir=ref_dir, fmu_dir=fmu_dir, fmu_paths=fmu_paths,
+                        figures_dir=figures_dir, overrides=overrides)
+    done = []
+
+    def tell(index: int, outcome) -> None:
+        done.append(index)
+        if progress is not None:
+            progress(progress_line(len(done), len(tasks), *outcome))
+
+    outcomes = run_parallel(check_one, tasks, workers=workers, cost=CheckTask.cost,
+                            on_done=tell)
+    return [CheckedRun(load_scenario(task.scenario), result, check)
+            for task, (result, check) in zip(tasks, outcomes, strict=True)]
+
+
+def progress_line(done: int, total: int, result: SimulationResult, check: ScenarioCheck) -> str:
+    """``"[ 3/16] nonlinear_lqr: bound at t = 4.104 s, check PASS (1.9 s)"``."""
+    width = len(str(total))
+    return (f"[{done:>{width}}/{total}] {result.scenario}: {result.status} at "
+            f"t = {result.end_time:g} s, check {'PASS' if check.passed else 'FAIL'} "
+            f"({result.wall_time:.1f} s)")
+
+
+def plot_overlay(result: SimulationResult, path: Path, *,
+                 ref_dir: Path | None = None) -> Path | None:
     """Trace, reference and their difference for every signal of the reference."""
-    from harness.plot import png_figure
+    from harness.plot import png_figure, trace
 
-    ref = read_reference(result.scenario, "ref")
+    ref = read_reference(result.scenario, "ref", ref_dir)
     if ref is None:
         return None
     signals = [n for n in ref.dtype.names[1:] if n in result.names]
@@ -298,12 +385,12 @@ def plot_overlay(result: SimulationResult, path: Path) -> Path | None:
     with png_figure(path, figsize=(10, 1.9 * len(signals)), dpi=80, layout="tight") as fig:
         axes = fig.subplots(len(signals), 2, squeeze=False)
         for row, name in enumerate(signals):
-            trace = result[name][k[keep]]
+            values = result[name][k[keep]]
             left, right = axes[row]
-            left.plot(ref["time"][keep], trace, label="trace")
-            left.plot(ref["time"], ref[name], "--", lw=1, label="reference")
+            trace(left, ref["time"][keep], values, label="trace")
+            trace(left, ref["time"], ref[name], "--", lw=1, label="reference")
             left.set_ylabel(f"{name} [{SIGNAL_UNITS.get(name, '')}]")
-            right.plot(ref["time"][keep], trace - ref[name][keep], lw=0.8)
+            trace(right, ref["time"][keep], values - ref[name][keep], lw=0.8)
             right.set_ylabel(f"error [{SIGNAL_UNITS.get(name, '')}]")
             for ax in (left, right):
                 ax.grid(True, alpha=0.3)

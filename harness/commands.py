@@ -16,13 +16,12 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 from harness.errors import UsageError
 from harness.fmus import FMU_DIR_HELP, FMU_DIR_LOOKUP, ensure_fmus, resolve_fmu_dir
-from harness.master import simulate
 from harness.result import SimulationResult, write_csv
 from harness.scenario import ALGORITHMS, list_scenarios, load_scenario
 from harness.summary import Summary, format_summary, summarize
@@ -59,53 +58,83 @@ def list_lines() -> list[str]:
 
 @dataclass(frozen=True)
 class RunOutput:
-    """What :func:`run_scenario` produced. ``csv``/``png`` are None if nothing was written."""
+    """What :func:`run_scenario` produced. ``csv``/``json``/``png`` are None if not written."""
 
     result: SimulationResult
     summary: Summary
     csv: Path | None
     png: Path | None
+    json: Path | None = None
+    record: dict | None = None
 
 
 def run_scenario(
     name_or_file: str | Path,
     *,
     output_dir: str | Path = "out",
+    overrides: Mapping[str, object] | None = None,
     algorithm: str | None = None,
     step: float | None = None,
     stop_time: float | None = None,
+    name: str | None = None,
+    plot: bool = False,
     fmu_dir: str | Path | None = None,
     build: bool = True,
     log: Callable[[str], None] | None = None,
 ) -> RunOutput:
-    """Load a scenario, run it, write ``<output_dir>/<name>.csv`` and ``.png``, summarise it.
+    """Load a scenario, run it with ``overrides``, write its CSV and JSON sidecar, summarise it.
 
-    FMUs are taken from ``fmu_dir`` (default: the lookup order of :mod:`harness.fmus`) and built
-    there first if missing (``build=True``; ``log`` is told). A failed simulation (status
-    ``error``) writes nothing: a trace that ends early is never left as if it were a result.
+    The outputs are ``<output_dir>/<stem>.csv`` and ``<stem>.json`` (and ``<stem>.png`` with
+    ``plot=True``), where the stem is ``name`` if given, else the scenario's name, with a short
+    hash of what the run changed when it changed anything (:func:`harness.record.output_stem`),
+    so runs with different overrides or settings keep their own files. ``overrides`` are
+    ``{"controller.p1": -3.0, ...}``, checked by :meth:`harness.session.Session.run`. FMUs are
+    taken from ``fmu_dir`` (default: the lookup order of :mod:`harness.fmus`) and built there
+    first if missing (``build=True``; ``log`` is told). A failed simulation (status ``error``)
+    writes nothing: a trace that ends early is never left as if it were a result.
 
     Raises
     ------
     ConfigurationError
         (subclasses of) for a bad scenario name/file, override, FMU, parameter or connection.
     """
-    scenario = load_scenario(name_or_file).with_overrides(
-        algorithm=algorithm, step=step, stop_time=stop_time
-    )
+    from harness.record import SETTINGS, output_stem, run_changes, run_record, write_record
+    from harness.runs import describe_roles, run_session
+
+    scenario = load_scenario(name_or_file)
     folder = resolve_fmu_dir(fmu_dir)
     if build:
-        names = (scenario.plant.fmu, scenario.controller.fmu)
-        folder = ensure_fmus(folder, names=names, log=log)
-    result = simulate(scenario, fmu_dir=folder)
-    summary = summarize(result, scenario)
-    csv = png = None
-    if result.ok:
-        out = Path(output_dir)
-        csv = write_csv(result, out / f"{scenario.name}.csv")
-        from harness.plot import plot_result
+        folder = ensure_fmus(folder, names=(scenario.plant.fmu, scenario.controller.fmu),
+                             log=log)
+    overrides = dict(overrides or {})
+    result = run_session(scenario, overrides, fmu_dir=folder, algorithm=algorithm, step=step,
+                         stop_time=stop_time)
+    fmus = describe_roles(scenario, fmu_dir=folder)
+    summary = summarize(result, scenario, calculated=_calculated(result, fmus),
+                        overrides=overrides)
+    if not result.ok:
+        return RunOutput(result=result, summary=summary, csv=None, png=None)
+    changes = run_changes(scenario, {k: getattr(result, k) for k in SETTINGS}, overrides)
+    stem = Path(output_dir) / output_stem(scenario.name, changes, name=name)
+    files = {"csv": write_csv(result, stem.with_suffix(".csv"))}
+    if plot:
+        from harness.plot import plot_result, run_title
 
-        png = plot_result(result, out / f"{scenario.name}.png", title=scenario.title)
-    return RunOutput(result=result, summary=summary, csv=csv, png=png)
+        files["png"] = plot_result(result, stem.with_suffix(".png"),
+                                   title=run_title(result, overrides=overrides))
+    record = run_record(scenario, result, overrides=overrides, fmus=fmus, files=files)
+    json_path = write_record(record, stem.with_suffix(".json"))
+    return RunOutput(result=result, summary=summary, csv=files["csv"], png=files.get("png"),
+                     json=json_path, record=record)
+
+
+def _calculated(result, fmus) -> dict[str, tuple[float, str]]:
+    """``{name: (value, unit)}`` of the calculated parameters read back (for the summary)."""
+    from harness.record import calculated_parameters
+
+    units = {v.name: v.unit for fmu in fmus.values() for v in fmu.variables}
+    return {name: (value, units.get(name, "")) for values in
+            calculated_parameters(result, fmus).values() for name, value in values.items()}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -126,27 +155,64 @@ def _list(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+#: What ``mbss run --help`` says about the summary's numbers.
+_RUN_EPILOG = (
+    "The summary gives the final state, the offset from the set point y_op, the 2 % settling "
+    "time of the gap y (the first time from which y stays within 2 % of its total change "
+    "|y(t0) - y(end)| around its final value y(end)), the peak |e| and |i|, the gains the "
+    "controller designed (read back from the FMU), the status and whether the scenario's "
+    "expectation was met. NAME.json beside NAME.csv records what ran."
+)
+
+
+def _set_arg(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--set", action="append", default=[], metavar="ROLE.NAME=VALUE",
+                        help="override a parameter for this run, e.g. --set controller.p1=-3 "
+                             "--set plant.M=0.22 (typed by the FMU's variable; repeatable)")
+
+
 def _run_args(parser: argparse.ArgumentParser) -> None:
+    parser.epilog = _RUN_EPILOG
     parser.add_argument("scenario", metavar="NAME|FILE", help="scenario name or .toml file")
     parser.add_argument("-o", "--output-dir", default="out", metavar="DIR",
-                        help="folder for NAME.csv and NAME.png (default: out)")  # fmt: skip
+                        help="folder for the outputs (default: out)")
+    parser.add_argument("--name", metavar="STEM",
+                        help="file stem of the outputs (default: the scenario's name, plus a "
+                             "short hash of the overrides and settings when there are any)")
+    _set_arg(parser)
     parser.add_argument("--algorithm", choices=ALGORITHMS, help="override the master algorithm")
     parser.add_argument("--step", type=_positive_float, metavar="H",
                         help="override the communication step [s]")  # fmt: skip
     parser.add_argument("--stop", type=_positive_float, metavar="T",
                         help="override the stop time [s]")  # fmt: skip
+    parser.add_argument("--plot", action="store_true",
+                        help="also draw STEM.png (output, input and states)")
     _fmu_dir_arg(parser)
 
 
 def _run(args: argparse.Namespace) -> int:
-    out = run_scenario(args.scenario, output_dir=args.output_dir, algorithm=args.algorithm,
-                       step=args.step, stop_time=args.stop, fmu_dir=args.fmu_dir, log=_stderr)
+    folder, overrides = _prepared(args.scenario, args)
+    out = run_scenario(args.scenario, output_dir=args.output_dir, overrides=overrides,
+                       algorithm=args.algorithm, step=args.step, stop_time=args.stop,
+                       name=args.name, plot=args.plot, fmu_dir=folder, build=False)
     print(format_summary(out.summary))
     if out.csv is not None:
-        print(f"wrote:          {out.csv}, {out.png}")
+        written = [p for p in (out.csv, out.json, out.png) if p is not None]
+        print(f"wrote:          {', '.join(str(p) for p in written)}")
     else:
         _stderr(f"mbss: {out.result.scenario}: simulation failed, no output written")
     return EXIT_OK if out.summary.success else EXIT_FAILED
+
+
+def _prepared(scenario: str, args: argparse.Namespace) -> tuple[Path, dict[str, object]]:
+    """The FMU folder (FMUs built there if missing) and the typed ``--set`` overrides."""
+    from harness.overrides import parse_sets, typed_overrides
+
+    sets = parse_sets(args.set)  # syntax errors before anything is built
+    loaded = load_scenario(scenario)
+    folder = ensure_fmus(resolve_fmu_dir(args.fmu_dir),
+                         names=(loaded.plant.fmu, loaded.controller.fmu), log=_stderr)
+    return folder, typed_overrides(sets, loaded, fmu_dir=folder)
 
 
 def _positive_float(text: str) -> float:
@@ -167,28 +233,37 @@ def _ensure_fmus_for(names, fmu_dir) -> Path:
 
 
 def _check_args(parser):
-    parser.add_argument("scenarios", nargs="*", metavar="NAME", help="scenarios to check")
+    parser.add_argument("scenarios", nargs="*", metavar="NAME|FILE",
+                        help="scenarios to check (shipped names or .toml files)")
     parser.add_argument("--all", action="store_true", help="check every shipped scenario")
-    parser.add_argument("-o", "--output-dir", default="out/check", metavar="DIR",
-                        help="folder for the overlay figures (default: out/check)")
+    parser.add_argument("--references", metavar="DIR",
+                        help="folder of the references (NAME_ref.csv, NAME_ref.opt), e.g. from "
+                             "python -m reference.generate FILE --out DIR (default: the "
+                             "package's)")
+    _set_arg(parser)
+    parser.add_argument("-o", "--output-dir", metavar="DIR",
+                        help="also draw an overlay figure per scenario into DIR")
     _fmu_dir_arg(parser)
 
 
 def _check(args) -> int:
-    import matplotlib
-
-    matplotlib.use("Agg")
     from harness.check import format_table, run_and_check
     from harness.scenario import scenario_names
 
     if args.all == bool(args.scenarios):
         raise UsageError("mbss check: name scenarios or give --all (not both)")
     names = scenario_names() if args.all else args.scenarios
-    runs = run_and_check(names, fmu_dir=_ensure_fmus_for(names, args.fmu_dir),
-                         figures_dir=args.output_dir)
+    if args.set and len(names) > 1:
+        raise UsageError("mbss check: --set applies to one scenario; name exactly one")
+    folder = _ensure_fmus_for(names, args.fmu_dir)
+    overrides = _prepared(names[0], args)[1] if args.set else None
+    runs = run_and_check(names, fmu_dir=folder, figures_dir=args.output_dir,
+                         ref_dir=args.references, overrides=overrides, workers=None,
+                         progress=_stderr)
     checks = [run.check for run in runs]
     print(format_table(checks))
-    print(f"overlay figures: {args.output_dir}/<scenario>_check.png")
+    if args.output_dir:
+        print(f"overlay figures: {args.output_dir}/<scenario>_check.png")
     return EXIT_OK if all(c.passed for c in checks) else EXIT_FAILED
 
 
@@ -228,23 +303,47 @@ def _ssp_args(parser):
     parser.add_argument("--all", action="store_true", help="every paper scenario")
     parser.add_argument("-o", "--output", required=True, metavar="FILE|DIR",
                         help="the .ssp file (one scenario) or a folder (--all)")
+    _set_arg(parser)
     _fmu_dir_arg(parser)
 
 
 def _ssp(args) -> int:
+    from harness.overrides import apply_overrides
     from harness.ssp import write_all_ssp, write_ssp
 
     if args.all == bool(args.scenarios) or len(args.scenarios) > 1:
         raise UsageError("mbss ssp: name one scenario (-o FILE.ssp) or give --all (-o DIR)")
+    if args.all and args.set:
+        raise UsageError("mbss ssp: --set applies to one scenario; name it instead of --all")
     folder = ensure_fmus(resolve_fmu_dir(args.fmu_dir), log=_stderr)
     if args.all:
         written = list(write_all_ssp(args.output, fmu_dir=folder).values())
     else:
         if not args.output.endswith(".ssp"):
             raise UsageError(f"mbss ssp: -o {args.output}: expected a file name ending in .ssp")
-        written = [write_ssp(args.scenarios[0], args.output, fmu_dir=folder)]
+        overrides = _prepared(args.scenarios[0], args)[1]
+        # write_ssp checks every parameter value against the FMUs (harness.wiring)
+        scenario = apply_overrides(load_scenario(args.scenarios[0]), overrides)
+        written = [write_ssp(scenario, args.output, fmu_dir=folder)]
     for path in written:
         print(f"wrote {path}")
+    return EXIT_OK
+
+
+def _fmu_args(parser):
+    parser.add_argument("fmu", metavar="NAME|FILE",
+                        help="model identifier (e.g. MaglevPlant) or a path to an .fmu")
+    _fmu_dir_arg(parser)
+
+
+def _fmu(args) -> int:
+    from harness.describe import describe_fmu, format_description
+    from harness.registry import FMU_NAMES
+
+    folder = resolve_fmu_dir(args.fmu_dir)
+    if args.fmu in FMU_NAMES:
+        folder = ensure_fmus(folder, names=[args.fmu], log=_stderr)
+    print(format_description(describe_fmu(args.fmu, fmu_dir=folder)))
     return EXIT_OK
 
 
@@ -279,6 +378,8 @@ COMMANDS: dict[str, Subcommand] = {
     "report": Subcommand("write the HTML reproduction report", _report_args, _report),
     "ssp": Subcommand("write SSP 1.0 packages of scenarios (for libcosim, Ecos, OMSimulator)",
                       _ssp_args, _ssp),
+    "fmu": Subcommand("describe a built FMU: its equations and its variables (causality, unit, "
+                      "default, description)", _fmu_args, _fmu),
     "build": Subcommand("build the FMUs from their sources in fmu_src/ (into the FMU folder)",
                         _build_args, _build),
 }

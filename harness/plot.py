@@ -4,6 +4,10 @@
 the check overlays, the paper's Figs. 8-19 in the report): a bare matplotlib ``Figure`` on the
 Agg canvas (headless, no pyplot state, nothing to close), written atomically as PNG.
 
+Traces are drawn decimated to what a screen shows (:func:`decimate`, through :func:`trace`):
+per pixel column only the smallest and the largest sample, in time order, so a 50,000-point run
+costs a few thousand points and shows the same envelope (every column's min and max are kept).
+
 :func:`plot_result` draws a run in the manner of the paper's figures. Left column: the output
 response y(t) with the set point, and the coil voltage e(t). Right column: the states y, v, i,
 each with the observer's estimate dashed when there is one.
@@ -12,12 +16,28 @@ each with the observer's estimate dashed when there is one.
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator
+import math
+from collections.abc import Iterator, Mapping
 from pathlib import Path
+
+import numpy as np
 
 from harness.result import SimulationResult, atomic_output
 
-__all__ = ["png_figure", "plot_result"]
+__all__ = ["column_index", "decimate", "png_figure", "plot_result", "run_title", "trace"]
+
+#: Parameter groups shown in a run's title, in this order: (label, names, unit). A group is
+#: shown when the FMU has all of its names (read back after initialisation).
+TITLE_GROUPS = (
+    ("controller", "p", ("p1", "p2", "p3"), "1/s"),
+    ("controller", "q", ("q1", "q2", "q3"), "1/s"),
+    ("controller", "Q", ("Q1", "Q2", "Q3"), ""),
+    ("controller", "Ru", ("Ru",), ""),
+    ("controller", "K", ("K1", "K2", "K3"), ""),
+    ("controller", "G", ("G1", "G2", "G3"), ""),
+    ("plant", "y(0)", ("y_start",), "m"),
+    ("controller", "y_op", ("y_op",), "m"),
+)
 
 #: (signal, estimate, axis label) of the state panels.
 STATES = (
@@ -61,10 +81,86 @@ def png_figure(path: str | Path, *, figsize: tuple[float, float], dpi: int,
         fig.savefig(tmp, format="png", dpi=dpi)
 
 
+def column_index(t: np.ndarray, columns: int, span: tuple[float, float] | None = None):
+    """The pixel column of each time in ``t`` when ``span`` (default ``t[0], t[-1]``) is drawn
+    ``columns`` pixels wide: ints in ``0 .. columns - 1``, non-decreasing for sorted ``t``."""
+    t = np.asarray(t, dtype=float)
+    lo, hi = span if span is not None else (t[0], t[-1])
+    if not hi > lo:
+        return np.zeros(len(t), dtype=int)
+    return np.clip(((t - lo) / (hi - lo) * columns).astype(int), 0, columns - 1)
+
+
+def decimate(t, y, columns: int) -> tuple[np.ndarray, np.ndarray]:
+    """The samples a plot ``columns`` pixels wide needs: per column its min and its max.
+
+    Parameters
+    ----------
+    t, y : array_like, shape (n,)
+        Sorted times [s] and the signal.
+    columns : int
+        Width of the drawing in pixel columns (:func:`column_index`).
+
+    Returns
+    -------
+    t, y : ndarray, shape (m,)
+        A subsequence in time order, with ``m <= 2 columns + 2``: the first and the last sample
+        and, for every column, a sample where the signal is smallest and one where it is
+        largest there, so every column's min and max are those of the full trace. Returned as
+        is when ``n <= 2 columns``.
+    """
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    n = len(t)
+    if columns < 1 or n <= 2 * columns:
+        return t, y
+    col = column_index(t, columns)
+    starts = np.flatnonzero(np.r_[True, col[1:] != col[:-1]])
+    ends = np.r_[starts[1:], n] - 1
+    # Sorted by column, then by value: a column's first entry is its min, its last its max.
+    order = np.lexsort((y, col))
+    keep = np.unique(np.r_[0, order[starts], order[ends], n - 1])
+    return t[keep], y[keep]
+
+
+def trace(ax, t, y, *args, window: tuple[float, float] | None = None, **kwargs):
+    """``ax.plot`` of ``(t, y)`` decimated to the figure's width in pixels (no axes is wider;
+    see :func:`decimate`).
+
+    ``window`` (s): draw only ``window[0] <= t <= window[1]`` (a zoomed panel), decimated on
+    its own so the zoom keeps its detail.
+    """
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    if window is not None:
+        inside = (t >= window[0]) & (t <= window[1])
+        t, y = t[inside], y[inside]
+    fig = ax.get_figure()
+    columns = max(1, math.ceil(fig.get_figwidth() * fig.dpi))
+    return ax.plot(*decimate(t, y, columns), *args, **kwargs)
+
+
+def run_title(result: SimulationResult, *, overrides: Mapping[str, object] | None = None) -> str:
+    """A run's title from the parameters in force (read back from the FMUs), not from the
+    scenario's description: ``"name: p = (-3, -10, -20) 1/s, K = (...), y(0) = 0.065 m"``,
+    plus the ``--set`` overrides on a second line."""
+    parts = []
+    for role, label, names, unit in TITLE_GROUPS:
+        values = result.parameters.get(role, {})
+        if all(n in values for n in names):
+            text = ", ".join(f"{values[n]:.5g}" for n in names)
+            parts.append(f"{label} = {f'({text})' if len(names) > 1 else text} {unit}".rstrip())
+    title = f"{result.scenario}: " + ", ".join(parts) if parts else result.scenario
+    if overrides:
+        title += "\nset: " + ", ".join(f"{k} = {v!r}" for k, v in overrides.items())
+    return title
+
+
 def plot_result(result: SimulationResult, path: str | Path, *, title: str | None = None) -> Path:
-    """Draw ``result`` and save it as PNG at ``path`` (atomically); returns the path."""
+    """Draw ``result`` and save it as PNG at ``path`` (atomically); returns the path.
+
+    The title defaults to :func:`run_title` (the parameters the run used).
+    """
     with png_figure(path, figsize=(11, 7.5), dpi=100) as fig:
-        _draw_result(fig, result, title)
+        _draw_result(fig, result, title or run_title(result))
     return Path(path)
 
 
@@ -77,21 +173,21 @@ def _draw_result(fig, result: SimulationResult, title: str | None) -> None:
     ax_e = fig.add_subplot(grid[2, 0], sharex=ax_out)
     state_axes = [fig.add_subplot(grid[k, 1], sharex=ax_out) for k in range(3)]
 
-    ax_out.plot(t, arr["y"], label="y")
+    trace(ax_out, t, arr["y"], label="y")
     set_point = result.parameters.get("controller", {}).get("y_op")
     if set_point is not None:
         ax_out.axhline(set_point, color="k", linestyle=":", linewidth=1, label="set point y_op")
     ax_out.set(title="Output response", ylabel="gap y [m]")
     ax_out.legend(loc="best")
     if "e" in names:
-        ax_e.plot(t, arr["e"], color="tab:red")
+        trace(ax_e, t, arr["e"], color="tab:red")
     ax_e.set(title="Control input", xlabel="time [s]", ylabel="coil voltage e [V]")
 
     for ax, (sig, est, label) in zip(state_axes, STATES, strict=True):
         if sig in names:
-            ax.plot(t, arr[sig], label=sig)
+            trace(ax, t, arr[sig], label=sig)
         if est in names:
-            ax.plot(t, arr[est], linestyle="--", label=est)
+            trace(ax, t, arr[est], linestyle="--", label=est)
         ax.set(ylabel=label)
         if est in names:
             ax.legend(loc="best")
@@ -100,7 +196,7 @@ def _draw_result(fig, result: SimulationResult, title: str | None) -> None:
     for ax in [ax_out, ax_e, *state_axes]:
         ax.grid(True, alpha=0.3)
 
-    heading = title or result.scenario
+    heading = title
     if result.status != "ok":
         heading += f"  [{result.status} at t = {result.end_time:g} s]"
     fig.suptitle(heading)

@@ -233,7 +233,7 @@ def _syntax_message(path: Path, exc: Exception) -> str:
 
 def _raise_first(problems: list[schema.Problem], *, where: str) -> None:
     if problems:
-        raise _ERRORS[problems[0].kind](problems[0].message(where))
+        raise _ERRORS[problems[0].kind](schema.message(problems, where))
 
 
 def _build(data: dict, path: Path) -> Scenario:

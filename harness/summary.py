@@ -1,8 +1,14 @@
-"""A few numbers that describe one run: final state, offset, settling time, peaks, verdict."""
+"""A few numbers that describe one run: final state, offset, settling time, peaks, the designed
+gains, verdict.
+
+The 2 % settling time is that of the gap y: the first time from which y stays within 2 % of its
+total change, ``0.02 |y(t0) - y(end)|``, around its final value (:func:`settling_time`).
+"""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,6 +30,8 @@ class Summary:
     ``settling_time`` is the 2 % settling time of y (None if the run did not complete);
     ``offset`` is final y minus the controller's set point y_op; ``problems`` are the unmet
     parts of the scenario's expectation (``expectation_met`` is None without one).
+    ``calculated`` holds the calculated parameters read back from the FMUs (the designed gains)
+    as ``{name: (value, unit)}``; ``overrides`` the run's ``--set`` values.
     """
 
     scenario: str
@@ -39,6 +47,8 @@ class Summary:
     wall_time: float
     has_expectation: bool = False
     problems: list[str] = field(default_factory=list)
+    calculated: Mapping[str, tuple[float, str]] = field(default_factory=dict)
+    overrides: Mapping[str, object] = field(default_factory=dict)
 
     @property
     def expectation_met(self) -> bool | None:
@@ -75,8 +85,14 @@ def settling_time(t: np.ndarray, y: np.ndarray, *, fraction: float = 0.02) -> fl
     return float(t[min(last + 1, len(t) - 1)])
 
 
-def summarize(result: SimulationResult, scenario: Scenario | None = None) -> Summary:
-    """Summarise ``result``; with ``scenario``, also judge its ``[expect]`` section."""
+def summarize(result: SimulationResult, scenario: Scenario | None = None, *,
+              calculated: Mapping[str, tuple[float, str]] | None = None,
+              overrides: Mapping[str, object] | None = None) -> Summary:
+    """Summarise ``result``; with ``scenario``, also judge its ``[expect]`` section.
+
+    ``calculated`` (``{name: (value, unit)}``, read back from the FMUs) and ``overrides`` are
+    carried into the summary as given (see :class:`Summary`).
+    """
     arr = result.array
     names = result.names
     final = {n: result.final(n) for n in STATE_SIGNALS if n in names and len(arr)}
@@ -103,37 +119,54 @@ def summarize(result: SimulationResult, scenario: Scenario | None = None) -> Sum
         wall_time=result.wall_time,
         has_expectation=expect is not None,
         problems=check_expectation(result, expect),
+        calculated=dict(calculated or {}),
+        overrides=dict(overrides or {}),
     )
 
 
 def format_summary(s: Summary) -> str:
-    """Human-readable multi-line text of a :class:`Summary`."""
+    """Human-readable multi-line text of a :class:`Summary`.
+
+    Lines whose number is not finite are left out (a failed run has no final state or peaks);
+    a failed run's status line says what failed (the FMU, the time and its message).
+    """
+    lines = [f"scenario:       {s.scenario}"]
+    if s.overrides:
+        lines.append("overrides:      " + ", ".join(f"{k} = {v!r}" for k, v in s.overrides.items()))
+    lines.append(f"status:         {s.status}" + (f" ({s.message})" if s.message else ""))
+    lines += _calculated_lines(s.calculated)
     state = ", ".join(f"{n} = {v:.6g} {SIGNAL_UNITS.get(n, '')}".rstrip()
-                      for n, v in s.final.items())
-    lines = [
-        f"scenario:       {s.scenario}",
-        f"status:         {s.status}" + (f" ({s.message})" if s.message else ""),
-        f"final state:    t = {s.end_time:g} s: {state}",
-    ]
-    if s.offset is not None:
+                      for n, v in s.final.items() if math.isfinite(v))
+    if state:
+        lines.append(f"final state:    t = {s.end_time:g} s: {state}")
+    if s.offset is not None and math.isfinite(s.offset):
         lines.append(
             f"offset:         y - y_op = {s.offset:.3g} m (set point y_op = {s.set_point:.9g} m)"
         )
-    lines += [
-        "settling (2 %): "
-        + (
-            f"{s.settling_time:g} s"
-            if s.settling_time is not None
-            else "n/a (run did not complete)"
-        ),
-        f"peak |e|:       {s.peak_abs_e:.6g} V",
-        f"peak |i|:       {s.peak_abs_i:.6g} A",
-        f"wall time:      {s.wall_time:.2f} s",
-    ]
-    if s.expectation_met is None:
-        lines.append("expectation:    none declared")
-    elif s.expectation_met:
-        lines.append("expectation:    met")
-    else:
-        lines.append("expectation:    NOT met: " + "; ".join(s.problems))
+    if s.status != "error":
+        lines.append("settling (2 %): " + (f"{s.settling_time:g} s" if s.settling_time is not None
+                                           else "n/a (run did not complete)"))
+    lines += [f"{label:<16}{value:.6g} {unit}" for label, value, unit in (
+        ("peak |e|:", s.peak_abs_e, "V"), ("peak |i|:", s.peak_abs_i, "A"))
+        if math.isfinite(value)]
+    lines.append(f"wall time:      {s.wall_time:.2f} s")
+    lines.append(_expectation_line(s))
     return "\n".join(lines)
+
+
+def _calculated_lines(calculated: Mapping[str, tuple[float, str]]) -> list[str]:
+    """The designed gains, three to a line (the K row, then the G row)."""
+    shown = [f"{n} = {v:.6g} {u}".rstrip() for n, (v, u) in calculated.items()
+             if math.isfinite(v)]
+    rows = [", ".join(shown[k:k + 3]) for k in range(0, len(shown), 3)]
+    return [f"{'calculated:' if k == 0 else '':<16}{row}" for k, row in enumerate(rows)]
+
+
+def _expectation_line(s: Summary) -> str:
+    if s.expectation_met is None:
+        return "expectation:    none declared"
+    if s.expectation_met:
+        return "expectation:    met"
+    if s.status == "error":
+        return "expectation:    NOT met: the run failed (see its status)"
+    return "expectation:    NOT met: " + "; ".join(s.problems)

@@ -29,7 +29,9 @@ def atomic_output(path: str | Path, *, mode: int | None = None) -> Iterator[Path
     path : str or Path
         The file to write.
     mode : int, optional
-        Permission bits of the final file (the temporary file is created 0600).
+        Permission bits of the final file. Default: those of any file the user creates,
+        ``0o666`` less the process's umask (``mkstemp`` creates the temporary file 0600, which
+        would otherwise end up on the final file).
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -37,9 +39,16 @@ def atomic_output(path: str | Path, *, mode: int | None = None) -> Iterator[Path
     os.close(fd)
     try:
         yield Path(tmp)
-        if mode is not None:
-            os.chmod(tmp, mode)
+        os.chmod(tmp, _default_mode() if mode is None else mode)
         os.replace(tmp, path)
     finally:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+
+
+def _default_mode() -> int:
+    """``0o666 & ~umask``: the mode ``open(path, "w")`` would give a new file."""
+    # The umask can only be read by setting it; it is put back at once.
+    umask = os.umask(0o077)
+    os.umask(umask)
+    return 0o666 & ~umask

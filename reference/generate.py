@@ -6,6 +6,11 @@ Usage (one command, deterministic; run from the repository root)::
     python -m reference.generate NAME [NAME ...]   # scenario stems (or paths to .toml files)
     python -m reference.generate --all --check-only   # recompute, compare, write nothing;
                                                       # exit status 1 if anything is stale
+    python -m reference.generate my.toml --out DIR    # a scenario of one's own, into DIR
+    python -m reference.generate NAME --set controller.p1=-3 --out DIR
+                                   # parameters set over the file's (recorded as Overrides;
+                                   # check a run with the same --set against it:
+                                   # mbss check NAME --set controller.p1=-3 --references DIR)
 
 This is a second implementation of harness/CONTRACT.md, written without importing ``fmu_src`` or
 ``harness`` (the scenario TOML files are read directly), so that a wrong equation in an FMU
@@ -46,7 +51,9 @@ What is computed
     defaults by plant FMU in ``reference/scenario_schema.toml``; rtol relative to the range),
     ``range.<s>`` (max - min of the stored reference) and ``tol.<s>`` = atol + rtol * range;
     ``ScenarioSha256`` (of the scenario file: a mismatch means the reference is stale),
-    ``Generator`` (version) and ``Libraries`` (informational).
+    ``Overrides`` (only with ``--set``: the parameters set over the file's, in the canonical
+    form of :func:`reference.opt.format_overrides`), ``Generator`` (version) and ``Libraries``
+    (informational).
 
 CSV files: columns ``time, y, v, i, e`` (+ ``y_hat, v_hat, i_hat`` for the observer; + ``contact``
 (0/1, after ``i`` as in the harness) only when the ball reaches the magnet face), written by
@@ -59,6 +66,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import hashlib
 import sys
 import tempfile
 import time
@@ -70,12 +78,17 @@ import numpy as np
 import scipy
 from fmpy.util import read_csv, write_csv
 
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
+
 from reference.atomic import atomic_output
 from reference.errors import ReferenceGeneratorError, SidecarError
 from reference.loops import CT_RTOL, simulate_continuous, simulate_sampled
 from reference.models import INTERVAL_RTOL
-from reference.opt import format_opt, read_opt
-from reference.scenario import Scenario, load_scenario
+from reference.opt import format_opt, format_overrides, read_opt
+from reference.scenario import Scenario, load_scenario, parse_scenario
 from reference.schema import OUTCOME_STATUS
 
 __all__ = [
@@ -134,6 +147,7 @@ class Reference:
     status: str
     steps: int  # communication steps done on the full grid
     stride: int
+    overrides: str = ""  # --set over the scenario file, canonical text (empty: none)
 
     @property
     def signals(self) -> tuple[str, ...]:
@@ -147,13 +161,14 @@ class Reference:
             rtol, atol = sc.check[name]
             span = float(np.max(ref[name]) - np.min(ref[name]))
             signals[name] = {"rtol": rtol, "atol": atol, "range": span, "tol": atol + rtol * span}
+        overrides = {"Overrides": self.overrides} if self.overrides else {}
         return {
             "StartTime": sc.start_time, "StopTime": sc.stop_time, "StepSize": sc.step,
             "RelTol": min(INTERVAL_RTOL, CT_RTOL), "Algorithm": sc.algorithm,
             "Plant": sc.plant.fmu, "Controller": sc.controller.fmu, "Status": self.status,
             "EndTime": float(ref["time"][-1]), "Steps": self.steps, "Stride": self.stride,
             "Rows": len(ref), "Signals": list(self.signals), "signals": signals,
-            "ScenarioSha256": sc.sha256, "Generator": GENERATOR_VERSION,
+            "ScenarioSha256": sc.sha256, **overrides, "Generator": GENERATOR_VERSION,
             "Libraries": f"numpy {np.__version__} scipy {scipy.__version__} "
                          f"control {control.__version__}",
         }
@@ -288,10 +303,46 @@ def _scenario_paths(names: list[str], scenario_dir: Path) -> list[Path]:
     return paths
 
 
-def _run_one(path: Path, out_dir: Path, check_only: bool) -> bool:
+def parse_sets(texts: list[str]) -> dict[str, object]:
+    """``["controller.p1=-3"]`` -> ``{"controller.p1": -3}``: each value read as a TOML value
+    (a number, ``true``/``false``, or else the text), as the scenario file would hold it."""
+    sets = {}
+    for text in texts:
+        key, sep, value = text.partition("=")
+        role, dot, name = key.strip().partition(".")
+        if not sep or not dot or role not in ("plant", "controller") or not name.strip():
+            raise ReferenceGeneratorError(f"--set {text}: expected plant.NAME=VALUE or "
+                                          "controller.NAME=VALUE, e.g. controller.p1=-3")
+        try:
+            sets[f"{role}.{name.strip()}"] = tomllib.loads(f"v = {value.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            sets[f"{role}.{name.strip()}"] = value.strip()  # the scenario check names it
+    return sets
+
+
+def load_with_overrides(path: Path, overrides: dict[str, object]) -> Scenario:
+    """The scenario of ``path`` with ``overrides`` written into its parameter tables (the
+    file's sha256 is kept: the reference still belongs to that file)."""
+    if not overrides:
+        return load_scenario(path)
+    raw = path.read_bytes()
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise ReferenceGeneratorError(f"{path}: not a valid TOML file: {exc}") from None
+    for key, value in overrides.items():
+        role, _, name = key.partition(".")
+        data.setdefault(role, {}).setdefault("parameters", {})[name] = value
+    return parse_scenario(data, name=path.stem, sha256=hashlib.sha256(raw).hexdigest(),
+                          source=str(path))
+
+
+def _run_one(path: Path, out_dir: Path, check_only: bool,
+             overrides: dict[str, object] | None = None) -> bool:
     """Generate (or check) one scenario, print one line; True if fine."""
     t_start = time.perf_counter()
-    reference = build_reference(load_scenario(path))
+    reference = build_reference(load_with_overrides(path, overrides or {}))
+    reference = replace(reference, overrides=format_overrides(overrides or {}))
     files = render_files(reference)
     wall = time.perf_counter() - t_start
     sizes = " ".join(f"{f.split('_')[-1]}={len(c) / 1e3:.0f}kB" for f, c in files.items())
@@ -321,17 +372,25 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--check-only", action="store_true",
                         help="recompute and compare with the stored files; write nothing")
     parser.add_argument("--scenario-dir", type=Path, default=SCENARIO_DIR)
-    parser.add_argument("--out-dir", type=Path, default=OUT_DIR)
+    parser.add_argument("--out", "--out-dir", dest="out_dir", type=Path, default=OUT_DIR,
+                        metavar="DIR", help="where the files go (default: the package's "
+                        "reference folder, for the shipped scenarios)")
+    parser.add_argument("--set", action="append", default=[], metavar="ROLE.NAME=VALUE",
+                        help="set a parameter over the scenario file's (needs --out)")
     args = parser.parse_args(argv)
     try:
         paths = _scenario_paths(args.names, args.scenario_dir)
+        overrides = parse_sets(args.set)
+        if overrides and args.out_dir.resolve() == OUT_DIR.resolve():
+            raise ReferenceGeneratorError("--set: give --out DIR; the package's references are "
+                                          "those of the scenario files as they are")
     except ReferenceGeneratorError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     ok = True
     for path in paths:
         try:
-            ok &= _run_one(path, args.out_dir, args.check_only)
+            ok &= _run_one(path, args.out_dir, args.check_only, overrides)
         except ReferenceGeneratorError as exc:
             print(f"error: {path.stem}: {exc}", file=sys.stderr)
             ok = False

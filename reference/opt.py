@@ -22,6 +22,7 @@ Format (FMI Cross-Check style: one ``Key, value`` per line, no comments)::
     tol.y, 6.3e-09                  #   = atol + rtol * range, what a checker compares against
     ...                             # (the four lines repeat for every signal)
     ScenarioSha256, 3f5c...         # sha256 of the scenario file's bytes: stale if it differs
+    Overrides, controller.p1=-3.0   # only with --set: the parameters set over the file's
     Generator, mbss-reference 1.0
     Libraries, numpy 2.4.6 scipy 1.17.1 control 0.10.2   # informational only
 
@@ -35,7 +36,7 @@ from os import PathLike
 from reference.errors import SidecarError
 from reference.schema import STATUSES
 
-__all__ = ["SIGNAL_FIELDS", "format_opt", "read_opt"]
+__all__ = ["SIGNAL_FIELDS", "format_opt", "format_overrides", "read_opt"]
 
 SIGNAL_FIELDS = ("rtol", "atol", "range", "tol")
 _FLOAT_KEYS = {"StartTime", "StopTime", "StepSize", "RelTol", "EndTime"}
@@ -62,6 +63,21 @@ def format_opt(fields: dict) -> str:
                 lines += [f"{f}.{name}, {_literal(fields['signals'][name][f])}"
                           for f in SIGNAL_FIELDS]
     return "\n".join(lines) + "\n"
+
+
+def format_overrides(overrides) -> str:
+    """Canonical text of parameter overrides: ``"controller.p1=-3.0 plant.M=0.22"``.
+
+    Sorted by name; numbers as Python floats (an Integer 3 and a Real 3.0 read the same, as
+    TOML's 3 and 3.0 do), booleans as ``true`` / ``false``; empty for none. The harness
+    compares a run's overrides with a sidecar's ``Overrides`` in this form.
+    """
+    def text(value) -> str:
+        if isinstance(value, bool):
+            return "true" if value else "false"
+        return repr(float(value)) if isinstance(value, int | float) else str(value)
+
+    return " ".join(f"{key}={text(value)}" for key, value in sorted(overrides.items()))
 
 
 def _literal(value) -> str:

@@ -230,7 +230,7 @@ def parse_scenario(data: dict, *, name: str, sha256: str = "", source: str = "")
     who, source = f"scenario {name!r}", source or name
     found = schema.problems(data)
     if found:
-        raise ScenarioError(f"{who}: {found[0].message(source)}")
+        raise ScenarioError(f"{who}: {schema.message(found, source)}")
     t0 = float(data.get("start_time", schema.default("start_time")))
     stop, h = float(data["stop_time"]), float(data["step"])
     plant_fmu, plant_params = _component(data, "plant", PLANT_FMUS, who)

@@ -3,7 +3,8 @@
 :func:`problems` validates a scenario document (the table :mod:`tomllib` returns) against the
 schema and returns what is wrong as data (:class:`Problem`, never a bare boolean). Both scenario
 readers, :mod:`harness.scenario` and :mod:`reference.scenario`, call it and raise their own typed
-exception from the first problem, so they accept and reject the same files with the same words.
+exception (of the first problem's kind) with the text of :func:`message`, so they accept and
+reject the same files with the same words.
 
 The module is in reference/ because reference/ is the lowest layer: the harness imports it, and
 it imports nothing from harness/ or fmu_src/ (the reference generator stays independent of both).
@@ -32,6 +33,7 @@ __all__ = [
     "check_tolerances",
     "default",
     "default_rtol",
+    "message",
     "problems",
     "run_setting_problems",
 ]
@@ -80,6 +82,12 @@ class Problem:
     def message(self, where: str) -> str:
         """``"<key>: <text> in <where><tail>"``; ``where`` names the scenario (file or name)."""
         return f"{self.key}: {self.text} in {where}{self.tail}"
+
+
+def message(found: list[Problem], where: str) -> str:
+    """One message for the problems :func:`problems` returned: each one's, joined by ``"; "``
+    (several only for a table's unknown and missing keys, which are reported together)."""
+    return "; ".join(problem.message(where) for problem in found)
 
 
 def default(path: str):
@@ -149,19 +157,22 @@ def check_tolerances(check: Mapping, plant_fmu: str) -> tuple[tuple[float, float
 
 
 def _table_problems(data: Mapping, spec: Mapping, *, prefix: str) -> list[Problem]:
+    """A table's problems: its missing required keys with all its unknown keys (an unknown key
+    is often a misspelt missing one: ``stop = 10`` for ``stop_time``), else, in file order,
+    the first unknown key (with the others) or the first value problem."""
     table = prefix.rstrip(".")
-    for parent, _, key in _REQUIRED:
-        if parent == table and key not in data:
-            where = f" (table [{table}])" if table else ""
-            return [Problem("missing", f"{prefix}{key}", "missing required key", where)]
+    where = f"table [{table}]" if table else "the top level"
+    missing = [key for parent, _, key in _REQUIRED if parent == table and key not in data]
+    unknown = [Problem("unknown", f"{prefix}{key}", "unknown key",
+                       f" ({where}){_nearest(key, missing) or _nearest(key, spec)}; "
+                       f"expected one of: {', '.join(spec)}")
+               for key in data if spec.get(key, spec.get("*")) is None]
+    if missing:
+        return unknown + [Problem("missing", f"{prefix}{key}", "missing required key",
+                                  f" ({where})" if table else "") for key in missing]
     for key, value in data.items():
-        full = f"{prefix}{key}"
         kind = spec.get(key, spec.get("*"))
-        if kind is None:
-            where = f"table [{table}]" if table else "the top level"
-            return [Problem("unknown", full, "unknown key", f" ({where}){_nearest(key, spec)}; "
-                            f"expected one of: {', '.join(spec)}")]
-        found = _value_problems(full, value, kind)
+        found = unknown if kind is None else _value_problems(f"{prefix}{key}", value, kind)
         if found:
             return found
     return []

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -53,7 +54,7 @@ def test_every_subcommand_with_fmus_has_the_one_fmu_dir_option():
 )
 def test_run_writes_csv_and_png(tmp_path, fmu_dir, capsys, name, columns):
     out = tmp_path / "out"
-    argv = ["run", name, "-o", str(out), "--stop", "2", "--fmu-dir", str(fmu_dir)]
+    argv = ["run", name, "-o", str(out), "--stop", "2", "--plot", "--fmu-dir", str(fmu_dir)]
     # 2 s instead of 50: the expectation (final y within 1e-6 of 0.06) is not met yet -> 1
     code = main(argv)
     stdout = capsys.readouterr().out
@@ -61,12 +62,15 @@ def test_run_writes_csv_and_png(tmp_path, fmu_dir, capsys, name, columns):
     for label in ("final state:", "offset:", "settling (2 %):", "peak |e|:", "peak |i|:",
                   "status:         ok"):  # fmt: skip
         assert label in stdout
-    trace = read_csv(out / f"{name}.csv")
+    # --stop 2 changes the run: its files carry a short hash of the change
+    stem = re.fullmatch(rf"({name}-[0-9a-f]{{8}})\.csv", next(out.glob("*.csv")).name)[1]
+    trace = read_csv(out / f"{stem}.csv")
     assert list(trace.dtype.names) == columns
     assert len(trace) == 2001 and trace["time"][-1] == 2.0
     assert np.all(trace["contact"] == 0)
-    assert (out / f"{name}.png").read_bytes()[:8] == PNG_MAGIC
-    assert sorted(p.name for p in out.iterdir()) == sorted([f"{name}.csv", f"{name}.png"])
+    assert (out / f"{stem}.png").read_bytes()[:8] == PNG_MAGIC
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        [f"{stem}.csv", f"{stem}.json", f"{stem}.png"])
 
 
 def test_run_full_scenario_exit_0(tmp_path, fmu_dir, capsys):
@@ -93,7 +97,7 @@ def test_csv_round_trip_is_exact(tmp_path, harness_run):
 
 def test_run_scenario_function_with_overrides(tmp_path, fmu_dir):
     out = run_scenario("linear_lqr", output_dir=tmp_path, algorithm="jacobi", step=0.002,
-                       stop_time=1.0, fmu_dir=fmu_dir)  # fmt: skip
+                       stop_time=1.0, plot=True, fmu_dir=fmu_dir)  # fmt: skip
     assert out.result.algorithm == "jacobi" and out.result.step == 0.002
     assert len(out.result.array) == 501 and out.csv.is_file() and out.png.is_file()
 

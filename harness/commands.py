@@ -282,6 +282,11 @@ def _paper(args) -> int:
 def _report_args(parser):
     parser.add_argument("-o", "--output-dir", default="out/report", metavar="DIR",
                         help="folder for index.html and its images (default: out/report)")
+    parser.add_argument("--overlays", action="store_true",
+                        help="also draw each scenario's check overlay (trace, reference, "
+                             "difference), linked from its line")
+    parser.add_argument("--workers", type=int, metavar="N",
+                        help="worker processes running the scenarios (default: every core)")
     _fmu_dir_arg(parser)
 
 
@@ -291,10 +296,13 @@ def _report(args) -> int:
 
     names = scenario_names()
     report = write_report(args.output_dir, fmu_dir=_ensure_fmus_for(names, args.fmu_dir),
-                          names=names)
-    print(f"wrote {report.path} (open it in a browser)")
+                          names=names, workers=args.workers, progress=_stderr,
+                          overlays=args.overlays)
+    print(f"wrote {report.path} (open it in a browser); {report.wall_time:.1f} s wall time, "
+          f"{report.cpu_time:.1f} s CPU time")
     if not report.passed:
-        _stderr("mbss report: some scenarios failed their check; see section 3")
+        _stderr("mbss report: some scenarios failed their check; see 'Every scenario against "
+                "its independent reference'")
     return EXIT_OK if report.passed else EXIT_FAILED
 
 

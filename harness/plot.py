@@ -24,7 +24,8 @@ import numpy as np
 
 from harness.result import SimulationResult, atomic_output
 
-__all__ = ["column_index", "decimate", "png_figure", "plot_result", "run_title", "trace"]
+__all__ = ["column_index", "decimate", "parameter_text", "png_figure", "plot_result", "run_title",
+           "trace"]
 
 #: Parameter groups shown in a run's title, in this order: (label, names, unit). A group is
 #: shown when the FMU has all of its names (read back after initialisation).
@@ -138,17 +139,24 @@ def trace(ax, t, y, *args, window: tuple[float, float] | None = None, **kwargs):
     return ax.plot(*decimate(t, y, columns), *args, **kwargs)
 
 
-def run_title(result: SimulationResult, *, overrides: Mapping[str, object] | None = None) -> str:
-    """A run's title from the parameters in force (read back from the FMUs), not from the
-    scenario's description: ``"name: p = (-3, -10, -20) 1/s, K = (...), y(0) = 0.065 m"``,
-    plus the ``--set`` overrides on a second line."""
+def parameter_text(result: SimulationResult, *, labels: tuple[str, ...] | None = None) -> str:
+    """The parameters in force as read back from the FMUs, by :data:`TITLE_GROUPS` (those
+    of ``labels`` only, if given): ``"p = (-3, -10, -20) 1/s, K = (3895.48, 220.079, -265)"``."""
     parts = []
     for role, label, names, unit in TITLE_GROUPS:
         values = result.parameters.get(role, {})
-        if all(n in values for n in names):
-            text = ", ".join(f"{values[n]:.5g}" for n in names)
+        if (labels is None or label in labels) and all(n in values for n in names):
+            text = ", ".join(f"{values[n]:.6g}" for n in names)
             parts.append(f"{label} = {f'({text})' if len(names) > 1 else text} {unit}".rstrip())
-    title = f"{result.scenario}: " + ", ".join(parts) if parts else result.scenario
+    return ", ".join(parts)
+
+
+def run_title(result: SimulationResult, *, overrides: Mapping[str, object] | None = None) -> str:
+    """A run's title from the parameters in force (read back from the FMUs, by
+    :func:`parameter_text`), not from the scenario's description, plus the ``--set``
+    overrides on a second line."""
+    text = parameter_text(result)
+    title = f"{result.scenario}: {text}" if text else result.scenario
     if overrides:
         title += "\nset: " + ", ".join(f"{k} = {v!r}" for k, v in overrides.items())
     return title

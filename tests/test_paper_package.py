@@ -194,7 +194,7 @@ def test_every_figure_of_the_report_and_the_check_is_made_by_png_figure(monkeypa
                                                                          tmp_path):
     import harness.plot
     from harness.check import plot_overlay
-    from harness.paper.report import paper_figures
+    from harness.paper.figures import paper_figures
 
     made = []
     real = harness.plot.png_figure
@@ -204,7 +204,7 @@ def test_every_figure_of_the_report_and_the_check_is_made_by_png_figure(monkeypa
         return real(path, **kwargs)
 
     monkeypatch.setattr(harness.plot, "png_figure", counted)
-    monkeypatch.setattr("harness.paper.report.png_figure", counted)
+    monkeypatch.setattr("harness.paper.figures.png_figure", counted)
     result = harness_run("linear_lqr")
     plot_overlay(result, tmp_path / "overlay.png")
     paper_figures(result, tmp_path, 16)

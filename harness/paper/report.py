@@ -1,209 +1,261 @@
-"""The reproduction report: one static HTML page with its images.
+"""The reproduction report: one static HTML page with its images (``mbss report``).
 
 ``write_report(out_dir)`` runs every shipped scenario through the harness, checks each against its
-independent reference, and writes ``out_dir/index.html`` with
+independent reference, and writes ``out_dir/index.html`` with a table of contents and
 
-* the paper's printed numbers beside their live recomputation (:func:`harness.paper.paper_table`);
-* the paper's Figs. 8-19 regenerated from the co-simulation (output and state responses of the
-  three controllers on the linear and the nonlinear plant), with the continuous-time response of
-  the same loop (the paper's Simulink semantics) overlaid;
-* every scenario's check result, with an overlay figure (trace, reference, error);
-* the gap between the sampled-data co-simulation and the continuous design, per signal.
+* the paper's printed numbers beside their live recomputation (:func:`harness.paper.paper_table`),
+  the rows that the rest of the page cites by name;
+* the paper's Figs. 8-19 regenerated from the co-simulation (:mod:`harness.paper.figures`), each
+  with what it shows and what it means (the measured outcome and its reason);
+* every scenario in one line (status, check, declared outcome, designed gains, wall time, its
+  TOML text), the per-signal check folded away;
+* the gap between the sampled-data co-simulation and the continuous design;
+* any further sections a caller passes (``extra_sections``: the studies have their place here);
+* how the page was made: mbss version and commit, date, machine, wall and CPU time.
+
+The scenarios (and the paper table) are jobs of a process pool on every core
+(:func:`harness.parallel.run_parallel`); each job runs, checks and draws one scenario, and
+``progress`` hears one line per job as it finishes.
 """
 
 from __future__ import annotations
 
 import datetime
 import html
+import os
 import platform
+import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
+from harness.check import (
+    CheckedRun,
+    CheckTask,
+    ScenarioCheck,
+    check_one,
+    check_tasks,
+    read_reference,
+)
+from harness.check import progress_line as check_progress
+from harness.paper.figures import paper_figures
+from harness.paper.sections import (
+    ScenarioEntry,
+    Section,
+    gap_section,
+    gaps,
+    numbers_section,
+    scenario_figures,
+    scenarios_section,
+    sections_html,
+)
+from harness.result import SimulationResult, atomic_output
+from harness.scenario import PAPER_SCENARIOS, load_scenario
+from harness.summary import summarize
 
-from harness.check import CheckedRun, read_reference, run_and_check
-from harness.paper.render import format_cell
-from harness.paper.table import paper_table
-from harness.plot import png_figure
-from harness.result import SIGNAL_UNITS, SimulationResult, atomic_output
-from harness.scenario import PAPER_SCENARIOS
-
-__all__ = ["PAPER_FIGURES", "Report", "write_report"]
+__all__ = ["PAPER_FIGURES", "PAPER_ROWS", "Report", "ReportRun", "write_report"]
 
 #: scenario -> the paper's figure number of its output response (the state response is the
 #: next number): state feedback 8-11, observer 12-15, LQR 16-19, linear before nonlinear.
 PAPER_FIGURES = dict(zip(PAPER_SCENARIOS, (8, 12, 16, 10, 14, 18), strict=True))
+#: scenario -> the row of the numbers table (``mbss paper``) about its outcome.
+PAPER_ROWS = {"nonlinear_state_feedback": "nl_state_feedback",
+              "nonlinear_observer": "nl_observer", "nonlinear_lqr": "nl_lqr"}
+#: The paper table's job costs about as much as a 50 s linear run (see CheckTask.cost).
+_PAPER_COST = 50_000.0
+
+
+@dataclass(frozen=True)
+class ReportRun:
+    """What a job did for one scenario: the run, its check, its paper figures (file names in
+    ``img/``), whether it drew the check overlay, the sampled-vs-continuous gaps of its
+    references (:func:`harness.paper.sections.gaps`), and the job's wall and CPU time [s]."""
+
+    result: SimulationResult
+    check: ScenarioCheck
+    figures: tuple[str, ...]
+    overlay: bool
+    gaps: dict
+    wall: float
+    cpu: float
 
 
 @dataclass(frozen=True)
 class Report:
-    """The written page and the checks behind it."""
+    """The written page, the checks behind it, and what making it cost [s] (CPU: this process
+    and every job)."""
 
     path: Path
     runs: tuple[CheckedRun, ...]
+    wall_time: float = 0.0
+    cpu_time: float = 0.0
 
     @property
     def passed(self) -> bool:
         return all(run.check.passed for run in self.runs)
 
 
+@dataclass(frozen=True)
+class _ScenarioJob:
+    task: CheckTask
+    img: Path
+
+    def cost(self) -> float:
+        return self.task.cost()
+
+
+@dataclass(frozen=True)
+class _PaperJob:
+    def cost(self) -> float:
+        return _PAPER_COST
+
+
+def _job(job):
+    """One job, in a worker process: the paper table, or one scenario run, checked and drawn."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    if isinstance(job, _PaperJob):
+        from harness.paper.table import paper_table
+
+        return paper_table(), time.perf_counter() - wall, time.process_time() - cpu
+    result, check = check_one(job.task)
+    ct = read_reference(result.scenario, "ct", job.task.ref_dir)
+    figures = ()
+    number = PAPER_FIGURES.get(result.scenario)
+    if number is not None and len(result.array):
+        figures = tuple(p.name for p in paper_figures(result, job.img, number, ct=ct))
+    found = gaps(job.task.stored.ref, ct)
+    return ReportRun(result, check, figures, job.task.figures_dir is not None, found,
+                     time.perf_counter() - wall, time.process_time() - cpu)
+
+
 def write_report(out_dir: str | Path, *, fmu_dir=None, fmu_paths=None,
-                 names: list[str] | None = None) -> Report:
-    """Run, check and render ``out_dir/index.html`` (images in ``out_dir/img``)."""
+                 names: Sequence[str] | None = None, workers: int | None = None,
+                 progress: Callable[[str], None] | None = None, overlays: bool = False,
+                 extra_sections: Sequence[tuple[str, str]] = ()) -> Report:
+    """Run, check and render ``out_dir/index.html`` (images in ``out_dir/img``, the scenario
+    files' text in ``out_dir/scenarios``).
+
+    ``workers`` processes (default: every core) run the jobs; ``progress`` gets one line per
+    job. ``overlays``: also draw each scenario's check overlay (trace, reference, difference),
+    linked from its line. ``extra_sections`` are ``(title, html)`` pairs shown after the gap
+    section.
+    """
+    from harness.parallel import run_parallel
     from harness.scenario import scenario_names
 
+    wall, cpu = time.perf_counter(), time.process_time()
     out = Path(out_dir)
-    (out / "img").mkdir(parents=True, exist_ok=True)
-    runs = run_and_check(names or scenario_names(), fmu_dir=fmu_dir, fmu_paths=fmu_paths,
-                         figures_dir=out / "img")
-    entries = {run.scenario.name: run for run in runs}
-    sections = [
-        _section_numbers(paper_table()),
-        _section_figures(entries, out),
-        _section_checks(entries),
-        _section_gap(entries),
-    ]
-    page = _page(sections)
+    names = list(names or scenario_names())
+    tasks = check_tasks(names, fmu_dir=fmu_dir, fmu_paths=fmu_paths,
+                        figures_dir=out / "img" if overlays else None)
+    jobs = [_PaperJob(), *(_ScenarioJob(task, out / "img") for task in tasks)]
+    done = []
+
+    def tell(index: int, outcome) -> None:
+        done.append(index)
+        if progress is not None:
+            progress(_progress(len(done), len(jobs), outcome))
+
+    rows, *runs = run_parallel(_job, jobs, workers=workers, cost=lambda j: j.cost(),
+                               on_done=tell)
+    entries = [_entry(load_scenario(name), run, out) for name, run in zip(names, runs)]
+    job_cpu = rows[2] + sum(run.cpu for run in runs)
+    sections = _sections(rows[0], entries, extra_sections)
     path = out / "index.html"
+    page = _page(sections, _made(len(jobs), workers, wall, cpu, job_cpu))
     with atomic_output(path) as tmp:
         tmp.write_text(page, encoding="utf-8")
-    return Report(path, tuple(runs))
+    checked = tuple(CheckedRun(e.scenario, e.run.result, e.run.check) for e in entries)
+    return Report(path, checked, time.perf_counter() - wall,
+                  time.process_time() - cpu + job_cpu)
 
 
-# -- figures -----------------------------------------------------------------------------------
-
-def paper_figures(result: SimulationResult, out_dir: Path, number: int) -> tuple[Path, Path]:
-    """Fig. ``number`` (output response y(t)) and ``number + 1`` (state responses).
-
-    The co-simulation's trace with the continuous-time loop of the same scenario dashed; PNGs
-    ``fig<number>_<scenario>_output.png`` and ``fig<number + 1>_<scenario>_states.png``.
-    """
-    ct = read_reference(result.scenario, "ct")
-    first = out_dir / f"fig{number:02d}_{result.scenario}_output.png"
-    with png_figure(first, figsize=(7, 3.2), dpi=90, layout="tight") as fig:
-        ax = fig.subplots()
-        ax.plot(result["time"], result["y"], label=f"co-simulation (h = {result.step:g} s)")
-        if ct is not None:
-            ax.plot(ct["time"], ct["y"], "--", lw=1, label="continuous loop")
-        ax.set(xlabel="time [s]", ylabel="y [m]",
-               title=f"Fig. {number}: output response, {result.scenario}")
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
-    second = out_dir / f"fig{number + 1:02d}_{result.scenario}_states.png"
-    with png_figure(second, figsize=(7, 7), dpi=90, layout="tight") as fig:
-        axes = fig.subplots(4, 1, sharex=True)
-        for ax, name in zip(axes, ("y", "v", "i", "e")):
-            _state_panel(ax, result, ct, name)
-        axes[0].set_title(f"Fig. {number + 1}: state responses, {result.scenario}")
-        axes[-1].set_xlabel("time [s]")
-    return first, second
+def _progress(done: int, total: int, outcome) -> str:
+    if isinstance(outcome, ReportRun):
+        return check_progress(done, total, outcome.result, outcome.check)
+    return f"[{done:>{len(str(total))}}/{total}] the paper's numbers: {len(outcome[0])} rows " \
+           f"recomputed ({outcome[1]:.1f} s)"
 
 
-def _state_panel(ax, result: SimulationResult, ct, name: str) -> None:
-    """One signal, its observer estimate dotted and its continuous-time value dashed."""
-    t = result["time"]
-    ax.plot(t, result[name], label=name)
-    hat = f"{name}_hat"
-    if hat in result.names:
-        ax.plot(t, result[hat], ":", label=hat)
-    if ct is not None and name in ct.dtype.names:
-        ax.plot(ct["time"], ct[name], "--", lw=1, label=f"{name} (continuous)")
-    ax.set_ylabel(f"{name} [{SIGNAL_UNITS[name]}]")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, loc="best")
+def _entry(scenario, run: ReportRun, out: Path) -> ScenarioEntry:
+    """The page's view of one scenario; its TOML text is copied beside the page."""
+    link = f"scenarios/{scenario.name}.toml.txt"  # .txt: browsers show it instead of saving it
+    with atomic_output(out / link) as tmp:
+        tmp.write_bytes(Path(scenario.path).read_bytes())
+    return ScenarioEntry(scenario, run, summarize(run.result, scenario), link)
 
 
-# -- sections ----------------------------------------------------------------------------------
-
-def _section_numbers(rows) -> str:
-    head = "<tr><th>#</th><th>artefact</th><th>where</th><th>printed</th>" \
-           "<th>from the printed eq. (20)</th><th>exact linearisation</th><th>verdict</th>" \
-           "<th>note</th></tr>"
-    body = []
-    for k, row in enumerate(rows, start=1):
-        cells = [str(k), row.name, row.where, format_cell(row.printed_text),
-                 format_cell(row.from_printed), format_cell(row.exact), row.verdict, row.note]
-        body.append("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in cells) + "</tr>")
-    return ("<h2>1. The paper's printed numbers, recomputed</h2>"
-            "<p>Printed values are data (<code>harness/paper/paper_printed.toml</code>); every "
-            "other column is computed when this page is made (<code>harness/paper/</code>).</p>"
-            f"<table>{head}{''.join(body)}</table>")
-
-
-def _section_figures(entries, out: Path) -> str:
-    parts = ["<h2>2. Figs. 8-19 regenerated</h2><p>Co-simulation at h = 1 ms (Gauss-Seidel, "
-             "the exact sampled-data loop) with the continuous-time loop dashed.</p>"]
-    for name, number in sorted(PAPER_FIGURES.items(), key=lambda item: item[1]):
-        if name not in entries:
-            continue
-        entry = entries[name]
-        a, b = paper_figures(entry.result, out / "img", number)
-        parts.append(f"<h3>Figs. {number}-{number + 1}: {html.escape(name)}</h3>"
-                     f"<p>{html.escape(entry.scenario.description)}</p><p>{_status(entry.result)}</p>"
-                     f'<img src="img/{a.name}"> <img src="img/{b.name}">')
-    return "".join(parts)
+def _sections(rows, entries: list[ScenarioEntry], extra) -> list[Section]:
+    row_names = [row.name for row in rows]
+    by_name = {e.name: e for e in entries}
+    figures = [scenario_figures(by_name[name], number, by_name[name].run.figures, row_names,
+                                PAPER_ROWS.get(name))
+               for name, number in sorted(PAPER_FIGURES.items(), key=lambda item: item[1])
+               if name in by_name and by_name[name].run.figures]
+    intro = ("<p><b>What it shows.</b> The output response y(t) (Figs. 8, 10, ...) and the "
+             "states with the coil voltage (Figs. 9, 11, ...) of the paper's six runs: each "
+             "controller on the linearised and on the nonlinear plant, the ball starting 5 mm "
+             "below the operating point.</p>")
+    sections = [numbers_section(rows),
+                Section("figures", "Figs. 8-19 regenerated", intro + "".join(figures)),
+                scenarios_section(entries),
+                gap_section(entries)]
+    sections += [Section(f"extra-{k}", title, body)
+                 for k, (title, body) in enumerate(extra, start=1)]
+    return sections
 
 
-def _status(result: SimulationResult) -> str:
-    text = (f"status {result.status}, final y = {result.final('y'):.6g} m at "
-            f"t = {result.end_time:g} s")
-    return html.escape(text + (f" ({result.message})" if result.message else ""))
+def _machine() -> str:
+    """``"host (Linux 6.1, x86_64, <cpu model>, 2 cores)"``."""
+    model = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            model = next((line.split(":", 1)[1].strip() for line in f
+                          if line.startswith("model name")), model)
+    except OSError:
+        pass  # not Linux: platform's name for the processor
+    return (f"{platform.node()} ({platform.system()} {platform.release()}, "
+            f"{platform.machine()}, {model}, {os.cpu_count()} cores)")
 
 
-def _section_checks(entries) -> str:
-    head = "<tr><th>scenario</th><th>signal</th><th>max abs error</th><th>max rel error " \
-           "(of range)</th><th>tolerance</th><th>band outliers</th><th>result</th></tr>"
-    rows = []
-    for name, entry in entries.items():
-        link = f'<a href="img/{name}_check.png">{html.escape(name)}</a>'
-        for s in entry.check.signals:
-            verdict = "PASS" if s.passed else "FAIL"
-            rows.append(f"<tr><td>{link}</td><td>{s.signal}</td><td>{s.max_abs:.3e}</td>"
-                        f"<td>{s.max_rel:.3e}</td><td>{s.tol:.2e}</td>"
-                        f"<td>{s.band_outliers}</td><td class='{verdict}'>{verdict}</td></tr>")
-        for p in entry.check.problems:
-            rows.append(f"<tr><td>{link}</td><td>-</td><td colspan=4>{html.escape(p)}</td>"
-                        "<td class='FAIL'>FAIL</td></tr>")
-    passed = sum(e.check.passed for e in entries.values())
-    return ("<h2>3. Every scenario against its independent reference</h2>"
-            f"<p>{passed} of {len(entries)} scenarios pass. The references "
-            "(<code>reference/*_ref.csv</code>) are computed by <code>python -m "
-            "reference.generate</code>, which never imports the FMU sources.</p>"
-            f"<table>{head}{''.join(rows)}</table>")
+def _made(jobs: int, workers: int | None, wall: float, cpu: float, job_cpu: float) -> str:
+    """The page's provenance line."""
+    from harness.parallel import default_workers
+    from harness.record import version_text
 
-
-def _section_gap(entries) -> str:
-    head = "<tr><th>scenario</th><th>signal</th><th>max |sampled - continuous|</th>" \
-           "<th>relative to range</th></tr>"
-    rows = []
-    for name in entries:
-        ref, ct = read_reference(name, "ref"), read_reference(name, "ct")
-        if ref is None or ct is None:
-            continue
-        n = min(len(ref), len(ct))
-        for signal in ref.dtype.names[1:]:
-            if signal not in ct.dtype.names:
-                continue
-            gap = float(np.max(np.abs(ref[signal][:n] - ct[signal][:n])))
-            rng = float(np.ptp(ref[signal][:n])) or 1.0
-            rows.append(f"<tr><td>{html.escape(name)}</td><td>{signal}</td><td>{gap:.3e}</td>"
-                        f"<td>{gap / rng:.3e}</td></tr>")
-    return ("<h2>4. Sampled-data co-simulation vs the continuous design</h2><p>The "
-            "co-simulation holds the voltage over each 1 ms step; the paper's Simulink models "
-            "are continuous loops. The gap, from the two references:</p>"
-            f"<table>{head}{''.join(rows)}</table>")
-
-
-def _page(sections) -> str:
     stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    style = ("body{font-family:sans-serif;max-width:1200px;margin:auto;padding:1em}"
-             "table{border-collapse:collapse;font-size:12px}td,th{border:1px solid #ccc;"
-             "padding:2px 6px;vertical-align:top}img{max-width:49%}.PASS{color:green}"
-             ".FAIL{color:#b00;font-weight:bold}")
+    used = min(jobs, workers or default_workers())
+    return (f"Made by <code>mbss report</code> ({html.escape(version_text())}, Python "
+            f"{platform.python_version()}) on {stamp}, on {html.escape(_machine())}: {jobs} jobs "
+            f"on {used} worker processes in {time.perf_counter() - wall:.1f} s wall time, "
+            f"{time.process_time() - cpu + job_cpu:.1f} s CPU time.")
+
+
+_STYLE = (
+    "body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em;line-height:1.4}"
+    "table{border-collapse:collapse;font-size:12px;margin:.5em 0}td,th{border:1px solid #ccc;"
+    "padding:2px 6px;vertical-align:top}img{display:block;max-width:100%;margin:.5em 0}"
+    ".PASS{color:green;font-weight:bold}.FAIL{color:#b00;font-weight:bold}"
+    "nav ol{columns:2}details{border-bottom:1px solid #eee;padding:2px 0}"
+    "summary{cursor:pointer;font-size:13px}summary span{display:inline-block;margin-right:.8em}"
+    "summary .n{width:22em;font-family:monospace}summary .s{width:22em}summary .PASS,"
+    "summary .FAIL{width:3em}summary .m{width:11em}summary .g{width:30em;font-size:11px}"
+    "summary .w{width:4em;text-align:right}.made{color:#555;font-size:13px}"
+)
+
+
+def _page(sections: list[Section], made: str) -> str:
     intro = ("<h1>mbss: reproduction of <i>Design, Modelling, and Control of Magnetic Ball "
-             "Suspension System</i></h1><p>Generated by <code>mbss report</code> on "
-             f"{stamp} (Python {platform.python_version()}). Conventions and the FMU "
-             "interfaces: see README.md. The paper's operating point (0.06 m, 0.8 A, 8 V) is "
-             "not an equilibrium of its model; the nonlinear runs show what follows.</p>")
-    return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>mbss report</title>"
-            f"<style>{style}</style></head><body>{intro}{''.join(sections)}</body></html>")
+             "Suspension System</i></h1>"
+             f'<p class="made">{made}</p>'
+             "<p>The magnetic ball suspension system of the paper as FMI 2.0 co-simulation FMUs "
+             "(a nonlinear plant, the linearised plant and three controllers), co-simulated by "
+             "the mbss harness and compared with independent references. State x = (y, v, i): "
+             "the gap between magnet and ball [m], positive downward, the ball's velocity [m/s] "
+             "and the coil current [A]; input: the coil voltage e [V]. The paper's operating "
+             "point (0.06 m, 0.8 A, 8 V) is not an equilibrium of its own model (row "
+             '<a href="#row-x0_is_equilibrium">x0_is_equilibrium</a>); the nonlinear runs show '
+             "what follows.</p>")
+    return ('<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>mbss report'
+            f"</title><style>{_STYLE}</style></head><body>{intro}{sections_html(sections)}"
+            "</body></html>")

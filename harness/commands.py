@@ -25,6 +25,7 @@ from harness.fmus import FMU_DIR_HELP, FMU_DIR_LOOKUP, ensure_fmus, resolve_fmu_
 from harness.result import SimulationResult, write_csv
 from harness.scenario import ALGORITHMS, list_scenarios, load_scenario
 from harness.summary import Summary, format_summary, summarize
+from harness.sweep import cli as sweep_cli
 
 __all__ = ["COMMANDS", "EXIT_FAILED", "EXIT_OK", "EXIT_USAGE", "RunOutput", "Subcommand",
            "list_lines", "run_scenario"]
@@ -390,4 +391,6 @@ COMMANDS: dict[str, Subcommand] = {
                       "default, description)", _fmu_args, _fmu),
     "build": Subcommand("build the FMUs from their sources in fmu_src/ (into the FMU folder)",
                         _build_args, _build),
+    "sweep": Subcommand("run a parameter sweep or a shipped study on Dask",
+                        sweep_cli.add_arguments, sweep_cli.handle),
 }

@@ -15,6 +15,7 @@ Exit codes: :data:`EXIT_OK` (0) success, :data:`EXIT_FAILED` (1) a failed simula
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -99,7 +100,6 @@ def run_scenario(
     ConfigurationError
         (subclasses of) for a bad scenario name/file, override, FMU, parameter or connection.
     """
-    from harness.record import SETTINGS, output_stem, run_changes, run_record, write_record
     from harness.runs import describe_roles, run_session
 
     scenario = load_scenario(name_or_file)
@@ -115,18 +115,28 @@ def run_scenario(
                         overrides=overrides)
     if not result.ok:
         return RunOutput(result=result, summary=summary, csv=None, png=None)
+    return _written(RunOutput(result=result, summary=summary, csv=None, png=None), scenario,
+                    overrides, fmus, Path(output_dir), name=name, plot=plot)
+
+
+def _written(out: RunOutput, scenario, overrides, fmus, folder: Path, *, name: str | None,
+             plot: bool) -> RunOutput:
+    """``out`` with its CSV, JSON sidecar (and PNG) written into ``folder``."""
+    from harness.record import SETTINGS, output_stem, run_changes, run_record, write_record
+
+    result = out.result
     changes = run_changes(scenario, {k: getattr(result, k) for k in SETTINGS}, overrides)
-    stem = Path(output_dir) / output_stem(scenario.name, changes, name=name)
-    files = {"csv": write_csv(result, stem.with_suffix(".csv"))}
+    stem = output_stem(scenario.name, changes, name=name)  # may hold dots: "--name run.v2"
+    files = {"csv": write_csv(result, folder / f"{stem}.csv")}
     if plot:
         from harness.plot import plot_result, run_title
 
-        files["png"] = plot_result(result, stem.with_suffix(".png"),
+        files["png"] = plot_result(result, folder / f"{stem}.png",
                                    title=run_title(result, overrides=overrides))
     record = run_record(scenario, result, overrides=overrides, fmus=fmus, files=files)
-    json_path = write_record(record, stem.with_suffix(".json"))
-    return RunOutput(result=result, summary=summary, csv=files["csv"], png=files.get("png"),
-                     json=json_path, record=record)
+    return dataclasses.replace(out, csv=files["csv"], png=files.get("png"),
+                               json=write_record(record, folder / f"{stem}.json"),
+                               record=record)
 
 
 def _calculated(result, fmus) -> dict[str, tuple[float, str]]:

@@ -11,6 +11,7 @@ import html
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -33,16 +34,12 @@ VERDICT_MEANINGS = (
 )
 
 
-@dataclass(frozen=True)
-class Section:
-    """One ``<h2>`` section: its anchor, title (for the table of contents) and body."""
+class Section(NamedTuple):
+    """One ``<h2>`` section: its anchor, title (for the table of contents) and body (HTML)."""
 
     anchor: str
     title: str
     body: str
-
-    def html(self) -> str:
-        return f'<h2 id="{self.anchor}">{html.escape(self.title, quote=False)}</h2>{self.body}'
 
 
 @dataclass(frozen=True)
@@ -233,4 +230,5 @@ def sections_html(sections: Sequence[Section]) -> str:
     """The table of contents and every section."""
     toc = "".join(f'<li><a href="#{s.anchor}">{html.escape(s.title, quote=False)}</a></li>'
                   for s in sections)
-    return f"<nav><h2>Contents</h2><ol>{toc}</ol></nav>" + "".join(s.html() for s in sections)
+    return f"<nav><h2>Contents</h2><ol>{toc}</ol></nav>" + "".join(
+        f'<h2 id="{s.anchor}">{html.escape(s.title, quote=False)}</h2>{s.body}' for s in sections)

@@ -8,7 +8,9 @@ process and their calls hold the GIL, so processes, not threads, use the cores.
 Workers are started by the ``forkserver`` method where there is one (a clean process that has
 imported the harness once, forked for each worker: no FMU library and no thread of the caller
 is inherited), else ``spawn``. They leave through ``os._exit``, so the pythonfmu exit problem of
-:mod:`harness.fmus` cannot abort them.
+:mod:`harness.fmus` cannot abort them. As with any such pool, a script that starts one needs the
+``if __name__ == "__main__":`` guard (the workers import the main module; ``mbss`` and
+``python -m harness`` have it).
 """
 
 from __future__ import annotations

@@ -57,8 +57,14 @@ def observer_report(built_fmus, tmp_path_factory):
 
 def test_report_has_contents_and_every_section_says_what_it_shows_and_means(observer_report):
     _, page, _ = observer_report
-    anchors = re.findall(r'<li><a href="#([\w-]+)">', page)
-    assert anchors == ["numbers", "figures", "scenarios", "gap"]
+    toc = page.split("<nav>")[1].split("</nav>")[0]
+    anchors = re.findall(r'<li><a href="#([\w-]+)">', toc)
+    assert [a for a in anchors if not a.startswith("fig-")] == ["numbers", "figures",
+                                                                  "scenarios", "gap"]
+    assert [a for a in anchors if a.startswith("fig-")] == ["fig-linear_observer",
+                                                             "fig-nonlinear_observer"]
+    for anchor in anchors:
+        assert f'id="{anchor}"' in page
     for anchor in anchors:
         section = page.split(f'<h2 id="{anchor}">')[1].split("<h2 ")[0]
         assert "<b>What it shows.</b>" in section and "<b>What it means.</b>" in section, anchor
@@ -68,7 +74,7 @@ def test_one_line_per_scenario_with_its_gains_and_toml(observer_report):
     report, page, _ = observer_report
     for name in NAMES:
         line = re.search(rf'<details id="run-{name}"><summary>(.*?)</summary>', page)[1]
-        assert "PASS" in line and "status " in line
+        assert "PASS" in line and re.search(r"(ok|contact|bound) at [\d.]+ s<", line)
         link = re.search(r'<a href="(scenarios/[\w.]+)">TOML</a>', line)[1]
         copied = report.path.parent / link
         assert copied.read_bytes() == load_scenario(name).path.read_bytes()

@@ -196,8 +196,11 @@ def _sections(rows, entries: list[ScenarioEntry], extra) -> list[Section]:
              "states with the coil voltage (Figs. 9, 11, ...) of the paper's six runs: each "
              "controller on the linearised and on the nonlinear plant, the ball starting 5 mm "
              "below the operating point.</p>")
+    parts = tuple((f"fig-{name}", f"Figs. {number}-{number + 1}: {name}")
+                  for name, number in sorted(PAPER_FIGURES.items(), key=lambda item: item[1])
+                  if name in by_name and by_name[name].run.figures)
     sections = [numbers_section(rows),
-                Section("figures", "Figs. 8-19 regenerated", intro + "".join(figures)),
+                Section("figures", "Figs. 8-19 regenerated", intro + "".join(figures), parts),
                 scenarios_section(entries),
                 gap_section(entries)]
     sections += [Section(f"extra-{k}", title, body)
@@ -236,11 +239,16 @@ _STYLE = (
     "table{border-collapse:collapse;font-size:12px;margin:.5em 0}td,th{border:1px solid #ccc;"
     "padding:2px 6px;vertical-align:top}img{display:block;max-width:100%;margin:.5em 0}"
     ".PASS{color:green;font-weight:bold}.FAIL{color:#b00;font-weight:bold}"
-    "nav ol{columns:2}details{border-bottom:1px solid #eee;padding:2px 0}"
-    "summary{cursor:pointer;font-size:13px}summary span{display:inline-block;margin-right:.8em}"
-    "summary .n{width:22em;font-family:monospace}summary .s{width:22em}summary .PASS,"
-    "summary .FAIL{width:3em}summary .m{width:11em}summary .g{width:30em;font-size:11px}"
-    "summary .w{width:4em;text-align:right}.made{color:#555;font-size:13px}"
+    "nav ul{font-size:13px}details{border-bottom:1px solid #eee;padding:2px 0}"
+    # one line per scenario: a grid of columns, with its own open/closed marker
+    "summary,.cols{font-size:13px;display:grid;gap:.4em;align-items:baseline;"
+    "grid-template-columns:1em 28.5em 9em 3em 10em 1fr 3.5em 3em}summary{cursor:pointer}"
+    ".cols{font-weight:bold;border-bottom:1px solid #ccc}"
+    "details.gap summary{grid-template-columns:1em 28.5em 1fr}"
+    "summary::-webkit-details-marker{display:none}summary::before{content:'\\25B8'}"
+    "details[open]>summary::before{content:'\\25BE'}"
+    "summary .n{font-family:monospace;font-size:12px;overflow-wrap:anywhere}"
+    "summary .g{font-size:11px}summary .w{text-align:right}.made{color:#555;font-size:13px}"
 )
 
 

@@ -35,11 +35,13 @@ VERDICT_MEANINGS = (
 
 
 class Section(NamedTuple):
-    """One ``<h2>`` section: its anchor, title (for the table of contents) and body (HTML)."""
+    """One ``<h2>`` section: its anchor, title and body (HTML); ``parts`` are ``(anchor,
+    title)`` of its sub-sections, listed under it in the table of contents."""
 
     anchor: str
     title: str
     body: str
+    parts: tuple[tuple[str, str], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -132,7 +134,10 @@ def scenarios_section(entries: Sequence[ScenarioEntry]) -> Section:
     """One line per scenario (status, verdict, designed gains, its TOML), the per-signal detail
     folded away."""
     passed = sum(e.run.check.passed for e in entries)
-    lines = "".join(_scenario_line(e) for e in entries)
+    columns = ("", "scenario", "ended", "check", "declared outcome", "designed gains (read back)",
+               "run", "file")
+    heading = "".join(f"<span>{c}</span>" for c in columns)
+    lines = f'<div class="cols">{heading}</div>' + "".join(_scenario_line(e) for e in entries)
     text = (
         "<p><b>What it shows.</b> Every shipped scenario, run by the harness on the built FMUs "
         "and compared, signal by signal, with its independent reference (computed by "
@@ -158,7 +163,7 @@ def _scenario_line(e: ScenarioEntry) -> str:
            False: "outcome NOT as declared"}[e.summary.expectation_met]
     gains = parameter_text(r, labels=("K", "G")) or "-"
     head = (f'<span class="n">{html.escape(e.name)}</span>'
-            f'<span class="s">{html.escape(status_text(e))}</span>'
+            f'<span class="s">{r.status} at {r.end_time:g} s</span>'
             f'<span class="{verdict}">{verdict}</span><span class="m">{met}</span>'
             f'<span class="g">{html.escape(gains)}</span>'
             f'<span class="w">{r.wall_time:.1f} s</span>'
@@ -171,7 +176,8 @@ def _scenario_line(e: ScenarioEntry) -> str:
     overlay = (f' <a href="img/{html.escape(e.name)}_check.png">Overlay figure</a> (trace, '
                "reference, difference)." if e.run.overlay else "")
     return (f'<details id="run-{e.name}"><summary>{head}</summary>'
-            f"<p>{html.escape(e.scenario.title)}{overlay} The run took {r.wall_time:.2f} s wall "
+            f"<p>{html.escape(e.scenario.title)} It ended with {html.escape(status_text(e))}."
+            f"{overlay} The run took {r.wall_time:.2f} s wall "
             f"time; its job (run, check, figures) {e.run.wall:.1f} s wall, {e.run.cpu:.1f} s "
             "CPU.</p>"
             "<table><tr><th>signal</th><th>max abs error</th><th>max rel error (of range)</th>"
@@ -208,27 +214,46 @@ def gap_section(entries: Sequence[ScenarioEntry]) -> Section:
                          if s in ("y", "e"))
         cells = "".join(f"<tr><td>{s}</td><td>{a:.3e}</td><td>{rel:.3e}</td></tr>"
                         for s, (a, rel) in e.run.gaps.items())
-        lines.append(f'<details><summary><span class="n">{html.escape(e.name)}</span>'
-                     f"<span>largest gap relative to the range: {head}</span></summary>"
+        lines.append(f'<details class="gap"><summary><span class="n">{html.escape(e.name)}'
+                     f"</span><span>largest gap relative to the range: {head}</span></summary>"
                      "<table><tr><th>signal</th><th>max |sampled - continuous|</th>"
                      f"<th>relative to range</th></tr>{cells}</table></details>")
     text = (
         "<p><b>What it shows.</b> The largest difference between the sampled-data loop (the "
         "co-simulation: the voltage held over each communication step) and the continuous loop "
         "(the paper's Simulink models) of the same design, from the two references, relative to "
-        "each signal's range. Open a line for every signal.</p><p><b>What it means.</b> For a "
-        "loop that settles the gap is the effect of holding the voltage for one step: small "
-        "(about 1e-3 of the range at h = 1 ms). Where the loop is unstable or ends on a bound "
-        "the two runs part ways and the gap is of the order of the range: e.g. the nonlinear "
-        "observer run reaches the magnet face at a time that depends on the step (see its "
-        "figures).</p>")
+        "each signal's range. Open a line for every signal.</p>"
+        f"<p><b>What it means.</b> {_gap_meaning(entries)}</p>")
     return Section("gap", "Sampled-data co-simulation vs the continuous design",
                    text + "".join(lines))
 
 
+def _gap_meaning(entries: Sequence[ScenarioEntry]) -> str:
+    """What the gaps of y say, in numbers: small where the loop settles, large where not."""
+    y_gap = {e.name: e.run.gaps["y"][1] for e in entries if "y" in e.run.gaps}
+    settled = [y_gap[e.name] for e in entries if e.name in y_gap and e.run.result.complete]
+    parts = []
+    if settled:
+        spread = (f"{min(settled):.2g} to {max(settled):.2g}" if len(settled) > 1
+                  else f"{settled[0]:.2g}")
+        parts.append(f"Where the loop settles, holding the voltage for one step moves y by "
+                     f"{spread} of its range: the sampled loop is a close approximation of the "
+                     "continuous design.")
+    apart = [f"{html.escape(name)} ({gap:.2g})" for name, gap in y_gap.items() if gap > 0.1]
+    if apart:
+        parts.append("Where the loop is unstable the two part ways, by a tenth of the range or "
+                     f"more: {', '.join(apart)}; the time such a run ends (e.g. at the magnet "
+                     "face) depends on the step, see its figures.")
+    return " ".join(parts) or "No scenario has both references."
+
+
 def sections_html(sections: Sequence[Section]) -> str:
     """The table of contents and every section."""
-    toc = "".join(f'<li><a href="#{s.anchor}">{html.escape(s.title, quote=False)}</a></li>'
-                  for s in sections)
+    def entry(anchor: str, title: str, parts=()) -> str:
+        sub = "".join(entry(*part) for part in parts)
+        return (f'<li><a href="#{anchor}">{html.escape(title, quote=False)}</a>'
+                + (f"<ul>{sub}</ul>" if sub else "") + "</li>")
+
+    toc = "".join(entry(s.anchor, s.title, s.parts) for s in sections)
     return f"<nav><h2>Contents</h2><ol>{toc}</ol></nav>" + "".join(
         f'<h2 id="{s.anchor}">{html.escape(s.title, quote=False)}</h2>{s.body}' for s in sections)

@@ -14,14 +14,14 @@ from harness.summary import settling_time, summarize
 PAPER_SIX = PAPER_SCENARIOS
 OTHERS = tuple(n for n in scenario_names() if n not in PAPER_SIX)
 
-#: What each paper scenario does, independently of its [expect] table (ERRATA.md; our runs).
+#: What each paper scenario does, independently of its [expect] table (the rows of `mbss paper`; our runs).
 PAPER_OUTCOME = {
     "linear_state_feedback": ("ok", 0.06),
     "linear_observer": ("ok", 0.06),
     "linear_lqr": ("ok", 0.06),
-    "nonlinear_state_feedback": ("ok", 0.1232),  # not 0.06: ERRATA, "What follows"
+    "nonlinear_state_feedback": ("ok", 0.1232),  # not 0.06: mbss paper row nl_state_feedback
     "nonlinear_observer": ("contact", 0.005),  # pulled to the magnet face
-    "nonlinear_lqr": ("bound", None),  # no equilibrium: drifts away (ERRATA row 14)
+    "nonlinear_lqr": ("bound", None),  # no equilibrium: drifts away (row nl_lqr)
 }
 
 
@@ -52,7 +52,7 @@ def test_paper_scenario_outcome(harness_run, name):
         assert np.all(np.isfinite(result[column].astype(float))), column
     if y_end is not None:
         assert result.final("y") == pytest.approx(y_end, abs=5e-4)
-    if name == "nonlinear_lqr":  # ERRATA row 14: y about 0.66 m at 5 s; here y_max = 0.5 m
+    if name == "nonlinear_lqr":  # row nl_lqr: y about 0.66 m at 5 s; here y_max = 0.5 m
         assert 3.0 < result.end_time < 5.0 and result.final("y") > 0.5
 
 

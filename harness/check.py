@@ -327,8 +327,24 @@ def check_tasks(names, *, ref_dir: Path | None = None, **options) -> list[CheckT
 
     scenarios = [load_scenario(name) for name in names]
     ref_dir = REFERENCE_DIR if ref_dir is None else Path(ref_dir)  # as seen here, for workers
-    return [CheckTask(str(name), load_reference(s.name, ref_dir), ref_dir=ref_dir, **options)
+    return [CheckTask(str(name), _stored(s, ref_dir), ref_dir=ref_dir, **options)
             for name, s in zip(names, scenarios, strict=True)]
+
+
+def _stored(scenario: Scenario, ref_dir: Path) -> StoredReference:
+    """The scenario's reference; for a file of one's own, the error says how to make one."""
+    from harness.scenario import SCENARIO_DIR
+
+    try:
+        return load_reference(scenario.name, ref_dir)
+    except ReferenceNotFoundError:
+        path, name = scenario.path, scenario.name
+        if path is None or Path(path).resolve().parent == SCENARIO_DIR.resolve():
+            raise
+        raise ReferenceNotFoundError(
+            f"{name}: no reference in {ref_dir} (expected {name}_ref.csv and {name}_ref.opt); "
+            f"make one with python -m reference.generate {path} --out DIR and check with "
+            f"mbss check {path} --references DIR") from None
 
 
 def run_and_check(names, *, fmu_dir=None, fmu_paths=None, figures_dir=None, ref_dir=None,

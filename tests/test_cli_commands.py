@@ -113,8 +113,11 @@ def test_check_without_a_reference_is_exit_2(fmus_env, tmp_path, capsys):
     orphan = tmp_path / "orphan.toml"  # a valid scenario that has no reference files
     orphan.write_bytes(load_scenario("linear_lqr").path.read_bytes())
     assert main(["check", str(orphan), "-o", str(tmp_path / "figs")]) == 2
-    assert re.match(r"orphan: no reference file .*orphan_ref\.csv; run python -m "
-                    r"reference\.generate orphan$", one_error_line(capsys))
+    # a file of one's own: its reference is made with --out and read with --references
+    assert re.match(r"orphan: no reference in .*reference \(expected orphan_ref\.csv and "
+                    r"orphan_ref\.opt\); make one with python -m reference\.generate "
+                    r".*orphan\.toml --out DIR and check with mbss check .*orphan\.toml "
+                    r"--references DIR$", one_error_line(capsys))
     assert not (tmp_path / "figs").exists()  # nothing was simulated
 
 

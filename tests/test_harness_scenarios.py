@@ -14,7 +14,8 @@ from harness.summary import settling_time, summarize
 PAPER_SIX = PAPER_SCENARIOS
 OTHERS = tuple(n for n in scenario_names() if n not in PAPER_SIX)
 
-#: What each paper scenario does, independently of its [expect] table (the rows of `mbss paper`; our runs).
+#: What each paper scenario does, independently of its [expect] table (the rows of
+#: `mbss paper`; our runs).
 PAPER_OUTCOME = {
     "linear_state_feedback": ("ok", 0.06),
     "linear_observer": ("ok", 0.06),

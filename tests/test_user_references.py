@@ -3,6 +3,8 @@ against it (passes; fails when the reference, the file or the overrides do not m
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from harness.cli import main
@@ -62,9 +64,15 @@ def test_a_changed_scenario_file_makes_its_reference_stale(fmus_env, mine, tmp_p
     assert "my: the reference is stale" in capsys.readouterr().out
 
 
-def test_no_reference_in_the_folder_is_exit_2(fmus_env, mine, tmp_path, capsys):
+def test_no_reference_in_the_folder_is_exit_2_and_says_how_to_make_one(fmus_env, mine,
+                                                                       tmp_path, capsys):
     assert main(["check", str(mine), "--references", str(tmp_path / "none")]) == 2
-    assert "my: no reference file" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert re.match(r"mbss: error: my: no reference in .*none \(expected my_ref\.csv and "
+                    r"my_ref\.opt\); make one with python -m reference\.generate .*my\.toml "
+                    r"--out DIR and check with mbss check .*my\.toml --references DIR$", err)
+    assert main(["check", str(mine)]) == 2  # the package's folder has none for a file of one's own
+    assert "python -m reference.generate" in capsys.readouterr().err
 
 
 def test_overrides_need_a_reference_with_the_same_ones(fmus_env, mine, tmp_path, capsys):

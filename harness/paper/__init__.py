@@ -23,6 +23,8 @@ One job per module, each importing only the ones before it:
 * :mod:`~harness.paper.rows`, :mod:`~harness.paper.linear`, :mod:`~harness.paper.claims`,
   :mod:`~harness.paper.table` -- one row per artefact (:func:`paper_table`);
 * :mod:`~harness.paper.render` -- markdown and JSON;
+* :mod:`~harness.paper.figures`, :mod:`~harness.paper.sections` -- the report's Figs. 8-19 and
+  its sections;
 * :mod:`~harness.paper.report` -- the HTML report (:func:`~harness.paper.report.write_report`).
 """
 

@@ -132,7 +132,7 @@ class ControllerSlave(MbssSlave):
     def initialisation_failed(self) -> str:
         self.no_design()
         names = [v.name for v in self.VARIABLES if v.causality == CALCULATED]
-        return f"; the calculated parameters {', '.join(names)} read NaN"
+        return f"; without a design the calculated parameters {', '.join(names)} are not a number"
 
     def warn_unused(self, switch: str, used_when: bool, names: tuple[str, ...]) -> None:
         """Warn about parameters set away from their defaults that ``switch`` leaves unused."""

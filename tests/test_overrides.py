@@ -153,7 +153,8 @@ def test_the_sidecar_says_what_ran_and_its_gains_are_the_fmus(fmu_dir, tmp_path)
     assert record["parameters"]["controller"]["p1"] == -4.0
     assert record["parameters"]["plant"]["M"] == 0.22
     assert record["parameters"]["controller"]["paper_matrices"] is True
-    assert record["parameters"]["controller"]["e_max"] == "inf"
+    assert record["parameters"]["controller"]["limit_voltage"] is False
+    assert record["parameters"]["controller"]["e_max"] == 20.0
     assert record["mbss"].startswith("mbss ")
     for role in ("plant", "controller"):
         fmu = record["fmus"][role]

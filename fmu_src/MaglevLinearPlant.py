@@ -44,7 +44,8 @@ class MaglevLinearPlant(PlantSlave):
         self.zoh = mbss_design.HeldInputZOH(self.A, self.B)
 
     def state_restored(self) -> None:
-        self.initialise_model()
+        if self.stepping:  # before initialisation ends, exitInitializationMode builds them
+            self.initialise_model()
 
     def advance(self, x, e, tau, *, cached=True):
         """The absolute state after ``tau`` seconds from ``x`` with ``e`` held (exact)."""

@@ -118,13 +118,18 @@ class MaglevObserverController(ControllerSlave):
         self.z = self.start_estimate()
 
     def state_restored(self) -> None:
-        self.design()
+        super().state_restored()
+        if self.stepping:  # before initialisation ends, exitInitializationMode designs
+            self.design()
 
     def step(self, t: float, h: float) -> None:
         y = float(self.y)
         if not math.isfinite(y):
             raise ValueError(f"y must be a finite measurement, got {y!r}")
-        du, dy = self.e - self.e_op, y - self.y_op
+        e = self.voltage(*self.z)  # the voltage applied over the step
+        if not math.isfinite(e):
+            raise ValueError(f"e is not a finite voltage ({e!r}) with the estimate {self.z}")
+        du, dy = e - self.e_op, y - self.y_op
         (f0, f1, f2), (h0, h1, h2) = self.zoh(h)
         z = self.z
         z = (f0[0] * z[0] + f0[1] * z[1] + f0[2] * z[2] + h0[0] * du + h0[1] * dy,

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 import mbss_design
+import numpy as np
 from mbss_fmu_base import (
     CALCULATED,
     INPUT,
@@ -101,10 +102,23 @@ class ControllerSlave(MbssSlave):
             if given != self.designed_for:
                 self.designed_for = given
                 try:
-                    self.design()
+                    self.designed()
                 except Exception:  # noqa: BLE001 - reported at exitInitializationMode
                     self.no_design()
         return self.gain
+
+    def designed(self) -> None:
+        """``design()``, refusing gains that are not finite (parameters far out of range);
+        numpy's floating-point warnings stay inside (the host's warning filters are its own)."""
+        with np.errstate(all="ignore"):
+            self.design()
+        gains = (*self.gain, *getattr(self, "observer_gain", ()))
+        if not all(math.isfinite(g) for g in gains):
+            raise ValueError(f"the design gives gains that are not finite ({gains}): the "
+                             "parameters are out of range")
+
+    def state_restored(self) -> None:
+        self.designed_for = None  # the restored parameters: design again when read
 
     def no_design(self) -> None:
         """The calculated parameters of a failed design: NaN (a subclass adds its own)."""
@@ -126,7 +140,7 @@ class ControllerSlave(MbssSlave):
 
     def initialise(self) -> None:
         self.check_limits()
-        self.design()
+        self.designed()
         self.warn_unused("limit_voltage", True, ("e_min", "e_max"))
 
     def initialisation_failed(self) -> str:
@@ -145,12 +159,16 @@ class ControllerSlave(MbssSlave):
                      f"{str(not used_when).lower()}", Fmi2Status.warning)
 
     def control(self, dy, dv, di):
-        """The output law for state deviations ``(dy, dv, di)``."""
+        """The output law for state deviations ``(dy, dv, di)`` (the output ``e``)."""
+        return self.finite_output("e", self.voltage(dy, dv, di))
+
+    def voltage(self, dy, dv, di):
+        """``e`` for state deviations ``(dy, dv, di)``, as computed (it may not be finite)."""
         k1, k2, k3 = self.current_gain()
         e = self.e_op + k1 * dy + k2 * dv + k3 * di
         if self.limit_voltage:
             e = min(max(e, self.e_min), self.e_max)
-        return self.finite_output("e", e)
+        return e
 
     def design(self) -> None:  # pragma: no cover - abstract
         raise NotImplementedError

@@ -335,6 +335,11 @@ class MbssSlave(_PythonFmuSlave):
     def state_restored(self) -> None:
         """Hook: rebuild derived caches after a state was set (default: nothing)."""
 
+    @property
+    def stepping(self) -> bool:
+        """Initialised and not in the error state: the state a doStep may advance."""
+        return self.initialised and not self.failure
+
     def initialisation_failed(self) -> str:
         """Hook: ``initialise()`` raised; returns a note for the message (default: nothing)."""
         return ""

@@ -15,10 +15,12 @@ Semantics (harness/CONTRACT.md, "Sampled-data semantics of the harness"):
   an FMU error, discard or error-status log message ends it with "error".
 
 The loop is deliberately lean. Each FMU is a :class:`Side`: its Real outputs are a slice of one
-buffer shared by both FMUs (so a row is recorded with one copy), its inputs are one buffer, and
-per step it makes one ``fmi2GetReal`` (plus one ``fmi2GetBoolean`` if it has Boolean outputs),
-one ``fmi2SetReal`` and one ``fmi2DoStep``, bound once per run (:meth:`Side.bind`) as plain
-ctypes calls whose status is checked here (fmpy's wrappers add two Python frames per call).
+buffer shared by both FMUs (so a row is recorded with one copy), its inputs are read straight
+from that buffer when they are one contiguous block of it (the default wiring), and per step it
+makes one ``fmi2GetReal`` (plus one ``fmi2GetBoolean`` if it has Boolean outputs), one
+``fmi2SetReal`` and one ``fmi2DoStep``. Each is a :class:`Call`: the FMU's C function with its
+arguments built once per run, called without ctypes argument conversion and without releasing
+the GIL (the FMU's own Python takes it right back), its status checked here.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ import ctypes
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
@@ -36,18 +39,8 @@ from harness.instance import Instance, call, check_logged_errors, failure
 from harness.scenario import Scenario
 from harness.wiring import Connection
 
-__all__ = ["Loop", "Side", "end_conditions", "initial_exchange", "initialise", "make_sides",
-           "run_loop"]
-
-_C_ARGS = {  # the four calls of the loop, with their C signatures (status fmi2Status = int)
-    "fmi2GetReal": (ctypes.c_void_p, ctypes.POINTER(fmi2ValueReference), ctypes.c_size_t,
-                    ctypes.POINTER(fmi2Real)),
-    "fmi2GetBoolean": (ctypes.c_void_p, ctypes.POINTER(fmi2ValueReference), ctypes.c_size_t,
-                       ctypes.POINTER(fmi2Boolean)),
-    "fmi2SetReal": (ctypes.c_void_p, ctypes.POINTER(fmi2ValueReference), ctypes.c_size_t,
-                    ctypes.POINTER(fmi2Real)),
-    "fmi2DoStep": (ctypes.c_void_p, fmi2Real, fmi2Real, fmi2Boolean),
-}
+__all__ = ["Call", "Loop", "Side", "bind", "end_conditions", "initial_exchange", "initialise",
+           "make_sides", "run_loop"]
 
 
 class _CallError(Exception):
@@ -58,11 +51,27 @@ class _CallError(Exception):
         self.inst, self.exc = inst, exc
 
 
-def _c_function(dll, name: str):
-    """A fresh ctypes function object of ``name`` (fmpy's own objects stay untouched)."""
-    fn = dll[name]
-    fn.argtypes, fn.restype = _C_ARGS[name], ctypes.c_int
-    return fn
+class Call(NamedTuple):
+    """One FMI call of the loop: ``fn(*args)`` returns its fmi2Status (an int).
+
+    ``fn`` is the FMU's C function (or, for a gathered input, a Python function doing the copy
+    and the call); ``args`` are ctypes objects made once per run, mutated in place where a value
+    changes per step (the time of ``fmi2DoStep``). ``inst`` and ``name`` say who failed.
+    """
+
+    fn: Callable[..., int]
+    args: tuple
+    inst: Instance
+    name: str
+
+
+def _library(dll) -> ctypes.PyDLL:
+    """The FMU's loaded library as a :class:`ctypes.PyDLL` (same handle, nothing loaded again).
+
+    A pythonfmu FMU takes the GIL on entry to every call; ctypes' ordinary ``CDLL`` releases it
+    first, so each call would hand it over twice. ``PyDLL`` keeps it held across the call.
+    """
+    return ctypes.PyDLL(dll._name, handle=dll._handle)
 
 
 def _vrs(inst: Instance, names) -> ctypes.Array:
@@ -82,14 +91,13 @@ class Side:
     bool_out : ctypes array of fmi2Boolean, shape (n_bool_outputs,)
         Its Boolean outputs as last read: a slice of the shared Boolean buffer.
     inp : ctypes array of fmi2Real, shape (n_real_inputs,)
-        Its Real inputs as last written.
+        Its Real inputs as last written (when they are gathered, see :meth:`bind`).
     plan : list of (int, int)
         ``(j, i)``: ``inp[j]`` takes the shared output buffer's ``i``-th value at each exchange.
-    read, write, step : callable
-        Bound by :meth:`bind` for the current fmi2 component: ``read()`` gets the outputs into
-        ``out`` / ``bool_out``, ``write()`` copies the plan into ``inp`` and sets the inputs,
-        ``step(t, h)`` is ``fmi2DoStep``. They raise ``_CallError`` on a status above
-        fmi2Warning (warnings stay in the FMU's log).
+    read, write, step : tuple of Call
+        Made by :meth:`bind` for the current fmi2 component: ``read`` gets the outputs into
+        ``out`` / ``bool_out``, ``write`` sets the inputs from the shared buffer, ``step`` is
+        ``fmi2DoStep`` at the time held in :attr:`time` (a ``c_double`` the loop sets).
     """
 
     inst: Instance
@@ -97,41 +105,49 @@ class Side:
     bool_out: ctypes.Array
     inp: ctypes.Array
     plan: list = field(default_factory=list)
-    read: Callable[[], None] = None
-    write: Callable[[], None] = None
-    step: Callable[[float, float], None] = None
-    _functions: tuple = ()  # (the library, its four loop functions), made once per library
+    read: tuple = ()
+    write: tuple = ()
+    step: tuple = ()
+    time: ctypes.c_double = field(default_factory=fmi2Real)
+    _library: tuple = ()  # (fmpy's library object, the same as a PyDLL), made once per library
 
-    def bind(self, shared_out: ctypes.Array) -> None:
-        """Bind :attr:`read`, :attr:`write` and :attr:`step` to the instance's component."""
-        inst, dll, comp = self.inst, self.inst.slave.dll, self.inst.slave.component
-        if not self._functions or self._functions[0] is not dll:
-            self._functions = (dll, tuple(_c_function(dll, name) for name in _C_ARGS))
-        get_real, get_bool, set_real, do_step = self._functions[1]
-        out, n_out, out_vr = self.out, len(self.out), _vrs(inst, inst.real_outputs)
-        bout, n_bool, bool_vr = self.bool_out, len(self.bool_out), _vrs(inst, inst.bool_outputs)
-        inp, n_in, in_vr, plan = self.inp, len(self.inp), _vrs(inst, inst.real_inputs), self.plan
+    def bind(self, shared_out: ctypes.Array, h: float) -> None:
+        """Make :attr:`read`, :attr:`write` and :attr:`step` for the instance's component.
 
-        def fail(name: str, status: int):
-            raise _CallError(inst, FMICallException(name, status))
+        ``h`` is the communication step [s] of the run.
+        """
+        inst, dll = self.inst, self.inst.slave.dll
+        if not self._library or self._library[0] is not dll:
+            self._library = (dll, _library(dll))
+        lib, comp = self._library[1], ctypes.c_void_p(inst.slave.component)
+        n_out, n_bool = len(self.out), len(self.bool_out)
+        get_real = (comp, _vrs(inst, inst.real_outputs), ctypes.c_size_t(n_out), self.out)
+        self.read = (Call(lib.fmi2GetReal, get_real, inst, "fmi2GetReal"),)
+        if n_bool:
+            get_bool = (comp, _vrs(inst, inst.bool_outputs), ctypes.c_size_t(n_bool), self.bool_out)
+            self.read += (Call(lib.fmi2GetBoolean, get_bool, inst, "fmi2GetBoolean"),)
+        self.write = self._write(lib.fmi2SetReal, comp, shared_out) if len(self.inp) else ()
+        self.step = (Call(lib.fmi2DoStep, (comp, self.time, fmi2Real(h), fmi2Boolean(fmi2True)),
+                          inst, "fmi2DoStep"),)
 
-        def read() -> None:
-            if (s := get_real(comp, out_vr, n_out, out)) > fmi2Warning:
-                fail("fmi2GetReal", s)
-            if n_bool and (s := get_bool(comp, bool_vr, n_bool, bout)) > fmi2Warning:
-                fail("fmi2GetBoolean", s)
+    def _write(self, set_real, comp, shared_out: ctypes.Array) -> tuple:
+        """The input call: straight from the shared buffer when every input takes one value of
+        a contiguous block of it, in order; else gathered into :attr:`inp` first."""
+        inst, inp, plan = self.inst, self.inp, sorted(self.plan, key=lambda p: p[1])
+        names = [inst.real_inputs[j] for j, _ in plan]
+        first = plan[0][1] if plan else 0
+        if len(plan) == len(inp) and [i for _, i in plan] == list(range(first, first + len(inp))):
+            source = (fmi2Real * len(inp)).from_buffer(shared_out, ctypes.sizeof(fmi2Real) * first)
+            args = (comp, _vrs(inst, names), ctypes.c_size_t(len(inp)), source)
+            return (Call(set_real, args, inst, "fmi2SetReal"),)
+        args, pairs = (comp, _vrs(inst, inst.real_inputs), ctypes.c_size_t(len(inp)), inp), plan
 
-        def write() -> None:
-            for j, i in plan:
+        def gather() -> int:
+            for j, i in pairs:
                 inp[j] = shared_out[i]
-            if n_in and (s := set_real(comp, in_vr, n_in, inp)) > fmi2Warning:
-                fail("fmi2SetReal", s)
+            return set_real(*args)
 
-        def step(t: float, h: float) -> None:
-            if (s := do_step(comp, t, h, fmi2True)) > fmi2Warning:
-                fail("fmi2DoStep", s)
-
-        self.read, self.write, self.step = read, write, step
+        return (Call(gather, (), inst, "fmi2SetReal"),)
 
 
 def make_sides(plant: Instance, controller: Instance, conns: list[Connection]):
@@ -212,13 +228,31 @@ def initialise(insts: Mapping[str, Instance], scenario: Scenario, errors: list) 
     check_logged_errors(errors, t0)
 
 
+def _run(calls) -> None:
+    """Make each call in turn; raise ``_CallError`` at the first status above fmi2Warning."""
+    for fn, args, inst, name in calls:
+        if (status := fn(*args)) > fmi2Warning:
+            raise _CallError(inst, FMICallException(name, status))
+
+
+def _exchange(lp: Loop, *, jacobi: bool) -> tuple:
+    """The calls of one exchange at t_k, in order (see :func:`run_loop`)."""
+    plant, controller = lp.plant, lp.controller
+    if jacobi:  # read everything before any input is set
+        return plant.read + controller.read + controller.write + plant.write
+    return plant.read + controller.write + controller.read + plant.write
+
+
+def bind(lp: Loop) -> None:
+    """Make both sides' calls for their current components (after a (re-)instantiation)."""
+    for side in (lp.plant, lp.controller):
+        side.bind(lp.out, lp.h)
+
+
 def initial_exchange(lp: Loop) -> None:
     """Plant outputs -> controller inputs, controller outputs -> plant inputs (once, at t0)."""
     try:
-        lp.plant.read()
-        lp.controller.write()
-        lp.controller.read()
-        lp.plant.write()
+        _run(_exchange(lp, jacobi=False))
     except _CallError as exc:
         raise failure(exc.inst, exc.exc, lp.t0) from None
     check_logged_errors(lp.errors, lp.t0)
@@ -244,7 +278,9 @@ def end_conditions(lp: Loop) -> Callable[[int, float], tuple | None]:
     names = [f"{s.inst.name}.{n}" for s in (lp.plant, lp.controller) for n in s.inst.real_outputs]
 
     def ended(k: int, t: float):
-        if not isfinite(sum(out)):  # a NaN or inf makes the sum non-finite
+        # A NaN or inf makes the sum non-finite; out[:] is a list, cheaper to sum than
+        # iterating the ctypes array.
+        if not isfinite(sum(out[:])):
             bad = [n for n, x in zip(names, data[k], strict=True) if not isfinite(x)]
             if bad:  # (none only if a sum of huge finite values overflowed)
                 return k, "error", f"non-finite value of {', '.join(bad)} at t = {t:.9g} s"
@@ -264,12 +300,12 @@ def run_loop(lp: Loop, *, jacobi: bool) -> tuple[int, str, str]:
 
     Gauss-Seidel: read the plant, set the controller inputs, read the controller, set the
     plant inputs, step both (u_k = f(x_k)). Jacobi: read both, set both, step both (a
-    feedthrough controller's output then lags one step: u_k = f(x_{k-1}) for k >= 1).
-    The sides must be bound and the initial exchange done.
+    feedthrough controller's output then lags one step: u_k = f(x_{k-1}) for k >= 1; the
+    buffers still hold what was read at t_k when the inputs are set).
+    The sides must be bound (:func:`bind`) and the initial exchange done.
     """
-    plant, controller = lp.plant, lp.controller
-    p_read, p_write, p_step = plant.read, plant.write, plant.step
-    c_read, c_write, c_step = controller.read, controller.write, controller.step
+    exchange, steps = _exchange(lp, jacobi=jacobi), lp.plant.step + lp.controller.step
+    clocks = (lp.plant.time, lp.controller.time)  # the time arguments of fmi2DoStep
     row_view, brow_view = np.ctypeslib.as_array(lp.out), np.ctypeslib.as_array(lp.bool_out)
     data, bdata, errors, has_bool = lp.data, lp.bdata, lp.errors, len(lp.bool_out) > 0
     ended = end_conditions(lp)
@@ -278,14 +314,9 @@ def run_loop(lp: Loop, *, jacobi: bool) -> tuple[int, str, str]:
     try:
         for k in range(n + 1):
             t = t0 + k * h  # from k, never accumulated
-            p_read()
-            if jacobi:  # read everything before any input is set
-                c_read()
-            c_write()
-            if not jacobi:  # the controller output now sees x_k (feedthrough)
-                c_read()
-            # (Jacobi: the buffers still hold what was read at t_k, before any set.)
-            p_write()
+            for fn, args, inst, name in exchange:
+                if (status := fn(*args)) > fmi2Warning:
+                    raise _CallError(inst, FMICallException(name, status))
             data[k] = row_view
             if has_bool:
                 bdata[k] = brow_view
@@ -294,8 +325,11 @@ def run_loop(lp: Loop, *, jacobi: bool) -> tuple[int, str, str]:
                 return end
             if k == n:  # at t_N the exchange is done, without a step
                 break
-            p_step(t, h)
-            c_step(t, h)
+            for clock in clocks:
+                clock.value = t
+            for fn, args, inst, name in steps:
+                if (status := fn(*args)) > fmi2Warning:
+                    raise _CallError(inst, FMICallException(name, status))
             if errors:
                 check_logged_errors(errors, t)
     except _CallError as exc:
@@ -303,4 +337,3 @@ def run_loop(lp: Loop, *, jacobi: bool) -> tuple[int, str, str]:
     finally:
         lp.rows = rows
     return n + 1, "ok", ""
-

@@ -43,7 +43,7 @@ from harness.errors import (
 )
 from harness.fmus import fmu_path
 from harness.instance import FMUFailureError, Instance, call
-from harness.loop import Loop, initial_exchange, initialise, make_sides, run_loop
+from harness.loop import Loop, bind, initial_exchange, initialise, make_sides, run_loop
 from harness.result import SimulationResult
 from harness.scenario import FMUSpec, Scenario
 from harness.wiring import ROLES, check_parameters, column_names, plan_connections
@@ -297,8 +297,7 @@ class Session:
         for role, inst in self._insts.items():
             parameters[role] = call(inst, scenario.start_time, inst.read_reals,
                                     ("parameter", "calculatedParameter"))
-        for side in self._sides.values():
-            side.bind(self._out)  # the component may be new after a re-instantiation
+        bind(lp)  # the components may be new after a re-instantiation
         initial_exchange(lp)
         return parameters
 

@@ -78,25 +78,51 @@ class MaglevPlant(PlantSlave):
         """One Dormand-Prince step of size ``h`` from ``x`` with first stage ``k1``.
 
         Returns ``(x_new, k7, err)``: the 5th-order solution, its derivative (FSAL), and the
-        error estimate per component.  The stage loop is unrolled over the three components:
-        this is the plant's hot path.
+        error estimate per component.  This is the plant's hot path, so the stages of the
+        tableau (_A, _E) and eq. (9) are written out over the three components in plain floats,
+        term by term in the tableau's order (tests check it against the tableau bit for bit).
         """
-        f, (y0, v0, i0) = self.f, x
-        ks = [k1]
-        for row in _A:
-            dy = dv = di = 0.0
-            for a, k in zip(row, ks):
-                dy += a * k[0]
-                dv += a * k[1]
-                di += a * k[2]
-            ks.append(f(y0 + h * dy, v0 + h * dv, i0 + h * di, e))
-        ey = ev = ei = 0.0
-        for w, k in zip(_E, ks):
-            ey += w * k[0]
-            ev += w * k[1]
-            ei += w * k[2]
-        # the last row of _A is the 5th-order weights: its stage point is the new state
-        return (y0 + h * dy, v0 + h * dv, i0 + h * di), ks[-1], (h * ey, h * ev, h * ei)
+        g, K, M, L, R = self.g, self.K, self.M, self.L, self.R
+        (y0, v0, i0), (k1y, k1v, k1i) = x, k1
+        y, v, i = y0 + h * (1 / 5 * k1y), v0 + h * (1 / 5 * k1v), i0 + h * (1 / 5 * k1i)
+        k2y, k2v, k2i = v, g - K * i * i / (M * y * y), (y / L) * (e - R * i)
+        y = y0 + h * (3 / 40 * k1y + 9 / 40 * k2y)
+        v = v0 + h * (3 / 40 * k1v + 9 / 40 * k2v)
+        i = i0 + h * (3 / 40 * k1i + 9 / 40 * k2i)
+        k3y, k3v, k3i = v, g - K * i * i / (M * y * y), (y / L) * (e - R * i)
+        y = y0 + h * (44 / 45 * k1y - 56 / 15 * k2y + 32 / 9 * k3y)
+        v = v0 + h * (44 / 45 * k1v - 56 / 15 * k2v + 32 / 9 * k3v)
+        i = i0 + h * (44 / 45 * k1i - 56 / 15 * k2i + 32 / 9 * k3i)
+        k4y, k4v, k4i = v, g - K * i * i / (M * y * y), (y / L) * (e - R * i)
+        y = y0 + h * (19372 / 6561 * k1y - 25360 / 2187 * k2y + 64448 / 6561 * k3y
+                      - 212 / 729 * k4y)
+        v = v0 + h * (19372 / 6561 * k1v - 25360 / 2187 * k2v + 64448 / 6561 * k3v
+                      - 212 / 729 * k4v)
+        i = i0 + h * (19372 / 6561 * k1i - 25360 / 2187 * k2i + 64448 / 6561 * k3i
+                      - 212 / 729 * k4i)
+        k5y, k5v, k5i = v, g - K * i * i / (M * y * y), (y / L) * (e - R * i)
+        y = y0 + h * (9017 / 3168 * k1y - 355 / 33 * k2y + 46732 / 5247 * k3y + 49 / 176 * k4y
+                      - 5103 / 18656 * k5y)
+        v = v0 + h * (9017 / 3168 * k1v - 355 / 33 * k2v + 46732 / 5247 * k3v + 49 / 176 * k4v
+                      - 5103 / 18656 * k5v)
+        i = i0 + h * (9017 / 3168 * k1i - 355 / 33 * k2i + 46732 / 5247 * k3i + 49 / 176 * k4i
+                      - 5103 / 18656 * k5i)
+        k6y, k6v, k6i = v, g - K * i * i / (M * y * y), (y / L) * (e - R * i)
+        # the last row of _A is the 5th-order weights (its k2 weight is 0): the new state
+        y = y0 + h * (35 / 384 * k1y + 500 / 1113 * k3y + 125 / 192 * k4y - 2187 / 6784 * k5y
+                      + 11 / 84 * k6y)
+        v = v0 + h * (35 / 384 * k1v + 500 / 1113 * k3v + 125 / 192 * k4v - 2187 / 6784 * k5v
+                      + 11 / 84 * k6v)
+        i = i0 + h * (35 / 384 * k1i + 500 / 1113 * k3i + 125 / 192 * k4i - 2187 / 6784 * k5i
+                      + 11 / 84 * k6i)
+        k7y, k7v, k7i = v, g - K * i * i / (M * y * y), (y / L) * (e - R * i)
+        return (y, v, i), (k7y, k7v, k7i), (
+            h * (-71 / 57600 * k1y + 71 / 16695 * k3y - 71 / 1920 * k4y + 17253 / 339200 * k5y
+                 - 22 / 525 * k6y + 1 / 40 * k7y),
+            h * (-71 / 57600 * k1v + 71 / 16695 * k3v - 71 / 1920 * k4v + 17253 / 339200 * k5v
+                 - 22 / 525 * k6v + 1 / 40 * k7v),
+            h * (-71 / 57600 * k1i + 71 / 16695 * k3i - 71 / 1920 * k4i + 17253 / 339200 * k5i
+                 - 22 / 525 * k6i + 1 / 40 * k7i))
 
     def free_flight(self, x, e, tau_max):
         """Integrate with error control over ``tau_max`` or until ``y`` falls below ``y_min``."""

@@ -116,9 +116,14 @@ class ControllerSlave(MbssSlave):
 
     def control(self, dy, dv, di):
         """The output law for state deviations ``(dy, dv, di)``."""
-        k1, k2, k3 = self.current_gain()
-        e = self.e_op + k1 * dy + k2 * dv + k3 * di
-        return min(max(e, self.e_min), self.e_max)
+        k1, k2, k3 = self.gain if self.initialised else self.current_gain()
+        return self.clip(self.e_op + k1 * dy + k2 * dv + k3 * di)
+
+    def clip(self, e):
+        """``e`` within ``[e_min, e_max]``; the comparison first, as it is read every step."""
+        if self.e_min <= e <= self.e_max:
+            return e
+        return min(max(e, self.e_min), self.e_max)  # (also a NaN e, which passes through)
 
     def design(self) -> None:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -136,7 +141,12 @@ class StateFeedbackSlave(ControllerSlave):
 
     @property
     def e(self):
-        return self.control(self.y - self.y_op, self.v, self.i - self.i_op)
+        # control(y - y_op, v, i - i_op) written out: it is read at every communication point
+        k1, k2, k3 = self.gain if self.initialised else self.current_gain()
+        return self.clip(self.e_op + k1 * (self.y - self.y_op) + k2 * self.v
+                         + k3 * (self.i - self.i_op))
 
     def step(self, t: float, h: float) -> None:
-        self.require_finite("y", "v", "i")
+        # The inputs arrive as floats (set_real converts); a finite sum means each is finite.
+        if not math.isfinite(self.y + self.v + self.i):
+            self.require_finite("y", "v", "i")

@@ -1,7 +1,9 @@
 """Design module shared by the MBSS FMUs: linearisation, pole placement, LQR, observer gain.
 
 Shipped inside every FMU that needs it (``resources/mbss_design.py``) and importable in-process
-for tests. Depends on numpy and scipy only (python-control is not needed at run time).
+for tests. Depends on numpy; scipy is imported only by the designs that need it (LQR, and pole
+placement with more than one input), so that loading an FMU stays cheap (python-control is not
+needed at run time).
 
 Conventions are the paper's (see the README): the state is ``x = [y, v, i]`` (gap in m, positive
 away from the magnet; velocity in m/s; coil current in A), the input is the coil voltage ``e``
@@ -22,11 +24,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
-import scipy.signal
 
 __all__ = [
     "DesignError",
+    "expm",
     "HeldInputZOH",
     "PhysicalParameters",
     "PAPER_A",
@@ -51,6 +52,47 @@ C_OUT = (1.0, 0.0, 0.0)
 
 class DesignError(ValueError):
     """An impossible or ill-posed design; the message leads with the offending parameter."""
+
+
+#: Pade approximants of exp by degree m: (theta_m, coefficients b_0..b_m) (Higham 2005, table
+#: 2.3): for ||A||_1 <= theta_m the degree-m approximant is exact to double precision.
+_PADE = (
+    (1.495585217958292e-2, (120.0, 60.0, 12.0, 1.0)),
+    (2.539398330063230e-1, (30240.0, 15120.0, 3360.0, 420.0, 30.0, 1.0)),
+    (9.504178996162932e-1, (17297280.0, 8648640.0, 1995840.0, 277200.0, 25200.0, 1512.0, 56.0,
+                            1.0)),
+    (2.097847961257068e0, (17643225600.0, 8821612800.0, 2075673600.0, 302702400.0, 30270240.0,
+                           2162160.0, 110880.0, 3960.0, 90.0, 1.0)),
+    (5.371920351148152e0, (64764752532480000.0, 32382376266240000.0, 7771770303897600.0,
+                           1187353796428800.0, 129060195264000.0, 10559470521600.0,
+                           670442572800.0, 33522128640.0, 1323241920.0, 40840800.0, 960960.0,
+                           16380.0, 182.0, 1.0)),
+)
+
+
+def expm(a):
+    """The matrix exponential of ``a`` (n x n, real) by scaling and squaring (Higham 2005).
+
+    The algorithm of ``scipy.linalg.expm`` before its rewrite in C (they agree to a few units in
+    the last place); here so that an FMU needs no scipy to step a linear system exactly.
+    """
+    a = np.asarray(a, dtype=float)
+    norm = np.linalg.norm(a, 1)
+    theta, b = next((pade for pade in _PADE if norm <= pade[0]), _PADE[-1])
+    squarings = 0
+    if norm > theta:  # the degree-13 approximant of a / 2^s, squared s times
+        squarings = math.ceil(math.log2(norm / theta))
+        a = a / 2.0**squarings
+    eye, a2 = np.eye(len(a)), a @ a
+    powers = [eye, a2]  # the even powers a^0, a^2, a^4, ...
+    while len(powers) < len(b) // 2:
+        powers.append(powers[-1] @ a2)
+    u = a @ sum(b[2 * j + 1] * p for j, p in enumerate(powers))
+    v = sum(b[2 * j] * p for j, p in enumerate(powers))
+    r = np.linalg.solve(v - u, v + u)
+    for _ in range(squarings):
+        r = r @ r
+    return r
 
 
 class HeldInputZOH:
@@ -90,7 +132,7 @@ class HeldInputZOH:
         n, m = self.b.shape
         aug = np.zeros((n + m, n + m))
         aug[:n, :n], aug[:n, n:] = self.a, self.b
-        phi = scipy.linalg.expm(aug * h)
+        phi = expm(aug * h)
         return (tuple(tuple(float(x) for x in row) for row in phi[:n, :n]),
                 tuple(tuple(float(x) for x in row) for row in phi[:n, n:]))
 
@@ -187,8 +229,26 @@ def place_gain(A, B, poles, *, names=("p1", "p2", "p3")):
                 f"{names[j]}: pole {pole} is repeated {count} times but rank(B) = {rank_b}; "
                 f"expected each pole at most {rank_b} time(s)"
             )
-    result = scipy.signal.place_poles(A, B, poles)
-    return -np.asarray(result.gain_matrix).reshape(-1)
+    if B.shape[1] == 1:
+        return -_ackermann(A, B, poles)
+    import scipy.signal  # noqa: PLC0415 - only a multi-input design needs it (slow to import)
+
+    return -np.asarray(scipy.signal.place_poles(A, B, poles).gain_matrix).reshape(-1)
+
+
+def _ackermann(A, B, poles):
+    """``K_pc`` (length n) with ``eig(A - B K_pc) = poles`` for one input (Ackermann's formula).
+
+    ``K_pc = e_n^T ctrb(A, B)^-1 phi(A)``, ``phi`` the monic polynomial with roots ``poles``
+    (evaluated by Horner's scheme). For the three states here it agrees with
+    ``scipy.signal.place_poles`` to about 1e-14 relative (1e-12 for poles far out, -50..-70).
+    """
+    n = len(A)
+    phi = np.zeros((n, n))
+    for coefficient in np.poly(poles).real:
+        phi = phi @ A + coefficient * np.eye(n)
+    row = np.linalg.solve(ctrb(A, B).T, np.eye(n)[-1])
+    return row @ phi
 
 
 def observer_gain(A, C, poles, *, names=("q1", "q2", "q3")):
@@ -227,6 +287,8 @@ def lqr_gain(A, B, Q, Ru, *, q_names=("Q1", "Q2", "Q3"), r_name="Ru"):
         who = ", ".join(diag_neg) if diag_neg else "Q"
         raise DesignError(f"{who}: Q must be positive semi-definite, eigenvalues {eig_q.tolist()}")
     _require_rank(ctrb(A, B), len(A), "(A, B) is not controllable", ("A", "B"))
+    import scipy.linalg  # noqa: PLC0415 - only the LQR design needs it (slow to import)
+
     try:
         S = scipy.linalg.solve_continuous_are(A, B, Qm, np.array([[float(Ru)]]))
     except (np.linalg.LinAlgError, ValueError) as exc:

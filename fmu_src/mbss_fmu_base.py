@@ -26,6 +26,7 @@ reason (status ``fmi2Error``, naming the variable) and degrades:
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -175,17 +176,59 @@ class MbssSlave(_PythonFmuSlave):
         self.failure = message
         self.log(message, Fmi2Status.error)
 
+    # get/set: a fast path for valid value references (one lookup each in the table of that
+    # type, _access), and the checked path (_get/_set) for everything else, which logs the
+    # variable and the reason. The fast path gives the same values; it only skips the checks
+    # that the table lookup already made.
+
     def get_real(self, vrs):
-        return self._get(vrs, "Real", float, math.nan)
+        try:
+            readers = self._access["Real"][0]
+            return [float(readers[vr]()) for vr in vrs]
+        except Exception:  # noqa: BLE001 - a bad reference or a failing getter: logged below
+            return self._get(vrs, "Real", float, math.nan)
 
     def set_real(self, vrs, values):
-        self._set(vrs, values, "Real", float)
+        self._fast_set(vrs, values, "Real", float)
 
     def get_boolean(self, vrs):
-        return self._get(vrs, "Boolean", bool, False)
+        try:
+            readers = self._access["Boolean"][0]
+            return [bool(readers[vr]()) for vr in vrs]
+        except Exception:  # noqa: BLE001
+            return self._get(vrs, "Boolean", bool, False)
 
     def set_boolean(self, vrs, values):
-        self._set(vrs, values, "Boolean", bool)
+        self._fast_set(vrs, values, "Boolean", bool)
+
+    def _fast_set(self, vrs, values, kind, convert):
+        try:
+            writers = self._access[kind][1]
+            for vr, value in zip(vrs, values):
+                writers[vr](convert(value))
+        except Exception:  # noqa: BLE001 - not settable or not convertible: all of them set
+            self._set(vrs, values, kind, convert)  # again one by one, each bad one logged
+
+    @functools.cached_property
+    def _access(self):
+        """``{kind: (readers, writers)}`` by value reference, made on first use.
+
+        ``readers[vr]()`` is the variable's value (a property's getter bound to the instance,
+        or the attribute); ``writers[vr](value)`` sets an input (the attribute) or a parameter
+        (its guarded setter). A value reference missing from the table of a type is not a
+        variable of that type, or (writers) not settable: the checked path says which.
+        """
+        tables = {"Real": ({}, {}), "Boolean": ({}, {})}
+        for vr, var in enumerate(self.VARIABLES):
+            readers, writers = tables.setdefault(var.kind, ({}, {}))
+            prop = getattr(type(self), var.name, None)
+            readers[vr] = (prop.fget.__get__(self) if isinstance(prop, property)
+                           else functools.partial(getattr, self, var.name))
+            if var.causality == INPUT:
+                writers[vr] = functools.partial(setattr, self, var.name)
+            elif self._setters[vr] is not None:
+                writers[vr] = self._setters[vr]
+        return tables
 
     def _get(self, vrs, kind, convert, fallback):
         out = []

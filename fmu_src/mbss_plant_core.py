@@ -187,7 +187,8 @@ class PlantSlave(MbssSlave):
             if left > 0.0:
                 a, b = self.contact_current_ode(e)
                 x, contact = (self.y_min, 0.0, hold_current(x[2], a, b, left)), True
-        if not all(math.isfinite(c) for c in x):
+        # (a finite sum has no NaN or inf term; only then is the element-wise test needed)
+        if not math.isfinite(x[0] + x[1] + x[2]) and not all(math.isfinite(c) for c in x):
             raise ValueError(f"the state became non-finite: {x}")
         self.x, self.in_contact = x, contact
         self.time = t + h

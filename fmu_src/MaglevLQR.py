@@ -9,7 +9,7 @@ paper drops MATLAB's scale factor and writes u* = -K x).
 
 from __future__ import annotations
 
-import mbss_design
+import mbss_lqr
 from mbss_controller_core import COMMON_VARIABLES, StateFeedbackSlave, gain_variables
 from mbss_fmu_base import PARAMETER, Var
 
@@ -27,5 +27,5 @@ class MaglevLQR(StateFeedbackSlave):
 
     def design(self) -> None:
         A, B, _ = self.plant_matrices()
-        k, _ = mbss_design.lqr_gain(A, B, (self.Q1, self.Q2, self.Q3), self.Ru)
+        k, _ = mbss_lqr.lqr_gain(A, B, (self.Q1, self.Q2, self.Q3), self.Ru)
         self.gain = tuple(float(g) for g in k)

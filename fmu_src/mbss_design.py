@@ -1,9 +1,8 @@
-"""Design module shared by the MBSS FMUs: linearisation, pole placement, LQR, observer gain.
+"""Design module shared by the MBSS FMUs: linearisation, pole placement, observer gain, ZOH.
 
 Shipped inside every FMU that needs it (``resources/mbss_design.py``) and importable in-process
-for tests. Depends on numpy; scipy is imported only by the designs that need it (LQR, and pole
-placement with more than one input), so that loading an FMU stays cheap (python-control is not
-needed at run time).
+for tests. Depends on numpy only, so that loading an FMU stays cheap (the LQR design, which needs
+scipy's Riccati solver, is :mod:`mbss_lqr`; python-control is not needed at run time).
 
 Conventions are the paper's (see the README): the state is ``x = [y, v, i]`` (gap in m, positive
 away from the magnet; velocity in m/s; coil current in A), the input is the coil voltage ``e``
@@ -11,8 +10,7 @@ in V, and
 
 * state feedback is ``u = K x`` with closed loop ``A + B K`` (so ``K = -place(A, B, p)``);
 * the observer is ``x_hat' = (A + G C) x_hat + B u - G y`` (so ``G = -place(A^T, C^T, q)^T``);
-* LQR gains are returned in the same output convention ``u = K x`` (``K = -lqr(A, B, Q, R)``),
-  which is minus the paper's printed LQR gain (the paper writes ``u* = -K x`` for LQR).
+* LQR gains (:mod:`mbss_lqr`) are returned in the same output convention ``u = K x``.
 
 :class:`HeldInputZOH` steps a linear system exactly over a held input (the linear plant and the
 observer use it).
@@ -40,7 +38,8 @@ __all__ = [
     "obsv",
     "place_gain",
     "observer_gain",
-    "lqr_gain",
+    "require_rank",
+    "require_real",
 ]
 
 #: Eq. (20) of the paper, exactly as printed (truncated values).
@@ -214,13 +213,15 @@ def obsv(A, C):
 def place_gain(A, B, poles, *, names=("p1", "p2", "p3")):
     """State-feedback gain ``K`` (row, length n) with ``eig(A + B K) = poles``.
 
-    Raises :class:`DesignError` naming the pole parameter for non-finite or complex poles
-    without their conjugate, a pole repeated more often than ``rank(B)``, or an uncontrollable
-    pair.
+    ``B`` has one column (the coil voltage is the one input of every design here). Raises
+    :class:`DesignError` naming the pole parameter for non-finite or complex poles without
+    their conjugate, a pole repeated more often than ``rank(B)``, or an uncontrollable pair.
     """
     A, B = np.asarray(A, float), np.asarray(B, float).reshape(len(A), -1)
+    if B.shape[1] != 1:
+        raise DesignError(f"B: expected a single input (one column), got {B.shape[1]} columns")
     poles = _check_poles(poles, names)
-    _require_rank(ctrb(A, B), len(A), "(A, B) is not controllable", names)
+    require_rank(ctrb(A, B), len(A), "(A, B) is not controllable", names)
     rank_b = np.linalg.matrix_rank(B)
     for j, pole in enumerate(poles):
         count = sum(1 for q in poles if q == pole)
@@ -229,11 +230,7 @@ def place_gain(A, B, poles, *, names=("p1", "p2", "p3")):
                 f"{names[j]}: pole {pole} is repeated {count} times but rank(B) = {rank_b}; "
                 f"expected each pole at most {rank_b} time(s)"
             )
-    if B.shape[1] == 1:
-        return -_ackermann(A, B, poles)
-    import scipy.signal  # noqa: PLC0415 - only a multi-input design needs it (slow to import)
-
-    return -np.asarray(scipy.signal.place_poles(A, B, poles).gain_matrix).reshape(-1)
+    return -_ackermann(A, B, poles)
 
 
 def _ackermann(A, B, poles):
@@ -262,50 +259,6 @@ def observer_gain(A, C, poles, *, names=("q1", "q2", "q3")):
     return k.reshape(-1)
 
 
-def lqr_gain(A, B, Q, Ru, *, q_names=("Q1", "Q2", "Q3"), r_name="Ru"):
-    """LQR gain in the ``u = K x`` convention, from the continuous algebraic Riccati equation.
-
-    ``Q`` is the 3x3 (or the diagonal as a length-3 sequence) state weight, ``Ru`` the scalar
-    input weight. Returns ``(K, S)`` with ``K = -Ru^-1 B^T S`` (length n) and ``S`` (n x n).
-    """
-    A, B = np.asarray(A, float), np.asarray(B, float).reshape(len(A), -1)
-    Qm = np.asarray(Q)
-    if Qm.ndim == 1:
-        for name, value in zip(q_names, Q):
-            _require_real(name, value)
-        Qm = np.diag(Qm.astype(float))
-    elif np.iscomplexobj(Qm) or not np.all(np.isfinite(Qm)):
-        raise DesignError("Q must be a finite real matrix")
-    _require_real(r_name, Ru)
-    if not Ru > 0:
-        raise DesignError(f"{r_name} must be > 0 (input weight), got {Ru!r}")
-    if not np.allclose(Qm, Qm.T):
-        raise DesignError("Q must be symmetric")
-    eig_q = np.linalg.eigvalsh(Qm)
-    if eig_q.min() < -1e-12 * max(1.0, abs(eig_q).max()):
-        diag_neg = [q_names[j] for j in range(len(Qm)) if Qm[j, j] < 0]
-        who = ", ".join(diag_neg) if diag_neg else "Q"
-        raise DesignError(f"{who}: Q must be positive semi-definite, eigenvalues {eig_q.tolist()}")
-    _require_rank(ctrb(A, B), len(A), "(A, B) is not controllable", ("A", "B"))
-    import scipy.linalg  # noqa: PLC0415 - only the LQR design needs it (slow to import)
-
-    try:
-        S = scipy.linalg.solve_continuous_are(A, B, Qm, np.array([[float(Ru)]]))
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise DesignError(
-            f"{', '.join(q_names)}: the Riccati equation has no stabilising solution "
-            f"((Q, A) must be detectable): {exc}"
-        ) from None
-    K = -(B.T @ S) / float(Ru)
-    closed = np.linalg.eigvals(A + B @ K)
-    if not np.all(closed.real < 0):
-        raise DesignError(
-            f"{', '.join(q_names)}: the LQR closed loop is not stable (eigenvalues {closed}); "
-            "expected (Q, A) detectable"
-        )
-    return K.reshape(-1), S
-
-
 def _check_poles(poles, names):
     out = []
     for name, pole in zip(names, poles):
@@ -317,21 +270,21 @@ def _check_poles(poles, names):
                 raise DesignError(f"{name} must be finite, got {pole!r}")
             out.append(c if c.imag != 0 else c.real)
             continue
-        _require_real(name, pole)
+        require_real(name, pole)
         out.append(float(pole))
     if len(out) != len(names):
         raise DesignError(f"{', '.join(names)}: expected {len(names)} poles, got {len(poles)}")
     return out
 
 
-def _require_rank(matrix, n, what, names):
+def require_rank(matrix, n, what, names):
     rank = np.linalg.matrix_rank(matrix)
     if rank < n:
         raise DesignError(f"{', '.join(names)}: {what} (rank {rank} < {n}); "
                           "check the operating point and physical parameters")
 
 
-def _require_real(name, value):
+def require_real(name, value):
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
         raise DesignError(f"{name} must be a real number, got {value!r}")
     if not math.isfinite(value):
@@ -340,4 +293,4 @@ def _require_real(name, value):
 
 def _require_finite(**values):
     for name, value in values.items():
-        _require_real(name, value)
+        require_real(name, value)

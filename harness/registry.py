@@ -15,6 +15,7 @@ inside the same interpreter; only the build and the tests import one
 from __future__ import annotations
 
 import ast
+import functools
 import importlib
 import importlib.util
 import sys
@@ -114,16 +115,34 @@ def _source(script: Path, src_dir: Path) -> FMUSource:
     return FMUSource(script.stem, script, tuple(sorted(helpers)), tuple(sorted(packages)))
 
 
-def _imported_modules(path: Path) -> set[str]:
+def _imported_modules(path: Path) -> frozenset[str]:
     """The top-level names of the absolute imports anywhere in the module."""
+    st = path.stat()
+    return _imports_of(path, st.st_mtime_ns, st.st_size)
+
+
+@functools.lru_cache(maxsize=256)
+def _imports_of(path: Path, mtime_ns: int, size: int) -> frozenset[str]:
+    # One parse per file version (the helpers are shared by several FMUs), and only the
+    # statements are visited: an import is always a statement, and the expressions, most of
+    # the tree, cannot hold one (this runs when the harness is imported).
+    del mtime_ns, size  # the cache key only
     tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
     names = set()
-    for node in ast.walk(tree):
+    for node in _statements(tree.body):
         if isinstance(node, ast.Import):
             names.update(alias.name.partition(".")[0] for alias in node.names)
         elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
             names.add(node.module.partition(".")[0])
-    return names
+    return frozenset(names)
+
+
+def _statements(body):
+    """Every statement of a statement list, the nested ones included."""
+    for node in body:
+        yield node
+        for field in ("body", "orelse", "finalbody", "handlers", "cases"):
+            yield from _statements(getattr(node, field, ()))
 
 
 FMU_SOURCES = discover()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import control
 import mbss_design as d
+import mbss_lqr
 import numpy as np
 import pytest
 
@@ -57,7 +58,7 @@ def test_default_gains_are_the_paper_recomputed():
     np.testing.assert_allclose(K, [4268.07, 242.60, -281.67], atol=0.01)
     G = d.observer_gain(PAPER_A, C, (-5, -10, -20))
     np.testing.assert_allclose(G, [-33.8, -605.73, 28.32], atol=0.01)
-    K_lqr, S = d.lqr_gain(PAPER_A, PAPER_B, (9, 0, 0), 1.0)
+    K_lqr, S = mbss_lqr.lqr_gain(PAPER_A, PAPER_B, (9, 0, 0), 1.0)
     np.testing.assert_allclose(K_lqr, [4095.9, 238.0, -286.9], atol=0.1)
     np.testing.assert_allclose(S[0, 0], 4.8731e5, rtol=1e-4)  # the paper's 4.8731, times 1e5
 
@@ -77,7 +78,7 @@ def test_observer_gain_matches_python_control(poles, op):
 @pytest.mark.parametrize("paper", [True, False])
 def test_lqr_gain_matches_python_control(Q, Ru, paper):
     A, B, _ = d.plant_matrices(paper_matrices=paper, y_op=0.06, i_op=0.84, e_op=8.4, p=P)
-    K, S = d.lqr_gain(A, B, Q, Ru)
+    K, S = mbss_lqr.lqr_gain(A, B, Q, Ru)
     K_pc, S_pc, E_pc = control.lqr(A, B, np.diag(Q), Ru)
     np.testing.assert_allclose(K, -np.asarray(K_pc).ravel(), rtol=1e-8)
     np.testing.assert_allclose(S, S_pc, rtol=1e-8)
@@ -97,7 +98,7 @@ def test_uncontrollable_pair_is_named():
     with pytest.raises(d.DesignError, match=r"p1, p2, p3: \(A, B\) is not controllable"):
         d.place_gain(A, B, (-5, -10, -20))
     with pytest.raises(d.DesignError, match="not controllable"):
-        d.lqr_gain(A, B, (9, 0, 0), 1.0)
+        mbss_lqr.lqr_gain(A, B, (9, 0, 0), 1.0)
 
 
 def test_unobservable_pair_is_named():
@@ -128,13 +129,13 @@ def test_bad_poles_are_named(poles, match):
                                           ((9, 0, float("nan")), 1.0, "Q3 must be finite")])
 def test_bad_lqr_weights_are_named(Q, Ru, match):
     with pytest.raises(d.DesignError, match=match):
-        d.lqr_gain(PAPER_A, PAPER_B, Q, Ru)
+        mbss_lqr.lqr_gain(PAPER_A, PAPER_B, Q, Ru)
 
 
 def test_lqr_with_zero_state_weight_is_the_minimum_energy_stabiliser():
     # Q = 0 is positive semi-definite and still has a stabilising CARE solution (the unstable
     # pole is mirrored), so it is a valid design, not an error
-    K, _ = d.lqr_gain(PAPER_A, PAPER_B, (0, 0, 0), 1.0)
+    K, _ = mbss_lqr.lqr_gain(PAPER_A, PAPER_B, (0, 0, 0), 1.0)
     eig = np.linalg.eigvals(PAPER_A + PAPER_B @ K.reshape(1, 3))
     open_loop = np.linalg.eigvals(PAPER_A)
     np.testing.assert_allclose(np.sort(eig.real), np.sort(-np.abs(open_loop.real)), atol=1e-8)
@@ -145,3 +146,35 @@ def test_bad_physical_parameters_are_named(field, value):
     p = d.PhysicalParameters(**{field: value})
     with pytest.raises(d.DesignError, match=f"{field} must be a finite positive number"):
         d.linearise(0.06, 0.8, 8.0, p)
+
+
+# -- the numerics that replace scipy in the FMUs -----------------------------------------------
+
+@pytest.mark.parametrize("h", [1e-9, 1e-6, 1e-4, 1e-3, 5e-3, 2e-2, 0.1, 1.0])
+@pytest.mark.parametrize("paper", [True, False])
+def test_expm_matches_scipy_on_the_held_input_matrices(h, paper):
+    import scipy.linalg
+
+    A, B, Cm = d.plant_matrices(paper_matrices=paper, y_op=0.06, i_op=0.8, e_op=8.0, p=P)
+    G = d.observer_gain(A, Cm, (-5, -10, -20))
+    plant, observer = np.zeros((4, 4)), np.zeros((5, 5))
+    plant[:3, :3], plant[:3, 3] = A, B.ravel()
+    observer[:3, :3], observer[:3, 3], observer[:3, 4] = A + np.outer(G, Cm), B.ravel(), -G
+    for aug in (plant, observer):
+        exact = scipy.linalg.expm(aug * h)
+        np.testing.assert_allclose(d.expm(aug * h), exact, rtol=1e-13,
+                                   atol=1e-13 * np.abs(exact).max())
+
+
+def test_expm_of_a_rotation_and_of_a_large_norm():
+    theta = 2.5
+    rotation = d.expm(np.array([[0.0, -theta], [theta, 0.0]]))
+    np.testing.assert_allclose(rotation, [[np.cos(theta), -np.sin(theta)],
+                                          [np.sin(theta), np.cos(theta)]], atol=1e-14)
+    np.testing.assert_allclose(d.expm(np.diag([-40.0, 3.0])), np.diag(np.exp([-40.0, 3.0])),
+                               rtol=1e-13)
+
+
+def test_place_gain_needs_a_single_input():
+    with pytest.raises(d.DesignError, match=r"B: expected a single input \(one column\), got 2"):
+        d.place_gain(PAPER_A, np.hstack([PAPER_B, PAPER_B]), (-5, -10, -20))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 
 import numpy as np
 import pytest
@@ -64,6 +65,26 @@ def test_plant_step_matches_exact_held_input_solution(h):
         rel = np.abs(np.array(plant.x) - exact) / np.maximum(np.abs(exact), scale)
         worst = max(worst, rel.max())
     assert worst <= 1e-9, f"h={h}: worst relative error {worst:.3g}"
+
+
+def tableau_step(plant, x, k1, h, e):
+    """One Dormand-Prince step from the plant's tableau (_A, _E), stage by stage."""
+    script = sys.modules[MaglevPlant.__module__]
+    ks = [k1]
+    for row in script._A:
+        d = [sum(a * k[c] for a, k in zip(row, ks)) for c in range(3)]
+        ks.append(plant.f(*(x[c] + h * d[c] for c in range(3)), e))
+    err = tuple(h * sum(w * k[c] for w, k in zip(script._E, ks)) for c in range(3))
+    return tuple(x[c] + h * d[c] for c in range(3)), ks[-1], err
+
+
+def test_plant_step_is_its_tableau_bit_for_bit():
+    plant, rng = make(MaglevPlant), np.random.default_rng(7)
+    for _ in range(2000):
+        x = (rng.uniform(0.005, 0.2), rng.uniform(-3, 3), rng.uniform(-2, 3))
+        e, h = rng.uniform(-50, 80), 10 ** rng.uniform(-9, -1)
+        k1 = plant.f(*x, e)
+        assert plant.dp45(x, k1, h, e) == tableau_step(plant, x, k1, h, e)
 
 
 def test_plant_parameters_take_effect():

@@ -269,6 +269,37 @@ def _build(args) -> int:
     return EXIT_OK
 
 
+def _bench_args(parser):
+    parser.add_argument("--json", action="store_true", help="print the report as JSON")
+    parser.add_argument("--steps", type=_positive_int, default=20_000, metavar="N",
+                        help="communication steps per run (default: 20000)")
+    parser.add_argument("--repeat", type=_positive_int, default=5, metavar="R",
+                        help="runs of each contender, in turns; the median is reported "
+                             "(default: 5)")
+    _fmu_dir_arg(parser)
+
+
+def _bench(args) -> int:
+    from harness import bench
+    from harness.bench.cases import BENCH_SCENARIOS
+
+    folder = _ensure_fmus_for([*BENCH_SCENARIOS, "nonlinear_state_feedback_keep_gap"],
+                              args.fmu_dir)
+    print(bench.main(steps=args.steps, repeat=args.repeat, fmu_dir=folder, as_json=args.json,
+                     log=_stderr))
+    return EXIT_OK
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a positive whole number")
+    return value
+
+
 COMMANDS: dict[str, Subcommand] = {
     "list": Subcommand("list the scenarios with one-line descriptions", _list_args, _list),
     "run": Subcommand("run a scenario: CSV, PNG and a summary", _run_args, _run),
@@ -281,4 +312,6 @@ COMMANDS: dict[str, Subcommand] = {
                       _ssp_args, _ssp),
     "build": Subcommand("build the FMUs from their sources in fmu_src/ (into the FMU folder)",
                         _build_args, _build),
+    "bench": Subcommand("time the harness beside libcosim, Ecos, fmpy, python-control, scipy "
+                        "and the FMI floor", _bench_args, _bench),
 }

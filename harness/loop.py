@@ -39,8 +39,8 @@ from harness.instance import Instance, call, check_logged_errors, failure
 from harness.scenario import Scenario
 from harness.wiring import Connection
 
-__all__ = ["Call", "Loop", "Side", "bind", "end_conditions", "initial_exchange", "initialise",
-           "make_sides", "run_loop"]
+__all__ = ["Call", "Loop", "Side", "bind", "c_library", "end_conditions", "initial_exchange",
+           "initialise", "make_sides", "run_loop"]
 
 
 class _CallError(Exception):
@@ -65,7 +65,7 @@ class Call(NamedTuple):
     name: str
 
 
-def _library(dll) -> ctypes.PyDLL:
+def c_library(dll) -> ctypes.PyDLL:
     """The FMU's loaded library as a :class:`ctypes.PyDLL` (same handle, nothing loaded again).
 
     A pythonfmu FMU takes the GIL on entry to every call; ctypes' ordinary ``CDLL`` releases it
@@ -118,7 +118,7 @@ class Side:
         """
         inst, dll = self.inst, self.inst.slave.dll
         if not self._library or self._library[0] is not dll:
-            self._library = (dll, _library(dll))
+            self._library = (dll, c_library(dll))
         lib, comp = self._library[1], ctypes.c_void_p(inst.slave.component)
         n_out, n_bool = len(self.out), len(self.bool_out)
         get_real = (comp, _vrs(inst, inst.real_outputs), ctypes.c_size_t(n_out), self.out)

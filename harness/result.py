@@ -126,12 +126,15 @@ def write_csv(result: SimulationResult, path: str | Path) -> Path:
 
     Boolean columns (``contact``) are written as 0/1, because ``read_csv`` parses every
     cell as a float. The file is written atomically.
-    """
-    from fmpy.util import write_csv as fmpy_write_csv
 
+    The same bytes as ``fmpy.util.write_csv`` (a quoted header, each value as ``str`` of its
+    numpy scalar, which for float64 is Python's shortest round-trip ``repr``), written from
+    Python floats a row at a time instead of cell by cell: about twenty times faster.
+    """
     arr = result.array
-    dtype = [(n, np.int8 if arr.dtype[n] == np.bool_ else arr.dtype[n]) for n in arr.dtype.names]
-    out = arr.astype(dtype)
-    with atomic_output(path) as tmp:
-        fmpy_write_csv(str(tmp), out)
+    columns = [(arr[n].astype(np.int8) if arr.dtype[n] == np.bool_ else arr[n]).tolist()
+               for n in arr.dtype.names]
+    with atomic_output(path) as tmp, open(tmp, "w") as csv:
+        csv.write(",".join(f'"{n}"' for n in arr.dtype.names) + "\n")
+        csv.writelines(",".join(map(str, row)) + "\n" for row in zip(*columns))
     return Path(path)

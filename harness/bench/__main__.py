@@ -1,0 +1,7 @@
+"""``python -m harness.bench [options]``: the same as ``mbss bench [options]``."""
+
+import sys
+
+from harness.cli import main
+
+sys.exit(main(["bench", *sys.argv[1:]]))

@@ -26,6 +26,7 @@ from harness.master import simulate
 from harness.result import SimulationResult, write_csv
 from harness.scenario import ALGORITHMS, list_scenarios, load_scenario
 from harness.summary import Summary, format_summary, summarize
+from harness.sweep import cli as sweep_cli
 
 __all__ = ["COMMANDS", "EXIT_FAILED", "EXIT_OK", "EXIT_USAGE", "RunOutput", "Subcommand",
            "list_lines", "run_scenario"]
@@ -312,6 +313,8 @@ COMMANDS: dict[str, Subcommand] = {
                       _ssp_args, _ssp),
     "build": Subcommand("build the FMUs from their sources in fmu_src/ (into the FMU folder)",
                         _build_args, _build),
+    "sweep": Subcommand("run a parameter sweep or a shipped study on Dask",
+                        sweep_cli.add_arguments, sweep_cli.handle),
     "bench": Subcommand("time the harness beside libcosim, Ecos, fmpy, python-control, scipy "
                         "and the FMI floor", _bench_args, _bench),
 }

@@ -49,12 +49,11 @@ class MaglevLinearPlant(PlantSlave):
     def advance(self, x, e, tau, *, cached=True):
         """The absolute state after ``tau`` seconds from ``x`` with ``e`` held (exact)."""
         (a0, a1, a2), ((b0,), (b1,), (b2,)) = (self.zoh if cached else self.zoh.matrices)(tau)
-        d = (x[0] - self.y_op, x[1], x[2] - self.i_op)
-        du = e - self.e_op
-        nd = [a0[0] * d[0] + a0[1] * d[1] + a0[2] * d[2] + b0 * du,
-              a1[0] * d[0] + a1[1] * d[1] + a1[2] * d[2] + b1 * du,
-              a2[0] * d[0] + a2[1] * d[1] + a2[2] * d[2] + b2 * du]
-        return (self.y_op + nd[0], nd[1], self.i_op + nd[2])
+        y_op, i_op = self.y_op, self.i_op
+        d0, d1, d2, du = x[0] - y_op, x[1], x[2] - i_op, e - self.e_op
+        return (y_op + (a0[0] * d0 + a0[1] * d1 + a0[2] * d2 + b0 * du),
+                a1[0] * d0 + a1[1] * d1 + a1[2] * d2 + b1 * du,
+                i_op + (a2[0] * d0 + a2[1] * d1 + a2[2] * d2 + b2 * du))
 
     def free_flight(self, x, e, tau_max):
         x_end = self.advance(x, e, tau_max)

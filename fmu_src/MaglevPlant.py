@@ -126,7 +126,7 @@ class MaglevPlant(PlantSlave):
 
     def free_flight(self, x, e, tau_max):
         """Integrate with error control over ``tau_max`` or until ``y`` falls below ``y_min``."""
-        t, rtol = 0.0, self.rtol
+        t, rtol, (atol_y, atol_v, atol_i), y_min = 0.0, self.rtol, ATOL, self.y_min
         h = self.h_sub if self.h_sub > 0.0 else min(tau_max, 1e-3)
         k1 = self.f(x[0], x[1], x[2], e)
         for _ in range(_MAX_SUBSTEPS):
@@ -135,10 +135,10 @@ class MaglevPlant(PlantSlave):
                 return x, tau_max, False
             last = h >= left
             hs = left if last else h
-            x_new, k7, err = self.dp45(x, k1, hs, e)
-            norm = max(abs(err[0]) / (ATOL[0] + rtol * max(abs(x[0]), abs(x_new[0]))),
-                       abs(err[1]) / (ATOL[1] + rtol * max(abs(x[1]), abs(x_new[1]))),
-                       abs(err[2]) / (ATOL[2] + rtol * max(abs(x[2]), abs(x_new[2]))))
+            x_new, k7, (err_y, err_v, err_i) = self.dp45(x, k1, hs, e)
+            norm = max(abs(err_y) / (atol_y + rtol * max(abs(x[0]), abs(x_new[0]))),
+                       abs(err_v) / (atol_v + rtol * max(abs(x[1]), abs(x_new[1]))),
+                       abs(err_i) / (atol_i + rtol * max(abs(x[2]), abs(x_new[2]))))
             if not math.isfinite(norm):
                 norm = math.inf
             factor = 5.0 if norm == 0.0 else min(5.0, max(0.2, 0.9 * norm ** (-1 / _ORDER)))
@@ -147,11 +147,11 @@ class MaglevPlant(PlantSlave):
                 if h < 1e-14 * max(1.0, abs(tau_max)):
                     raise ValueError(f"integration failed: step size underflow at state {x}")
                 continue
-            if x_new[0] < self.y_min:
+            if x_new[0] < y_min:
                 def state_after(s, x=x, k1=k1):
                     return self.dp45(x, k1, s, e)[0] if s else x
 
-                tau, x_hit = locate_contact(state_after, hs, self.y_min)
+                tau, x_hit = locate_contact(state_after, hs, y_min)
                 self.h_sub = h
                 return x_hit, t + tau, True
             x, k1, t = x_new, k7, (tau_max if last else t + hs)

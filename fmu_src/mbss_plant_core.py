@@ -163,8 +163,24 @@ class PlantSlave(MbssSlave):
         e = float(self.e)
         if not math.isfinite(e):
             raise ValueError(f"e must be a finite voltage, got {e!r}")
-        x, left, contact = self.x, h, self.in_contact
-        for _ in range(_MAX_PHASES):
+        x, left, contact, phases = self.x, h, self.in_contact, _MAX_PHASES
+        if not contact:  # the common case first: free flight, most often through the whole step
+            x, tau, hit = self.free_flight(x, e, h)
+            left, phases = h - tau, _MAX_PHASES - 1
+            if hit:
+                x, contact = self._reach_face(x, t + h - left), True
+        if left > 0.0:
+            x, contact = self._phases(x, e, left, contact, t + h, phases)
+        # (a finite sum has no NaN or inf term; only then is the element-wise test needed)
+        if not math.isfinite(x[0] + x[1] + x[2]) and not all(math.isfinite(c) for c in x):
+            raise ValueError(f"the state became non-finite: {x}")
+        self.x, self.in_contact = x, contact
+        self.time = t + h
+
+    def _phases(self, x, e, left, contact, t_end, phases):
+        """Contact and free-flight phases for the ``left`` seconds before ``t_end``, at most
+        ``phases`` of them; returns ``(x, contact)`` at ``t_end``."""
+        for _ in range(phases):
             if left <= 0.0:
                 break
             if contact:
@@ -177,21 +193,20 @@ class PlantSlave(MbssSlave):
                 x, tau, hit = self.free_flight(x, e, left)
                 left -= tau
                 if hit:
-                    contact = True
-                    x = (self.y_min, 0.0, x[2])
-                    self.log(f"contact: the ball reached the magnet face y_min = {self.y_min} m "
-                             f"at t = {t + h - left:.9g} s; it is held there while the magnet "
-                             "pulls harder than gravity", Fmi2Status.warning)
+                    x, contact = self._reach_face(x, t_end - left), True
         else:
             # too many switches: the ball chatters at the face; hold it there for the remainder
             if left > 0.0:
                 a, b = self.contact_current_ode(e)
                 x, contact = (self.y_min, 0.0, hold_current(x[2], a, b, left)), True
-        # (a finite sum has no NaN or inf term; only then is the element-wise test needed)
-        if not math.isfinite(x[0] + x[1] + x[2]) and not all(math.isfinite(c) for c in x):
-            raise ValueError(f"the state became non-finite: {x}")
-        self.x, self.in_contact = x, contact
-        self.time = t + h
+        return x, contact
+
+    def _reach_face(self, x, t_hit):
+        """The state held at the magnet face from the free-flight state ``x`` at ``t_hit``."""
+        self.log(f"contact: the ball reached the magnet face y_min = {self.y_min} m "
+                 f"at t = {t_hit:.9g} s; it is held there while the magnet "
+                 "pulls harder than gravity", Fmi2Status.warning)
+        return (self.y_min, 0.0, x[2])
 
     # -- to implement ---------------------------------------------------------------------------
 

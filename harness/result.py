@@ -129,12 +129,14 @@ def write_csv(result: SimulationResult, path: str | Path) -> Path:
 
     The same bytes as ``fmpy.util.write_csv`` (a quoted header, each value as ``str`` of its
     numpy scalar, which for float64 is Python's shortest round-trip ``repr``), written from
-    Python floats a row at a time instead of cell by cell: about twenty times faster.
+    Python floats a column at a time instead of cell by cell: about three times faster (the
+    shortest round-trip formatting of each float is most of what remains).
     """
     arr = result.array
-    columns = [(arr[n].astype(np.int8) if arr.dtype[n] == np.bool_ else arr[n]).tolist()
-               for n in arr.dtype.names]
+    columns = [list(map(str, (arr[n].astype(np.int8) if arr.dtype[n] == np.bool_ else arr[n])
+                        .tolist())) for n in arr.dtype.names]  # formatted a column at a time
+    body = "\n".join(map(",".join, zip(*columns)))
     with atomic_output(path) as tmp, open(tmp, "w") as csv:
         csv.write(",".join(f'"{n}"' for n in arr.dtype.names) + "\n")
-        csv.writelines(",".join(map(str, row)) + "\n" for row in zip(*columns))
+        csv.write(body + "\n" if body else "")
     return Path(path)

@@ -91,6 +91,18 @@ def test_csv_round_trip_is_exact(tmp_path, harness_run):
         assert np.array_equal(trace[name], result[name].astype(float)), name
 
 
+def test_csv_is_byte_for_byte_fmpys(tmp_path, harness_run):
+    from fmpy.util import write_csv as fmpy_write_csv
+
+    result = harness_run("nonlinear_observer_nominal_08")  # ends in contact: a true row
+    arr = result.array
+    as_fmpy = arr.astype([(n, np.int8 if arr.dtype[n] == np.bool_ else arr.dtype[n])
+                          for n in arr.dtype.names])
+    fmpy_write_csv(str(tmp_path / "fmpy.csv"), as_fmpy)
+    ours = write_csv(result, tmp_path / "ours.csv")
+    assert ours.read_bytes() == (tmp_path / "fmpy.csv").read_bytes()
+
+
 def test_run_scenario_function_with_overrides(tmp_path, fmu_dir):
     out = run_scenario("linear_lqr", output_dir=tmp_path, algorithm="jacobi", step=0.002,
                        stop_time=1.0, fmu_dir=fmu_dir)  # fmt: skip

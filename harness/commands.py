@@ -292,10 +292,8 @@ def _bench(args) -> int:
 
 
 def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number") from None
+    """A whole number >= 1 (``--steps``, ``--repeat``)."""
+    value = int(text) if text.strip().isdigit() else 0
     if value < 1:
         raise argparse.ArgumentTypeError(f"{text!r}: expected a positive whole number")
     return value

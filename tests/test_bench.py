@@ -81,8 +81,10 @@ def test_text_report(fmu_dir, capsys):
     assert "mbss gauss-seidel" in text and "start-up (mbss run" in text
 
 
-@pytest.mark.parametrize("argv, match", [(["--steps", "0"], "--steps: '0': expected a positive"),
-                                         (["--repeat", "x"], "--repeat: 'x': expected a whole")])
+@pytest.mark.parametrize("argv, match", [
+    (["--steps", "0"], "--steps: '0': expected a positive whole number"),
+    (["--repeat", "x"], "--repeat: 'x': expected a positive whole number"),
+])
 def test_bad_options_are_usage_errors(argv, match, capsys):
     assert main(["bench", *argv]) == 2
     assert match in capsys.readouterr().err

@@ -66,3 +66,28 @@ def test_without_a_contact_output_contact_never_ends_a_run():
     lp, ended = loop_with(contact_output=False)
     record(lp, 0, (0.005, -1.0, 0.8, 8.0))
     assert len(lp.bool_out) == 0 and ended(0, 0.0) is None
+
+
+# -- the wiring as the loop sets it: straight from the output buffer, or gathered ---------------
+
+@pytest.mark.parametrize("connections, inputs", [
+    # a permutation of a contiguous block: set straight from the buffer, in the block's order
+    ({"controller.y": "plant.v", "controller.v": "plant.y"}, ("v", "y", "i")),
+    # one output to two inputs: not one block, gathered into the input buffer first
+    ({"controller.v": "plant.y"}, ("y", "y", "i")),
+], ids=["permuted", "gathered"])
+def test_each_input_takes_its_planned_output(fmu_dir, connections, inputs):
+    import dataclasses
+    from types import MappingProxyType
+
+    from harness.master import simulate
+    from harness.scenario import load_scenario
+
+    base = load_scenario("linear_state_feedback").with_overrides(stop_time=0.2)
+    result = simulate(dataclasses.replace(base, connections=MappingProxyType(connections)),
+                      fmu_dir=fmu_dir)
+    assert result.status == "ok", result.message
+    c = result.parameters["controller"]
+    y, v, i = (result[name] for name in inputs)  # what the controller's y, v, i inputs held
+    expected = c["e_op"] + c["K1"] * (y - c["y_op"]) + c["K2"] * v + c["K3"] * (i - c["i_op"])
+    np.testing.assert_allclose(result["e"], expected, rtol=1e-13, atol=1e-12)

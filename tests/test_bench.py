@@ -12,7 +12,8 @@ import json
 import pytest
 
 from harness.bench.cases import BENCH_SCENARIOS
-from harness.bench.run import contenders
+from harness.bench.contenders import Contender
+from harness.bench.run import contenders, skip_reason
 from harness.cli import main
 
 # Sampled-data contenders reproduce their reference to rounding; the continuous ones (RK45 at
@@ -88,3 +89,9 @@ def test_text_report(fmu_dir, capsys):
 def test_bad_options_are_usage_errors(argv, match, capsys):
     assert main(["bench", *argv]) == 2
     assert match in capsys.readouterr().err
+
+
+def test_a_contender_whose_package_is_missing_is_skipped_with_a_line():
+    absent = Contender("x", None, prepare=None, requires=("numpy", "no_such_engine_here"))
+    assert skip_reason(absent) == "skipped: no_such_engine_here is not installed"
+    assert skip_reason(Contender("y", None, prepare=None, requires=("numpy",))) == ""

@@ -28,7 +28,7 @@ from harness.bench.contenders import Contender, harness_contenders
 from harness.bench.external import external_contenders
 
 __all__ = ["BenchReport", "Row", "contenders", "machine", "measure_session", "measure_startup",
-           "run_bench"]
+           "run_bench", "skip_reason"]
 
 
 @dataclass
@@ -82,9 +82,16 @@ def machine() -> str:
             f"Python {platform.python_version()}")
 
 
-def _missing(contender: Contender) -> str:
-    absent = [m for m in contender.requires if importlib.util.find_spec(m) is None]
-    return f"skipped: {', '.join(absent)} not installed" if absent else ""
+def skip_reason(contender: Contender) -> str:
+    """Why the contender cannot run here ("skipped: ..."), or "" if its packages import."""
+    for module in contender.requires:
+        if importlib.util.find_spec(module) is None:
+            return f"skipped: {module} is not installed"
+        try:
+            importlib.import_module(module)
+        except (ImportError, OSError) as exc:  # e.g. ecospy without its native libtbb
+            return f"skipped: {module} is installed but does not import ({exc})"
+    return ""
 
 
 def _timed(contender: Contender, case: Case) -> tuple[float, float, dict | None]:
@@ -106,7 +113,7 @@ def _timed(contender: Contender, case: Case) -> tuple[float, float, dict | None]
 
 def _measure(case: Case, todo: list[Contender], repeat: int) -> list[Row]:
     """Every contender of ``todo`` ``repeat`` times in turn; the rows, ratio not yet set."""
-    rows = {c.name: Row(c.name, c.unit, skipped=_missing(c)) for c in todo}
+    rows = {c.name: Row(c.name, c.unit, skipped=skip_reason(c)) for c in todo}
     times = {c.name: [] for c in todo}
     for _ in range(repeat):
         for c in todo:

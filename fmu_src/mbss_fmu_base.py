@@ -202,12 +202,15 @@ class MbssSlave(_PythonFmuSlave):
         self._fast_set(vrs, values, "Boolean", bool)
 
     def _fast_set(self, vrs, values, kind, convert):
+        done = 0
         try:
             writers = self._access[kind][1]
             for vr, value in zip(vrs, values):
                 writers[vr](convert(value))
-        except Exception:  # noqa: BLE001 - not settable or not convertible: all of them set
-            self._set(vrs, values, kind, convert)  # again one by one, each bad one logged
+                done += 1
+        except Exception:  # noqa: BLE001 - not settable or not convertible: this one and the
+            # rest through the checked path (each set once, each bad one logged once)
+            self._set(list(vrs)[done:], list(values)[done:], kind, convert)
 
     @functools.cached_property
     def _access(self):

@@ -343,6 +343,17 @@ def test_controller_outputs_follow_parameters_in_initialisation_mode():
     assert (s.y_hat, s.K1) == (0.065, pytest.approx(s.gain[0]))
 
 
+def test_a_mixed_set_is_applied_and_logged_item_by_item():
+    c = make(MaglevStateFeedback)
+    refs = [c.value_reference(n) for n in ("p1", "y")]
+    c.set_real([refs[0], 999, refs[1], c.value_reference("e")], [-1.0, 2.0, 0.07, 3.0])
+    assert [(m.status.name, m.msg.split(":")[0]) for m in c.log_queue] == [
+        ("warning", "p1"), ("error", "setReal"), ("error", "setReal")]
+    assert (c.p1, c.y) == (-5.0, 0.07)  # the fixed parameter kept, the input set once
+    assert c.get_real([refs[1], 999])[0] == 0.07 and math.isnan(c.get_real([999, refs[1]])[0])
+    assert c.get_real([999, refs[1]])[1] == 0.07
+
+
 def test_wrong_type_and_output_sets_are_logged_with_the_variable_name():
     c = make(MaglevPlant)
     c.set_real([c.value_reference("y")], [1.0])

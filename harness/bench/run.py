@@ -14,6 +14,7 @@ import gc
 import importlib.util
 import os
 import platform
+import re
 import statistics
 import subprocess
 import sys
@@ -70,14 +71,11 @@ def contenders() -> list[Contender]:
 
 
 def machine() -> str:
-    """One line: CPU model, cores, OS and Python."""
-    model = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as f:
-            model = next((line.split(":", 1)[1].strip() for line in f
-                          if line.startswith("model name")), model)
-    except OSError:
-        pass
+    """One line: CPU model (from /proc/cpuinfo on Linux), cores, OS and Python."""
+    cpuinfo = Path("/proc/cpuinfo")
+    found = re.search(r"^model name\s*:\s*(.+)$", cpuinfo.read_text(encoding="utf-8"),
+                      flags=re.MULTILINE) if cpuinfo.is_file() else None
+    model = found.group(1).strip() if found else platform.processor() or platform.machine()
     return (f"{model}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, "
             f"Python {platform.python_version()}")
 

@@ -160,15 +160,20 @@ class ControllerSlave(MbssSlave):
 
     def control(self, dy, dv, di):
         """The output law for state deviations ``(dy, dv, di)`` (the output ``e``)."""
-        return self.finite_output("e", self.voltage(dy, dv, di))
+        e = self.voltage(dy, dv, di)
+        return e if -math.inf < e < math.inf else self.finite_output("e", e)
 
     def voltage(self, dy, dv, di):
         """``e`` for state deviations ``(dy, dv, di)``, as computed (it may not be finite)."""
-        k1, k2, k3 = self.current_gain()
+        k1, k2, k3 = self.gain if self.initialised else self.current_gain()
         e = self.e_op + k1 * dy + k2 * dv + k3 * di
-        if self.limit_voltage:
-            e = min(max(e, self.e_min), self.e_max)
-        return e
+        return self.clip(e) if self.limit_voltage else e
+
+    def clip(self, e):
+        """``e`` within ``[e_min, e_max]``; the comparison first, as it is read every step."""
+        if self.e_min <= e <= self.e_max:
+            return e
+        return min(max(e, self.e_min), self.e_max)  # (also a NaN e, which passes through)
 
     def design(self) -> None:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -186,7 +191,14 @@ class StateFeedbackSlave(ControllerSlave):
 
     @property
     def e(self):
-        return self.control(self.y - self.y_op, self.v, self.i - self.i_op)
+        # control(y - y_op, v, i - i_op) written out: it is read at every communication point
+        k1, k2, k3 = self.gain if self.initialised else self.current_gain()
+        e = self.e_op + k1 * (self.y - self.y_op) + k2 * self.v + k3 * (self.i - self.i_op)
+        if self.limit_voltage:
+            e = self.clip(e)
+        return e if -math.inf < e < math.inf else self.finite_output("e", e)
 
     def step(self, t: float, h: float) -> None:
-        self.require_finite("y", "v", "i")
+        # The inputs arrive as floats (set_real converts); a finite sum means each is finite.
+        if not math.isfinite(self.y + self.v + self.i):
+            self.require_finite("y", "v", "i")

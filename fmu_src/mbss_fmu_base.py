@@ -11,53 +11,31 @@ pythonfmu 0.7.0 finds the model class both at build time and in its native loade
 the script whose ``__mro__`` holds pythonfmu's ``Fmi2Slave`` and is the longest, so the bases in
 between may carry names of their own.
 
-The error policy: no exception ever escapes a callback.  pythonfmu 0.7.0 returns fmi2Fatal for an
-escaping Python exception (the instance is then unusable), fmi2Discard for a falsy ``do_step``
-and fmi2OK for everything else; it forwards the log messages only while debug logging is on
-(``loggingOn`` / ``fmi2SetDebugLogging``), whatever their status.  It cannot return fmi2Error, and
-it tracks no FMI state: the slave does (``phase``), and
-
-* a call the FMI 2 state machine forbids now, or one with a bad argument, is *refused*: it
-  changes nothing and logs, with status ``fmi2Error``, the call with its own arguments and the
-  reason ("fmi2DoStep at t = 0.0 s with step_size = 0.0 s refused: step_size must be ...");
-* a refused call of the state machine (setupExperiment, enter/exitInitializationMode, doStep)
-  and a failure (``exitInitializationMode`` finds an impossible design or a bad start value,
-  ``doStep`` a non-finite input or a diverging integration) put the instance in the *error state*
-  (``failure``, FMI 2's "error"): every later fmi2DoStep returns fmi2Discard (pythonfmu also
-  reports fmi2Terminated = true) and logs its own arguments and the first cause.  fmi2Reset
-  (pythonfmu builds a fresh slave) or fmi2SetFMUstate with a state saved before leave it;
-* a refused set (a fixed parameter after initialisation, any variable after fmi2Terminate, a
-  non-finite input) ignores the value; a bad value reference in a get/set call logs an error (a
-  get returns NaN for it);
-* an output that cannot be computed as a finite number reads 0.0 and logs why, so no output is
-  ever non-finite with status fmi2OK.
+The FMI 2 calls that change the state, their refusals and the error state are
+:mod:`mbss_fmi_states`'s (pythonfmu 0.7.0 keeps no FMI state).  The get/set calls are here: a
+bad value reference logs an error (a get returns NaN for it), a refused set (a fixed parameter
+after initialisation, any variable after fmi2Terminate, a non-finite input) ignores the value.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import mbss_host_exit
+from mbss_fmi_states import INSTANTIATED, TERMINATED, Fmi2States, reason
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Variability, Real
 from pythonfmu import Fmi2Slave as _PythonFmuSlave
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 __all__ = ["MbssSlave", "Var", "PARAMETER", "INPUT", "OUTPUT", "CALCULATED",
-           "OPERATING_POINT_VARIABLES", "INSTANTIATED", "INITIALISATION", "STEPPING",
-           "TERMINATED"]
+           "OPERATING_POINT_VARIABLES"]
 
 PARAMETER = "parameter"
 INPUT = "input"
 OUTPUT = "output"
 CALCULATED = "calculatedParameter"
-
-# The FMI 2 co-simulation states the slave goes through (``MbssSlave.phase``); the error state is
-# ``MbssSlave.failure`` being set, in any of them.
-INSTANTIATED = "instantiated"
-INITIALISATION = "initialization mode"
-STEPPING = "initialized"  # stepComplete: doStep allowed
-TERMINATED = "terminated"
 
 
 @dataclass(frozen=True)
@@ -96,7 +74,7 @@ _CAUSALITY = {
 }
 
 
-class MbssSlave(_PythonFmuSlave):
+class MbssSlave(Fmi2States, _PythonFmuSlave):
     """Common machinery: variable table, guarded callbacks, full FMU state.
 
     Subclasses define ``VARIABLES`` (a tuple of :class:`Var`), ``STATE`` (names of the internal
@@ -125,6 +103,7 @@ class MbssSlave(_PythonFmuSlave):
         self.phase = INSTANTIATED
         self.bad_outputs: set[str] = set()  # outputs that read 0.0 for want of a finite value
         self.units = {v.name: v.unit for v in self.VARIABLES}
+        self._inputs = {v.name for v in self.VARIABLES if v.causality == INPUT}
         self._getters = []
         self._setters = []
         for var in self.VARIABLES:
@@ -156,125 +135,88 @@ class MbssSlave(_PythonFmuSlave):
         self._setters.append(setter)
 
     def _make_setter(self, var: Var):
+        """The guarded setter of a parameter or an input (a refused value is logged)."""
         name, call = var.name, f"fmi2Set{var.kind}"
-        fixed = var.causality == PARAMETER
-        real_input = var.causality == INPUT and var.kind == "Real"
+        if var.causality == INPUT and var.kind == "Real":
+            def set_input(value):  # set at every step: the usual case is one comparison each
+                if -math.inf < value < math.inf and self.phase != TERMINATED:
+                    setattr(self, name, value)
+                else:
+                    self._refuse_set(call, name, value)
+
+            return set_input
 
         def setter(value):
-            if self.phase == TERMINATED:
-                why = "the instance is terminated: only fmi2Reset and fmi2FreeInstance follow"
-            elif fixed and self.initialised:
-                why = "parameter is fixed after initialisation"
-            elif real_input and not math.isfinite(value):
-                why = f"an input must be a finite number, got {value!r}"
+            if self.phase == TERMINATED or (var.causality == PARAMETER and self.initialised):
+                self._refuse_set(call, name, value)
             else:
                 setattr(self, name, value)
-                return
-            self.log(f"{call} refused: {name}: {why}; value {value!r} ignored", Fmi2Status.error)
 
         return setter
 
-    # -- guarded FMI callbacks ----------------------------------------------------------------
-
-    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        """fmi2SetupExperiment; returns True when accepted (a subclass then does its part)."""
-        call = f"fmi2SetupExperiment(startTime={start_time!r})"
-        if self.refused(call, (INSTANTIATED,)) or self.refused_if(
-                not math.isfinite(start_time), call, "startTime must be finite"):
-            return False
-        self.start_time = float(start_time)
-        return True
-
-    def enter_initialization_mode(self):
-        if not self.refused("fmi2EnterInitializationMode", (INSTANTIATED,)):
-            self.phase = INITIALISATION
-
-    def exit_initialization_mode(self):
-        if self.refused("fmi2ExitInitializationMode", (INITIALISATION,)):
-            return
-        try:
-            self.initialise()
-        except Exception as exc:  # noqa: BLE001 - nothing may escape into pythonfmu
-            note = self.initialisation_failed()
-            self.fail(f"exitInitializationMode: {_reason(exc)}{note}")
-        self.initialised = True
-        self.phase = STEPPING
-
-    def terminate(self):
-        if not self.refused("fmi2Terminate", (STEPPING,), error_state_ok=True):
-            self.phase = TERMINATED
-
-    def do_step(self, current_time, step_size):
-        # the usual case is checked first, without formatting anything
-        if (self.failure or self.phase != STEPPING or not 0.0 < step_size < math.inf
-                or not -math.inf < current_time < math.inf):
-            return self._refuse_step(current_time, step_size)
-        try:
-            self.step(float(current_time), float(step_size))
-            return True
-        except Exception as exc:  # noqa: BLE001
-            self.fail(f"{_step_call(current_time, step_size)}: {_reason(exc)}")
-            return False
-
-    def _refuse_step(self, t, h) -> bool:
-        call = _step_call(t, h)
-        if not self.refused(call, (STEPPING,)):
-            why = ("step_size must be positive and finite" if not 0.0 < h < math.inf
-                   else "currentCommunicationPoint must be finite")
-            self.refused_if(True, call, why)
-        return False
-
-    def refused(self, call: str, phases: tuple[str, ...], *, error_state_ok=False) -> bool:
-        """Refuse ``call`` (log, enter the error state) unless the FMU is in one of ``phases``
-        and, unless ``error_state_ok``, not in the error state; returns True when refused."""
-        if self.failure and not error_state_ok:
-            why = (f"the instance is in the error state since {self.failure}; fmi2Reset (or "
-                   "fmi2SetFMUstate with a state saved before) continues")
-        elif self.phase not in phases:
-            why = f"not allowed in the state {self.phase!r} (allowed in: {', '.join(phases)})"
+    def _refuse_set(self, call: str, name: str, value) -> None:
+        if self.phase == TERMINATED:
+            why = "the instance is terminated: only fmi2Reset and fmi2FreeInstance follow"
+        elif self.initialised and name not in self._inputs:
+            why = "parameter is fixed after initialisation"
         else:
-            return False
-        self.log(f"{call} refused: {why}", Fmi2Status.error)
-        if not self.failure:
-            self.failure = f"{call} refused: {why}"
-        return True
+            why = f"an input must be a finite number, got {value!r}"
+        self.log(f"{call} refused: {name}: {why}; value {value!r} ignored", Fmi2Status.error)
 
-    def refused_if(self, condition: bool, call: str, why: str) -> bool:
-        """Refuse ``call`` for a bad argument (``why``) when ``condition`` holds."""
-        if condition:
-            self.fail(f"{call} refused: {why}")
-        return condition
-
-    def fail(self, message: str) -> None:
-        """Enter the error state: log with status error; every later doStep is discarded."""
-        if not self.failure:
-            self.failure = message
-        self.log(message, Fmi2Status.error)
-
-    def finite_output(self, name: str, value: float) -> float:
-        """``value`` if finite; else 0.0, the reason logged (once until it is finite again)."""
-        if math.isfinite(value):
-            if self.bad_outputs:
-                self.bad_outputs.discard(name)
-            return value
-        if name not in self.bad_outputs:
-            self.bad_outputs.add(name)
-            cause = f" (the error state since {self.failure})" if self.failure else ""
-            self.log(f"{name}: the output is not a finite number ({value!r}) with the parameters "
-                     f"and inputs as set{cause}; it reads 0.0", Fmi2Status.error)
-        return 0.0
+    # get/set: a fast path for valid value references (one lookup each in the table of that
+    # type, _access), and the checked path (_get/_set) for everything else, which logs the
+    # variable and the reason. The fast path gives the same values; it only skips the checks
+    # that the table lookup already made.
 
     def get_real(self, vrs):
-        return self._get(vrs, "Real", float, math.nan)
+        try:
+            readers = self._access["Real"][0]
+            return [float(readers[vr]()) for vr in vrs]
+        except Exception:  # noqa: BLE001 - a bad reference or a failing getter: logged below
+            return self._get(vrs, "Real", float, math.nan)
 
     def set_real(self, vrs, values):
-        self._set(vrs, values, "Real", float)
+        self._fast_set(vrs, values, "Real", float)
 
     def get_boolean(self, vrs):
-        return self._get(vrs, "Boolean", bool, False)
+        try:
+            readers = self._access["Boolean"][0]
+            return [bool(readers[vr]()) for vr in vrs]
+        except Exception:  # noqa: BLE001
+            return self._get(vrs, "Boolean", bool, False)
 
     def set_boolean(self, vrs, values):
-        self._set(vrs, values, "Boolean", bool)
+        self._fast_set(vrs, values, "Boolean", bool)
+
+    def _fast_set(self, vrs, values, kind, convert):
+        done = 0
+        try:
+            writers = self._access[kind][1]
+            for vr, value in zip(vrs, values):
+                writers[vr](convert(value))
+                done += 1
+        except Exception:  # noqa: BLE001 - not settable or not convertible: this one and the
+            # rest through the checked path (each set once, each bad one logged once)
+            self._set(list(vrs)[done:], list(values)[done:], kind, convert)
+
+    @functools.cached_property
+    def _access(self):
+        """``{kind: (readers, writers)}`` by value reference, made on first use.
+
+        ``readers[vr]()`` is the variable's value (a property's getter bound to the instance,
+        or the attribute); ``writers[vr](value)`` sets an input (the attribute) or a parameter
+        (its guarded setter). A value reference missing from the table of a type is not a
+        variable of that type, or (writers) not settable: the checked path says which.
+        """
+        tables = {"Real": ({}, {}), "Boolean": ({}, {})}
+        for vr, var in enumerate(self.VARIABLES):
+            readers, writers = tables.setdefault(var.kind, ({}, {}))
+            prop = getattr(type(self), var.name, None)
+            readers[vr] = (prop.fget.__get__(self) if isinstance(prop, property)
+                           else functools.partial(getattr, self, var.name))
+            if self._setters[vr] is not None:  # an input's or a parameter's guarded setter
+                writers[vr] = self._setters[vr]
+        return tables
 
     def _get(self, vrs, kind, convert, fallback):
         out = []
@@ -283,7 +225,7 @@ class MbssSlave(_PythonFmuSlave):
                 self._require_kind(vr, kind)
                 out.append(convert(self._getters[vr]()))
             except Exception as exc:  # noqa: BLE001 - nothing may escape into pythonfmu
-                self.log(f"get{kind}: value reference {vr!r}: {_reason(exc)}", Fmi2Status.error)
+                self.log(f"get{kind}: value reference {vr!r}: {reason(exc)}", Fmi2Status.error)
                 out.append(fallback)
         return out
 
@@ -298,7 +240,7 @@ class MbssSlave(_PythonFmuSlave):
                                      "inputs and parameters can")
                 setter(convert(value))
             except Exception as exc:  # noqa: BLE001
-                self.log(f"set{kind}: value reference {vr!r}: {_reason(exc)}", Fmi2Status.error)
+                self.log(f"set{kind}: value reference {vr!r}: {reason(exc)}", Fmi2Status.error)
 
     def _require_kind(self, vr, kind):
         if not 0 <= vr < len(self.VARIABLES):
@@ -317,7 +259,7 @@ class MbssSlave(_PythonFmuSlave):
         try:
             return {name: _plain(getattr(self, name)) for name in self._state_names()}
         except Exception as exc:  # noqa: BLE001
-            self.log(f"getFMUstate: {_reason(exc)}", Fmi2Status.error)
+            self.log(f"getFMUstate: {reason(exc)}", Fmi2Status.error)
             return {}
 
     def _set_fmu_state(self, state):
@@ -330,27 +272,10 @@ class MbssSlave(_PythonFmuSlave):
                 setattr(self, name, _restore(state[name]))
             self.state_restored()
         except Exception as exc:  # noqa: BLE001
-            self.fail(f"setFMUstate: {_reason(exc)}")
+            self.fail(f"setFMUstate: {reason(exc)}")
 
     def state_restored(self) -> None:
         """Hook: rebuild derived caches after a state was set (default: nothing)."""
-
-    @property
-    def stepping(self) -> bool:
-        """Initialised and not in the error state: the state a doStep may advance."""
-        return self.initialised and not self.failure
-
-    def initialisation_failed(self) -> str:
-        """Hook: ``initialise()`` raised; returns a note for the message (default: nothing)."""
-        return ""
-
-    # -- to implement --------------------------------------------------------------------------
-
-    def initialise(self) -> None:  # pragma: no cover - abstract
-        raise NotImplementedError
-
-    def step(self, t: float, h: float) -> None:  # pragma: no cover - abstract
-        raise NotImplementedError
 
     # -- helpers for subclasses and in-process use ----------------------------------------------
 
@@ -366,15 +291,6 @@ class MbssSlave(_PythonFmuSlave):
             value = getattr(self, name)
             if isinstance(value, bool) or not math.isfinite(value):
                 raise ValueError(f"{name} must be a finite number, got {value!r}")
-
-
-def _step_call(t, h) -> str:
-    return f"fmi2DoStep at t = {t!r} s with step_size = {h!r} s"
-
-
-def _reason(exc: BaseException) -> str:
-    text = str(exc)
-    return text if isinstance(exc, ValueError) and text else f"{type(exc).__name__}: {text}"
 
 
 def _plain(value):

@@ -1,0 +1,156 @@
+"""The FMI 2 co-simulation state machine of an MBSS slave, which pythonfmu 0.7.0 does not keep.
+
+No exception ever escapes a callback.  pythonfmu 0.7.0 returns fmi2Fatal for an escaping Python
+exception (the instance is then unusable), fmi2Discard for a falsy ``do_step`` and fmi2OK for
+everything else; it forwards the log messages only while debug logging is on (``loggingOn`` /
+``fmi2SetDebugLogging``), whatever their status.  It cannot return fmi2Error, and it tracks no FMI
+state: the slave does (``phase``), and
+
+* a call the FMI 2 state machine forbids now, or one with a bad argument, is *refused*: it
+  changes nothing and logs, with status ``fmi2Error``, the call with its own arguments and the
+  reason ("fmi2DoStep at t = 0.0 s with step_size = 0.0 s refused: step_size must be ...");
+* a refused call (setupExperiment, enter/exitInitializationMode, doStep, terminate) and a failure
+  (``exitInitializationMode`` finds an impossible design or a bad start value, ``doStep`` a
+  non-finite input or a diverging integration) put the instance in the *error state*
+  (``failure``, FMI 2's "error"): every later fmi2DoStep returns fmi2Discard (pythonfmu also
+  reports fmi2Terminated = true) and logs its own arguments and the first cause.  fmi2Reset
+  (pythonfmu builds a fresh slave) or fmi2SetFMUstate with a state saved before leave it;
+* an output that cannot be computed as a finite number reads 0.0 and logs why, so no output is
+  ever non-finite with status fmi2OK.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pythonfmu.enums import Fmi2Status
+
+__all__ = ["INITIALISATION", "INSTANTIATED", "STEPPING", "TERMINATED", "Fmi2States", "reason",
+           "step_call"]
+
+# The FMI 2 co-simulation states (``Fmi2States.phase``); the error state is ``failure`` being
+# set, in any of them.
+INSTANTIATED = "instantiated"
+INITIALISATION = "initialization mode"
+STEPPING = "initialized"  # stepComplete: doStep allowed
+TERMINATED = "terminated"
+
+
+class Fmi2States:
+    """Mixin of :class:`mbss_fmu_base.MbssSlave`: the calls that change the FMI state.
+
+    The slave sets ``failure = ""``, ``initialised = False``, ``phase = INSTANTIATED`` and
+    ``bad_outputs = set()`` when it is made, and implements ``initialise()`` and ``step()``.
+    """
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        """fmi2SetupExperiment; returns True when accepted (a subclass then does its part)."""
+        call = f"fmi2SetupExperiment(startTime={start_time!r})"
+        if self.refused(call, (INSTANTIATED,)) or self.refused_if(
+                not math.isfinite(start_time), call, "startTime must be finite"):
+            return False
+        self.start_time = float(start_time)
+        return True
+
+    def enter_initialization_mode(self):
+        if not self.refused("fmi2EnterInitializationMode", (INSTANTIATED,)):
+            self.phase = INITIALISATION
+
+    def exit_initialization_mode(self):
+        if self.refused("fmi2ExitInitializationMode", (INITIALISATION,)):
+            return
+        try:
+            self.initialise()
+        except Exception as exc:  # noqa: BLE001 - nothing may escape into pythonfmu
+            note = self.initialisation_failed()
+            self.fail(f"exitInitializationMode: {reason(exc)}{note}")
+        self.initialised = True
+        self.phase = STEPPING
+
+    def terminate(self):
+        if not self.refused("fmi2Terminate", (STEPPING,), error_state_ok=True):
+            self.phase = TERMINATED
+
+    def do_step(self, current_time, step_size):
+        # the usual case is checked first, without formatting anything
+        if (self.failure or self.phase != STEPPING or not 0.0 < step_size < math.inf
+                or not -math.inf < current_time < math.inf):
+            return self._refuse_step(current_time, step_size)
+        try:
+            self.step(float(current_time), float(step_size))
+            return True
+        except Exception as exc:  # noqa: BLE001
+            self.fail(f"{step_call(current_time, step_size)}: {reason(exc)}")
+            return False
+
+    def _refuse_step(self, t, h) -> bool:
+        call = step_call(t, h)
+        if not self.refused(call, (STEPPING,)):
+            why = ("step_size must be positive and finite" if not 0.0 < h < math.inf
+                   else "currentCommunicationPoint must be finite")
+            self.refused_if(True, call, why)
+        return False
+
+    def refused(self, call: str, phases: tuple[str, ...], *, error_state_ok=False) -> bool:
+        """Refuse ``call`` (log, enter the error state) unless the FMU is in one of ``phases``
+        and, unless ``error_state_ok``, not in the error state; returns True when refused."""
+        if self.failure and not error_state_ok:
+            why = (f"the instance is in the error state since {self.failure}; fmi2Reset (or "
+                   "fmi2SetFMUstate with a state saved before) continues")
+        elif self.phase not in phases:
+            why = f"not allowed in the state {self.phase!r} (allowed in: {', '.join(phases)})"
+        else:
+            return False
+        self.log(f"{call} refused: {why}", Fmi2Status.error)
+        if not self.failure:
+            self.failure = f"{call} refused: {why}"
+        return True
+
+    def refused_if(self, condition: bool, call: str, why: str) -> bool:
+        """Refuse ``call`` for a bad argument (``why``) when ``condition`` holds."""
+        if condition:
+            self.fail(f"{call} refused: {why}")
+        return condition
+
+    def fail(self, message: str) -> None:
+        """Enter the error state: log with status error; every later doStep is discarded."""
+        if not self.failure:
+            self.failure = message
+        self.log(message, Fmi2Status.error)
+
+    def finite_output(self, name: str, value: float) -> float:
+        """``value`` if finite; else 0.0, the reason logged (once per output)."""
+        if math.isfinite(value):
+            return value
+        if name not in self.bad_outputs:
+            self.bad_outputs.add(name)
+            cause = f" (the error state since {self.failure})" if self.failure else ""
+            self.log(f"{name}: the output is not a finite number ({value!r}) with the parameters "
+                     f"and inputs as set{cause}; it reads 0.0", Fmi2Status.error)
+        return 0.0
+
+    @property
+    def stepping(self) -> bool:
+        """Initialised and not in the error state: the state a doStep may advance."""
+        return self.initialised and not self.failure
+
+    def initialisation_failed(self) -> str:
+        """Hook: ``initialise()`` raised; returns a note for the message (default: nothing)."""
+        return ""
+
+    # -- to implement --------------------------------------------------------------------------
+
+    def initialise(self) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def step(self, t: float, h: float) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+def step_call(t, h) -> str:
+    return f"fmi2DoStep at t = {t!r} s with step_size = {h!r} s"
+
+
+def reason(exc: BaseException) -> str:
+    text = str(exc)
+    return text if isinstance(exc, ValueError) and text else f"{type(exc).__name__}: {text}"

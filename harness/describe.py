@@ -75,7 +75,7 @@ def describe_fmu(name: str | Path, *, fmu_dir: str | Path | None = None,
 @functools.lru_cache(maxsize=32)
 def _describe(path: Path, mtime_ns: int) -> FMUDescription:
     """Read once per file version (``mtime_ns`` is part of the cache key)."""
-    from fmpy import read_model_description
+    from harness.fmu_archive import read_model_description
 
     del mtime_ns
     md = read_model_description(str(path))

@@ -25,6 +25,7 @@ __all__ = [
     "ScenarioTypeError",
     "ScenarioValueError",
     "FMUNotFoundError",
+    "FMUFileError",
     "FMUBuildError",
     "UnknownVariableError",
     "UnknownParameterError",
@@ -73,6 +74,11 @@ class ScenarioValueError(ConfigurationError, ValueError):
 
 class FMUNotFoundError(ConfigurationError, FileNotFoundError):
     """An FMU file that does not exist."""
+
+
+class FMUFileError(ConfigurationError, ValueError):
+    """An FMU file that is not a well-formed, safe FMU archive (not a zip, truncated, a member
+    outside its folder, a link): refused before anything is extracted."""
 
 
 class FMUBuildError(ConfigurationError, RuntimeError):

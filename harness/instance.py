@@ -18,14 +18,11 @@ status ``"error"`` (it never leaves the harness: :mod:`harness.session` turns it
 
 from __future__ import annotations
 
-import atexit
 import ctypes
 import itertools
-import shutil
 from collections.abc import Mapping
 from pathlib import Path
 
-from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -38,6 +35,7 @@ from fmpy.fmi2 import (
 )
 
 from harness.errors import ScenarioTypeError
+from harness.fmu_archive import extract_fmu, read_model_description
 from harness.fmus import install_exit_guard, track_library
 from harness.wiring import FMUInterface
 
@@ -66,12 +64,16 @@ _EXTRACTED: dict[tuple, str] = {}
 
 
 def extracted(path: Path) -> str:
-    """Folder the FMU file is extracted to, once per process and file version."""
+    """Folder the FMU file is extracted to, once per process and file version.
+
+    The archive is checked first (:mod:`harness.fmu_archive`: no extraction of a truncated or
+    non-zip file, of members outside the folder, of links) and goes to a private temporary
+    folder removed at exit.
+    """
     st = path.stat()
     key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
     if key not in _EXTRACTED:
-        _EXTRACTED[key] = extract(str(path))
-        atexit.register(shutil.rmtree, _EXTRACTED[key], ignore_errors=True)
+        _EXTRACTED[key] = extract_fmu(path)
     return _EXTRACTED[key]
 
 
@@ -97,7 +99,7 @@ class Instance:
     def __init__(self, role: str, path: Path, errors: list):
         self.role = role
         self.path = path
-        self.md = read_model_description(str(path))
+        self.md = read_model_description(path)  # the archive checked first
         self.interface = FMUInterface.of(self.md)
         self.name = self.interface.name
         self.vars = self.interface.variables

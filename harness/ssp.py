@@ -34,8 +34,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from fmpy import read_model_description
-
+from harness.fmu_archive import read_model_description
 from harness.fmus import fmu_path
 from harness.result import atomic_output
 from harness.scenario import PAPER_SCENARIOS, Scenario, load_scenario

@@ -1,0 +1,96 @@
+"""An FMU file checked before anything of it is read or extracted.
+
+An ``.fmu`` is a zip archive.  Before its model description is read or it is extracted,
+:func:`check_fmu_archive` refuses, with :class:`~harness.errors.FMUFileError`, a file that is
+
+* missing, not a zip archive, or truncated (no central directory, or a member whose CRC fails);
+* holding a member that would land outside the folder it is extracted to: an absolute path, a
+  drive letter, a backslash, or a ``..`` component (fmpy's own check misses ``..``);
+* holding a symbolic link or any other entry that is not a plain file or folder (zip tools
+  create links from the Unix mode in a member's external attributes);
+* without a ``modelDescription.xml`` at its top.
+
+:func:`read_model_description` and :func:`extract_fmu` check first; extraction goes into a
+private temporary folder (mode 0700), which :func:`extract_fmu` registers for removal at exit.
+The check of one file version (path, size, modification time) is done once per process.
+"""
+
+from __future__ import annotations
+
+import atexit
+import shutil
+import stat
+import tempfile
+import zipfile
+from pathlib import Path, PurePosixPath
+
+from harness.errors import FMUFileError, FMUNotFoundError
+
+__all__ = ["check_fmu_archive", "extract_fmu", "read_model_description"]
+
+_CHECKED: set[tuple] = set()
+
+
+def _version(path: Path) -> tuple:
+    st = path.stat()
+    return str(path.resolve()), st.st_mtime_ns, st.st_size
+
+
+def check_fmu_archive(path: str | Path) -> Path:
+    """Raise :class:`FMUFileError` unless ``path`` is a well-formed, safe FMU archive.
+
+    Returns the path.  Nothing is extracted; every member is read once (its CRC is checked).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FMUNotFoundError(f"{path}: no such FMU file")
+    key = _version(path)
+    if key in _CHECKED:
+        return path
+    try:
+        with zipfile.ZipFile(path) as zf:
+            members = zf.infolist()
+            problems = [p for info in members if (p := _member_problem(info))]
+            if not problems:
+                bad = zf.testzip()
+                if bad is not None:
+                    problems.append(f"member {bad!r} is corrupt (CRC check failed)")
+    except (zipfile.BadZipFile, OSError, EOFError, ValueError) as exc:
+        raise FMUFileError(f"{path}: not a valid FMU (a zip archive) - {exc}") from None
+    if not problems and "modelDescription.xml" not in {m.filename for m in members}:
+        problems.append("no modelDescription.xml at the top of the archive")
+    if problems:
+        raise FMUFileError(f"{path}: refused, nothing extracted: {problems[0]}"
+                           + (f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""))
+    _CHECKED.add(key)
+    return path
+
+
+def _member_problem(info: zipfile.ZipInfo) -> str:
+    """What makes one member unsafe to extract, or ``""``."""
+    name = info.filename
+    parts = PurePosixPath(name).parts
+    if name.startswith("/") or "\\" in name or (parts and ":" in parts[0]):
+        return f"member {name!r} has an absolute path, a drive or a backslash"
+    if ".." in parts:
+        return f"member {name!r} would be extracted outside the FMU's folder"
+    kind = stat.S_IFMT(info.external_attr >> 16)  # 0: no Unix file type recorded, a plain file
+    if kind not in (0, stat.S_IFREG, stat.S_IFDIR):
+        return f"member {name!r} is a link or a special file, not a plain file"
+    return ""
+
+
+def read_model_description(path: str | Path):
+    """fmpy's model description of the checked FMU file ``path``."""
+    from fmpy import read_model_description as fmpy_read
+
+    return fmpy_read(str(check_fmu_archive(path)))
+
+
+def extract_fmu(path: str | Path) -> str:
+    """Extract the checked FMU into a new private temporary folder, removed at exit."""
+    from fmpy import extract
+
+    folder = tempfile.mkdtemp(prefix="mbss-fmu-")  # mode 0700: this user's only
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    return str(extract(str(check_fmu_archive(path)), unzipdir=folder))

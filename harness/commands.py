@@ -298,17 +298,25 @@ def _report_args(parser):
                              "difference), linked from its line")
     parser.add_argument("--workers", type=int, metavar="N",
                         help="worker processes running the scenarios (default: every core)")
+    parser.add_argument("--sweep-dir", default="out/sweep", metavar="DIR",
+                        help="where the studies' full results are (what 'mbss sweep NAME' "
+                             "writes: DIR/NAME/results.csv; default: out/sweep); a study "
+                             "without any is shown from a coarse run the report makes")
+    parser.add_argument("--no-studies", action="store_true",
+                        help="leave the Studies section (and its coarse runs) out")
     _fmu_dir_arg(parser)
 
 
 def _report(args) -> int:
     from harness.paper.report import write_report
+    from harness.paper.study_page import StudyPlan
     from harness.scenario import scenario_names
 
     names = scenario_names()
+    studies = None if args.no_studies else StudyPlan(sweep_dir=Path(args.sweep_dir))
     report = write_report(args.output_dir, fmu_dir=_ensure_fmus_for(names, args.fmu_dir),
                           names=names, workers=args.workers, progress=_stderr,
-                          overlays=args.overlays)
+                          overlays=args.overlays, studies=studies)
     print(f"wrote {report.path} (open it in a browser); {report.wall_time:.1f} s wall time, "
           f"{report.cpu_time:.1f} s CPU time")
     if not report.passed:

@@ -10,10 +10,13 @@ independent reference, and writes ``out_dir/index.html`` with a table of content
 * every scenario in one line (status, check, declared outcome, designed gains, wall time, its
   TOML text), the per-signal check folded away;
 * the gap between the sampled-data co-simulation and the continuous design;
-* any further sections a caller passes (``extra_sections``: the studies have their place here);
+* the studies (``studies``, :mod:`harness.paper.study_page`): each shipped study's headline
+  figures and numbers, from full ``mbss sweep`` results or a coarse run of its own, and the
+  paper's qualitative claims judged from them;
+* any further sections a caller passes (``extra_sections``);
 * how the page was made: mbss version and commit, date, machine, wall and CPU time.
 
-The scenarios (and the paper table) are jobs of a process pool on every core
+The scenarios (and the paper table, and each study) are jobs of a process pool on every core
 (:func:`harness.parallel.run_parallel`); each job runs, checks and draws one scenario, and
 ``progress`` hears one line per job as it finishes.
 """
@@ -48,6 +51,14 @@ from harness.paper.sections import (
     scenario_figures,
     scenarios_section,
     sections_html,
+)
+from harness.paper.study_page import (
+    StudyJob,
+    StudyPlan,
+    StudyRun,
+    plan_jobs,
+    studies_section,
+    study_job,
 )
 from harness.result import SimulationResult, atomic_output
 from harness.scenario import PAPER_SCENARIOS, load_scenario
@@ -89,6 +100,7 @@ class Report:
     runs: tuple[CheckedRun, ...]
     wall_time: float = 0.0
     cpu_time: float = 0.0
+    studies: tuple[StudyRun, ...] = ()
 
     @property
     def passed(self) -> bool:
@@ -117,6 +129,8 @@ def _job(job):
         from harness.paper.table import paper_table
 
         return paper_table(), time.perf_counter() - wall, time.process_time() - cpu
+    if isinstance(job, StudyJob):
+        return study_job(job)
     result, check = check_one(job.task)
     ct = read_reference(result.scenario, "ct", job.task.ref_dir)
     figures = ()
@@ -131,13 +145,16 @@ def _job(job):
 def write_report(out_dir: str | Path, *, fmu_dir=None, fmu_paths=None,
                  names: Sequence[str] | None = None, workers: int | None = None,
                  progress: Callable[[str], None] | None = None, overlays: bool = False,
-                 extra_sections: Sequence[tuple[str, str]] = ()) -> Report:
+                 extra_sections: Sequence[tuple[str, str]] = (),
+                 studies: StudyPlan | None = None) -> Report:
     """Run, check and render ``out_dir/index.html`` (images in ``out_dir/img``, the scenario
     files' text in ``out_dir/scenarios``).
 
     ``workers`` processes (default: every core) run the jobs; ``progress`` gets one line per
     job. ``overlays``: also draw each scenario's check overlay (trace, reference, difference),
-    linked from its line. ``extra_sections`` are ``(title, html)`` pairs shown after the gap
+    linked from its line. ``studies``: also the Studies section (full results under
+    ``studies.sweep_dir``, else a coarse run into ``out_dir/studies``, as jobs of the same
+    pool). ``extra_sections`` are ``(title, html)`` pairs shown after the gap (and studies)
     section.
     """
     from harness.parallel import run_parallel
@@ -148,7 +165,9 @@ def write_report(out_dir: str | Path, *, fmu_dir=None, fmu_paths=None,
     names = list(names or scenario_names())
     tasks = check_tasks(names, fmu_dir=fmu_dir, fmu_paths=fmu_paths,
                         figures_dir=out / "img" if overlays else None)
-    jobs = [_PaperJob(), *(_ScenarioJob(task, out / "img") for task in tasks)]
+    study_jobs = [] if studies is None else plan_jobs(studies, out, fmu_dir=fmu_dir,
+                                                      fmu_paths=fmu_paths)
+    jobs = [_PaperJob(), *(_ScenarioJob(task, out / "img") for task in tasks), *study_jobs]
     done = []
 
     def tell(index: int, outcome) -> None:
@@ -158,21 +177,27 @@ def write_report(out_dir: str | Path, *, fmu_dir=None, fmu_paths=None,
 
     rows, *runs = run_parallel(_job, jobs, workers=workers, cost=lambda j: j.cost(),
                                on_done=tell)
+    runs, study_runs = runs[:len(tasks)], tuple(runs[len(tasks):])
     entries = [_entry(load_scenario(name), run, out) for name, run in zip(names, runs)]
-    job_cpu = rows[2] + sum(run.cpu for run in runs)
-    sections = _sections(rows[0], entries, extra_sections)
+    job_cpu = rows[2] + sum(run.cpu for run in runs) + sum(r.cpu for r in study_runs)
+    extra = [studies_section(study_runs, out, studies)] if studies is not None else []
+    sections = _sections(rows[0], entries, extra, extra_sections)
     path = out / "index.html"
     page = _page(sections, _made(len(jobs), workers, wall, cpu, job_cpu))
     with atomic_output(path) as tmp:
         tmp.write_text(page, encoding="utf-8")
     checked = tuple(CheckedRun(e.scenario, e.run.result, e.run.check) for e in entries)
     return Report(path, checked, time.perf_counter() - wall,
-                  time.process_time() - cpu + job_cpu)
+                  time.process_time() - cpu + job_cpu, study_runs)
 
 
 def _progress(done: int, total: int, outcome) -> str:
     if isinstance(outcome, ReportRun):
         return check_progress(done, total, outcome.result, outcome.check)
+    if isinstance(outcome, StudyRun):
+        how = "coarse run" if outcome.coarse else "full results"
+        return (f"[{done:>{len(str(total))}}/{total}] study {outcome.key}: {how} "
+                f"({outcome.wall:.1f} s)")
     return f"[{done:>{len(str(total))}}/{total}] the paper's numbers: {len(outcome[0])} rows " \
            f"recomputed ({outcome[1]:.1f} s)"
 
@@ -185,7 +210,7 @@ def _entry(scenario, run: ReportRun, out: Path) -> ScenarioEntry:
     return ScenarioEntry(scenario, run, summarize(run.result, scenario), link)
 
 
-def _sections(rows, entries: list[ScenarioEntry], extra) -> list[Section]:
+def _sections(rows, entries: list[ScenarioEntry], own: list[Section], extra) -> list[Section]:
     row_names = [row.name for row in rows]
     by_name = {e.name: e for e in entries}
     figures = [scenario_figures(by_name[name], number, by_name[name].run.figures, row_names,
@@ -202,7 +227,7 @@ def _sections(rows, entries: list[ScenarioEntry], extra) -> list[Section]:
     sections = [numbers_section(rows),
                 Section("figures", "Figs. 8-19 regenerated", intro + "".join(figures), parts),
                 scenarios_section(entries),
-                gap_section(entries)]
+                gap_section(entries), *own]
     sections += [Section(f"extra-{k}", title, body)
                  for k, (title, body) in enumerate(extra, start=1)]
     return sections
@@ -249,6 +274,9 @@ _STYLE = (
     "details[open]>summary::before{content:'\\25BE'}"
     "summary .n{font-family:monospace;font-size:12px;overflow-wrap:anywhere}"
     "summary .g{font-size:11px}summary .w{text-align:right}.made{color:#555;font-size:13px}"
+    # the studies: their numbers folded as a plain line, the verdicts in bold
+    "details.nums summary{display:block}.src{font-size:13px;color:#333}"
+    "table.claims td.v{font-weight:bold;white-space:nowrap}"
 )
 
 

@@ -1,4 +1,5 @@
-"""``mbss sweep NAME|SPEC.toml [-o DIR] [--workers N] [--scheduler ADDRESS] [--resume]``.
+"""``mbss sweep NAME|SPEC.toml [-o DIR] [--workers N] [--scheduler ADDRESS] [--resume]
+[--set ROLE.NAME=VALUE ...]``.
 
 Also ``mbss sweep --list`` (the shipped specs) and ``mbss sweep --studies [-o ROOT]`` (the
 studies' figures, headline numbers and the paper's claims judged, from ``ROOT/<spec>/``).
@@ -67,6 +68,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="run on an existing Dask cluster, e.g. tcp://HOST:8786")
     parser.add_argument("--resume", action="store_true",
                         help="keep the rows already in DIR, run only the missing points")
+    parser.add_argument("--set", action="append", default=[], metavar="ROLE.NAME=VALUE",
+                        help="override a parameter of the sweep's base scenario for every "
+                             "point, e.g. --set plant.M=0.22 (typed by the FMU's variable; a "
+                             "point's own values win; repeatable)")
     parser.add_argument("--list", action="store_true", help="list the shipped sweeps")
     parser.add_argument("--studies", action="store_true",
                         help="figures, headline numbers and verdicts of the shipped studies "
@@ -89,15 +94,19 @@ def handle(args: argparse.Namespace) -> int:
     if args.scheduler and args.workers is not None:
         raise UsageError("mbss sweep: --workers is for a local cluster; not with --scheduler")
     from harness.fmus import ensure_fmus, resolve_fmu_dir
+    from harness.overrides import parse_sets, typed_overrides
+    from harness.scenario import load_scenario
     from harness.sweep.engine import SweepOptions, run_sweep
     from harness.sweep.spec import load_spec
 
+    sets = parse_sets(args.set)  # syntax errors before anything is built
     spec = load_spec(args.spec)
     folder = ensure_fmus(resolve_fmu_dir(args.fmu_dir),
                          log=lambda m: print(m, file=sys.stderr))
+    overrides = typed_overrides(sets, load_scenario(spec.scenario), fmu_dir=folder)
     out = args.output_dir or f"out/sweep/{spec.name}"
     options = SweepOptions(workers=args.workers, scheduler=args.scheduler,
-                           resume=args.resume, fmu_dir=folder)
+                           resume=args.resume, fmu_dir=folder, overrides=overrides)
     outcome = run_sweep(spec, out, options=options)
     if args.resume:
         print(f"resumed: {outcome.reused} of {outcome.n_points} points reused from {out}")

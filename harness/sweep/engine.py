@@ -51,20 +51,25 @@ class SweepJob:
 
     ``sources`` maps each scenario name of the spec to what :func:`load_scenario` is given on
     the worker (the name of a shipped scenario, else an absolute path); ``settings`` are the
-    run settings of [sweep]; ``fmu_paths`` the FMU files, ``(model identifier, path)``.
+    run settings of [sweep]; ``fmu_paths`` the FMU files, ``(model identifier, path)``;
+    ``overrides`` the base parameter overrides (``--set``), under each point's own values.
     """
 
     scenario: str
     sources: tuple[tuple[str, str], ...]
     settings: tuple[tuple[str, Any], ...]
     fmu_paths: tuple[tuple[str, str], ...]
+    overrides: tuple[tuple[str, Any], ...] = ()
 
 
 @dataclass(frozen=True)
 class SweepOptions:
     """How to run: ``workers`` local worker processes (0: in this process, no Dask; None:
     one per core), or the ``scheduler`` address of a running cluster; ``progress`` True/False
-    forces the bar on/off (None: on a terminal)."""
+    forces the bar on/off (None: on a terminal). ``overrides`` (``{"role.name": value}``, the
+    ``--set`` of ``mbss sweep``) change the base scenario of every point; a point's own values
+    win over them. They are checked with the spec and are part of what identifies the sweep
+    (``--resume`` refuses a folder made with other overrides)."""
 
     workers: int | None = None
     scheduler: str | None = None
@@ -72,6 +77,7 @@ class SweepOptions:
     fmu_dir: str | Path | None = None
     fmu_paths: Mapping[str, Path] | None = None
     progress: bool | None = None
+    overrides: Mapping[str, Any] | None = None
 
 
 @dataclass(frozen=True)
@@ -149,7 +155,8 @@ def run_point(job: SweepJob, point: Point) -> dict[str, Any]:
     t0 = time.perf_counter()
     settings = {"scenario": job.scenario, **dict(job.settings)}
     settings.update({k: v for k, v in point.values.items() if k in RUN_KEYS})
-    overrides = {k: v for k, v in point.values.items() if k not in RUN_KEYS}
+    overrides = {**dict(job.overrides),
+                 **{k: v for k, v in point.values.items() if k not in RUN_KEYS}}
     row: dict[str, Any] = {"point": point.index, **point.values}
     try:
         result = _simulate_point(job, settings, overrides)
@@ -184,7 +191,8 @@ def make_job(checked: CheckedSweep) -> SweepJob:
     spec = checked.spec
     return SweepJob(scenario=spec.scenario, sources=tuple(sources),
                     settings=tuple(sorted(spec.settings.items())),
-                    fmu_paths=tuple(sorted(checked.fmu_paths.items())))
+                    fmu_paths=tuple(sorted(checked.fmu_paths.items())),
+                    overrides=tuple(checked.overrides.items()))
 
 
 def batches(pending: Sequence[Point], n_workers: int) -> list[list[Point]]:
@@ -281,10 +289,12 @@ def run_sweep(spec: SweepSpec | str | Path, out_dir: str | Path, *,
     """
     t0 = time.perf_counter()
     spec = spec if isinstance(spec, SweepSpec) else load_spec(spec)
-    checked = check_sweep(spec, fmu_dir=options.fmu_dir, fmu_paths=options.fmu_paths)
+    checked = check_sweep(spec, fmu_dir=options.fmu_dir, fmu_paths=options.fmu_paths,
+                          overrides=options.overrides)
     columns = ["point", *checked.spec.columns, *METRICS]
     store = ResultsStore(out_dir, columns, {"name": spec.name, "digest": checked.digest,
-                                            "points": len(checked.points)})
+                                            "points": len(checked.points),
+                                            "overrides": dict(checked.overrides)})
     reused = store.open(resume=options.resume)
     todo = [p for p in checked.points if p.index not in store.done]
     job = make_job(checked)

@@ -130,6 +130,7 @@ class ResultsStore:
         except (OSError, ValueError):
             old = {}
         if old.get("digest") != self.manifest["digest"]:
+            _refuse_other_overrides(self.folder, old, self.manifest)
             raise SweepResultsMismatchError(
                 f"{self.folder}: holds results of a different sweep spec "
                 f"({old.get('name', '?')}, digest {str(old.get('digest', '?'))[:12]}); "
@@ -162,6 +163,18 @@ class ResultsStore:
             writer.writerows(rows)
             f.flush()
             os.fsync(f.fileno())
+
+
+def _refuse_other_overrides(folder: Path, old: Mapping, new: Mapping) -> None:
+    """Raise if the two manifests differ in their base overrides (``mbss sweep --set``)."""
+    before, now = old.get("overrides") or {}, new.get("overrides") or {}
+    if before != now:
+        def text(o: Mapping) -> str:
+            return " ".join(f"--set {k}={v}" for k, v in sorted(o.items())) or "no --set"
+
+        raise SweepResultsMismatchError(
+            f"{folder}: holds results made with {text(before)}; expected {text(now)}: "
+            f"use another -o DIR or the same --set")
 
 
 def read_results(folder):

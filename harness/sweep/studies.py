@@ -78,7 +78,8 @@ def load_frames(results_root: str | Path, names: Sequence[str] | None = None) ->
 
 
 def study_sections(results_root: str | Path, *, figures_dir: str | Path | None = None,
-                   source: str | None = None) -> list[StudySection]:
+                   source: str | None = None,
+                   keys: Sequence[str] | None = None) -> list[StudySection]:
     """One section per study of :data:`STUDIES`, from the results under ``results_root``.
 
     Parameters
@@ -90,12 +91,14 @@ def study_sections(results_root: str | Path, *, figures_dir: str | Path | None =
     source : str, optional
         How the results were made, for the sections' ``source`` (default: a full
         ``mbss sweep`` run).
+    keys : sequence of str, optional
+        Only these studies (keys of :data:`STUDIES`), in this order (default: every one).
     """
     root = Path(results_root)
     folder = Path(figures_dir) if figures_dir is not None else root / "figures"
     frames = load_frames(root)
     sections = []
-    for study in STUDIES.values():
+    for study in (STUDIES[k] for k in (keys or STUDIES)):
         have = {n: frames[n] for n in study.specs if n in frames}
         missing = tuple(n for n in study.specs if n not in frames)
         how = source or "results of `mbss sweep` (full resolution)"
@@ -153,10 +156,13 @@ def coarse_spec(spec: SweepSpec, *, max_points: int) -> SweepSpec:
 
 
 def run_coarse(out_root: str | Path, *, max_points: int = 8, options=None,
-               specs: Sequence[str] | None = None) -> list[StudySection]:
-    """Run every shipped spec thinned by :func:`coarse_spec` into ``out_root/<name>``.
+               specs: Sequence[str] | None = None, figures_dir: str | Path | None = None,
+               keys: Sequence[str] | None = None) -> list[StudySection]:
+    """Run every shipped spec (or ``specs``) thinned by :func:`coarse_spec` into
+    ``out_root/<name>``.
 
-    Returns :func:`study_sections` of those results, marked as coarse. ``options`` is a
+    Returns :func:`study_sections` of those results (``figures_dir``, ``keys``), marked as
+    coarse. ``options`` is a
     :class:`harness.sweep.engine.SweepOptions` (default: in this process, no Dask; a coarse
     run is too small to pay for starting a cluster). About 100 points in all with the default
     ``max_points`` (the designs of the region-of-attraction specs are never thinned).
@@ -169,5 +175,6 @@ def run_coarse(out_root: str | Path, *, max_points: int = 8, options=None,
     for name in names:
         coarse = coarse_spec(load_spec(name), max_points=max_points)
         run_sweep(coarse, root / name, options=dataclasses.replace(options, resume=True))
-    return study_sections(root, source=f"a coarse run (at most about {max_points} points per "
-                                       f"spec, `harness.sweep.studies.run_coarse`)")
+    return study_sections(root, figures_dir=figures_dir, keys=keys,
+                          source=f"a coarse run (at most about {max_points} points per "
+                                 f"spec, `harness.sweep.studies.run_coarse`)")

@@ -21,6 +21,7 @@ from fmpy import read_model_description
 
 from harness.errors import ScenarioTypeError, UnknownParameterError, nearest
 from harness.fmus import fmu_path
+from harness.overrides import overrides_text
 from harness.scenario import Scenario, accepts, load_scenario
 from harness.sweep.spec import RUN_KEYS, Axis, Point, SweepSpec, points
 
@@ -33,7 +34,8 @@ class CheckedSweep:
 
     ``fmu_paths`` maps model identifiers to the FMU files the points use; ``digest`` hashes
     the spec's data together with the scenario files it names (a changed scenario is a
-    different sweep).
+    different sweep) and the base ``overrides`` (``--set``: applied to every point under the
+    point's own values, checked and typed like the varied parameters).
     """
 
     spec: SweepSpec
@@ -41,6 +43,7 @@ class CheckedSweep:
     fmu_paths: Mapping[str, str]
     scenarios: Mapping[str, Scenario]
     digest: str
+    overrides: Mapping[str, Any] = dataclasses.field(default_factory=dict)
 
 
 def run_settings(spec: SweepSpec, point: Point) -> dict[str, Any]:
@@ -50,8 +53,10 @@ def run_settings(spec: SweepSpec, point: Point) -> dict[str, Any]:
     return settings
 
 
-def check_sweep(spec: SweepSpec, *, fmu_dir=None, fmu_paths=None) -> CheckedSweep:
-    """Check ``spec`` against its scenarios and FMUs; returns the normalised sweep.
+def check_sweep(spec: SweepSpec, *, fmu_dir=None, fmu_paths=None,
+                overrides: Mapping[str, Any] | None = None) -> CheckedSweep:
+    """Check ``spec`` and the base ``overrides`` (``{"role.name": value}``) against its
+    scenarios and FMUs; returns the normalised sweep.
 
     Raises
     ------
@@ -69,12 +74,13 @@ def check_sweep(spec: SweepSpec, *, fmu_dir=None, fmu_paths=None) -> CheckedSwee
             paths[fmu] = str(path.resolve())
             if fmu not in tables:
                 tables[fmu] = _parameters(path)
-    types = _column_types(spec, scenarios, tables)
+    types = _column_types(spec.columns, scenarios, tables)
     spec = _normalised(spec, types)
+    base = _checked_overrides(dict(overrides or {}), scenarios, tables, spec)
     pts = points(spec)
     _check_run_settings(spec, pts, scenarios)
     return CheckedSweep(spec=spec, points=pts, fmu_paths=paths, scenarios=scenarios,
-                        digest=_digest(spec, scenarios))
+                        digest=_digest(spec, scenarios, base), overrides=base)
 
 
 def _scenario_names(spec: SweepSpec) -> list[str]:
@@ -93,14 +99,17 @@ def _parameters(path: Path) -> dict[str, str]:
             if v.causality == "parameter" and v.variability != "constant"}
 
 
-def _column_types(spec: SweepSpec, scenarios: Mapping[str, Scenario],
+def _column_types(columns, scenarios: Mapping[str, Scenario],
                   tables: Mapping[str, dict]) -> dict[str, str]:
     """FMI type of every varied parameter, the same in every scenario that runs it."""
     types = {}
-    for column in spec.columns:
+    for column in columns:
         if column in RUN_KEYS:
             continue
         role, _, name = column.partition(".")
+        if role not in ("plant", "controller"):
+            raise UnknownParameterError(f"{column}: expected 'plant.<parameter>' or "
+                                        f"'controller.<parameter>'")
         for scenario in scenarios.values():
             fmu = getattr(scenario, role).fmu
             table = tables[fmu]
@@ -137,6 +146,18 @@ def _applied(column: str, value, types: Mapping[str, str], spec: SweepSpec):
     return float(value) if kind == "Real" else value
 
 
+def _checked_overrides(overrides: dict[str, Any], scenarios: Mapping[str, Scenario],
+                       tables: Mapping[str, dict], spec: SweepSpec) -> dict[str, Any]:
+    """The base overrides, each a parameter of its role's FMU in every scenario, of its type
+    (a number for a Real parameter made a float), in name order."""
+    types = _column_types([k for k in overrides if k not in RUN_KEYS], scenarios, tables)
+    wrong = [k for k in overrides if k in RUN_KEYS]
+    if wrong:
+        raise UnknownParameterError(f"{wrong[0]}: a run setting, not a parameter; expected "
+                                    f"'plant.<parameter>' or 'controller.<parameter>'")
+    return {k: _applied(k, overrides[k], types, spec) for k in sorted(overrides)}
+
+
 def _check_run_settings(spec: SweepSpec, pts: list[Point],
                         scenarios: Mapping[str, Scenario]) -> None:
     """Each distinct (scenario, stop_time, step, algorithm) as the harness would check it."""
@@ -159,9 +180,12 @@ def _where(spec: SweepSpec) -> str:
     return str(spec.path) if spec.path is not None else f"sweep {spec.name!r}"
 
 
-def _digest(spec: SweepSpec, scenarios: Mapping[str, Scenario]) -> str:
+def _digest(spec: SweepSpec, scenarios: Mapping[str, Scenario],
+            overrides: Mapping[str, Any]) -> str:
     h = hashlib.sha256(spec.digest.encode())
     for name in sorted(scenarios):
         path = scenarios[name].path
         h.update(name.encode() + b"\0" + (path.read_bytes() if path else b""))
+    if overrides:  # a sweep without overrides keeps the digest it always had
+        h.update(b"\0overrides\0" + overrides_text(overrides).encode())
     return h.hexdigest()

@@ -276,6 +276,8 @@ _STYLE = (
     "summary .g{font-size:11px}summary .w{text-align:right}.made{color:#555;font-size:13px}"
     # the studies: their numbers folded as a plain line, the verdicts in bold
     "details.nums summary{display:block}.src{font-size:13px;color:#333}"
+    ".figs{display:flex;flex-wrap:wrap;gap:0 1%;align-items:flex-start}"
+    ".figs img{max-width:49.5%}"
     "table.claims td.v{font-weight:bold;white-space:nowrap}"
 )
 

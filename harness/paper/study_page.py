@@ -31,15 +31,19 @@ COARSE_POINTS = 4
 #: (communication steps, the nonlinear plant's counted twice): a 3-6 s run at 1 ms, plus its
 #: share of the figures.
 _POINT_COST = 10_000.0
+#: A study's table of headline numbers is shown open up to this many rows, else folded away.
+_OPEN_NUMBERS = 12
 
 
 @dataclass(frozen=True)
 class StudyPlan:
     """Where the report finds the studies' full results (``sweep_dir``, what ``mbss sweep``
-    writes by default: ``out/sweep``) and the size of a coarse run (``max_points`` per spec)."""
+    writes by default: ``out/sweep``), the size of a coarse run (``max_points`` per spec), and
+    which studies to show (``keys`` of :data:`harness.sweep.studies.STUDIES`; None: all)."""
 
     sweep_dir: Path = Path("out/sweep")
     max_points: int = COARSE_POINTS
+    keys: tuple[str, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -90,7 +94,7 @@ def plan_jobs(plan: StudyPlan, out: Path, *, fmu_dir=None,
                      out / "img" / "studies" / key,
                      coarse=not any(n in full for n in study.specs),
                      max_points=plan.max_points, fmu_dir=fmu_dir, fmu_paths=fmu_paths)
-            for key, study in STUDIES.items()]
+            for key, study in STUDIES.items() if plan.keys is None or key in plan.keys]
 
 
 def study_job(job: StudyJob) -> StudyRun:
@@ -162,9 +166,11 @@ def _study_html(run: StudyRun, out: Path) -> str:
                                                   for n in s.missing) + "."
     figures = "".join(f'<img src="{html.escape(os.path.relpath(f, out))}" alt="{s.title}">'
                       for f in s.figures)
+    figures = f'<div class="figs">{figures}</div>' if figures else ""
     rows = "".join(f"<tr><td>{html.escape(w)}</td><td>{html.escape(v)}</td></tr>"
                    for w, v in s.numbers)
-    numbers = (f'<details class="nums" open><summary>{len(s.numbers)} headline numbers'
+    fold = "" if len(s.numbers) > _OPEN_NUMBERS else " open"
+    numbers = (f'<details class="nums"{fold}><summary>{len(s.numbers)} headline numbers'
                f"</summary><table><tr><th>what</th><th>value</th></tr>{rows}</table></details>"
                if rows else "<p>No results to show.</p>")
     return (f'<h3 id="study-{run.key}">{html.escape(s.title)}</h3><p class="src">{where}</p>'

@@ -277,7 +277,7 @@ _STYLE = (
     # the studies: their numbers folded as a plain line, the verdicts in bold
     "details.nums summary{display:block}.src{font-size:13px;color:#333}"
     ".figs{display:flex;flex-wrap:wrap;gap:0 1%;align-items:flex-start}"
-    ".figs img{max-width:49.5%}"
+    ".figs img{max-width:49.5%}.figs img:only-child{max-width:80%}"
     "table.claims td.v{font-weight:bold;white-space:nowrap}"
 )
 

@@ -64,6 +64,7 @@ def test_a_study_without_results_is_a_coarse_run_that_says_so(studies_report):
         assert (report.path.parent / "studies" / "monte_carlo" / name / "results.csv").is_file()
     assert re.findall(r'src="([^"]+)"', part) == ["img/studies/monte_carlo/monte_carlo.png"]
     assert "1 of 2 studies are from a <b>coarse run</b>" in page
+    assert "read them as provisional until the full studies are run" in page
     assert any(re.match(r"\[\d/4\] study monte_carlo: coarse run", line) for line in lines)
     assert any(re.match(r"\[\d/4\] study observer_poles: full results", line) for line in lines)
 

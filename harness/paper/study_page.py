@@ -150,7 +150,10 @@ def studies_section(runs: Sequence[StudyRun], out: Path, plan: StudyPlan) -> Sec
     parts = [_study_html(run, out) for run in runs]
     toc = tuple((f"study-{r.key}", r.section.title) for r in runs) + (
         ("claims", "The paper's qualitative claims"),)
-    return Section("studies", "Studies", intro + "".join(parts) + claims_html(claims), toc)
+    note = (" The verdicts rest on coarse runs where the studies above say so: read them as "
+            "provisional until the full studies are run." if coarse else "")
+    return Section("studies", "Studies", intro + "".join(parts) + claims_html(claims, note),
+                   toc)
 
 
 def _study_html(run: StudyRun, out: Path) -> str:
@@ -177,8 +180,9 @@ def _study_html(run: StudyRun, out: Path) -> str:
             f"<p>{linked(s.text, ())}</p>{figures}{numbers}")
 
 
-def claims_html(claims) -> str:
-    """The claims table: where the paper says it, the claim, the verdict, the evidence."""
+def claims_html(claims, note: str = "") -> str:
+    """The claims table: where the paper says it, the claim, the verdict, the evidence;
+    ``note`` (HTML) ends its explanation."""
     rows = "".join(
         f'<tr id="claim-{c.key}"><td>{html.escape(c.where)}</td><td>"{html.escape(c.claim)}"'
         f'</td><td class="v">{html.escape(c.verdict)}</td><td>{html.escape(c.evidence)}</td>'
@@ -187,7 +191,7 @@ def claims_html(claims) -> str:
             "Each qualitative claim of the paper, judged from the studies above: "
             "<b>supported</b>, <b>partly supported</b>, <b>not supported</b>, or "
             "<b>not evaluated</b> where the results it needs are missing. The evidence "
-            "states the numbers and thresholds the verdict rests on.</p>"
+            f"states the numbers and thresholds the verdict rests on.{note}</p>"
             '<table class="claims"><tr><th>where</th><th>claim</th><th>verdict</th>'
             f"<th>evidence</th></tr>{rows}</table>")
 

@@ -24,8 +24,8 @@ from harness.paper.sections import Section, linked
 __all__ = ["COARSE_POINTS", "StudyJob", "StudyPlan", "StudyRun", "plan_jobs", "studies_section",
            "study_job"]
 
-#: Points per spec of a report's coarse run: about 100 co-simulations of 3-6 s in all, about
-#: 15 s of CPU time with the figures (see the README's report section).
+#: Points per spec of a report's coarse run: about 100 co-simulations of 3-6 s in all (the
+#: designs are never thinned), about 20 s of CPU time with the figures (README, "Studies").
 COARSE_POINTS = 4
 #: A study job's cost per point, in the units of :meth:`harness.check.CheckTask.cost`
 #: (communication steps, the nonlinear plant's counted twice): a 3-6 s run at 1 ms, plus its

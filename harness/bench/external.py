@@ -16,6 +16,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from harness.bench.cases import SIGNALS, Case
@@ -142,6 +144,8 @@ def _closed_loop(case: Case):
         raise ValueError(f"{case.name}: the continuous contenders need a state-feedback loop")
     (k1, k2, k3), c = (float(k) for k in ctrl.K), ctrl.params
     y_op, i_op, e_op, e_min, e_max = (c[n] for n in ("y_op", "i_op", "e_op", "e_min", "e_max"))
+    if not c["limit_voltage"]:  # the limits apply only with the switch
+        e_min, e_max = -math.inf, math.inf
 
     def voltage(y, v, i):
         return min(max(e_op + k1 * (y - y_op) + k2 * v + k3 * (i - i_op), e_min), e_max)

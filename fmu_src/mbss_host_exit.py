@@ -10,13 +10,17 @@ pythonfmu 0.7.0 and process exit
     (PythonFMU #228).  Calling ``finalizePythonInterpreter`` once while Python is still
     alive makes both later releases no-ops.
 
-    :func:`protect_host_exit` registers that call with :mod:`atexit` when, and only when, the host
-    is a Python program: its interpreter runs the atexit handlers while it is still alive.  In a
-    host that is not Python, pythonfmu started the interpreter itself and finalises it from the
-    very release the handler would trigger, so nothing is registered there.  The library is found
-    from the FMU's resources folder (``<fmu>/binaries/<platform>/<model identifier>.<ext>``) and
-    opened with ``RTLD_NOLOAD`` at exit only, so the FMU never loads a library, never keeps one
-    loaded, and leaves one the host already unloaded alone.
+    :func:`protect_host_exit` registers that call with :mod:`atexit`.  In a Python host (the
+    interpreter is the host's) it does so for every FMU binary: the interpreter runs the atexit
+    handlers at its own exit, before the C++ static destructors.  In a host that is not Python,
+    the first pythonfmu binary instantiated started the interpreter, and its static destructor
+    finalises it, which runs the atexit handlers: the call made then, for that binary only, nulls
+    the pointer being released, so the later library destructor finds nothing to release (the
+    other binaries' states are released before, by their own static destructors, out of reach).
+    The library is found from the FMU's resources folder
+    (``<fmu>/binaries/<platform>/<model identifier>.<ext>``) and opened with ``RTLD_NOLOAD`` at
+    exit only, so the FMU never loads a library, never keeps one loaded, and leaves one the host
+    already unloaded alone.
 
 pythonfmu 0.7.0 and ``sys.path``
     Each ``fmi2Instantiate`` inserts the FMU's resources folder at the front of ``sys.path``
@@ -60,19 +64,21 @@ def library_path(resources: str | None, model_identifier: str) -> Path | None:
 
 
 def protect_host_exit(resources: str | None, model_identifier: str) -> bool:
-    """Register the early release of the FMU's binary at exit of a Python host (once per file).
+    """Register the early release of the FMU's binary at exit (once per file): in a Python host
+    for every binary, in another host for the first one only (see the module's text).
 
     Returns True when a release is registered (now or before) for this FMU's binary.
     """
-    if not host_is_python():
-        return False
     path = library_path(resources, model_identifier)
     if path is None:
         return False
     key = str(path)
-    if key not in _PROTECTED:
-        _PROTECTED.add(key)
-        atexit.register(release_library, key)
+    if key in _PROTECTED:
+        return True
+    if _PROTECTED and not host_is_python():
+        return False  # not the binary that started the interpreter
+    _PROTECTED.add(key)
+    atexit.register(release_library, key)
     return True
 
 

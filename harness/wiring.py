@@ -11,17 +11,10 @@ SSP writer (:mod:`harness.ssp`) check a scenario the same way before anything is
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from harness.errors import (
-    ScenarioTypeError,
-    ScenarioValueError,
-    UnknownParameterError,
-    UnknownVariableError,
-    nearest,
-)
+from harness.errors import ScenarioTypeError, UnknownParameterError, UnknownVariableError, nearest
 from harness.scenario import accepts
 
 __all__ = [
@@ -106,8 +99,6 @@ def check_parameters(variables: Mapping[str, object], values: Mapping[str, objec
         nearest one and lists them all.
     ScenarioTypeError
         A value that does not fit the parameter's FMI type.
-    ScenarioValueError
-        NaN (an FMU takes infinities where a limit may be absent, never NaN).
     """
     settable = {
         n: v
@@ -131,8 +122,6 @@ def check_parameters(variables: Mapping[str, object], values: Mapping[str, objec
                 f"{name}: expected a {kind} value for {who}, "
                 f"got {type(value).__name__} {value!r}"
             )
-        if isinstance(value, float) and math.isnan(value):
-            raise ScenarioValueError(f"{name}: expected a number for {who}, got nan")
 
 
 def default_connections(plant: FMUInterface, controller: FMUInterface) -> list[Connection]:

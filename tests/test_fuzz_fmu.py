@@ -164,6 +164,11 @@ def machine(d: Driver):
             self.enter_initialization_mode()
             self.exit_initialization_mode()
 
+        @stateful.rule()
+        def reset_and_start(self):
+            self.reset()
+            self.start_normally()
+
         @stateful.precondition(lambda self: self.phase == STEPPING and not self.error)
         @stateful.rule(n=st.integers(1, 20), h=st.sampled_from([1e-3, 5e-4, 2e-3]))
         def steps(self, n, h):

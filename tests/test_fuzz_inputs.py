@@ -84,7 +84,7 @@ def _scenario_mutations():
                     ("", "algorithm", '"euler"'), ("plant", "fmu", '"MaglevNothing"'),
                     ("expect", "outcome", '"flies"'), ("check", "rtol", "-1.0"),
                     ("expect", "atol", "-0.5"), ("bounds", "y_max", "nan"),
-                    ("plant.parameters", "y_start", "nan"), ("", "start_time", "0.1")]
+                    ("", "start_time", "0.1")]
     return wrong + out_of_range
 
 

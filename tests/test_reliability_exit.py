@@ -3,8 +3,10 @@
 A plain fmpy script that leaves the FMUs loaded at exit (instantiate, step, terminate, no
 freeInstance) used to abort now and then after all its work was done: pythonfmu 0.7.0 releases its
 interpreter state twice at exit (fmu_src/mbss_host_exit.py). The FMUs now register the early
-release themselves when the host is Python; the harness's own guard is not used here (the script
-imports nothing of mbss). A host that is not Python (the C host) must keep exiting cleanly too.
+release themselves; the harness's own guard is not used here (the script imports nothing of
+mbss). A host that is not Python (the C host) must exit cleanly too: there the release of the
+binary that started the interpreter runs while pythonfmu finalises it (before this, the C host
+aborted at exit in "free(): corrupted unsorted chunks" with some extraction paths).
 """
 
 from __future__ import annotations
@@ -92,7 +94,7 @@ def test_the_release_never_loads_a_library(tmp_path):
 
 @pytest.mark.slow
 def test_a_non_python_host_exits_cleanly_every_time(built_fmus, tmp_path, capsys):
-    """The C host (no guard registered: its interpreter belongs to pythonfmu), 5 runs per FMU."""
+    """The C host (the interpreter is pythonfmu's), 5 runs per FMU from this test's long paths."""
     c_host = pytest.importorskip("test_interop_c_host")
     cc = c_host.shutil.which("cc")
     if not cc:
@@ -115,4 +117,5 @@ def test_a_non_python_host_exits_cleanly_every_time(built_fmus, tmp_path, capsys
     with capsys.disabled():
         print(f"\n[reliability] host exit: {len(jobs)} runs of the C host (5 per FMU): "
               f"{len(failed)} failed")
-    assert not failed, failed
+    assert not failed, [(n, p.returncode, p.stderr[-800:]) for n, p in results
+                        if p.returncode != 0][:2]

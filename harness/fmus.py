@@ -196,11 +196,13 @@ def _import_build_fmu():
 # destructor, finalizePythonInterpreter. At process exit glibc runs the C++ static destructors
 # (__cxa_atexit, which release the PyState) *before* the library destructors (_dl_fini), so the
 # second release decrements a counter in freed memory: valgrind shows the invalid access, and
-# about one process in five then aborts in free() ("corrupted double-linked list", PythonFMU
-# issue #228) after all its work is done -- an exit code 134 that would fail CI at random.
-# Resetting the pointer once, while Python is still alive, makes both later releases no-ops.
-# The PyState destructor does nothing when Python was already running (our case: the host is
-# Python), so calling finalizePythonInterpreter from an atexit handler is harmless.
+# now and then the process aborts in free() ("corrupted double-linked list", PythonFMU #228)
+# after all its work is done -- an exit code 134 that would fail CI at random. Resetting the
+# pointer once, while Python is still alive, makes both later releases no-ops. The PyState
+# destructor does nothing when Python was already running (our case: the host is Python), so
+# calling finalizePythonInterpreter from an atexit handler is harmless.
+# The FMUs register that call themselves since (fmu_src/mbss_host_exit.py); this guard stays for
+# FMUs built before, and for pythonfmu binaries of other FMUs loaded in the same process.
 
 _TRACKED_LIBRARIES: list = []
 _GUARD_INSTALLED = False

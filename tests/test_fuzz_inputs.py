@@ -214,7 +214,7 @@ def _bad_fmus(tmp_path: Path, fmu_dir: Path) -> dict[str, bytes | Path]:
         "empty": b"",
         "corrupt member": bytes(corrupt),
         "member outside its folder": _zip_with(tmp_path, good, "../../planted.txt"),
-        "absolute member": _zip_with(tmp_path, good, "/tmp/mbss-planted.txt"),
+        "absolute member": _zip_with(tmp_path, good, str(tmp_path / "abs-planted.txt")),
         "link": _zip_with(tmp_path, good, "resources/passwd", link=True),
         "the wrong FMU": fmu_dir / "MaglevStateFeedback.fmu",
     }
@@ -237,7 +237,7 @@ def test_a_bad_fmu_file_is_refused_before_extraction(case, fmu_dir, tmp_path, ca
     if case != "the wrong FMU":
         assert "MaglevLinearPlant.fmu" in err
         assert set(Path(tempfile.gettempdir()).glob("mbss-fmu-*")) == before  # none extracted
-    for planted in (tmp_path.parent / "planted.txt", Path("/tmp/mbss-planted.txt")):
+    for planted in (tmp_path.parent / "planted.txt", tmp_path / "abs-planted.txt"):
         assert not planted.exists()
 
 

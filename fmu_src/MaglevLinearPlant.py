@@ -1,6 +1,6 @@
 """MaglevLinearPlant: the linearised MBSS of eq. (20) around an operating point, as an FMU.
 
-    dx' = A dx + B du,   dx = x - (y_op, 0, i_op),   du = e - e_op
+    dx' = A dx + B du + (0, f_d / M, 0),   dx = x - (y_op, 0, i_op),   du = e - e_op
 
 Same interface as MaglevPlant: the input and the outputs are absolute values (operating point +
 deviation), so every controller connects to either plant unchanged.  Stepping is exact for a held
@@ -16,6 +16,7 @@ import numpy as np
 from mbss_fmu_base import OPERATING_POINT_VARIABLES
 from mbss_plant_core import (
     PHYSICAL_VARIABLES,
+    FORCE_INPUT,
     PLANT_IO_VARIABLES,
     START_VARIABLES,
     PlantSlave,
@@ -28,11 +29,11 @@ class MaglevLinearPlant(PlantSlave):
 
     description = "Magnetic ball suspension system, linearised model of eq. (20)"
     VARIABLES = (PLANT_IO_VARIABLES + PHYSICAL_VARIABLES + START_VARIABLES
-                 + OPERATING_POINT_VARIABLES)
+                 + OPERATING_POINT_VARIABLES + (FORCE_INPUT,))
 
     def __init__(self, **kwargs):
         self.A = self.B = None
-        self.zoh = None
+        self.zoh = self.force_zoh = None
         super().__init__(**kwargs)
 
     def initialise_model(self) -> None:
@@ -42,6 +43,9 @@ class MaglevLinearPlant(PlantSlave):
                                              y_op=self.y_op, i_op=self.i_op, e_op=self.e_op, p=p)
         self.A, self.B = A, B.reshape(3)
         self.zoh = mbss_design.HeldInputZOH(self.A, self.B)
+        # the force enters v' as f_d / M: its own hold, used only when f_d != 0 (so traces
+        # without a disturbance are the ones of the voltage hold alone, bit for bit)
+        self.force_zoh = mbss_design.HeldInputZOH(self.A, (0.0, 1.0 / self.M, 0.0))
 
     def state_restored(self) -> None:
         self.initialise_model()
@@ -54,6 +58,9 @@ class MaglevLinearPlant(PlantSlave):
         nd = [a0[0] * d[0] + a0[1] * d[1] + a0[2] * d[2] + b0 * du,
               a1[0] * d[0] + a1[1] * d[1] + a1[2] * d[2] + b1 * du,
               a2[0] * d[0] + a2[1] * d[1] + a2[2] * d[2] + b2 * du]
+        if self.f_d:
+            _, ((c0,), (c1,), (c2,)) = (self.force_zoh if cached else self.force_zoh.matrices)(tau)
+            nd = [nd[0] + c0 * self.f_d, nd[1] + c1 * self.f_d, nd[2] + c2 * self.f_d]
         return (self.y_op + nd[0], nd[1], self.i_op + nd[2])
 
     def free_flight(self, x, e, tau_max):
@@ -74,8 +81,9 @@ class MaglevLinearPlant(PlantSlave):
     def release_interval(self):
         a21, a23 = float(self.A[1, 0]), float(self.A[1, 2])
         dy = self.y_min - self.y_op
-        # acceleration at the face: a21 dy + a23 (i - i_op) >= 0
+        # acceleration at the face: a21 dy + a23 (i - i_op) + f_d / M >= 0
+        free = a21 * dy + self.f_d / self.M
         if a23 == 0.0:
-            return (-np.inf, np.inf) if a21 * dy >= 0 else (np.inf, -np.inf)
-        threshold = self.i_op - a21 * dy / a23
+            return (-np.inf, np.inf) if free >= 0 else (np.inf, -np.inf)
+        threshold = self.i_op - free / a23
         return (-np.inf, threshold) if a23 < 0 else (threshold, np.inf)

@@ -1,8 +1,8 @@
 """MaglevPlant: the nonlinear magnetic ball suspension system of eq. (9), as an FMI 2.0 CS FMU.
 
-    y' = v,   v' = g - K i^2 / (M y^2),   i' = (y / L) (e - R i)
+    y' = v,   v' = g - K i^2 / (M y^2) + f_d / M,   i' = (y / L) (e - R i)
 
-The voltage ``e`` is held over each communication step.  ``do_step`` integrates the held-input
+The voltage ``e`` and the disturbance force ``f_d`` are held over each communication step.  ``do_step`` integrates the held-input
 ODE with an embedded Dormand-Prince 5(4) pair under error control (relative 1e-12 per
 substep), in plain Python floats: for a three-element state numpy would cost more than it saves.
 The accepted substep size is part of the FMU state, so a restored state continues bit-identically.
@@ -15,6 +15,7 @@ import math
 from mbss_fmu_base import PARAMETER, Var
 from mbss_plant_core import (
     PHYSICAL_VARIABLES,
+    FORCE_INPUT,
     PLANT_IO_VARIABLES,
     START_VARIABLES,
     PlantSlave,
@@ -45,6 +46,7 @@ class MaglevPlant(PlantSlave):
     description = "Magnetic ball suspension system, nonlinear model of eq. (9)"
     VARIABLES = PLANT_IO_VARIABLES + PHYSICAL_VARIABLES + START_VARIABLES + (
         Var("rtol", PARAMETER, "1", "Relative error tolerance of the internal integrator", RTOL),
+        FORCE_INPUT,
     )
     STATE = PlantSlave.STATE + ("h_sub",)
 
@@ -61,15 +63,20 @@ class MaglevPlant(PlantSlave):
     # -- the equations ----------------------------------------------------------------------------
 
     def f(self, y, v, i, e):
-        """Eq. (9) with the voltage held; returns ``(y', v', i')``."""
-        return v, self.g - self.K * i * i / (self.M * y * y), (y / self.L) * (e - self.R * i)
+        """Eq. (9) with the voltage and the force held; returns ``(y', v', i')``."""
+        # + f_d / M: adding 0.0 leaves every value bit-identical when there is no disturbance
+        return (v, self.g - self.K * i * i / (self.M * y * y) + self.accel_d,
+                (y / self.L) * (e - self.R * i))
 
     def contact_current_ode(self, e):
         a = -self.R * self.y_min / self.L
         return a, self.y_min * e / self.L
 
     def release_interval(self):
-        i_release = self.y_min * math.sqrt(self.M * self.g / self.K)
+        weight = self.M * self.g + self.f_d  # net downward force at zero current [N]
+        if weight <= 0.0:  # pushed onto the face even without current: never released
+            return math.inf, -math.inf
+        i_release = self.y_min * math.sqrt(weight / self.K)
         return -i_release, i_release
 
     # -- the integrator ---------------------------------------------------------------------------

@@ -279,3 +279,46 @@ def _require_real(name, value):
 def _require_finite(**values):
     for name, value in values.items():
         _require_real(name, value)
+
+
+# -- the servo controller: state feedback with integral action on the gap error -------------------
+
+__all__ += ["augment_integrator", "consistent_operating_point", "servo_gain"]
+
+
+def consistent_operating_point(y: float, p: PhysicalParameters):
+    """The equilibrium of eq. (9) at the gap ``y`` [m]: ``(y, i, e)`` with ``i = y sqrt(M g / K)``
+    [A] (magnet force = weight) and ``e = R i`` [V] (no current change)."""
+    _require_finite(y_ref=y)
+    if y <= 0:
+        raise DesignError(f"y_ref must be positive (the gap to the magnet), got {y!r}")
+    p.validate()
+    i = y * math.sqrt(p.M * p.g / p.K)
+    return y, i, p.R * i
+
+
+def augment_integrator(A, B, C=C_OUT):
+    """``(Aa, Ba)`` of the plant augmented with ``z' = C dx`` (the integral of the gap error).
+
+    Shapes (n + 1, n + 1) and (n + 1, 1); the augmented state is ``[dx, z]``.
+    """
+    A, B = np.asarray(A, float), np.asarray(B, float).reshape(len(A), -1)
+    n = len(A)
+    Aa = np.zeros((n + 1, n + 1))
+    Aa[:n, :n], Aa[n, :n] = A, np.asarray(C, float).reshape(n)
+    return Aa, np.vstack([B, np.zeros((1, B.shape[1]))])
+
+
+def servo_gain(A, B, *, use_lqr: bool, weights=(), Ru=1.0, poles=()):
+    """Gain ``[K1, K2, K3, Kz]`` (``u = K [dx, z]``) of the servo controller.
+
+    LQR on the augmented plant with ``Q = diag(weights)`` (Q1, Q2, Q3, Qz) and input weight
+    ``Ru``, or pole placement of ``eig(Aa + Ba K)`` at ``poles`` (p1..p4).  Raises
+    :class:`DesignError` naming the parameter (an integrator is controllable only if the plant
+    has no zero at s = 0: never for eq. (9), whose (A, B, C) has no finite zero).
+    """
+    Aa, Ba = augment_integrator(A, B)
+    if use_lqr:
+        k, _ = lqr_gain(Aa, Ba, weights, Ru, q_names=("Q1", "Q2", "Q3", "Qz"))
+        return k
+    return place_gain(Aa, Ba, poles, names=("p1", "p2", "p3", "p4"))

@@ -18,7 +18,8 @@ import math
 from mbss_fmu_base import INPUT, OUTPUT, PARAMETER, MbssSlave, Var
 from pythonfmu.enums import Fmi2Status
 
-__all__ = ["PlantSlave", "PHYSICAL_VARIABLES", "PLANT_IO_VARIABLES", "START_VARIABLES",
+__all__ = ["PlantSlave", "FORCE_INPUT", "PHYSICAL_VARIABLES", "PLANT_IO_VARIABLES",
+           "START_VARIABLES",
            "contact_phase", "hold_current", "locate_contact"]
 
 PLANT_IO_VARIABLES = (
@@ -29,6 +30,9 @@ PLANT_IO_VARIABLES = (
     Var("contact", OUTPUT, "", "True while the ball is held at the magnet face y = y_min",
         kind="Boolean"),
 )
+#: The disturbance force, last in both plants' tables (the older variables keep their order).
+FORCE_INPUT = Var("f_d", INPUT, "N", "External force on the ball, positive downward (a "
+                  "disturbance), held over the communication step", 0.0)
 PHYSICAL_VARIABLES = (
     Var("M", PARAMETER, "kg", "Ball mass", 0.2),
     Var("K", PARAMETER, "N.m2/A2", "Magnet force constant: F = K i^2 / y^2", 0.01),
@@ -116,6 +120,7 @@ class PlantSlave(MbssSlave):
         self.x = (0.06, 0.0, 0.8)
         self.in_contact = False
         self.time = 0.0
+        self.accel_d = 0.0  # f_d / M [m/s2] of the step being taken
         super().__init__(**kwargs)
         self.x = (self.y_start, self.v_start, self.i_start)
 
@@ -144,7 +149,7 @@ class PlantSlave(MbssSlave):
 
     def initialise(self) -> None:
         self.require_finite("M", "K", "R", "L", "g", "y_start", "v_start", "i_start", "y_min",
-                            "e")
+                            "e", "f_d")
         for name in ("M", "K", "R", "L", "g"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
@@ -163,6 +168,8 @@ class PlantSlave(MbssSlave):
         e = float(self.e)
         if not math.isfinite(e):
             raise ValueError(f"e must be a finite voltage, got {e!r}")
+        self.require_finite("f_d")
+        self.accel_d = self.f_d / self.M
         x, left, contact = self.x, h, self.in_contact
         for _ in range(_MAX_PHASES):
             if left <= 0.0:

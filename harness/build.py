@@ -49,6 +49,9 @@ UNITS = {
     "V2/m2": {"kg": 2, "m": 2, "s": -6, "A": -2},
     "V2.s2/m2": {"kg": 2, "m": 2, "s": -4, "A": -2},
     "V2/A2": {"kg": 2, "m": 4, "s": -6, "A": -4},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "V/(m.s)": {"kg": 1, "m": 1, "s": -4, "A": -1},
+    "V2/(m2.s2)": {"kg": 2, "m": 2, "s": -8, "A": -2},
 }
 #: The capability flags every FMU declares (its full state is the slave's ``STATE``).
 _OPTIONS = {"needsExecutionTool": False, "canGetAndSetFMUstate": True,

@@ -27,6 +27,7 @@ import ctypes
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
@@ -63,6 +64,11 @@ def _c_function(dll, name: str):
     fn = dll[name]
     fn.argtypes, fn.restype = _C_ARGS[name], ctypes.c_int
     return fn
+
+
+def _start(inst: Instance, name: str) -> float:
+    start = inst.vars[name].start
+    return 0.0 if start is None else float(start)
 
 
 def _vrs(inst: Instance, names) -> ctypes.Array:
@@ -159,7 +165,8 @@ def make_sides(plant: Instance, controller: Instance, conns: list[Connection]):
             out=(fmi2Real * n_real[role]).from_buffer(out, ctypes.sizeof(fmi2Real) * first[role]),
             bool_out=(fmi2Boolean * n_bool[role]).from_buffer(
                 bool_out, ctypes.sizeof(fmi2Boolean) * bfirst[role]),
-            inp=(fmi2Real * len(inst.real_inputs))(),
+            # an input no connection feeds keeps its start value (until [inputs] drives it)
+            inp=(fmi2Real * len(inst.real_inputs))(*(_start(inst, n) for n in inst.real_inputs)),
         )
         for role, inst in insts.items()
     }
@@ -186,14 +193,17 @@ class Loop:
     n: int
     y_max: float | None
     rows: int = 0  # rows of data recorded so far (kept up to date for a failure's trace)
+    feeds: Mapping = field(default_factory=dict)  # role -> harness.inputs.Feed ([inputs])
 
     def times(self, n_rows: int) -> np.ndarray:
         """(n_rows,) the t_k = t0 + k h [s] of rows 0..n_rows-1, from k as in the loop."""
         return self.t0 + np.arange(n_rows) * self.h
 
 
-def initialise(insts: Mapping[str, Instance], scenario: Scenario, errors: list) -> None:
-    """setupExperiment, enterInitializationMode, parameters, exitInitializationMode (both FMUs).
+def initialise(insts: Mapping[str, Instance], scenario: Scenario, errors: list, *,
+               feeds: Mapping = MappingProxyType({})) -> None:
+    """setupExperiment, enterInitializationMode, parameters (and the t0 values of the
+    ``[inputs]`` feeds), exitInitializationMode (both FMUs).
 
     Raises FMUFailureError for a failed call or an error-status log message.
     """
@@ -206,6 +216,10 @@ def initialise(insts: Mapping[str, Instance], scenario: Scenario, errors: list) 
         inst.initialized = True
     for role, inst in insts.items():
         call(inst, t0, inst.set_parameters, specs[role].parameters)
+    for role, feed in feeds.items():  # [inputs] at t0: an FMU may design from them
+        inst = insts[role]
+        vrs = [inst.vars[name].valueReference for name in feed.names]
+        call(inst, t0, inst.slave.setReal, vrs, [float(x) for x in feed.values[0]])
     for inst in insts.values():
         call(inst, t0, inst.slave.exitInitializationMode)
     # Design errors are logged with fmi2Error while exitInitializationMode returns OK.
@@ -214,6 +228,8 @@ def initialise(insts: Mapping[str, Instance], scenario: Scenario, errors: list) 
 
 def initial_exchange(lp: Loop) -> None:
     """Plant outputs -> controller inputs, controller outputs -> plant inputs (once, at t0)."""
+    for role, feed in lp.feeds.items():
+        _set_fed(getattr(lp, role).inp, feed.index, feed.values[0])
     try:
         lp.plant.read()
         lp.controller.write()
@@ -222,6 +238,26 @@ def initial_exchange(lp: Loop) -> None:
     except _CallError as exc:
         raise failure(exc.inst, exc.exc, lp.t0) from None
     check_logged_errors(lp.errors, lp.t0)
+
+
+def _set_fed(inp: ctypes.Array, index, row) -> None:
+    for j, x in zip(index, row):
+        inp[j] = x
+
+
+def _fed_write(side: Side, feed) -> Callable[[], None]:
+    """``side.write`` that first puts the next grid row of ``feed`` into the input buffer (it
+    is called once per t_k, k = 0, 1, ...; the values go out with the same fmi2SetReal)."""
+    write = side.write
+    if feed is None:
+        return write
+    inp, index, rows = side.inp, feed.index, iter(feed.values.tolist())
+
+    def fed_write() -> None:
+        _set_fed(inp, index, next(rows))
+        write()
+
+    return fed_write
 
 
 def end_conditions(lp: Loop) -> Callable[[int, float], tuple | None]:
@@ -270,6 +306,9 @@ def run_loop(lp: Loop, *, jacobi: bool) -> tuple[int, str, str]:
     plant, controller = lp.plant, lp.controller
     p_read, p_write, p_step = plant.read, plant.write, plant.step
     c_read, c_write, c_step = controller.read, controller.write, controller.step
+    if lp.feeds:  # [inputs]: without any, the loop below is the same as ever
+        p_write = _fed_write(plant, lp.feeds.get("plant"))
+        c_write = _fed_write(controller, lp.feeds.get("controller"))
     row_view, brow_view = np.ctypeslib.as_array(lp.out), np.ctypeslib.as_array(lp.bool_out)
     data, bdata, errors, has_bool = lp.data, lp.bdata, lp.errors, len(lp.bool_out) > 0
     ended = end_conditions(lp)

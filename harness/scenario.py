@@ -131,6 +131,8 @@ class Scenario:
     expect: Expectation | None = None
     check: Check = field(default_factory=Check)
     path: Path | None = None
+    #: ``[inputs]``: ``{"role.input": ((t, value), ...)}``, piecewise constant, times increasing
+    inputs: Mapping[str, tuple[tuple[float, float], ...]] = field(default_factory=dict)
 
     @property
     def title(self) -> str:
@@ -267,6 +269,10 @@ def _build(data: dict, path: Path) -> Scenario:
         expect=expect,
         check=Check(rtol=rtol, atol=atol, signals=MappingProxyType(per_signal)),
         path=path,
+        inputs=MappingProxyType({
+            key: tuple((float(t), float(v)) for t, v in table["steps"])
+            for key, table in data.get("inputs", {}).items()
+        }),
     )
 
 

@@ -43,6 +43,7 @@ from harness.errors import (
 )
 from harness.fmus import fmu_path
 from harness.instance import FMUFailureError, Instance, call
+from harness.inputs import plan_inputs
 from harness.loop import Loop, initial_exchange, initialise, make_sides, run_loop
 from harness.result import SimulationResult
 from harness.scenario import FMUSpec, Scenario
@@ -112,6 +113,8 @@ class Session:
         self._sides, self._out, self._bool_out = make_sides(
             insts["plant"], insts["controller"], conns
         )
+        self._conns, self._interfaces = conns, {r: i.interface for r, i in insts.items()}
+        self._feeds(scenario)  # [inputs] checked before anything is loaded
         self._insts, self._closed, self._used = insts, False, False
         try:
             for inst in insts.values():
@@ -279,7 +282,12 @@ class Session:
             h=scenario.step,
             n=n,
             y_max=scenario.bounds.y_max,
+            feeds=self._feeds(scenario),
         )
+
+    def _feeds(self, scenario: Scenario) -> dict:
+        return plan_inputs(scenario.inputs, self._interfaces, self._conns, t0=scenario.start_time,
+                           h=scenario.step, n=scenario.n_steps)
 
     def _begin(self, scenario: Scenario, lp: Loop, parameters: dict) -> None:
         """Reset (after a first run), initialise, read the parameters, exchange once.
@@ -293,7 +301,7 @@ class Session:
                 inst.reset()
         self._errors.clear()
         self._used = True
-        initialise(self._insts, scenario, self._errors)
+        initialise(self._insts, scenario, self._errors, feeds=lp.feeds)
         for role, inst in self._insts.items():
             parameters[role] = call(inst, scenario.start_time, inst.read_reals,
                                     ("parameter", "calculatedParameter"))
@@ -314,7 +322,7 @@ class Session:
         cols = column_names(plant.interface, controller.interface)
         dtype = [("time", np.float64)] + [
             (col, np.bool_ if (role, var) in bool_pos else np.float64) for role, var, col in cols
-        ]
+        ] + [(name, np.float64) for name in _feed_columns(lp.feeds, cols)]
         arr = np.zeros(n_rows, dtype=dtype)
         arr["time"] = lp.times(n_rows)
         for role, var, col in cols:
@@ -322,7 +330,17 @@ class Session:
                 arr[col] = lp.bdata[:n_rows, bool_pos[(role, var)]] != 0
             else:
                 arr[col] = lp.data[:n_rows, real_pos[(role, var)]]
+        for name, (feed, j) in _feed_columns(lp.feeds, cols).items():
+            arr[name] = feed.values[:n_rows, j]  # the value held over [t_k, t_k + h]
         return arr
+
+
+def _feed_columns(feeds: Mapping, cols) -> dict:
+    """``{column: (feed, j)}`` of the [inputs] signals, recorded after the outputs under the
+    input's name (``role.name`` if an output has that name)."""
+    taken = {col for _, _, col in cols}
+    return {(f"{role}.{name}" if name in taken else name): (feed, j)
+            for role, feed in feeds.items() for j, name in enumerate(feed.names)}
 
 
 def _who(inst: Instance) -> str:

@@ -12,6 +12,7 @@ it imports nothing from harness/ or fmu_src/ (the reference generator stays inde
 from __future__ import annotations
 
 import difflib
+import fnmatch
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -47,11 +48,23 @@ STATUSES: tuple[str, ...] = tuple(SCHEMA["statuses"])
 OUTCOME_STATUS: dict[str, str] = dict(SCHEMA["outcome_status"])
 
 # TOML type names of the Python values tomllib returns (exact types: bool is not an integer).
-_TOML_TYPES = {bool: "boolean", int: "integer", float: "float", str: "string"}
+_TOML_TYPES = {bool: "boolean", int: "integer", float: "float", str: "string", list: "array"}
+
+
+def _is_steps(value) -> bool:
+    """``[[t, v], ...]``: at least one pair of finite numbers, times strictly increasing."""
+    pairs = [p for p in value if isinstance(p, list) and len(p) == 2
+             and all(type(x) in (int, float) and math.isfinite(x) for x in p)]
+    return (len(pairs) == len(value) > 0
+            and all(a[0] < b[0] for a, b in zip(pairs, pairs[1:])))
+
+
+
 _RANGES = {
     "finite": math.isfinite,
     "not_nan": lambda x: not math.isnan(x),
     "nonnegative": lambda x: math.isfinite(x) and x >= 0,
+    "steps": _is_steps,
 }
 _REQUIRED = tuple(path.rpartition(".") for path in SCHEMA["required"]["keys"])
 
@@ -151,7 +164,8 @@ def check_tolerances(check: Mapping, plant_fmu: str) -> tuple[tuple[float, float
 def _table_problems(data: Mapping, spec: Mapping, *, prefix: str) -> list[Problem]:
     table = prefix.rstrip(".")
     for parent, _, key in _REQUIRED:
-        if parent == table and key not in data:
+        # "*" in a required path stands for any key ("inputs.*.steps")
+        if fnmatch.fnmatchcase(table, parent) and key not in data:
             where = f" (table [{table}])" if table else ""
             return [Problem("missing", f"{prefix}{key}", "missing required key", where)]
     for key, value in data.items():

@@ -1,0 +1,140 @@
+"""MaglevServoController: state feedback with integral action that holds the ball at a set point.
+
+    z' = y - y_ref,   x_r = (y_ref, 0, i_r),   i_r = y_ref sqrt(M g / K),   e_r = R i_r
+    e  = e_r + K1 (y - y_ref) + K2 v + K3 (i - i_r) + Kz z,   clipped to [e_min, e_max]
+
+Beyond the paper: the gains come from LQR (default; Q = diag(Q1, Q2, Q3, Qz), Ru) or pole
+placement (p1..p4) on the plant augmented with the integrator, linearised at the consistent
+equilibrium of the start value of ``y_ref`` (or at y_op, i_op, e_op when
+``consistent_operating_point = false``).  The equilibrium voltage of the current ``y_ref`` is fed
+forward, and the integral removes the steady offset that any error in M, K, R, L or a constant
+disturbance force leaves with the paper's regulators.  With ``limit_voltage = true`` the output
+is clipped to [e_min, e_max] and the integrator stops while the output is saturated in the
+direction the gap error would drive it further (anti-windup by conditional integration).
+
+Over a communication step the inputs are held (zero-order hold), so the integral is advanced
+exactly: ``z_{k+1} = z_k + h (y_k - y_ref_k)``.  Defaults: LQR with Q = diag(1e6, 0, 0, 1e7),
+Ru = 1, giving K = [6930.6, 369.9, -369.4, 3162.3] and closed-loop poles -21.4, -10.4 +- 3.8j,
+-3.4 at y_ref = 0.06 m (the slowest pole, the integrator's, settles a step to 1e-6 in about
+4 s); the pole-placement defaults are p = -5, -10, -20 (the paper's) and -3 for the integrator.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mbss_design
+from mbss_controller_core import STATE_INPUTS, ControllerSlave, gain_variables
+from mbss_fmu_base import CALCULATED, INPUT, OUTPUT, PARAMETER, Var
+
+_POLES = (-5.0, -10.0, -20.0, -3.0)
+
+
+def _flag(name, description, start=True):
+    return Var(name, PARAMETER, "", description, start, kind="Boolean")
+
+
+class MaglevServoController(ControllerSlave):
+    """Servo controller: augmented state feedback with feedforward and anti-windup."""
+
+    description = ("MBSS servo controller: state feedback + integral of the gap error, "
+                   "set-point input y_ref")
+    VARIABLES = STATE_INPUTS + (
+        Var("y_ref", INPUT, "m", "Gap set point", 0.06),
+        Var("e", OUTPUT, "V", "Coil voltage command", depends=("y", "v", "i", "y_ref")),
+        _flag("use_lqr", "True: LQR with Q1..Qz, Ru; false: pole placement at p1..p4"),
+        Var("Q1", PARAMETER, "V2/m2", "LQR weight on (y - y_ref)^2", 1e6),
+        Var("Q2", PARAMETER, "V2.s2/m2", "LQR weight on v^2", 0.0),
+        Var("Q3", PARAMETER, "V2/A2", "LQR weight on (i - i_r)^2", 0.0),
+        Var("Qz", PARAMETER, "V2/(m2.s2)", "LQR weight on z^2 (z: integral of y - y_ref)",
+            1e7),
+        Var("Ru", PARAMETER, "1", "LQR input weight on (e - e_r)^2 (must be > 0)", 1.0),
+    ) + tuple(
+        Var(f"p{j + 1}", PARAMETER, "1/s", f"Desired closed-loop pole {j + 1} (real; when "
+            "use_lqr = false)", pole) for j, pole in enumerate(_POLES)
+    ) + (
+        _flag("consistent_operating_point", "True: linearise at the equilibrium of the start "
+              "value of y_ref; false: at y_op, i_op, e_op"),
+        Var("y_op", PARAMETER, "m", "Linearisation gap (consistent_operating_point = false)",
+            0.06),
+        Var("i_op", PARAMETER, "A", "Linearisation current (consistent_operating_point = false)",
+            0.84),
+        Var("e_op", PARAMETER, "V", "Linearisation voltage (consistent_operating_point = false)",
+            8.4),
+        Var("M", PARAMETER, "kg", "Ball mass (model of the design and feedforward)", 0.2),
+        Var("K", PARAMETER, "N.m2/A2", "Magnet force constant (model)", 0.01),
+        Var("R", PARAMETER, "Ohm", "Coil resistance (model)", 10.0),
+        Var("L", PARAMETER, "H", "Coil inductance constant (model)", 0.5),
+        Var("g", PARAMETER, "m/s2", "Gravitational acceleration (model)", 9.8),
+        _flag("limit_voltage", "True: clip e to [e_min, e_max] with anti-windup", False),
+        Var("e_min", PARAMETER, "V", "Lower voltage limit (when limit_voltage = true)", 0.0),
+        Var("e_max", PARAMETER, "V", "Upper voltage limit (when limit_voltage = true)", 24.0),
+    ) + gain_variables("servo design") + (
+        Var("Kz", CALCULATED, "V/(m.s)", "Gain on the integral z of y - y_ref (u = K x "
+            "convention)"),
+    )
+    STATE = ControllerSlave.STATE + ("z",)
+
+    def __init__(self, **kwargs):
+        self.z = 0.0
+        super().__init__(**kwargs)
+
+    @property
+    def Kz(self):
+        gain = self.current_gain()
+        return gain[3] if len(gain) > 3 else 0.0
+
+    def physical(self):
+        self.require_finite("M", "K", "R", "L", "g")
+        p = mbss_design.PhysicalParameters(M=self.M, K=self.K, R=self.R, L=self.L, g=self.g)
+        p.validate()
+        return p
+
+    def design(self) -> None:
+        p = self.physical()
+        if self.consistent_operating_point:
+            op = mbss_design.consistent_operating_point(float(self.y_ref), p)
+        else:
+            self.require_finite("y_op", "i_op", "e_op")
+            op = (self.y_op, self.i_op, self.e_op)
+        A, B = mbss_design.linearise(*op, p)
+        k = mbss_design.servo_gain(A, B, use_lqr=bool(self.use_lqr),
+                                   weights=(self.Q1, self.Q2, self.Q3, self.Qz), Ru=self.Ru,
+                                   poles=(self.p1, self.p2, self.p3, self.p4))
+        self.gain = tuple(float(g) for g in k)
+
+    def check_limits(self):
+        if not self.limit_voltage:
+            return
+        self.require_finite("e_min", "e_max")
+        if not self.e_min < self.e_max:
+            raise ValueError(f"e_min must be < e_max, got e_min = {self.e_min!r}, "
+                             f"e_max = {self.e_max!r}")
+
+    def initialise(self) -> None:
+        super().initialise()
+        self.z = 0.0
+
+    def unclipped(self):
+        """The voltage before the limits [V], from the inputs as set now and the integral."""
+        k1, k2, k3, kz = self.current_gain()
+        sq = math.sqrt(self.M * self.g / self.K)
+        y_ref = self.y_ref
+        i_r = y_ref * sq
+        return (self.R * i_r + k1 * (self.y - y_ref) + k2 * self.v + k3 * (self.i - i_r)
+                + kz * self.z)
+
+    @property
+    def e(self):
+        e = self.unclipped()
+        return min(max(e, self.e_min), self.e_max) if self.limit_voltage else e
+
+    def step(self, t: float, h: float) -> None:
+        self.require_finite("y", "v", "i", "y_ref")
+        error = self.y - self.y_ref
+        if self.limit_voltage:
+            # integrating would push a saturated output further into its limit: hold z
+            e, kz = self.unclipped(), self.gain[3]
+            if (e > self.e_max and kz * error > 0) or (e < self.e_min and kz * error < 0):
+                return
+        self.z = self.z + h * error

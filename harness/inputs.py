@@ -1,0 +1,80 @@
+"""Time-varying inputs of a scenario (``[inputs]``): which FMU input they drive, and their values
+on the communication grid.
+
+A signal ``"role.input" = { steps = [[t, value], ...] }`` drives an input that no connection
+feeds; over ``[t_k, t_k + h]`` the input holds the value of the last step whose time is at or
+before t_k (before the first step time, the first value), so it is held like every other input
+of the sampled-data loop (harness/CONTRACT.md, "Time-varying inputs").  The value at t0 is also
+set in initialisation mode, so an FMU that designs from an input's start value (the servo
+controller's ``y_ref``) designs from the scenario's first value.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from harness.errors import UnknownVariableError, nearest
+from harness.wiring import Connection, FMUInterface
+
+__all__ = ["Feed", "plan_inputs", "step_values"]
+
+#: Slack on the comparison of a step time with t_k = t0 + k h, relative to h: a step time
+#: written as a decimal (2.0) meets the grid point computed as t0 + k h despite rounding.
+GRID_SLACK = 1e-9
+
+
+@dataclass(frozen=True)
+class Feed:
+    """The driven inputs of one FMU: positions in its Real input buffer and their values.
+
+    ``index``: positions in the FMU's ``real_inputs``; ``names``: the same inputs by name;
+    ``values``: (N + 1, len(index)) float64, row k the values held over [t_k, t_k + h].
+    """
+
+    index: tuple[int, ...]
+    names: tuple[str, ...]
+    values: np.ndarray
+
+
+def step_values(steps, times: np.ndarray, h: float) -> np.ndarray:
+    """The piecewise-constant signal ``steps`` ((t, value) pairs) at ``times`` (shape (n,))."""
+    t_steps = np.array([t for t, _ in steps])
+    values = np.array([v for _, v in steps])
+    k = np.searchsorted(t_steps, times + GRID_SLACK * h, side="right") - 1
+    return values[np.maximum(k, 0)]
+
+
+def plan_inputs(inputs: Mapping[str, tuple], sides: Mapping[str, FMUInterface],
+                conns: list[Connection], *, t0: float, h: float, n: int) -> dict[str, Feed]:
+    """``{role: Feed}`` of a scenario's ``[inputs]`` ({} without any).
+
+    Raises
+    ------
+    UnknownVariableError
+        A key that names no Real input of the plant or the controller, or an input that a
+        connection already feeds.
+    """
+    fed = {(c.dst_role, c.dst): str(c) for c in conns}
+    times = t0 + np.arange(n + 1) * h
+    by_role: dict[str, list] = {}
+    for key, steps in inputs.items():
+        role, _, name = key.partition(".")
+        if role not in sides:
+            raise UnknownVariableError(f"inputs.{key}: expected 'plant.<input>' or "
+                                       "'controller.<input>'")
+        names = sides[role].real_inputs
+        if name not in names:
+            raise UnknownVariableError(
+                f"inputs.{key}: {sides[role].name} ({role}) has no Real input {name!r}"
+                f"{nearest(name, names)}; its Real inputs: {', '.join(names)}")
+        if (role, name) in fed:
+            raise UnknownVariableError(f"inputs.{key}: the input is connected "
+                                       f"({fed[role, name]}); expected an unconnected input")
+        by_role.setdefault(role, []).append((names.index(name), name,
+                                             step_values(steps, times, h)))
+    return {role: Feed(tuple(j for j, _, _ in rows), tuple(m for _, m, _ in rows),
+                       np.column_stack([v for _, _, v in rows]))
+            for role, rows in by_role.items()}

@@ -15,8 +15,8 @@ import mbss_design
 import numpy as np
 from mbss_fmu_base import OPERATING_POINT_VARIABLES
 from mbss_plant_core import (
-    PHYSICAL_VARIABLES,
     FORCE_INPUT,
+    PHYSICAL_VARIABLES,
     PLANT_IO_VARIABLES,
     START_VARIABLES,
     PlantSlave,

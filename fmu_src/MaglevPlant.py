@@ -2,9 +2,10 @@
 
     y' = v,   v' = g - K i^2 / (M y^2) + f_d / M,   i' = (y / L) (e - R i)
 
-The voltage ``e`` and the disturbance force ``f_d`` are held over each communication step.  ``do_step`` integrates the held-input
-ODE with an embedded Dormand-Prince 5(4) pair under error control (relative 1e-12 per
-substep), in plain Python floats: for a three-element state numpy would cost more than it saves.
+The voltage ``e`` and the disturbance force ``f_d`` are held over each communication step.
+``do_step`` integrates the held-input ODE with an embedded Dormand-Prince 5(4) pair under error
+control (relative 1e-12 per substep), in plain Python floats: for a three-element state numpy
+would cost more than it saves.
 The accepted substep size is part of the FMU state, so a restored state continues bit-identically.
 """
 
@@ -14,8 +15,8 @@ import math
 
 from mbss_fmu_base import PARAMETER, Var
 from mbss_plant_core import (
-    PHYSICAL_VARIABLES,
     FORCE_INPUT,
+    PHYSICAL_VARIABLES,
     PLANT_IO_VARIABLES,
     START_VARIABLES,
     PlantSlave,

@@ -42,8 +42,8 @@ from harness.errors import (
     nearest,
 )
 from harness.fmus import fmu_path
-from harness.instance import FMUFailureError, Instance, call
 from harness.inputs import plan_inputs
+from harness.instance import FMUFailureError, Instance, call
 from harness.loop import Loop, initial_exchange, initialise, make_sides, run_loop
 from harness.result import SimulationResult
 from harness.scenario import FMUSpec, Scenario

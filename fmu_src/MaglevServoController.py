@@ -10,7 +10,8 @@ equilibrium of the start value of ``y_ref`` (or at y_op, i_op, e_op when
 forward, and the integral removes the steady offset that any error in M, K, R, L or a constant
 disturbance force leaves with the paper's regulators.  With ``limit_voltage = true`` the output
 is clipped to [e_min, e_max] and the integrator stops while the output is saturated in the
-direction the gap error would drive it further (anti-windup by conditional integration).
+direction the gap error would drive it further (anti-windup by conditional integration;
+``anti_windup = false`` turns it off, for comparison).
 
 Over a communication step the inputs are held (zero-order hold), so the integral is advanced
 exactly: ``z_{k+1} = z_k + h (y_k - y_ref_k)``.  Defaults: LQR with Q = diag(1e6, 0, 0, 1e7),
@@ -69,6 +70,8 @@ class MaglevServoController(ControllerSlave):
         _flag("limit_voltage", "True: clip e to [e_min, e_max] with anti-windup", False),
         Var("e_min", PARAMETER, "V", "Lower voltage limit (when limit_voltage = true)", 0.0),
         Var("e_max", PARAMETER, "V", "Upper voltage limit (when limit_voltage = true)", 24.0),
+        _flag("anti_windup", "True: the integral stops while e is clipped and the gap error "
+              "would push it further into the limit; false: it always integrates (windup)"),
     ) + gain_variables("servo design") + (
         Var("Kz", CALCULATED, "V/(m.s)", "Gain on the integral z of y - y_ref (u = K x "
             "convention)"),
@@ -132,7 +135,7 @@ class MaglevServoController(ControllerSlave):
     def step(self, t: float, h: float) -> None:
         self.require_finite("y", "v", "i", "y_ref")
         error = self.y - self.y_ref
-        if self.limit_voltage:
+        if self.limit_voltage and self.anti_windup:
             # integrating would push a saturated output further into its limit: hold z
             e, kz = self.unclipped(), self.gain[3]
             if (e > self.e_max and kz * error > 0) or (e < self.e_min and kz * error < 0):

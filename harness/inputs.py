@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from harness.errors import UnknownVariableError, nearest
-from harness.wiring import Connection, FMUInterface
+from harness.wiring import ROLES, Connection, FMUInterface
 
 __all__ = ["Feed", "plan_inputs", "step_values"]
 
@@ -75,6 +75,7 @@ def plan_inputs(inputs: Mapping[str, tuple], sides: Mapping[str, FMUInterface],
                                        f"({fed[role, name]}); expected an unconnected input")
         by_role.setdefault(role, []).append((names.index(name), name,
                                              step_values(steps, times, h)))
+    # the plant's first, then the controller's (ROLES order): the order of the trace columns
     return {role: Feed(tuple(j for j, _, _ in rows), tuple(m for _, m, _ in rows),
                        np.column_stack([v for _, _, v in rows]))
-            for role, rows in by_role.items()}
+            for role in ROLES if (rows := by_role.get(role))}

@@ -60,6 +60,7 @@ def simulate_sampled(sc: Scenario) -> Trajectory:
     idx = list(ctrl.inputs)
     delayed = sc.algorithm == "jacobi" and ctrl.feedthrough
     s, z, xin_prev, contact = plant.initial_state(), ctrl.initial_state(), None, False
+    ext_prev, n_ext = None, len(sc.inputs)
     rows = np.empty((sc.n_steps + 1, 1 + len(sc.signals)))
     status = "ok"
     for k in range(sc.n_steps + 1):
@@ -67,17 +68,21 @@ def simulate_sampled(sc: Scenario) -> Trajectory:
         x = plant.output(s)
         if not contact:
             _check_state(sc, t, x, "sampled")
-        xin = x[idx]
+        xin, ext = x[idx], sc.inputs_at(t)  # [inputs]: the values held over [t_k, t_k + h]
         # jacobi: the e read at t_k was computed from the inputs set at t_{k-1}
-        e, extra = ctrl.output(z, xin_prev if delayed and k > 0 else xin)
+        late = delayed and k > 0
+        e, extra = ctrl.output(z, xin_prev if late else xin, ext_prev if late else ext)
         rows[k, 0], rows[k, 1:4], rows[k, 4], rows[k, 5] = t, x, float(contact), e
-        rows[k, 6:] = extra
+        rows[k, 6:6 + len(extra)] = extra
+        if n_ext:
+            rows[k, 6 + len(extra):] = list(ext.values())
         if contact or x[0] > sc.y_max:
             status = "contact" if contact else "bound"
             break
         if k == sc.n_steps:
             break
-        (s, contact), z, xin_prev = plant.step(s, e), ctrl.step(z, e, xin), xin
+        (s, contact), z = plant.step(s, e, ext.get("plant.f_d", 0.0)), ctrl.step(z, e, xin, ext)
+        xin_prev, ext_prev = xin, ext
     return Trajectory(_structured(rows[: k + 1], sc.signals), status)
 
 
@@ -101,38 +106,45 @@ class _ContinuousLoop:
 
     def __init__(self, sc: Scenario):
         self.sc, self.plant, self.ctrl = sc, sc.plant, sc.controller
-        self.idx, self.nz = list(sc.controller.inputs), 3 if sc.controller.observer else 0
+        self.idx, self.nz = list(sc.controller.inputs), sc.controller.n_state
 
     def initial(self) -> np.ndarray:
         z0 = self.ctrl.initial_state()
         s0 = self.plant.initial_state()
         return s0 if z0 is None else np.concatenate([s0, z0])
 
-    def free(self, w):  # w = [plant state (3), estimate (nz)] -> (x, e, extra)
+    def free(self, w, t=0.0):  # w = [plant state (3), controller state (nz)] -> (x, e, extra)
         x = self.plant.output(w[:3])
-        return (x, *self.ctrl.output(w[3:] if self.nz else None, x[self.idx]))
+        return (x, *self.ctrl.output(w[3:] if self.nz else None, x[self.idx],
+                                     self.sc.inputs_at(t)))
 
-    def held(self, w):  # w = [i, estimate (nz)]
+    def held(self, w, t=0.0):  # w = [i, controller state (nz)]
         x = np.array([self.plant.y_min, 0.0, w[0]])
-        return (x, *self.ctrl.output(w[1:] if self.nz else None, x[self.idx]))
+        return (x, *self.ctrl.output(w[1:] if self.nz else None, x[self.idx],
+                                     self.sc.inputs_at(t)))
 
     def rhs_free(self, t, w):
-        x, e, _ = self.free(w)
-        ds = self.plant.deriv(w[:3], e)
-        return np.concatenate([ds, self.ctrl.deriv(w[3:], e, x[self.idx])]) if self.nz else ds
+        x, e, _ = self.free(w, t)
+        ext = self.sc.inputs_at(t)
+        ds = self.plant.deriv(w[:3], e, ext.get("plant.f_d", 0.0))
+        if self.nz:
+            return np.concatenate([ds, self.ctrl.deriv(w[3:], e, x[self.idx], ext)])
+        return ds
 
     def rhs_held(self, t, w):
-        x, e, _ = self.held(w)
+        x, e, _ = self.held(w, t)
         di = [self.plant.held_current_deriv(w[0], e)]
         if self.nz:
-            return np.concatenate([di, self.ctrl.deriv(w[1:], e, x[self.idx])])
+            return np.concatenate([di, self.ctrl.deriv(w[1:], e, x[self.idx],
+                                                       self.sc.inputs_at(t))])
         return np.array(di)
 
     def face(self, t, w):
         return self.plant.output(w[:3])[0] - self.plant.y_min
 
     def release(self, t, w):
-        return abs(w[0]) - models.release_current(self.plant.params)
+        f_d = self.sc.inputs_at(t).get("plant.f_d", 0.0)
+        return abs(w[0]) - models.release_current(self.plant.params, f_d)
 
 
 def simulate_continuous(sc: Scenario, times: np.ndarray) -> np.ndarray:
@@ -170,9 +182,11 @@ def _ct_rows(sc: Scenario, loop: _ContinuousLoop, times, states, held_rows: int)
     n_free = len(times) - held_rows
     for k, t in enumerate(times):
         is_held = k >= n_free
-        x, e, extra = loop.held(states[1][k - n_free]) if is_held else loop.free(states[0][k])
+        w = states[1][k - n_free] if is_held else states[0][k]
+        x, e, extra = (loop.held if is_held else loop.free)(w, t)
         if not is_held:
             _check_state(sc, t, x, "continuous-time")
         rows[k, 0], rows[k, 1:4], rows[k, 4], rows[k, 5] = t, x, float(is_held), e
-        rows[k, 6:] = extra
+        rows[k, 6:6 + len(extra)] = extra
+        rows[k, 6 + len(extra):] = list(sc.inputs_at(t).values())
     return _structured(rows, sc.signals)

@@ -78,16 +78,26 @@ FMU_PARAMETERS: dict[str, dict[str, float | bool | None]] = {
         **_OPERATING, **_PHYSICAL, **_LIMITS,
     },
     "MaglevLQR": {"Q1": 9.0, "Q2": 0.0, "Q3": 0.0, "Ru": 1.0, **_OPERATING, **_PHYSICAL, **_LIMITS},
+    # y_ref is an input (start 0.06 m), not a parameter; the limits are finite but off by default
+    "MaglevServoController": {
+        "use_lqr": True, "Q1": 1e6, "Q2": 0.0, "Q3": 0.0, "Qz": 1e7, "Ru": 1.0,
+        "p1": -5.0, "p2": -10.0, "p3": -20.0, "p4": -3.0,
+        "consistent_operating_point": True, "y_op": 0.06, "i_op": 0.84, "e_op": 8.4,
+        **_PHYSICAL, "limit_voltage": False, "e_min": 0.0, "e_max": 24.0,
+        "anti_windup": True,
+    },
 }
 
 
-def maglev_rhs(p: dict):
+def maglev_rhs(p: dict, f_d: float = 0.0):
     """Right-hand side of eq. (9) as a function ``f(t, x, e) -> x'`` with the parameters bound.
 
     Parameters
     ----------
     p : dict
         Physical parameters M (kg), K (N m^2/A^2), R (ohm), L (H), g (m/s^2).
+    f_d : float
+        External downward force on the ball (N), held: v' gains f_d / M.
 
     Returns
     -------
@@ -97,10 +107,11 @@ def maglev_rhs(p: dict):
         calls this ~10^6 times.
     """
     g, K, M, L, R = p["g"], p["K"], p["M"], p["L"], p["R"]
+    a_d = f_d / M
 
     def f(t, x, e):
         y, v, i = x
-        return np.array([v, g - K * i * i / (M * y * y), (y / L) * (e - R * i)])
+        return np.array([v, g - K * i * i / (M * y * y) + a_d, (y / L) * (e - R * i)])
 
     return f
 
@@ -212,13 +223,14 @@ def advance_nonlinear(f, x: np.ndarray, e: float, h: float, *, method: str = "DO
     return sol.y[:, -1]
 
 
-def release_current(p: dict) -> float:
+def release_current(p: dict, f_d: float = 0.0) -> float:
     """Current (A) below which the magnet no longer holds the ball at the face y_min.
 
-    At y = y_min the net downward acceleration is g - K i^2 / (M y_min^2); the ball stays held
-    while it is negative, i.e. while |i| > y_min sqrt(M g / K).
+    At y = y_min the net downward acceleration is g + f_d / M - K i^2 / (M y_min^2); the ball
+    stays held while it is negative, i.e. while |i| > y_min sqrt((M g + f_d) / K) (0 when the
+    force pushes the ball onto the face without any current).
     """
-    return p["y_min"] * math.sqrt(p["M"] * p["g"] / p["K"])
+    return p["y_min"] * math.sqrt(max(p["M"] * p["g"] + f_d, 0.0) / p["K"])
 
 
 def contact_current(i0: float, e: float, tau: float, p: dict) -> float:
@@ -229,7 +241,7 @@ def contact_current(i0: float, e: float, tau: float, p: dict) -> float:
 
 
 def advance_with_contact(f, x: np.ndarray, e: float, h: float, p: dict, *,
-                         rtol: float = INTERVAL_RTOL,
+                         f_d: float = 0.0, rtol: float = INTERVAL_RTOL,
                          atol: float = INTERVAL_ATOL) -> tuple[np.ndarray, bool]:
     """One hold interval of eq. (9) with the magnet-face stop (harness/CONTRACT.md, MaglevPlant).
 
@@ -265,7 +277,7 @@ def advance_with_contact(f, x: np.ndarray, e: float, h: float, p: dict, *,
         return sol.y[:, -1], False
     tau, i_hit = float(sol.t_events[0][0]), float(sol.y_events[0][0][2])
     i_end = contact_current(i_hit, e, h - tau, p)
-    i_rel = release_current(p)
+    i_rel = release_current(p, f_d)
     crossed = math.copysign(1.0, i_hit) != math.copysign(1.0, i_end)
     if abs(i_hit) <= i_rel or abs(i_end) <= i_rel or crossed:
         raise ContactError(f"y_min: the ball reaches the face with i = {i_hit!r} A and would be "

@@ -26,6 +26,7 @@ import numpy as np
 
 from reference import models, schema
 from reference.errors import DivergenceError, ScenarioError
+from reference.servo import SERVO_FMU, Y_REF_START, ServoController
 
 __all__ = [
     "ALGORITHMS",
@@ -43,8 +44,10 @@ ALGORITHMS = schema.ALGORITHMS
 # The FMUs this package implements a second time, by role (a test checks them against the FMU
 # scripts in fmu_src/, the registry of the FMUs).
 PLANT_FMUS = ("MaglevPlant", "MaglevLinearPlant")
-CONTROLLER_FMUS = ("MaglevStateFeedback", "MaglevObserverController", "MaglevLQR")
+CONTROLLER_FMUS = ("MaglevStateFeedback", "MaglevObserverController", "MaglevLQR", SERVO_FMU)
 PLANT_OUTPUTS = ("y", "v", "i")
+# The inputs no connection feeds, which [inputs] may drive, and their start values.
+FREE_INPUTS = {"plant.f_d": 0.0, "controller.y_ref": Y_REF_START}
 _UNBOUNDED = {"e_min", "e_max"}
 
 
@@ -64,6 +67,7 @@ class Plant:
     B: np.ndarray | None = field(init=False, default=None)
     Ad: np.ndarray | None = field(init=False, default=None)
     Bd: np.ndarray | None = field(init=False, default=None)
+    Fd: np.ndarray | None = field(init=False, default=None)  # ZOH of the force f_d (N)
     x_op: np.ndarray = field(init=False)
 
     def __post_init__(self):
@@ -74,7 +78,9 @@ class Plant:
         if self.linear:
             A, B = models.plant_matrices(p)
             Ad, Bd = models.zoh(A, B, self.h)
-            for name, value in (("A", A), ("B", B[:, 0]), ("Ad", Ad), ("Bd", Bd[:, 0])):
+            _, Fd = models.zoh(A, np.array([[0.0], [1.0 / p["M"]], [0.0]]), self.h)
+            for name, value in (("A", A), ("B", B[:, 0]), ("Ad", Ad), ("Bd", Bd[:, 0]),
+                                ("Fd", Fd[:, 0])):
                 set_(self, name, value)
             set_(self, "x_op", np.array([p["y_op"], 0.0, p["i_op"]]))
         else:
@@ -91,22 +97,26 @@ class Plant:
     def output(self, s: np.ndarray) -> np.ndarray:
         return self.x_op + s if self.linear else s
 
-    def step(self, s: np.ndarray, e: float) -> tuple[np.ndarray, bool]:
-        """Advance one hold interval with e (V) held; returns (state, contact at the end)."""
+    def step(self, s: np.ndarray, e: float, f_d: float = 0.0) -> tuple[np.ndarray, bool]:
+        """Advance one hold interval with e (V) and the force f_d (N) held; returns (state,
+        contact at the end)."""
         if self.linear:
-            return self.Ad @ s + self.Bd * (e - self.params["e_op"]), False
+            s_new = self.Ad @ s + self.Bd * (e - self.params["e_op"])
+            return (s_new + self.Fd * f_d if f_d else s_new), False
+        f = models.maglev_rhs(self.params, f_d) if f_d else self._f
         try:
-            x = models.advance_nonlinear(self._f, s, e, self.h)
+            x = models.advance_nonlinear(f, s, e, self.h)
             if x[0] > self.y_min + models.CONTACT_MARGIN:
                 return x, False
         except DivergenceError:
             pass  # e.g. the free flight ran through the face towards the y = 0 singularity
-        return models.advance_with_contact(self._f, s, e, self.h, self.params)
+        return models.advance_with_contact(f, s, e, self.h, self.params, f_d=f_d)
 
-    def deriv(self, s: np.ndarray, e: float) -> np.ndarray:
+    def deriv(self, s: np.ndarray, e: float, f_d: float = 0.0) -> np.ndarray:
         if self.linear:
-            return self.A @ s + self.B * (e - self.params["e_op"])
-        return self._f(0.0, s, e)
+            return (self.A @ s + self.B * (e - self.params["e_op"])
+                    + np.array([0.0, f_d / self.params["M"], 0.0]))
+        return (models.maglev_rhs(self.params, f_d) if f_d else self._f)(0.0, s, e)
 
     def held_current_deriv(self, i: float, e: float) -> float:
         """i' (A/s) while the ball is held at the face (nonlinear plant only)."""
@@ -118,8 +128,10 @@ class Plant:
 class Controller:
     """One controller FMU: gains designed on its own (A, B); ``inputs`` index plant outputs.
 
-    Uniform interface for both kinds: ``output(z, xin) -> (e, extra)`` where ``extra`` is
-    () or (y_hat, v_hat, i_hat); ``step(z, e, xin) -> z``; ``deriv(z, e, xin) -> z'``.  ``z`` is
+    Uniform interface for both kinds (and :class:`reference.servo.ServoController`):
+    ``output(z, xin, ext) -> (e, extra)`` where ``extra`` is () or (y_hat, v_hat, i_hat);
+    ``step(z, e, xin, ext) -> z``; ``deriv(z, e, xin, ext) -> z'``; ``ext``, the held
+    [inputs] values, is not used by these three.  ``z`` is
     the observer's deviation estimate (3,), None for the static controllers.
     """
 
@@ -157,6 +169,11 @@ class Controller:
         return not self.observer
 
     @property
+    def n_state(self) -> int:
+        """Length of the controller state z (0: none)."""
+        return 3 if self.observer else 0
+
+    @property
     def output_names(self) -> tuple[str, ...]:
         return ("e", "y_hat", "v_hat", "i_hat") if self.observer else ("e",)
 
@@ -170,18 +187,18 @@ class Controller:
         p = self.params
         return models.clip_voltage(p["e_op"] + float(self.K @ dx), p["e_min"], p["e_max"])
 
-    def output(self, z, xin) -> tuple[float, tuple]:
+    def output(self, z, xin, ext=None) -> tuple[float, tuple]:
         if self.observer:
             return self._voltage(z), tuple(self.x_op + z)
         return self._voltage(xin - self.x_op), ()
 
-    def step(self, z, e: float, xin):
+    def step(self, z, e: float, xin, ext=None):
         if not self.observer:
             return None
         p = self.params
         return self._Phi @ z + self._Gam @ np.array([e - p["e_op"], xin[0] - p["y_op"]])
 
-    def deriv(self, z, e: float, xin):
+    def deriv(self, z, e: float, xin, ext=None):
         if not self.observer:
             return None
         p = self.params
@@ -206,11 +223,20 @@ class Scenario:
     y_max: float
     check: dict  # signal -> (rtol, atol)
     expect: dict
+    inputs: dict = field(default_factory=dict)  # "role.input" -> ((t, value), ...), [inputs]
 
     @property
     def signals(self) -> tuple[str, ...]:
-        """Every recorded signal, in the harness's column order (contact may be dropped later)."""
-        return PLANT_OUTPUTS + ("contact",) + self.controller.output_names
+        """Every recorded signal, in the harness's column order (contact may be dropped later):
+        the outputs, then the driven inputs under their own names (plant's first)."""
+        return (PLANT_OUTPUTS + ("contact",) + self.controller.output_names
+                + tuple(key.partition(".")[2] for key in self.inputs))
+
+    def inputs_at(self, t: float) -> dict:
+        """The [inputs] values held over [t, t + h]: for each driven input, the value of the
+        last step at or before t (1e-9 h of slack for the grid's rounding; before the first
+        step, the first value)."""
+        return {key: _first_value(steps, t, self.step) for key, steps in self.inputs.items()}
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -236,17 +262,44 @@ def parse_scenario(data: dict, *, name: str, sha256: str = "", source: str = "")
     plant_fmu, plant_params = _component(data, "plant", PLANT_FMUS, who)
     ctrl_fmu, ctrl_params = _component(data, "controller", CONTROLLER_FMUS, who)
     inputs = _connections(data.get("connections", {}), ctrl_fmu, who)
+    driven = _inputs(data.get("inputs", {}), ctrl_fmu, who)
     plant = Plant(plant_fmu, plant_params, h)
-    controller = Controller(ctrl_fmu, ctrl_params, h, inputs)
-    signals = PLANT_OUTPUTS + ("contact",) + controller.output_names
+    if ctrl_fmu == SERVO_FMU:
+        y_ref = driven.get("controller.y_ref")  # the design's set point: the value at t0
+        y_ref0 = Y_REF_START if y_ref is None else _first_value(y_ref, t0, h)
+        controller = ServoController(ctrl_fmu, ctrl_params, h, inputs, y_ref0)
+    else:
+        controller = Controller(ctrl_fmu, ctrl_params, h, inputs)
+    signals = (PLANT_OUTPUTS + ("contact",) + controller.output_names
+               + tuple(k.partition(".")[2] for k in driven))
     return Scenario(
         name=name, source=source, sha256=sha256, description=data["description"],
         start_time=t0, stop_time=stop, step=h, n_steps=round((stop - t0) / h),
         algorithm=data.get("algorithm", schema.default("algorithm")), plant=plant,
         controller=controller, y_max=float(data.get("bounds", {}).get("y_max", math.inf)),
         check=_check(data.get("check", {}), signals, plant_fmu, who),
-        expect=_expect(data.get("expect", {}), signals, who),
+        expect=_expect(data.get("expect", {}), signals, who), inputs=driven,
     )
+
+
+def _inputs(table: dict, ctrl_fmu: str, who: str) -> dict:
+    """The [inputs] signals, plant's first: ``{"role.input": ((t, value), ...)}``."""
+    free = [k for k in FREE_INPUTS if k != "controller.y_ref" or ctrl_fmu == SERVO_FMU]
+    for key in table:
+        if key not in free:
+            raise ScenarioError(f"{who}: [inputs] {key!r} is not an unconnected input; "
+                                f"expected one of {free}")
+    return {key: tuple((float(t), float(v)) for t, v in table[key]["steps"])
+            for key in free if key in table}
+
+
+def _first_value(steps, t: float, h: float) -> float:
+    """The value of the piecewise-constant ``steps`` held from t (s) on."""
+    value = steps[0][1]
+    for t_s, v in steps:
+        if t_s <= t + 1e-9 * h:
+            value = v
+    return value
 
 
 def _number(value, who: str, *, allow_inf: bool = False) -> float:
@@ -274,9 +327,9 @@ def _parameters(fmu: str, given: dict, who: str) -> dict:
         if key not in defaults:
             raise ScenarioError(f"{who}: {key!r} is not a parameter of {fmu}; expected one of "
                                 f"{sorted(defaults)}")
-        if key == "paper_matrices":
+        if isinstance(defaults[key], bool):  # paper_matrices, the servo's switches
             if not isinstance(value, bool):
-                raise ScenarioError(f"{who}: paper_matrices must be true or false, got {value!r}")
+                raise ScenarioError(f"{who}: {key} must be true or false, got {value!r}")
             params[key] = value
         else:
             params[key] = _number(value, f"{who}: {key}", allow_inf=key in _UNBOUNDED)

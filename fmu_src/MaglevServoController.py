@@ -14,10 +14,14 @@ direction the gap error would drive it further (anti-windup by conditional integ
 ``anti_windup = false`` turns it off, for comparison).
 
 Over a communication step the inputs are held (zero-order hold), so the integral is advanced
-exactly: ``z_{k+1} = z_k + h (y_k - y_ref_k)``.  Defaults: LQR with Q = diag(1e6, 0, 0, 1e7),
-Ru = 1, giving K = [6930.6, 369.9, -369.4, 3162.3] and closed-loop poles -21.4, -10.4 +- 3.8j,
--3.4 at y_ref = 0.06 m (the slowest pole, the integrator's, settles a step to 1e-6 in about
-4 s); the pole-placement defaults are p = -5, -10, -20 (the paper's) and -3 for the integrator.
+exactly: ``z_{k+1} = z_k + h (y_k - y_ref_k)``.  Defaults: LQR with
+Q = diag(1e7, 1e5, 1e4, 1e8), Ru = 1, giving K = [12299.8, 699.8, -521.3, 10000.0] and
+closed-loop poles -25.5 +- 17.4j, -9.6, -3.0 at y_ref = 0.06 m: of the weights tried (decades of
+each), the ones that keep every closed-loop pole left of -1.9 /s when M is off by +-20 % and K
+by -+20 % together, with the smallest overshoot of a set-point step (about 20 %); the velocity
+weight damps it.  Pole placement (use_lqr = false): p = -5, -10, -20 (the paper's) and -3 for
+the integrator, K = [5165.5, 279.2, -306.7, 1071.4], less robust (unstable for M +20 % with
+K -20 %).
 """
 
 from __future__ import annotations
@@ -44,11 +48,11 @@ class MaglevServoController(ControllerSlave):
         Var("y_ref", INPUT, "m", "Gap set point", 0.06),
         Var("e", OUTPUT, "V", "Coil voltage command", depends=("y", "v", "i", "y_ref")),
         _flag("use_lqr", "True: LQR with Q1..Qz, Ru; false: pole placement at p1..p4"),
-        Var("Q1", PARAMETER, "V2/m2", "LQR weight on (y - y_ref)^2", 1e6),
-        Var("Q2", PARAMETER, "V2.s2/m2", "LQR weight on v^2", 0.0),
-        Var("Q3", PARAMETER, "V2/A2", "LQR weight on (i - i_r)^2", 0.0),
+        Var("Q1", PARAMETER, "V2/m2", "LQR weight on (y - y_ref)^2", 1e7),
+        Var("Q2", PARAMETER, "V2.s2/m2", "LQR weight on v^2", 1e5),
+        Var("Q3", PARAMETER, "V2/A2", "LQR weight on (i - i_r)^2", 1e4),
         Var("Qz", PARAMETER, "V2/(m2.s2)", "LQR weight on z^2 (z: integral of y - y_ref)",
-            1e7),
+            1e8),
         Var("Ru", PARAMETER, "1", "LQR input weight on (e - e_r)^2 (must be > 0)", 1.0),
     ) + tuple(
         Var(f"p{j + 1}", PARAMETER, "1/s", f"Desired closed-loop pole {j + 1} (real; when "

@@ -80,7 +80,7 @@ FMU_PARAMETERS: dict[str, dict[str, float | bool | None]] = {
     "MaglevLQR": {"Q1": 9.0, "Q2": 0.0, "Q3": 0.0, "Ru": 1.0, **_OPERATING, **_PHYSICAL, **_LIMITS},
     # y_ref is an input (start 0.06 m), not a parameter; the limits are finite but off by default
     "MaglevServoController": {
-        "use_lqr": True, "Q1": 1e6, "Q2": 0.0, "Q3": 0.0, "Qz": 1e7, "Ru": 1.0,
+        "use_lqr": True, "Q1": 1e7, "Q2": 1e5, "Q3": 1e4, "Qz": 1e8, "Ru": 1.0,
         "p1": -5.0, "p2": -10.0, "p3": -20.0, "p4": -3.0,
         "consistent_operating_point": True, "y_op": 0.06, "i_op": 0.84, "e_op": 8.4,
         **_PHYSICAL, "limit_voltage": False, "e_min": 0.0, "e_max": 24.0,

@@ -36,6 +36,7 @@ from xml.etree import ElementTree as ET
 
 from fmpy import read_model_description
 
+from harness.errors import ScenarioValueError
 from harness.fmus import fmu_path
 from harness.result import atomic_output
 from harness.scenario import PAPER_SCENARIOS, Scenario, load_scenario
@@ -208,7 +209,14 @@ def _build(scenario: Scenario, comps: list[_Component]) -> ET.Element:
 
 
 def _scenario(scenario: Scenario | str | Path) -> Scenario:
-    return scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    if sc.inputs:
+        # SSP 1.0 binds parameter values (SSV), not signals over time: refuse, do not drop them
+        raise ScenarioValueError(
+            f"inputs: scenario {sc.name!r} drives {', '.join(sc.inputs)} over time, which an "
+            "SSP 1.0 package cannot express (it binds parameter values only); expected a "
+            f"scenario without [inputs] (run this one with `mbss run {sc.name}`)")
+    return sc
 
 
 def ssd_text(

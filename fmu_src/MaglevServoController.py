@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 
 import mbss_design
-from mbss_controller_core import STATE_INPUTS, ControllerSlave, gain_variables
+from mbss_controller_core import STATE_INPUTS, ControllerSlave
 from mbss_fmu_base import CALCULATED, INPUT, OUTPUT, PARAMETER, Var
 
 _POLES = (-5.0, -10.0, -20.0, -3.0)
@@ -76,9 +76,11 @@ class MaglevServoController(ControllerSlave):
         Var("e_max", PARAMETER, "V", "Upper voltage limit (when limit_voltage = true)", 24.0),
         _flag("anti_windup", "True: the integral stops while e is clipped and the gap error "
               "would push it further into the limit; false: it always integrates (windup)"),
-    ) + gain_variables("servo design") + (
-        Var("Kz", CALCULATED, "V/(m.s)", "Gain on the integral z of y - y_ref (u = K x "
-            "convention)"),
+    ) + tuple(
+        Var(name, CALCULATED, unit, f"Servo gain on {what} (u = K x convention)")
+        for name, unit, what in (("K1", "V/m", "y - y_ref"), ("K2", "V.s/m", "v"),
+                                 ("K3", "V/A", "i - i_r"),
+                                 ("Kz", "V/(m.s)", "the integral z of y - y_ref"))
     )
     STATE = ControllerSlave.STATE + ("z",)
 

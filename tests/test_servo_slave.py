@@ -10,25 +10,12 @@ import pytest
 from MaglevLinearPlant import MaglevLinearPlant
 from MaglevPlant import MaglevPlant
 from MaglevServoController import MaglevServoController
+from test_fmu_slaves import errors_logged, make
 
 from reference import models
 from reference.servo import servo_gain as reference_servo_gain
 
 SERVO_DEFAULTS = models.FMU_PARAMETERS["MaglevServoController"]
-
-
-def make(cls, **params):
-    s = cls(instance_name=f"test-{cls.__name__}")
-    s.setup_experiment(0.0, None, None)
-    s.enter_initialization_mode()
-    for name, value in params.items():
-        setattr(s, name, value)
-    s.exit_initialization_mode()
-    return s
-
-
-def errors_logged(slave):
-    return [m.msg for m in slave.log_queue if m.status.name == "error"]
 
 
 def gains(s):

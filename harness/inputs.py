@@ -4,7 +4,8 @@ on the communication grid.
 A signal ``"role.input" = { steps = [[t, value], ...] }`` drives an input that no connection
 feeds; over ``[t_k, t_k + h]`` the input holds the value of the last step whose time is at or
 before t_k (before the first step time, the first value), so it is held like every other input
-of the sampled-data loop (harness/CONTRACT.md, "Time-varying inputs").  The value at t0 is also
+of the sampled-data loop (harness/CONTRACT.md, "Sampled-data semantics"); the loop sets it with
+one fmi2SetReal of its own at each t_k, before the FMU's connected inputs.  The value at t0 is also
 set in initialisation mode, so an FMU that designs from an input's start value (the servo
 controller's ``y_ref``) designs from the scenario's first value.
 """
@@ -28,13 +29,12 @@ GRID_SLACK = 1e-9
 
 @dataclass(frozen=True)
 class Feed:
-    """The driven inputs of one FMU: positions in its Real input buffer and their values.
+    """The driven inputs of one FMU and their values.
 
-    ``index``: positions in the FMU's ``real_inputs``; ``names``: the same inputs by name;
-    ``values``: (N + 1, len(index)) float64, row k the values held over [t_k, t_k + h].
+    ``names``: the inputs; ``values``: (N + 1, len(names)) float64, row k the values held over
+    [t_k, t_k + h].
     """
 
-    index: tuple[int, ...]
     names: tuple[str, ...]
     values: np.ndarray
 
@@ -73,9 +73,7 @@ def plan_inputs(inputs: Mapping[str, tuple], sides: Mapping[str, FMUInterface],
         if (role, name) in fed:
             raise UnknownVariableError(f"inputs.{key}: the input is connected "
                                        f"({fed[role, name]}); expected an unconnected input")
-        by_role.setdefault(role, []).append((names.index(name), name,
-                                             step_values(steps, times, h)))
+        by_role.setdefault(role, []).append((name, step_values(steps, times, h)))
     # the plant's first, then the controller's (ROLES order): the order of the trace columns
-    return {role: Feed(tuple(j for j, _, _ in rows), tuple(m for _, m, _ in rows),
-                       np.column_stack([v for _, _, v in rows]))
+    return {role: Feed(tuple(m for m, _ in rows), np.column_stack([v for _, v in rows]))
             for role in ROLES if (rows := by_role.get(role))}

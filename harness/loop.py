@@ -66,11 +66,6 @@ def _c_function(dll, name: str):
     return fn
 
 
-def _start(inst: Instance, name: str) -> float:
-    start = inst.vars[name].start
-    return 0.0 if start is None else float(start)
-
-
 def _vrs(inst: Instance, names) -> ctypes.Array:
     return (fmi2ValueReference * len(names))(*(inst.vars[n].valueReference for n in names))
 
@@ -87,8 +82,8 @@ class Side:
         Its Real outputs as last read: a slice of the run's shared output buffer.
     bool_out : ctypes array of fmi2Boolean, shape (n_bool_outputs,)
         Its Boolean outputs as last read: a slice of the shared Boolean buffer.
-    inp : ctypes array of fmi2Real, shape (n_real_inputs,)
-        Its Real inputs as last written.
+    inp : ctypes array of fmi2Real, shape (n_connected_inputs,)
+        Its connected Real inputs (:attr:`inputs`) as last written.
     plan : list of (int, int)
         ``(j, i)``: ``inp[j]`` takes the shared output buffer's ``i``-th value at each exchange.
     read, write, step : callable
@@ -102,6 +97,7 @@ class Side:
     out: ctypes.Array
     bool_out: ctypes.Array
     inp: ctypes.Array
+    inputs: tuple = ()  # the names of inp: the connected Real inputs
     plan: list = field(default_factory=list)
     read: Callable[[], None] = None
     write: Callable[[], None] = None
@@ -116,7 +112,7 @@ class Side:
         get_real, get_bool, set_real, do_step = self._functions[1]
         out, n_out, out_vr = self.out, len(self.out), _vrs(inst, inst.real_outputs)
         bout, n_bool, bool_vr = self.bool_out, len(self.bool_out), _vrs(inst, inst.bool_outputs)
-        inp, n_in, in_vr, plan = self.inp, len(self.inp), _vrs(inst, inst.real_inputs), self.plan
+        inp, n_in, in_vr, plan = self.inp, len(self.inp), _vrs(inst, self.inputs), self.plan
 
         def fail(name: str, status: int):
             raise _CallError(inst, FMICallException(name, status))
@@ -158,6 +154,10 @@ def make_sides(plant: Instance, controller: Instance, conns: list[Connection]):
     out = (fmi2Real * sum(n_real.values()))()
     bool_out = (fmi2Boolean * sum(n_bool.values()))()
     first = {"plant": 0, "controller": n_real["plant"]}  # offset of each FMU in `out`
+    # the connected inputs, in model-description order; the others keep their start values
+    # (or are driven by the scenario's [inputs], with a call of their own)
+    fed = {(c.dst_role, c.dst) for c in conns}
+    inputs = {r: tuple(n for n in i.real_inputs if (r, n) in fed) for r, i in insts.items()}
     bfirst = {"plant": 0, "controller": n_bool["plant"]}
     sides = {
         role: Side(
@@ -165,13 +165,13 @@ def make_sides(plant: Instance, controller: Instance, conns: list[Connection]):
             out=(fmi2Real * n_real[role]).from_buffer(out, ctypes.sizeof(fmi2Real) * first[role]),
             bool_out=(fmi2Boolean * n_bool[role]).from_buffer(
                 bool_out, ctypes.sizeof(fmi2Boolean) * bfirst[role]),
-            # an input no connection feeds keeps its start value (until [inputs] drives it)
-            inp=(fmi2Real * len(inst.real_inputs))(*(_start(inst, n) for n in inst.real_inputs)),
+            inp=(fmi2Real * len(inputs[role]))(),
+            inputs=inputs[role],
         )
         for role, inst in insts.items()
     }
     for c in conns:
-        j = insts[c.dst_role].real_inputs.index(c.dst)
+        j = inputs[c.dst_role].index(c.dst)
         i = first[c.src_role] + insts[c.src_role].real_outputs.index(c.src)
         sides[c.dst_role].plan.append((j, i))
     return sides, out, bool_out
@@ -228,8 +228,6 @@ def initialise(insts: Mapping[str, Instance], scenario: Scenario, errors: list, 
 
 def initial_exchange(lp: Loop) -> None:
     """Plant outputs -> controller inputs, controller outputs -> plant inputs (once, at t0)."""
-    for role, feed in lp.feeds.items():
-        _set_fed(getattr(lp, role).inp, feed.index, feed.values[0])
     try:
         lp.plant.read()
         lp.controller.write()
@@ -240,21 +238,20 @@ def initial_exchange(lp: Loop) -> None:
     check_logged_errors(lp.errors, lp.t0)
 
 
-def _set_fed(inp: ctypes.Array, index, row) -> None:
-    for j, x in zip(index, row):
-        inp[j] = x
-
-
 def _fed_write(side: Side, feed) -> Callable[[], None]:
-    """``side.write`` that first puts the next grid row of ``feed`` into the input buffer (it
-    is called once per t_k, k = 0, 1, ...; the values go out with the same fmi2SetReal)."""
+    """``side.write`` preceded by one fmi2SetReal of the next grid row of ``feed`` (it is
+    called once per t_k, k = 0, 1, ...); ``side.write`` itself when nothing is fed."""
     write = side.write
     if feed is None:
         return write
-    inp, index, rows = side.inp, feed.index, iter(feed.values.tolist())
+    inst, rows = side.inst, iter(feed.values.tolist())
+    vrs, set_real = [inst.vars[n].valueReference for n in feed.names], inst.slave.setReal
 
     def fed_write() -> None:
-        _set_fed(inp, index, next(rows))
+        try:
+            set_real(vrs, next(rows))
+        except FMICallException as exc:
+            raise _CallError(inst, exc) from None
         write()
 
     return fed_write

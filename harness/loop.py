@@ -15,9 +15,10 @@ Semantics (harness/CONTRACT.md, "Sampled-data semantics of the harness"):
   an FMU error, discard or error-status log message ends it with "error".
 
 The loop is deliberately lean. Each FMU is a :class:`Side`: its Real outputs are a slice of one
-buffer shared by both FMUs (so a row is recorded with one copy), its inputs are one buffer, and
-per step it makes one ``fmi2GetReal`` (plus one ``fmi2GetBoolean`` if it has Boolean outputs),
-one ``fmi2SetReal`` and one ``fmi2DoStep``, bound once per run (:meth:`Side.bind`) as plain
+buffer shared by both FMUs (so a row is recorded with one copy), its connected inputs are one
+buffer, and per step it makes one ``fmi2GetReal`` (plus one ``fmi2GetBoolean`` if it has Boolean
+outputs), one ``fmi2SetReal`` (plus one for the scenario's ``[inputs]`` that drive it, if any:
+see :mod:`harness.inputs`) and one ``fmi2DoStep``, bound once per run (:meth:`Side.bind`) as plain
 ctypes calls whose status is checked here (fmpy's wrappers add two Python frames per call).
 """
 

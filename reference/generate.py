@@ -24,7 +24,11 @@ What is computed
     MaglevLinearPlant is stepped by its exact zero-order hold (expm of the augmented matrix);
     MaglevPlant by ``solve_ivp`` (DOP853, rtol 1e-11, atol 1e-14) over every hold interval with
     e held.  The observer estimate is always advanced exactly (expm), with y and e held.
-    Voltages are clipped to [e_min, e_max].  Contact as in MaglevPlant: an interval that ends
+    Voltages are clipped to [e_min, e_max].  A scenario's ``[inputs]`` (the plants' force f_d,
+    the servo controller's set point y_ref) hold the value of their last step at or before t_k
+    over [t_k, t_k + h] and are recorded as columns after the outputs; the servo controller's
+    integral is advanced exactly, z + h (y_k - y_ref_k), unless its anti-windup holds it.
+    Contact as in MaglevPlant: an interval that ends
     within 0.1 mm of the magnet face (or whose free flight fails) is integrated again with a
     terminal event at y = y_min; from the hit on the ball is held (y = y_min, v = 0) and the
     current follows its exact held ODE; the row at that t_k is the last one (status contact).

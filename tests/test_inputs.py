@@ -43,8 +43,9 @@ BAD = {
                   r"^inputs\.plant\.f_d\.steps: expected"),
     "steps_not_an_array": ('"plant.f_d" = { steps = 0.5 }', ScenarioTypeError,
                            r"^inputs\.plant\.f_d\.steps: expected an array of \[time, value\]"),
-    "missing_steps": ('"plant.f_d" = { values = [[0.0, 0.5]] }', ScenarioValueError,
-                      r"^inputs\.plant\.f_d\.steps: missing required key"),
+    "missing_steps": ('"plant.f_d" = { values = [[0.0, 0.5]] }', UnknownKeyError,
+                      r"^inputs\.plant\.f_d\.values: unknown key .*; "
+                      r"inputs\.plant\.f_d\.steps: missing required key"),
     "signal_not_a_table": ('"plant.f_d" = 0.5', ScenarioTypeError,
                            r"^inputs\.plant\.f_d: expected a table"),
 }

@@ -53,15 +53,16 @@ class MaglevLinearPlant(PlantSlave):
     def advance(self, x, e, tau, *, cached=True):
         """The absolute state after ``tau`` seconds from ``x`` with ``e`` held (exact)."""
         (a0, a1, a2), ((b0,), (b1,), (b2,)) = (self.zoh if cached else self.zoh.matrices)(tau)
-        d = (x[0] - self.y_op, x[1], x[2] - self.i_op)
-        du = e - self.e_op
-        nd = [a0[0] * d[0] + a0[1] * d[1] + a0[2] * d[2] + b0 * du,
-              a1[0] * d[0] + a1[1] * d[1] + a1[2] * d[2] + b1 * du,
-              a2[0] * d[0] + a2[1] * d[1] + a2[2] * d[2] + b2 * du]
-        if self.f_d:
+        y_op, i_op = self.y_op, self.i_op
+        d0, d1, d2, du = x[0] - y_op, x[1], x[2] - i_op, e - self.e_op
+        n0 = a0[0] * d0 + a0[1] * d1 + a0[2] * d2 + b0 * du
+        n1 = a1[0] * d0 + a1[1] * d1 + a1[2] * d2 + b1 * du
+        n2 = a2[0] * d0 + a2[1] * d1 + a2[2] * d2 + b2 * du
+        f_d = self.f_d
+        if f_d:  # the force's own hold, only with a disturbance (else bit for bit the voltage's)
             _, ((c0,), (c1,), (c2,)) = (self.force_zoh if cached else self.force_zoh.matrices)(tau)
-            nd = [nd[0] + c0 * self.f_d, nd[1] + c1 * self.f_d, nd[2] + c2 * self.f_d]
-        return (self.y_op + nd[0], nd[1], self.i_op + nd[2])
+            n0, n1, n2 = n0 + c0 * f_d, n1 + c1 * f_d, n2 + c2 * f_d
+        return (y_op + n0, n1, i_op + n2)
 
     def free_flight(self, x, e, tau_max):
         x_end = self.advance(x, e, tau_max)

@@ -86,29 +86,55 @@ class MaglevPlant(PlantSlave):
         """One Dormand-Prince step of size ``h`` from ``x`` with first stage ``k1``.
 
         Returns ``(x_new, k7, err)``: the 5th-order solution, its derivative (FSAL), and the
-        error estimate per component.  The stage loop is unrolled over the three components:
-        this is the plant's hot path.
+        error estimate per component.  This is the plant's hot path, so the stages of the
+        tableau (_A, _E) and eq. (9) are written out over the three components in plain floats,
+        term by term in the tableau's order (tests check it against the tableau bit for bit).
         """
-        f, (y0, v0, i0) = self.f, x
-        ks = [k1]
-        for row in _A:
-            dy = dv = di = 0.0
-            for a, k in zip(row, ks):
-                dy += a * k[0]
-                dv += a * k[1]
-                di += a * k[2]
-            ks.append(f(y0 + h * dy, v0 + h * dv, i0 + h * di, e))
-        ey = ev = ei = 0.0
-        for w, k in zip(_E, ks):
-            ey += w * k[0]
-            ev += w * k[1]
-            ei += w * k[2]
-        # the last row of _A is the 5th-order weights: its stage point is the new state
-        return (y0 + h * dy, v0 + h * dv, i0 + h * di), ks[-1], (h * ey, h * ev, h * ei)
+        g, K, M, L, R, ad = self.g, self.K, self.M, self.L, self.R, self.accel_d
+        (y0, v0, i0), (k1y, k1v, k1i) = x, k1
+        y, v, i = y0 + h * (1 / 5 * k1y), v0 + h * (1 / 5 * k1v), i0 + h * (1 / 5 * k1i)
+        k2y, k2v, k2i = v, g - K * i * i / (M * y * y) + ad, (y / L) * (e - R * i)
+        y = y0 + h * (3 / 40 * k1y + 9 / 40 * k2y)
+        v = v0 + h * (3 / 40 * k1v + 9 / 40 * k2v)
+        i = i0 + h * (3 / 40 * k1i + 9 / 40 * k2i)
+        k3y, k3v, k3i = v, g - K * i * i / (M * y * y) + ad, (y / L) * (e - R * i)
+        y = y0 + h * (44 / 45 * k1y - 56 / 15 * k2y + 32 / 9 * k3y)
+        v = v0 + h * (44 / 45 * k1v - 56 / 15 * k2v + 32 / 9 * k3v)
+        i = i0 + h * (44 / 45 * k1i - 56 / 15 * k2i + 32 / 9 * k3i)
+        k4y, k4v, k4i = v, g - K * i * i / (M * y * y) + ad, (y / L) * (e - R * i)
+        y = y0 + h * (19372 / 6561 * k1y - 25360 / 2187 * k2y + 64448 / 6561 * k3y
+                      - 212 / 729 * k4y)
+        v = v0 + h * (19372 / 6561 * k1v - 25360 / 2187 * k2v + 64448 / 6561 * k3v
+                      - 212 / 729 * k4v)
+        i = i0 + h * (19372 / 6561 * k1i - 25360 / 2187 * k2i + 64448 / 6561 * k3i
+                      - 212 / 729 * k4i)
+        k5y, k5v, k5i = v, g - K * i * i / (M * y * y) + ad, (y / L) * (e - R * i)
+        y = y0 + h * (9017 / 3168 * k1y - 355 / 33 * k2y + 46732 / 5247 * k3y + 49 / 176 * k4y
+                      - 5103 / 18656 * k5y)
+        v = v0 + h * (9017 / 3168 * k1v - 355 / 33 * k2v + 46732 / 5247 * k3v + 49 / 176 * k4v
+                      - 5103 / 18656 * k5v)
+        i = i0 + h * (9017 / 3168 * k1i - 355 / 33 * k2i + 46732 / 5247 * k3i + 49 / 176 * k4i
+                      - 5103 / 18656 * k5i)
+        k6y, k6v, k6i = v, g - K * i * i / (M * y * y) + ad, (y / L) * (e - R * i)
+        # the last row of _A is the 5th-order weights (its k2 weight is 0): the new state
+        y = y0 + h * (35 / 384 * k1y + 500 / 1113 * k3y + 125 / 192 * k4y - 2187 / 6784 * k5y
+                      + 11 / 84 * k6y)
+        v = v0 + h * (35 / 384 * k1v + 500 / 1113 * k3v + 125 / 192 * k4v - 2187 / 6784 * k5v
+                      + 11 / 84 * k6v)
+        i = i0 + h * (35 / 384 * k1i + 500 / 1113 * k3i + 125 / 192 * k4i - 2187 / 6784 * k5i
+                      + 11 / 84 * k6i)
+        k7y, k7v, k7i = v, g - K * i * i / (M * y * y) + ad, (y / L) * (e - R * i)
+        return (y, v, i), (k7y, k7v, k7i), (
+            h * (-71 / 57600 * k1y + 71 / 16695 * k3y - 71 / 1920 * k4y + 17253 / 339200 * k5y
+                 - 22 / 525 * k6y + 1 / 40 * k7y),
+            h * (-71 / 57600 * k1v + 71 / 16695 * k3v - 71 / 1920 * k4v + 17253 / 339200 * k5v
+                 - 22 / 525 * k6v + 1 / 40 * k7v),
+            h * (-71 / 57600 * k1i + 71 / 16695 * k3i - 71 / 1920 * k4i + 17253 / 339200 * k5i
+                 - 22 / 525 * k6i + 1 / 40 * k7i))
 
     def free_flight(self, x, e, tau_max):
         """Integrate with error control over ``tau_max`` or until ``y`` falls below ``y_min``."""
-        t, rtol = 0.0, self.rtol
+        t, rtol, (atol_y, atol_v, atol_i), y_min = 0.0, self.rtol, ATOL, self.y_min
         h = self.h_sub if self.h_sub > 0.0 else min(tau_max, 1e-3)
         k1 = self.f(x[0], x[1], x[2], e)
         for _ in range(_MAX_SUBSTEPS):
@@ -117,10 +143,10 @@ class MaglevPlant(PlantSlave):
                 return x, tau_max, False
             last = h >= left
             hs = left if last else h
-            x_new, k7, err = self.dp45(x, k1, hs, e)
-            norm = max(abs(err[0]) / (ATOL[0] + rtol * max(abs(x[0]), abs(x_new[0]))),
-                       abs(err[1]) / (ATOL[1] + rtol * max(abs(x[1]), abs(x_new[1]))),
-                       abs(err[2]) / (ATOL[2] + rtol * max(abs(x[2]), abs(x_new[2]))))
+            x_new, k7, (err_y, err_v, err_i) = self.dp45(x, k1, hs, e)
+            norm = max(abs(err_y) / (atol_y + rtol * max(abs(x[0]), abs(x_new[0]))),
+                       abs(err_v) / (atol_v + rtol * max(abs(x[1]), abs(x_new[1]))),
+                       abs(err_i) / (atol_i + rtol * max(abs(x[2]), abs(x_new[2]))))
             if not math.isfinite(norm):
                 norm = math.inf
             factor = 5.0 if norm == 0.0 else min(5.0, max(0.2, 0.9 * norm ** (-1 / _ORDER)))
@@ -129,11 +155,11 @@ class MaglevPlant(PlantSlave):
                 if h < 1e-14 * max(1.0, abs(tau_max)):
                     raise ValueError(f"integration failed: step size underflow at state {x}")
                 continue
-            if x_new[0] < self.y_min:
+            if x_new[0] < y_min:
                 def state_after(s, x=x, k1=k1):
                     return self.dp45(x, k1, s, e)[0] if s else x
 
-                tau, x_hit = locate_contact(state_after, hs, self.y_min)
+                tau, x_hit = locate_contact(state_after, hs, y_min)
                 self.h_sub = h
                 return x_hit, t + tau, True
             x, k1, t = x_new, k7, (tau_max if last else t + hs)

@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 
 import mbss_design
+import mbss_lqr
 from mbss_controller_core import STATE_INPUTS, ControllerSlave
 from mbss_fmu_base import CALCULATED, INPUT, OUTPUT, PARAMETER, Var
 
@@ -107,9 +108,9 @@ class MaglevServoController(ControllerSlave):
             self.require_finite("y_op", "i_op", "e_op")
             op = (self.y_op, self.i_op, self.e_op)
         A, B = mbss_design.linearise(*op, p)
-        k = mbss_design.servo_gain(A, B, use_lqr=bool(self.use_lqr),
-                                   weights=(self.Q1, self.Q2, self.Q3, self.Qz), Ru=self.Ru,
-                                   poles=(self.p1, self.p2, self.p3, self.p4))
+        k = mbss_lqr.servo_gain(A, B, use_lqr=bool(self.use_lqr),
+                                weights=(self.Q1, self.Q2, self.Q3, self.Qz), Ru=self.Ru,
+                                poles=(self.p1, self.p2, self.p3, self.p4))
         self.gain = tuple(float(g) for g in k)
 
     def check_limits(self):

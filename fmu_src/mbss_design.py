@@ -1,7 +1,8 @@
-"""Design module shared by the MBSS FMUs: linearisation, pole placement, LQR, observer gain.
+"""Design module shared by the MBSS FMUs: linearisation, pole placement, observer gain, ZOH.
 
 Shipped inside every FMU that needs it (``resources/mbss_design.py``) and importable in-process
-for tests. Depends on numpy and scipy only (python-control is not needed at run time).
+for tests. Depends on numpy only, so that loading an FMU stays cheap (the LQR design, which needs
+scipy's Riccati solver, is :mod:`mbss_lqr`; python-control is not needed at run time).
 
 Conventions are the paper's (see the README): the state is ``x = [y, v, i]`` (gap in m, positive
 away from the magnet; velocity in m/s; coil current in A), the input is the coil voltage ``e``
@@ -9,8 +10,7 @@ in V, and
 
 * state feedback is ``u = K x`` with closed loop ``A + B K`` (so ``K = -place(A, B, p)``);
 * the observer is ``x_hat' = (A + G C) x_hat + B u - G y`` (so ``G = -place(A^T, C^T, q)^T``);
-* LQR gains are returned in the same output convention ``u = K x`` (``K = -lqr(A, B, Q, R)``),
-  which is minus the paper's printed LQR gain (the paper writes ``u* = -K x`` for LQR).
+* LQR gains (:mod:`mbss_lqr`) are returned in the same output convention ``u = K x``.
 
 :class:`HeldInputZOH` steps a linear system exactly over a held input (the linear plant and the
 observer use it).
@@ -22,11 +22,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
-import scipy.signal
 
 __all__ = [
     "DesignError",
+    "expm",
     "HeldInputZOH",
     "PhysicalParameters",
     "PAPER_A",
@@ -39,7 +38,8 @@ __all__ = [
     "obsv",
     "place_gain",
     "observer_gain",
-    "lqr_gain",
+    "require_rank",
+    "require_real",
 ]
 
 #: Eq. (20) of the paper, exactly as printed (truncated values).
@@ -51,6 +51,47 @@ C_OUT = (1.0, 0.0, 0.0)
 
 class DesignError(ValueError):
     """An impossible or ill-posed design; the message leads with the offending parameter."""
+
+
+#: Pade approximants of exp by degree m: (theta_m, coefficients b_0..b_m) (Higham 2005, table
+#: 2.3): for ||A||_1 <= theta_m the degree-m approximant is exact to double precision.
+_PADE = (
+    (1.495585217958292e-2, (120.0, 60.0, 12.0, 1.0)),
+    (2.539398330063230e-1, (30240.0, 15120.0, 3360.0, 420.0, 30.0, 1.0)),
+    (9.504178996162932e-1, (17297280.0, 8648640.0, 1995840.0, 277200.0, 25200.0, 1512.0, 56.0,
+                            1.0)),
+    (2.097847961257068e0, (17643225600.0, 8821612800.0, 2075673600.0, 302702400.0, 30270240.0,
+                           2162160.0, 110880.0, 3960.0, 90.0, 1.0)),
+    (5.371920351148152e0, (64764752532480000.0, 32382376266240000.0, 7771770303897600.0,
+                           1187353796428800.0, 129060195264000.0, 10559470521600.0,
+                           670442572800.0, 33522128640.0, 1323241920.0, 40840800.0, 960960.0,
+                           16380.0, 182.0, 1.0)),
+)
+
+
+def expm(a):
+    """The matrix exponential of ``a`` (n x n, real) by scaling and squaring (Higham 2005).
+
+    The algorithm of ``scipy.linalg.expm`` before its rewrite in C (they agree to a few units in
+    the last place); here so that an FMU needs no scipy to step a linear system exactly.
+    """
+    a = np.asarray(a, dtype=float)
+    norm = np.linalg.norm(a, 1)
+    theta, b = next((pade for pade in _PADE if norm <= pade[0]), _PADE[-1])
+    squarings = 0
+    if norm > theta:  # the degree-13 approximant of a / 2^s, squared s times
+        squarings = math.ceil(math.log2(norm / theta))
+        a = a / 2.0**squarings
+    eye, a2 = np.eye(len(a)), a @ a
+    powers = [eye, a2]  # the even powers a^0, a^2, a^4, ...
+    while len(powers) < len(b) // 2:
+        powers.append(powers[-1] @ a2)
+    u = a @ sum(b[2 * j + 1] * p for j, p in enumerate(powers))
+    v = sum(b[2 * j] * p for j, p in enumerate(powers))
+    r = np.linalg.solve(v - u, v + u)
+    for _ in range(squarings):
+        r = r @ r
+    return r
 
 
 class HeldInputZOH:
@@ -90,7 +131,7 @@ class HeldInputZOH:
         n, m = self.b.shape
         aug = np.zeros((n + m, n + m))
         aug[:n, :n], aug[:n, n:] = self.a, self.b
-        phi = scipy.linalg.expm(aug * h)
+        phi = expm(aug * h)
         return (tuple(tuple(float(x) for x in row) for row in phi[:n, :n]),
                 tuple(tuple(float(x) for x in row) for row in phi[:n, n:]))
 
@@ -172,13 +213,15 @@ def obsv(A, C):
 def place_gain(A, B, poles, *, names=("p1", "p2", "p3")):
     """State-feedback gain ``K`` (row, length n) with ``eig(A + B K) = poles``.
 
-    Raises :class:`DesignError` naming the pole parameter for non-finite or complex poles
-    without their conjugate, a pole repeated more often than ``rank(B)``, or an uncontrollable
-    pair.
+    ``B`` has one column (the coil voltage is the one input of every design here). Raises
+    :class:`DesignError` naming the pole parameter for non-finite or complex poles without
+    their conjugate, a pole repeated more often than ``rank(B)``, or an uncontrollable pair.
     """
     A, B = np.asarray(A, float), np.asarray(B, float).reshape(len(A), -1)
+    if B.shape[1] != 1:
+        raise DesignError(f"B: expected a single input (one column), got {B.shape[1]} columns")
     poles = _check_poles(poles, names)
-    _require_rank(ctrb(A, B), len(A), "(A, B) is not controllable", names)
+    require_rank(ctrb(A, B), len(A), "(A, B) is not controllable", names)
     rank_b = np.linalg.matrix_rank(B)
     for j, pole in enumerate(poles):
         count = sum(1 for q in poles if q == pole)
@@ -187,8 +230,22 @@ def place_gain(A, B, poles, *, names=("p1", "p2", "p3")):
                 f"{names[j]}: pole {pole} is repeated {count} times but rank(B) = {rank_b}; "
                 f"expected each pole at most {rank_b} time(s)"
             )
-    result = scipy.signal.place_poles(A, B, poles)
-    return -np.asarray(result.gain_matrix).reshape(-1)
+    return -_ackermann(A, B, poles)
+
+
+def _ackermann(A, B, poles):
+    """``K_pc`` (length n) with ``eig(A - B K_pc) = poles`` for one input (Ackermann's formula).
+
+    ``K_pc = e_n^T ctrb(A, B)^-1 phi(A)``, ``phi`` the monic polynomial with roots ``poles``
+    (evaluated by Horner's scheme). For the three states here it agrees with
+    ``scipy.signal.place_poles`` to about 1e-14 relative (1e-12 for poles far out, -50..-70).
+    """
+    n = len(A)
+    phi = np.zeros((n, n))
+    for coefficient in np.poly(poles).real:
+        phi = phi @ A + coefficient * np.eye(n)
+    row = np.linalg.solve(ctrb(A, B).T, np.eye(n)[-1])
+    return row @ phi
 
 
 def observer_gain(A, C, poles, *, names=("q1", "q2", "q3")):
@@ -202,48 +259,6 @@ def observer_gain(A, C, poles, *, names=("q1", "q2", "q3")):
     return k.reshape(-1)
 
 
-def lqr_gain(A, B, Q, Ru, *, q_names=("Q1", "Q2", "Q3"), r_name="Ru"):
-    """LQR gain in the ``u = K x`` convention, from the continuous algebraic Riccati equation.
-
-    ``Q`` is the 3x3 (or the diagonal as a length-3 sequence) state weight, ``Ru`` the scalar
-    input weight. Returns ``(K, S)`` with ``K = -Ru^-1 B^T S`` (length n) and ``S`` (n x n).
-    """
-    A, B = np.asarray(A, float), np.asarray(B, float).reshape(len(A), -1)
-    Qm = np.asarray(Q)
-    if Qm.ndim == 1:
-        for name, value in zip(q_names, Q):
-            _require_real(name, value)
-        Qm = np.diag(Qm.astype(float))
-    elif np.iscomplexobj(Qm) or not np.all(np.isfinite(Qm)):
-        raise DesignError("Q must be a finite real matrix")
-    _require_real(r_name, Ru)
-    if not Ru > 0:
-        raise DesignError(f"{r_name} must be > 0 (input weight), got {Ru!r}")
-    if not np.allclose(Qm, Qm.T):
-        raise DesignError("Q must be symmetric")
-    eig_q = np.linalg.eigvalsh(Qm)
-    if eig_q.min() < -1e-12 * max(1.0, abs(eig_q).max()):
-        diag_neg = [q_names[j] for j in range(len(Qm)) if Qm[j, j] < 0]
-        who = ", ".join(diag_neg) if diag_neg else "Q"
-        raise DesignError(f"{who}: Q must be positive semi-definite, eigenvalues {eig_q.tolist()}")
-    _require_rank(ctrb(A, B), len(A), "(A, B) is not controllable", ("A", "B"))
-    try:
-        S = scipy.linalg.solve_continuous_are(A, B, Qm, np.array([[float(Ru)]]))
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise DesignError(
-            f"{', '.join(q_names)}: the Riccati equation has no stabilising solution "
-            f"((Q, A) must be detectable): {exc}"
-        ) from None
-    K = -(B.T @ S) / float(Ru)
-    closed = np.linalg.eigvals(A + B @ K)
-    if not np.all(closed.real < 0):
-        raise DesignError(
-            f"{', '.join(q_names)}: the LQR closed loop is not stable (eigenvalues {closed}); "
-            "expected (Q, A) detectable"
-        )
-    return K.reshape(-1), S
-
-
 def _check_poles(poles, names):
     out = []
     for name, pole in zip(names, poles):
@@ -255,21 +270,21 @@ def _check_poles(poles, names):
                 raise DesignError(f"{name} must be finite, got {pole!r}")
             out.append(c if c.imag != 0 else c.real)
             continue
-        _require_real(name, pole)
+        require_real(name, pole)
         out.append(float(pole))
     if len(out) != len(names):
         raise DesignError(f"{', '.join(names)}: expected {len(names)} poles, got {len(poles)}")
     return out
 
 
-def _require_rank(matrix, n, what, names):
+def require_rank(matrix, n, what, names):
     rank = np.linalg.matrix_rank(matrix)
     if rank < n:
         raise DesignError(f"{', '.join(names)}: {what} (rank {rank} < {n}); "
                           "check the operating point and physical parameters")
 
 
-def _require_real(name, value):
+def require_real(name, value):
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
         raise DesignError(f"{name} must be a real number, got {value!r}")
     if not math.isfinite(value):
@@ -278,12 +293,12 @@ def _require_real(name, value):
 
 def _require_finite(**values):
     for name, value in values.items():
-        _require_real(name, value)
+        require_real(name, value)
 
 
 # -- the servo controller: state feedback with integral action on the gap error -------------------
 
-__all__ += ["augment_integrator", "consistent_operating_point", "servo_gain"]
+__all__ += ["augment_integrator", "consistent_operating_point"]
 
 
 def consistent_operating_point(y: float, p: PhysicalParameters):
@@ -308,17 +323,3 @@ def augment_integrator(A, B, C=C_OUT):
     Aa[:n, :n], Aa[n, :n] = A, np.asarray(C, float).reshape(n)
     return Aa, np.vstack([B, np.zeros((1, B.shape[1]))])
 
-
-def servo_gain(A, B, *, use_lqr: bool, weights=(), Ru=1.0, poles=()):
-    """Gain ``[K1, K2, K3, Kz]`` (``u = K [dx, z]``) of the servo controller.
-
-    LQR on the augmented plant with ``Q = diag(weights)`` (Q1, Q2, Q3, Qz) and input weight
-    ``Ru``, or pole placement of ``eig(Aa + Ba K)`` at ``poles`` (p1..p4).  Raises
-    :class:`DesignError` naming the parameter (an integrator is controllable only if the plant
-    has no zero at s = 0: never for eq. (9), whose (A, B, C) has no finite zero).
-    """
-    Aa, Ba = augment_integrator(A, B)
-    if use_lqr:
-        k, _ = lqr_gain(Aa, Ba, weights, Ru, q_names=("Q1", "Q2", "Q3", "Qz"))
-        return k
-    return place_gain(Aa, Ba, poles, names=("p1", "p2", "p3", "p4"))

@@ -42,7 +42,7 @@ def test_every_subcommand_with_fmus_has_the_one_fmu_dir_option():
     subparsers = next(a for a in build_parser()._actions if a.dest == "command")
     with_option = {name for name, p in subparsers.choices.items()
                    if any("--fmu-dir" in a.option_strings for a in p._actions)}
-    assert with_option == {"run", "check", "report", "ssp", "sweep", "fmu"}
+    assert with_option == {"run", "check", "report", "ssp", "sweep", "fmu", "bench"}
 
 
 @pytest.mark.parametrize(
@@ -93,6 +93,18 @@ def test_csv_round_trip_is_exact(tmp_path, harness_run):
     trace = read_csv(path)
     for name in result.names:
         assert np.array_equal(trace[name], result[name].astype(float)), name
+
+
+def test_csv_is_byte_for_byte_fmpys(tmp_path, harness_run):
+    from fmpy.util import write_csv as fmpy_write_csv
+
+    result = harness_run("nonlinear_observer_nominal_08")  # ends in contact: a true row
+    arr = result.array
+    as_fmpy = arr.astype([(n, np.int8 if arr.dtype[n] == np.bool_ else arr.dtype[n])
+                          for n in arr.dtype.names])
+    fmpy_write_csv(str(tmp_path / "fmpy.csv"), as_fmpy)
+    ours = write_csv(result, tmp_path / "ours.csv")
+    assert ours.read_bytes() == (tmp_path / "fmpy.csv").read_bytes()
 
 
 def test_run_scenario_function_with_overrides(tmp_path, fmu_dir):

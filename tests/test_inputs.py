@@ -4,7 +4,7 @@ grid, the loop hook, the recorded columns, the SSP writer's refusal and the swee
 from __future__ import annotations
 
 import dataclasses
-from types import MappingProxyType
+from types import MappingProxyType, SimpleNamespace
 
 import numpy as np
 import pytest
@@ -18,7 +18,7 @@ from harness.errors import (
     UnknownVariableError,
 )
 from harness.inputs import step_values
-from harness.loop import _fed_write
+from harness.loop import _exchange
 from harness.session import Session
 from harness.ssp import ssd_text
 from reference.errors import ScenarioError
@@ -112,13 +112,18 @@ def test_harness_refuses_a_connected_or_unknown_input(fmu_dir, key, pattern):
         Session(sc, fmu_dir=fmu_dir)
 
 
-def test_a_loop_without_inputs_keeps_its_own_write():
-    class Side:
-        pass
-
-    side = Side()
-    side.write = lambda: None  # as Side.bind sets it: a plain function
-    assert _fed_write(side, None) is side.write
+@pytest.mark.parametrize("jacobi", [False, True])
+def test_a_loop_without_inputs_makes_the_same_calls(jacobi):
+    sides = {r: SimpleNamespace(read=(f"{r}.read",), write=(f"{r}.write",))
+             for r in ("plant", "controller")}
+    lp = SimpleNamespace(**sides)
+    plain = _exchange(lp, jacobi=jacobi)
+    p, c = sides["plant"], sides["controller"]
+    assert plain == ((p.read + c.read + c.write + p.write) if jacobi
+                     else (p.read + c.write + c.read + p.write))
+    fed = _exchange(lp, jacobi=jacobi, feeds={"plant": ("plant.feed",)})
+    assert fed == tuple(x for call in plain
+                        for x in ((("plant.feed",) if call == "plant.write" else ()) + (call,)))
 
 
 def test_constant_zero_force_signal_gives_the_same_trace_bit_for_bit(fmu_dir):

@@ -1,6 +1,6 @@
 """MaglevLinearPlant: the linearised MBSS of eq. (20) around an operating point, as an FMU.
 
-    dx' = A dx + B du,   dx = x - (y_op, 0, i_op),   du = e - e_op
+    dx' = A dx + B du + (0, f_d / M, 0),   dx = x - (y_op, 0, i_op),   du = e - e_op
 
 Same interface as MaglevPlant: the input and the outputs are absolute values (operating point +
 deviation), so every controller connects to either plant unchanged.  Stepping is exact for a held
@@ -15,6 +15,7 @@ import mbss_design
 import numpy as np
 from mbss_fmu_base import OPERATING_POINT_VARIABLES
 from mbss_plant_core import (
+    FORCE_INPUT,
     PHYSICAL_VARIABLES,
     PLANT_IO_VARIABLES,
     START_VARIABLES,
@@ -28,11 +29,11 @@ class MaglevLinearPlant(PlantSlave):
 
     description = "Magnetic ball suspension system, linearised model of eq. (20)"
     VARIABLES = (PLANT_IO_VARIABLES + PHYSICAL_VARIABLES + START_VARIABLES
-                 + OPERATING_POINT_VARIABLES)
+                 + OPERATING_POINT_VARIABLES + (FORCE_INPUT,))
 
     def __init__(self, **kwargs):
         self.A = self.B = None
-        self.zoh = None
+        self.zoh = self.force_zoh = None
         super().__init__(**kwargs)
 
     def initialise_model(self) -> None:
@@ -42,6 +43,9 @@ class MaglevLinearPlant(PlantSlave):
                                              y_op=self.y_op, i_op=self.i_op, e_op=self.e_op, p=p)
         self.A, self.B = A, B.reshape(3)
         self.zoh = mbss_design.HeldInputZOH(self.A, self.B)
+        # the force enters v' as f_d / M: its own hold, used only when f_d != 0 (so traces
+        # without a disturbance are the ones of the voltage hold alone, bit for bit)
+        self.force_zoh = mbss_design.HeldInputZOH(self.A, (0.0, 1.0 / self.M, 0.0))
 
     def state_restored(self) -> None:
         self.initialise_model()
@@ -51,9 +55,14 @@ class MaglevLinearPlant(PlantSlave):
         (a0, a1, a2), ((b0,), (b1,), (b2,)) = (self.zoh if cached else self.zoh.matrices)(tau)
         y_op, i_op = self.y_op, self.i_op
         d0, d1, d2, du = x[0] - y_op, x[1], x[2] - i_op, e - self.e_op
-        return (y_op + (a0[0] * d0 + a0[1] * d1 + a0[2] * d2 + b0 * du),
-                a1[0] * d0 + a1[1] * d1 + a1[2] * d2 + b1 * du,
-                i_op + (a2[0] * d0 + a2[1] * d1 + a2[2] * d2 + b2 * du))
+        n0 = a0[0] * d0 + a0[1] * d1 + a0[2] * d2 + b0 * du
+        n1 = a1[0] * d0 + a1[1] * d1 + a1[2] * d2 + b1 * du
+        n2 = a2[0] * d0 + a2[1] * d1 + a2[2] * d2 + b2 * du
+        f_d = self.f_d
+        if f_d:  # the force's own hold, only with a disturbance (else bit for bit the voltage's)
+            _, ((c0,), (c1,), (c2,)) = (self.force_zoh if cached else self.force_zoh.matrices)(tau)
+            n0, n1, n2 = n0 + c0 * f_d, n1 + c1 * f_d, n2 + c2 * f_d
+        return (y_op + n0, n1, i_op + n2)
 
     def free_flight(self, x, e, tau_max):
         x_end = self.advance(x, e, tau_max)
@@ -73,8 +82,9 @@ class MaglevLinearPlant(PlantSlave):
     def release_interval(self):
         a21, a23 = float(self.A[1, 0]), float(self.A[1, 2])
         dy = self.y_min - self.y_op
-        # acceleration at the face: a21 dy + a23 (i - i_op) >= 0
+        # acceleration at the face: a21 dy + a23 (i - i_op) + f_d / M >= 0
+        free = a21 * dy + self.f_d / self.M
         if a23 == 0.0:
-            return (-np.inf, np.inf) if a21 * dy >= 0 else (np.inf, -np.inf)
-        threshold = self.i_op - a21 * dy / a23
+            return (-np.inf, np.inf) if free >= 0 else (np.inf, -np.inf)
+        threshold = self.i_op - free / a23
         return (-np.inf, threshold) if a23 < 0 else (threshold, np.inf)

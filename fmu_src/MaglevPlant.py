@@ -1,10 +1,11 @@
 """MaglevPlant: the nonlinear magnetic ball suspension system of eq. (9), as an FMI 2.0 CS FMU.
 
-    y' = v,   v' = g - K i^2 / (M y^2),   i' = (y / L) (e - R i)
+    y' = v,   v' = g - K i^2 / (M y^2) + f_d / M,   i' = (y / L) (e - R i)
 
-The voltage ``e`` is held over each communication step.  ``do_step`` integrates the held-input
-ODE with an embedded Dormand-Prince 5(4) pair under error control (relative 1e-12 per
-substep), in plain Python floats: for a three-element state numpy would cost more than it saves.
+The voltage ``e`` and the disturbance force ``f_d`` are held over each communication step.
+``do_step`` integrates the held-input ODE with an embedded Dormand-Prince 5(4) pair under error
+control (relative 1e-12 per substep), in plain Python floats: for a three-element state numpy
+would cost more than it saves.
 The accepted substep size is part of the FMU state, so a restored state continues bit-identically.
 """
 
@@ -14,6 +15,7 @@ import math
 
 from mbss_fmu_base import PARAMETER, Var
 from mbss_plant_core import (
+    FORCE_INPUT,
     PHYSICAL_VARIABLES,
     PLANT_IO_VARIABLES,
     START_VARIABLES,
@@ -45,6 +47,7 @@ class MaglevPlant(PlantSlave):
     description = "Magnetic ball suspension system, nonlinear model of eq. (9)"
     VARIABLES = PLANT_IO_VARIABLES + PHYSICAL_VARIABLES + START_VARIABLES + (
         Var("rtol", PARAMETER, "1", "Relative error tolerance of the internal integrator", RTOL),
+        FORCE_INPUT,
     )
     STATE = PlantSlave.STATE + ("h_sub",)
 
@@ -61,15 +64,20 @@ class MaglevPlant(PlantSlave):
     # -- the equations ----------------------------------------------------------------------------
 
     def f(self, y, v, i, e):
-        """Eq. (9) with the voltage held; returns ``(y', v', i')``."""
-        return v, self.g - self.K * i * i / (self.M * y * y), (y / self.L) * (e - self.R * i)
+        """Eq. (9) with the voltage and the force held; returns ``(y', v', i')``."""
+        # + f_d / M: adding 0.0 leaves every value bit-identical when there is no disturbance
+        return (v, self.g - self.K * i * i / (self.M * y * y) + self.accel_d,
+                (y / self.L) * (e - self.R * i))
 
     def contact_current_ode(self, e):
         a = -self.R * self.y_min / self.L
         return a, self.y_min * e / self.L
 
     def release_interval(self):
-        i_release = self.y_min * math.sqrt(self.M * self.g / self.K)
+        weight = self.M * self.g + self.f_d  # net downward force at zero current [N]
+        if weight <= 0.0:  # pushed onto the face even without current: never released
+            return math.inf, -math.inf
+        i_release = self.y_min * math.sqrt(weight / self.K)
         return -i_release, i_release
 
     # -- the integrator ---------------------------------------------------------------------------
@@ -82,32 +90,32 @@ class MaglevPlant(PlantSlave):
         tableau (_A, _E) and eq. (9) are written out over the three components in plain floats,
         term by term in the tableau's order (tests check it against the tableau bit for bit).
         """
-        g, K, M, L, R = self.g, self.K, self.M, self.L, self.R
+        g, K, M, L, R, ad = self.g, self.K, self.M, self.L, self.R, self.accel_d
         (y0, v0, i0), (k1y, k1v, k1i) = x, k1
         y, v, i = y0 + h * (1 / 5 * k1y), v0 + h * (1 / 5 * k1v), i0 + h * (1 / 5 * k1i)
-        k2y, k2v, k2i = v, g - K * i * i / (M * y * y), (y / L) * (e - R * i)
+        k2y, k2v, k2i = v, g - K * i * i / (M * y * y) + ad, (y / L) * (e - R * i)
         y = y0 + h * (3 / 40 * k1y + 9 / 40 * k2y)
         v = v0 + h * (3 / 40 * k1v + 9 / 40 * k2v)
         i = i0 + h * (3 / 40 * k1i + 9 / 40 * k2i)
-        k3y, k3v, k3i = v, g - K * i * i / (M * y * y), (y / L) * (e - R * i)
+        k3y, k3v, k3i = v, g - K * i * i / (M * y * y) + ad, (y / L) * (e - R * i)
         y = y0 + h * (44 / 45 * k1y - 56 / 15 * k2y + 32 / 9 * k3y)
         v = v0 + h * (44 / 45 * k1v - 56 / 15 * k2v + 32 / 9 * k3v)
         i = i0 + h * (44 / 45 * k1i - 56 / 15 * k2i + 32 / 9 * k3i)
-        k4y, k4v, k4i = v, g - K * i * i / (M * y * y), (y / L) * (e - R * i)
+        k4y, k4v, k4i = v, g - K * i * i / (M * y * y) + ad, (y / L) * (e - R * i)
         y = y0 + h * (19372 / 6561 * k1y - 25360 / 2187 * k2y + 64448 / 6561 * k3y
                       - 212 / 729 * k4y)
         v = v0 + h * (19372 / 6561 * k1v - 25360 / 2187 * k2v + 64448 / 6561 * k3v
                       - 212 / 729 * k4v)
         i = i0 + h * (19372 / 6561 * k1i - 25360 / 2187 * k2i + 64448 / 6561 * k3i
                       - 212 / 729 * k4i)
-        k5y, k5v, k5i = v, g - K * i * i / (M * y * y), (y / L) * (e - R * i)
+        k5y, k5v, k5i = v, g - K * i * i / (M * y * y) + ad, (y / L) * (e - R * i)
         y = y0 + h * (9017 / 3168 * k1y - 355 / 33 * k2y + 46732 / 5247 * k3y + 49 / 176 * k4y
                       - 5103 / 18656 * k5y)
         v = v0 + h * (9017 / 3168 * k1v - 355 / 33 * k2v + 46732 / 5247 * k3v + 49 / 176 * k4v
                       - 5103 / 18656 * k5v)
         i = i0 + h * (9017 / 3168 * k1i - 355 / 33 * k2i + 46732 / 5247 * k3i + 49 / 176 * k4i
                       - 5103 / 18656 * k5i)
-        k6y, k6v, k6i = v, g - K * i * i / (M * y * y), (y / L) * (e - R * i)
+        k6y, k6v, k6i = v, g - K * i * i / (M * y * y) + ad, (y / L) * (e - R * i)
         # the last row of _A is the 5th-order weights (its k2 weight is 0): the new state
         y = y0 + h * (35 / 384 * k1y + 500 / 1113 * k3y + 125 / 192 * k4y - 2187 / 6784 * k5y
                       + 11 / 84 * k6y)
@@ -115,7 +123,7 @@ class MaglevPlant(PlantSlave):
                       + 11 / 84 * k6v)
         i = i0 + h * (35 / 384 * k1i + 500 / 1113 * k3i + 125 / 192 * k4i - 2187 / 6784 * k5i
                       + 11 / 84 * k6i)
-        k7y, k7v, k7i = v, g - K * i * i / (M * y * y), (y / L) * (e - R * i)
+        k7y, k7v, k7i = v, g - K * i * i / (M * y * y) + ad, (y / L) * (e - R * i)
         return (y, v, i), (k7y, k7v, k7i), (
             h * (-71 / 57600 * k1y + 71 / 16695 * k3y - 71 / 1920 * k4y + 17253 / 339200 * k5y
                  - 22 / 525 * k6y + 1 / 40 * k7y),

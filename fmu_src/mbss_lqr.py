@@ -1,7 +1,9 @@
-"""The LQR design of MaglevLQR: the continuous algebraic Riccati equation, by scipy.
+"""The LQR designs (MaglevLQR's, the servo's): the continuous algebraic Riccati equation, by scipy.
 
 Apart from :mod:`mbss_design` because it is the one design that needs scipy (its Riccati
-solver); the other FMUs ship and import numpy only, and load faster for it.
+solver); the FMUs without an LQR design ship and import numpy only, and load faster for it.
+The servo controller's gain (:func:`servo_gain`, LQR or pole placement on the plant augmented
+with the integrator) is here too, for its LQR path.
 
 The gain is returned in the output convention of the other designs, ``u = K x``
 (``K = -lqr(A, B, Q, R)``), which is minus the paper's printed LQR gain (the paper writes
@@ -12,9 +14,16 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg
-from mbss_design import DesignError, ctrb, require_rank, require_real
+from mbss_design import (
+    DesignError,
+    augment_integrator,
+    ctrb,
+    place_gain,
+    require_rank,
+    require_real,
+)
 
-__all__ = ["lqr_gain"]
+__all__ = ["lqr_gain", "servo_gain"]
 
 
 def lqr_gain(A, B, Q, Ru, *, q_names=("Q1", "Q2", "Q3"), r_name="Ru"):
@@ -57,3 +66,19 @@ def lqr_gain(A, B, Q, Ru, *, q_names=("Q1", "Q2", "Q3"), r_name="Ru"):
             "expected (Q, A) detectable"
         )
     return K.reshape(-1), S
+
+
+def servo_gain(A, B, *, use_lqr: bool, weights=(), Ru=1.0, poles=()):
+    """Gain ``[K1, K2, K3, Kz]`` (``u = K [dx, z]``) of the servo controller.
+
+    LQR on the augmented plant with ``Q = diag(weights)`` (Q1, Q2, Q3, Qz) and input weight
+    ``Ru``, or pole placement of ``eig(Aa + Ba K)`` at ``poles`` (p1..p4).  Raises
+    :class:`DesignError` naming the parameter (an integrator is controllable only if the plant
+    has no zero at s = 0: never for eq. (9), whose (A, B, C) has no finite zero).  Here rather
+    than in :mod:`mbss_design` because its LQR path needs scipy.
+    """
+    Aa, Ba = augment_integrator(A, B)
+    if use_lqr:
+        k, _ = lqr_gain(Aa, Ba, weights, Ru, q_names=("Q1", "Q2", "Q3", "Qz"))
+        return k
+    return place_gain(Aa, Ba, poles, names=("p1", "p2", "p3", "p4"))

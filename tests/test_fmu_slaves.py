@@ -78,8 +78,10 @@ def tableau_step(plant, x, k1, h, e):
     return tuple(x[c] + h * d[c] for c in range(3)), ks[-1], err
 
 
-def test_plant_step_is_its_tableau_bit_for_bit():
+@pytest.mark.parametrize("f_d", [0.0, 0.37])
+def test_plant_step_is_its_tableau_bit_for_bit(f_d):
     plant, rng = make(MaglevPlant), np.random.default_rng(7)
+    plant.accel_d = f_d / plant.M  # as step() sets it from the disturbance input
     for _ in range(2000):
         x = (rng.uniform(0.005, 0.2), rng.uniform(-3, 3), rng.uniform(-2, 3))
         e, h = rng.uniform(-50, 80), 10 ** rng.uniform(-9, -1)

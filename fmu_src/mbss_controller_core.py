@@ -46,7 +46,7 @@ COMMON_VARIABLES = OPERATING_POINT_VARIABLES + (
         "True: the voltage command is clipped to [e_min, e_max]; false (the default): no limit",
         False, kind="Boolean"),
     Var("e_min", PARAMETER, "V", "Lower voltage limit (used when limit_voltage = true)", 0.0),
-    Var("e_max", PARAMETER, "V", "Upper voltage limit (used when limit_voltage = true)", 20.0),
+    Var("e_max", PARAMETER, "V", "Upper voltage limit (used when limit_voltage = true)", 24.0),
 )
 _NO_GAIN = (math.nan, math.nan, math.nan)
 _GAIN_UNITS = ("V/m", "V.s/m", "V/A")

@@ -15,10 +15,12 @@ Semantics (harness/CONTRACT.md, "Sampled-data semantics of the harness"):
   an FMU error, discard or error-status log message ends it with "error".
 
 The loop is deliberately lean. Each FMU is a :class:`Side`: its Real outputs are a slice of one
-buffer shared by both FMUs (so a row is recorded with one copy), its inputs are read straight
-from that buffer when they are one contiguous block of it (the default wiring), and per step it
-makes one ``fmi2GetReal`` (plus one ``fmi2GetBoolean`` if it has Boolean outputs), one
-``fmi2SetReal`` and one ``fmi2DoStep``. Each is a :class:`Call`: the FMU's C function with its
+buffer shared by both FMUs (so a row is recorded with one copy), its connected inputs (the
+others keep their start values) are read straight from that buffer when they are one contiguous
+block of it (the default wiring), and per step it makes one ``fmi2GetReal`` (plus one
+``fmi2GetBoolean`` if it has Boolean outputs), one ``fmi2SetReal`` (plus one for the scenario's
+``[inputs]`` that drive it, if any: see :mod:`harness.inputs`) and one ``fmi2DoStep``. Each is a
+:class:`Call`: the FMU's C function with its
 arguments built once per run, called without ctypes argument conversion and without releasing
 the GIL (the FMU's own Python takes it right back), its status checked here.
 """
@@ -29,6 +31,7 @@ import ctypes
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import NamedTuple
 
 import numpy as np
@@ -90,8 +93,9 @@ class Side:
         Its Real outputs as last read: a slice of the run's shared output buffer.
     bool_out : ctypes array of fmi2Boolean, shape (n_bool_outputs,)
         Its Boolean outputs as last read: a slice of the shared Boolean buffer.
-    inp : ctypes array of fmi2Real, shape (n_real_inputs,)
-        Its Real inputs as last written (when they are gathered, see :meth:`bind`).
+    inp : ctypes array of fmi2Real, shape (n_connected_inputs,)
+        Its connected Real inputs (:attr:`inputs`) as last written (when they are gathered, see
+        :meth:`bind`).
     plan : list of (int, int)
         ``(j, i)``: ``inp[j]`` takes the shared output buffer's ``i``-th value at each exchange.
     read, write, step : tuple of Call
@@ -104,6 +108,7 @@ class Side:
     out: ctypes.Array
     bool_out: ctypes.Array
     inp: ctypes.Array
+    inputs: tuple = ()  # the names of inp: the connected Real inputs
     plan: list = field(default_factory=list)
     read: tuple = ()
     write: tuple = ()
@@ -134,13 +139,13 @@ class Side:
         """The input call: straight from the shared buffer when every input takes one value of
         a contiguous block of it, in order; else gathered into :attr:`inp` first."""
         inst, inp, plan = self.inst, self.inp, sorted(self.plan, key=lambda p: p[1])
-        names = [inst.real_inputs[j] for j, _ in plan]
+        names = [self.inputs[j] for j, _ in plan]
         first = plan[0][1] if plan else 0
         if len(plan) == len(inp) and [i for _, i in plan] == list(range(first, first + len(inp))):
             source = (fmi2Real * len(inp)).from_buffer(shared_out, ctypes.sizeof(fmi2Real) * first)
             args = (comp, _vrs(inst, names), ctypes.c_size_t(len(inp)), source)
             return (Call(set_real, args, inst, "fmi2SetReal"),)
-        args, pairs = (comp, _vrs(inst, inst.real_inputs), ctypes.c_size_t(len(inp)), inp), plan
+        args, pairs = (comp, _vrs(inst, self.inputs), ctypes.c_size_t(len(inp)), inp), plan
 
         def gather() -> int:
             for j, i in pairs:
@@ -168,6 +173,10 @@ def make_sides(plant: Instance, controller: Instance, conns: list[Connection]):
     out = (fmi2Real * sum(n_real.values()))()
     bool_out = (fmi2Boolean * sum(n_bool.values()))()
     first = {"plant": 0, "controller": n_real["plant"]}  # offset of each FMU in `out`
+    # the connected inputs, in model-description order; the others keep their start values
+    # (or are driven by the scenario's [inputs], with a call of their own)
+    fed = {(c.dst_role, c.dst) for c in conns}
+    inputs = {r: tuple(n for n in i.real_inputs if (r, n) in fed) for r, i in insts.items()}
     bfirst = {"plant": 0, "controller": n_bool["plant"]}
     sides = {
         role: Side(
@@ -175,12 +184,13 @@ def make_sides(plant: Instance, controller: Instance, conns: list[Connection]):
             out=(fmi2Real * n_real[role]).from_buffer(out, ctypes.sizeof(fmi2Real) * first[role]),
             bool_out=(fmi2Boolean * n_bool[role]).from_buffer(
                 bool_out, ctypes.sizeof(fmi2Boolean) * bfirst[role]),
-            inp=(fmi2Real * len(inst.real_inputs))(),
+            inp=(fmi2Real * len(inputs[role]))(),
+            inputs=inputs[role],
         )
         for role, inst in insts.items()
     }
     for c in conns:
-        j = insts[c.dst_role].real_inputs.index(c.dst)
+        j = inputs[c.dst_role].index(c.dst)
         i = first[c.src_role] + insts[c.src_role].real_outputs.index(c.src)
         sides[c.dst_role].plan.append((j, i))
     return sides, out, bool_out
@@ -202,14 +212,17 @@ class Loop:
     n: int
     y_max: float | None
     rows: int = 0  # rows of data recorded so far (kept up to date for a failure's trace)
+    feeds: Mapping = field(default_factory=dict)  # role -> harness.inputs.Feed ([inputs])
 
     def times(self, n_rows: int) -> np.ndarray:
         """(n_rows,) the t_k = t0 + k h [s] of rows 0..n_rows-1, from k as in the loop."""
         return self.t0 + np.arange(n_rows) * self.h
 
 
-def initialise(insts: Mapping[str, Instance], scenario: Scenario, errors: list) -> None:
-    """setupExperiment, enterInitializationMode, parameters, exitInitializationMode (both FMUs).
+def initialise(insts: Mapping[str, Instance], scenario: Scenario, errors: list, *,
+               feeds: Mapping = MappingProxyType({})) -> None:
+    """setupExperiment, enterInitializationMode, parameters (and the t0 values of the
+    ``[inputs]`` feeds), exitInitializationMode (both FMUs).
 
     Raises FMUFailureError for a failed call or an error-status log message.
     """
@@ -222,6 +235,10 @@ def initialise(insts: Mapping[str, Instance], scenario: Scenario, errors: list) 
         inst.initialized = True
     for role, inst in insts.items():
         call(inst, t0, inst.set_parameters, specs[role].parameters)
+    for role, feed in feeds.items():  # [inputs] at t0: an FMU may design from them
+        inst = insts[role]
+        vrs = [inst.vars[name].valueReference for name in feed.names]
+        call(inst, t0, inst.slave.setReal, vrs, [float(x) for x in feed.values[0]])
     for inst in insts.values():
         call(inst, t0, inst.slave.exitInitializationMode)
     # Design errors are logged with fmi2Error while exitInitializationMode returns OK.
@@ -235,12 +252,35 @@ def _run(calls) -> None:
             raise _CallError(inst, FMICallException(name, status))
 
 
-def _exchange(lp: Loop, *, jacobi: bool) -> tuple:
-    """The calls of one exchange at t_k, in order (see :func:`run_loop`)."""
+def _exchange(lp: Loop, *, jacobi: bool, feeds: Mapping = MappingProxyType({})) -> tuple:
+    """The calls of one exchange at t_k, in order (see :func:`run_loop`); ``feeds`` (role ->
+    tuple of Call) set a side's ``[inputs]`` just before its connected inputs."""
     plant, controller = lp.plant, lp.controller
+    p_write = feeds.get("plant", ()) + plant.write
+    c_write = feeds.get("controller", ()) + controller.write
     if jacobi:  # read everything before any input is set
-        return plant.read + controller.read + controller.write + plant.write
-    return plant.read + controller.write + controller.read + plant.write
+        return plant.read + controller.read + c_write + p_write
+    return plant.read + c_write + controller.read + p_write
+
+
+def _feed_calls(lp: Loop) -> dict:
+    """role -> (the Call that sets the next grid row of that side's ``[inputs]`` feed,): one
+    fmi2SetReal per exchange, the k-th call setting row k (the sides must be bound)."""
+    calls = {}
+    for role, feed in lp.feeds.items():
+        side = lp.plant if role == "plant" else lp.controller
+        inst, n, rows = side.inst, len(feed.names), iter(feed.values.tolist())
+        values = (fmi2Real * n)()
+        args = (ctypes.c_void_p(inst.slave.component), _vrs(inst, feed.names),
+                ctypes.c_size_t(n), values)
+        set_real = side._library[1].fmi2SetReal
+
+        def set_next(values=values, rows=rows, args=args, set_real=set_real) -> int:
+            values[:] = next(rows)
+            return set_real(*args)
+
+        calls[role] = (Call(set_next, (), inst, "fmi2SetReal"),)
+    return calls
 
 
 def bind(lp: Loop) -> None:
@@ -304,7 +344,10 @@ def run_loop(lp: Loop, *, jacobi: bool) -> tuple[int, str, str]:
     buffers still hold what was read at t_k when the inputs are set).
     The sides must be bound (:func:`bind`) and the initial exchange done.
     """
-    exchange, steps = _exchange(lp, jacobi=jacobi), lp.plant.step + lp.controller.step
+    # [inputs]: without any, the exchange is the same calls as ever
+    feeds = _feed_calls(lp) if lp.feeds else {}
+    exchange = _exchange(lp, jacobi=jacobi, feeds=feeds)
+    steps = lp.plant.step + lp.controller.step
     clocks = (lp.plant.time, lp.controller.time)  # the time arguments of fmi2DoStep
     row_view, brow_view = np.ctypeslib.as_array(lp.out), np.ctypeslib.as_array(lp.bool_out)
     data, bdata, errors, has_bool = lp.data, lp.bdata, lp.errors, len(lp.bool_out) > 0

@@ -13,6 +13,7 @@ it imports nothing from harness/ or fmu_src/ (the reference generator stays inde
 from __future__ import annotations
 
 import difflib
+import fnmatch
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -49,11 +50,23 @@ STATUSES: tuple[str, ...] = tuple(SCHEMA["statuses"])
 OUTCOME_STATUS: dict[str, str] = dict(SCHEMA["outcome_status"])
 
 # TOML type names of the Python values tomllib returns (exact types: bool is not an integer).
-_TOML_TYPES = {bool: "boolean", int: "integer", float: "float", str: "string"}
+_TOML_TYPES = {bool: "boolean", int: "integer", float: "float", str: "string", list: "array"}
+
+
+def _is_steps(value) -> bool:
+    """``[[t, v], ...]``: at least one pair of finite numbers, times strictly increasing."""
+    pairs = [p for p in value if isinstance(p, list) and len(p) == 2
+             and all(type(x) in (int, float) and math.isfinite(x) for x in p)]
+    return (len(pairs) == len(value) > 0
+            and all(a[0] < b[0] for a, b in zip(pairs, pairs[1:])))
+
+
+
 _RANGES = {
     "finite": math.isfinite,
     "not_nan": lambda x: not math.isnan(x),
     "nonnegative": lambda x: math.isfinite(x) and x >= 0,
+    "steps": _is_steps,
 }
 _REQUIRED = tuple(path.rpartition(".") for path in SCHEMA["required"]["keys"])
 
@@ -162,7 +175,9 @@ def _table_problems(data: Mapping, spec: Mapping, *, prefix: str) -> list[Proble
     the first unknown key (with the others) or the first value problem."""
     table = prefix.rstrip(".")
     where = f"table [{table}]" if table else "the top level"
-    missing = [key for parent, _, key in _REQUIRED if parent == table and key not in data]
+    # "*" in a required path stands for any key ("inputs.*.steps")
+    missing = [key for parent, _, key in _REQUIRED
+               if fnmatch.fnmatchcase(table, parent) and key not in data]
     unknown = [Problem("unknown", f"{prefix}{key}", "unknown key",
                        f" ({where}){_nearest(key, missing) or _nearest(key, spec)}; "
                        f"expected one of: {', '.join(spec)}")

@@ -102,8 +102,9 @@ def naive_loop(lp) -> np.ndarray:
     n_p = len(p_real)  # a plan's source index counts the plant's Real outputs first
     if any(i >= n_p for _, i in lp.controller.plan) or any(i < n_p for _, i in lp.plant.plan):
         raise ValueError("the naive loop supports the default plant <-> controller wiring only")
-    c_conn = [(ctrl.real_inputs[j], i) for j, i in lp.controller.plan]
-    p_conn = [(plant.real_inputs[j], i - n_p) for j, i in lp.plant.plan]
+    # a plan's input index counts the side's connected inputs (Side.inputs)
+    c_conn = [(lp.controller.inputs[j], i) for j, i in lp.controller.plan]
+    p_conn = [(lp.plant.inputs[j], i - n_p) for j, i in lp.plant.plan]
     rows = []
     for k in range(lp.n + 1):
         t = lp.t0 + k * lp.h

@@ -84,6 +84,7 @@ class MaglevServoController(ControllerSlave):
                                  ("Kz", "V/(m.s)", "the integral z of y - y_ref"))
     )
     STATE = ControllerSlave.STATE + ("z",)
+    GAIN_SIZE = 4  # K1, K2, K3, Kz
 
     def __init__(self, **kwargs):
         self.z = 0.0
@@ -91,8 +92,7 @@ class MaglevServoController(ControllerSlave):
 
     @property
     def Kz(self):
-        gain = self.current_gain()
-        return gain[3] if len(gain) > 3 else 0.0
+        return self.current_gain()[3]
 
     def physical(self):
         self.require_finite("M", "K", "R", "L", "g")
@@ -128,7 +128,10 @@ class MaglevServoController(ControllerSlave):
     def unclipped(self):
         """The voltage before the limits [V], from the inputs as set now and the integral."""
         k1, k2, k3, kz = self.current_gain()
-        sq = math.sqrt(self.M * self.g / self.K)
+        # parameters out of range (K = 0, M g / K < 0) give no equilibrium: NaN, which the
+        # output reports through finite_output like the other controllers
+        ratio = self.M * self.g / self.K if self.K else math.nan
+        sq = math.sqrt(ratio) if ratio >= 0 else math.nan
         y_ref = self.y_ref
         i_r = y_ref * sq
         return (self.R * i_r + k1 * (self.y - y_ref) + k2 * self.v + k3 * (self.i - i_r)
@@ -137,7 +140,9 @@ class MaglevServoController(ControllerSlave):
     @property
     def e(self):
         e = self.unclipped()
-        return min(max(e, self.e_min), self.e_max) if self.limit_voltage else e
+        if self.limit_voltage:
+            e = min(max(e, self.e_min), self.e_max)
+        return e if -math.inf < e < math.inf else self.finite_output("e", e)
 
     def step(self, t: float, h: float) -> None:
         self.require_finite("y", "v", "i", "y_ref")

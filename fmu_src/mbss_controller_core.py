@@ -48,7 +48,6 @@ COMMON_VARIABLES = OPERATING_POINT_VARIABLES + (
     Var("e_min", PARAMETER, "V", "Lower voltage limit (used when limit_voltage = true)", 0.0),
     Var("e_max", PARAMETER, "V", "Upper voltage limit (used when limit_voltage = true)", 24.0),
 )
-_NO_GAIN = (math.nan, math.nan, math.nan)
 _GAIN_UNITS = ("V/m", "V.s/m", "V/A")
 
 
@@ -71,9 +70,10 @@ class ControllerSlave(MbssSlave):
 
     ROLE = "controller"
     STATE = ("gain",)
+    GAIN_SIZE = 3  # entries of ``gain`` (K1..K3; a servo adds Kz)
 
     def __init__(self, **kwargs):
-        self.gain = (0.0, 0.0, 0.0)
+        self.gain = (0.0,) * self.GAIN_SIZE
         self.parameter_names = tuple(v.name for v in self.VARIABLES if v.causality == PARAMETER)
         self.designed_for = None  # the parameters of the last design before initialisation
         super().__init__(**kwargs)
@@ -122,7 +122,7 @@ class ControllerSlave(MbssSlave):
 
     def no_design(self) -> None:
         """The calculated parameters of a failed design: NaN (a subclass adds its own)."""
-        self.gain = _NO_GAIN
+        self.gain = (math.nan,) * self.GAIN_SIZE
 
     def plant_matrices(self):
         self.require_finite("y_op", "i_op", "e_op", "M", "K", "R", "L", "g")

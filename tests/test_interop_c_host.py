@@ -150,6 +150,10 @@ CASES = {
     "MaglevObserverController": dict(params={"estimate_from_operating_point": False,
                                              "y_hat_start": 0.06}, inputs={"y": 0.065},
                                      outputs=["e", "y_hat", "v_hat", "i_hat"], n=100),
+    # the integral z moves e over the steps (y off its reference)
+    "MaglevServoController": dict(params={"Qz": 2e8}, inputs={"y": 0.065, "v": 0.01,
+                                                              "i": 0.81, "y_ref": 0.06},
+                                  outputs=["e", "K1", "K2", "K3", "Kz"], n=20),
 }
 
 

@@ -107,6 +107,15 @@ def _complete_file(path: Path, whole: Path) -> str:
     if path.name == "results.csv":
         rows, all_rows = _sweep_rows(path), _sweep_rows(whole)
         return "" if all(r in all_rows for r in rows) else "a row that is not a complete row"
+    if suffix == ".parquet":  # complete = readable, with the complete run's rows (wall_s aside)
+        import pyarrow.parquet as pq
+
+        try:
+            table = pq.read_table(path).drop_columns(["wall_s"])
+        except Exception as exc:  # noqa: BLE001 - any failure to read is a cut file
+            return f"not a readable parquet file: {exc}"
+        same = table.equals(pq.read_table(whole).drop_columns(["wall_s"]))
+        return "" if same else "other rows than the complete run's"
     if suffix == ".ssp":
         with zipfile.ZipFile(path) as z, zipfile.ZipFile(whole) as w:
             return "" if z.testzip() is None and z.namelist() == w.namelist() else "bad zip"

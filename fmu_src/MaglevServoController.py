@@ -136,8 +136,16 @@ class MaglevServoController(ControllerSlave):
 
     @property
     def e(self):
-        e = self.unclipped()
-        return min(max(e, self.e_min), self.e_max) if self.limit_voltage else e
+        try:
+            e = self.unclipped()
+        except (ValueError, ZeroDivisionError):  # parameters out of range, reported at
+            e = math.nan  # exitInitializationMode; the output reads 0.0 (finite_output)
+        if self.limit_voltage:
+            e = min(max(e, self.e_min), self.e_max)
+        return e if -math.inf < e < math.inf else self.finite_output("e", e)
+
+    def no_design(self) -> None:
+        self.gain = (math.nan,) * 4
 
     def step(self, t: float, h: float) -> None:
         self.require_finite("y", "v", "i", "y_ref")

@@ -31,7 +31,7 @@ hypothesis = pytest.importorskip("hypothesis")
 st = hypothesis.strategies
 stateful = pytest.importorskip("hypothesis.stateful")
 
-EXAMPLES = 100  # per FMU (the five take about 20 s)
+EXAMPLES = 100  # per FMU (all of them take about 20 s)
 STEPS = 30  # calls per example
 DISCARD, ERROR, FATAL = 2, 3, 4
 INSTANTIATED, INITIALISATION, STEPPING, TERMINATED = "instantiated", "init", "stepping", "ended"

@@ -103,7 +103,9 @@ def test_a_non_python_host_exits_cleanly_every_time(built_fmus, tmp_path, capsys
     subprocess.run([cc, "-std=c99", "-O2", "-o", str(exe), str(c_host.HOST_SOURCE), "-ldl"],
                    check=True, capture_output=True)
     env = c_host.host_env()
-    jobs = [(name, k) for name in FMU_NAMES if name in c_host.CASES for k in range(5)]
+    missing = [name for name in FMU_NAMES if name not in c_host.CASES]
+    assert not missing, f"the C host's table (tests/test_interop_c_host.py) lacks {missing}"
+    jobs = [(name, k) for name in FMU_NAMES for k in range(5)]
 
     def one(job):
         name, k = job
@@ -115,8 +117,7 @@ def test_a_non_python_host_exits_cleanly_every_time(built_fmus, tmp_path, capsys
         results = list(pool.map(one, jobs))
     failed = [(n, p.returncode) for n, p in results if p.returncode != 0 or "[ERROR]" in p.stderr]
     with capsys.disabled():
-        print(f"\n[reliability] host exit: {len(jobs)} runs of the C host (5 per FMU of its "
-              "table): "
+        print(f"\n[reliability] host exit: {len(jobs)} runs of the C host (5 per FMU): "
               f"{len(failed)} failed")
     assert not failed, [(n, p.returncode, p.stderr[-800:]) for n, p in results
                         if p.returncode != 0][:2]

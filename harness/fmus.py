@@ -9,9 +9,10 @@ of
 4. the per-user data folder of an installed mbss (:func:`user_fmu_dir`, e.g.
    ``~/.local/share/mbss/<version>/fmus`` on Linux, or under ``$XDG_DATA_HOME``).
 
-FMU files are named after their model identifier: ``<dir>/<Name>.fmu``. A missing FMU is built
-into that folder on first use (:func:`ensure_fmus`), so an installed mbss never writes into its
-own site-packages.
+FMU files are named after their model identifier: ``<dir>/<Name>.fmu``, and their FMI 3.0
+editions ``<dir>/fmi3/<Name>.fmu`` (:data:`FMI_FOLDERS`). A missing FMU is built into that
+folder on first use (:func:`ensure_fmus`), so an installed mbss never writes into its own
+site-packages.
 """
 
 from __future__ import annotations
@@ -20,13 +21,15 @@ import os
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
-from harness.errors import FMUBuildError, FMUNotFoundError, nearest
+from harness.errors import FMUBuildError, FMUNotFoundError, ScenarioValueError, nearest
 from harness.registry import FMU_NAMES
 
 __all__ = [
     "FMU_DIR_HELP",
     "FMU_DIR_LOOKUP",
     "FMU_NAMES",
+    "BUILD_HINTS",
+    "FMI_FOLDERS",
     "REPO_ROOT",
     "clone_root",
     "default_fmu_dir",
@@ -47,6 +50,11 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 FMU_DIR_LOOKUP = ("$MBSS_FMU_DIR, else dist/ of the repository clone, else the per-user data "
                   "folder of an installed mbss")
 FMU_DIR_HELP = f"FMU folder (default: {FMU_DIR_LOOKUP})"
+#: Where the FMUs of each FMI version are, relative to the FMU folder.
+FMI_FOLDERS = {2: ".", 3: "fmi3"}
+#: How to build the FMUs of each FMI version into a folder DIR (for "no FMU file" messages).
+BUILD_HINTS = {2: "`mbss build --dest DIR`",
+               3: "`mbss build --dest DIR` (the FMI 3.0 editions go to DIR/fmi3/)"}
 
 
 def package_version() -> str:
@@ -99,6 +107,7 @@ def fmu_path(
     *,
     fmu_dir: str | Path | None = None,
     fmu_paths: Mapping[str, Path] | None = None,
+    fmi_version: int = 2,
 ) -> Path:
     """Path of the FMU ``name`` (a model identifier, or a path ending in ``.fmu``).
 
@@ -111,6 +120,8 @@ def fmu_path(
     fmu_paths : mapping, optional
         ``{model identifier: path}`` that takes precedence over ``fmu_dir``
         (e.g. what :func:`harness.build.build_all` returns).
+    fmi_version : int
+        2 (``<dir>/<Name>.fmu``) or 3 (``<dir>/fmi3/<Name>.fmu``, the FMI 3.0 edition).
 
     Raises
     ------
@@ -122,7 +133,7 @@ def fmu_path(
     elif name.endswith(".fmu"):
         path = Path(name)
     else:
-        path = resolve_fmu_dir(fmu_dir) / f"{name}.fmu"
+        path = _version_dir(resolve_fmu_dir(fmu_dir), fmi_version) / f"{name}.fmu"
     if path.is_file():
         return path
     folder = path.parent
@@ -131,14 +142,24 @@ def fmu_path(
     if name not in FMU_NAMES and not name.endswith(".fmu"):
         expected = f"expected one of {', '.join(FMU_NAMES)}"
     else:
-        expected = "build it with `mbss build --dest DIR`"
+        expected = f"build it with {BUILD_HINTS[fmi_version]}"
     held = f"{folder} holds {', '.join(present)}" if present else f"{folder} holds no FMUs"
     raise FMUNotFoundError(f"{name}: no FMU file {path}{hint} ({held}; {expected})")
 
 
-def missing_fmus(fmu_dir: str | Path | None, names: Iterable[str] = FMU_NAMES) -> list[str]:
-    """The model identifiers among ``names`` that have no ``<dir>/<Name>.fmu``."""
-    folder = resolve_fmu_dir(fmu_dir)
+def _version_dir(folder: Path, fmi_version: int) -> Path:
+    """The folder of the FMUs of ``fmi_version`` in the FMU folder (:data:`FMI_FOLDERS`)."""
+    if fmi_version not in FMI_FOLDERS:
+        raise ScenarioValueError(f"fmi_version: expected one of "
+                                 f"{', '.join(map(str, FMI_FOLDERS))}, got {fmi_version!r}")
+    return folder / FMI_FOLDERS[fmi_version]
+
+
+def missing_fmus(fmu_dir: str | Path | None, names: Iterable[str] = FMU_NAMES, *,
+                 fmi_version: int = 2) -> list[str]:
+    """The model identifiers among ``names`` that have no ``<dir>/<Name>.fmu`` (FMI 3:
+    ``<dir>/fmi3/<Name>.fmu``)."""
+    folder = _version_dir(resolve_fmu_dir(fmu_dir), fmi_version)
     return [n for n in names if not (folder / f"{n}.fmu").is_file()]
 
 
@@ -147,6 +168,7 @@ def ensure_fmus(
     *,
     names: Iterable[str] = FMU_NAMES,
     log=None,
+    fmi_version: int = 2,
 ) -> Path:
     """Make sure the named FMUs exist in the folder; build all of them there if any is missing.
 
@@ -158,6 +180,8 @@ def ensure_fmus(
         The FMUs needed; only names of the registry (:data:`FMU_NAMES`) trigger a build.
     log : callable, optional
         ``log(message)`` told about a build in one line (the CLI passes a printer to stderr).
+    fmi_version : int
+        The edition needed: 2 or 3 (``<dir>/fmi3/``); the build makes what it makes.
 
     Returns
     -------
@@ -170,7 +194,7 @@ def ensure_fmus(
         The build failed.
     """
     folder = resolve_fmu_dir(fmu_dir)
-    missing = missing_fmus(folder, [n for n in names if n in FMU_NAMES])
+    missing = missing_fmus(folder, [n for n in names if n in FMU_NAMES], fmi_version=fmi_version)
     if not missing:
         return folder
     if log is not None:

@@ -1,4 +1,5 @@
-"""One FMU instance for the harness: load, instantiate, set up, reset, log, free (fmpy FMU2Slave).
+"""One FMU instance for the harness: load, instantiate, set up, reset, log, free (fmpy FMU2Slave,
+or FMU3Slave for an FMI 3.0 FMU: :class:`Instance3`).
 
 An :class:`Instance` is made from an FMU file (its model description is read at once, nothing is
 loaded) and then goes through
@@ -14,6 +15,13 @@ process (:func:`_dispatch_log`); messages of status ``fmi2Error`` or worse are a
 a list shared by the instances of one run, which the stepping loop checks after every step.
 A failed FMU call or such a message becomes an :class:`FMUFailureError`, which ends a run with
 status ``"error"`` (it never leaves the harness: :mod:`harness.session` turns it into data).
+
+:class:`Instance3` is the same for an FMI 3.0 co-simulation FMU: the same methods and the same
+statuses (fmi3Error and fmi3Fatal have the numbers of fmi2Error and fmi2Fatal), set-up given to
+``fmi3EnterInitializationMode``, Real variables as Float64, ``fmi3Reset``; its messages come
+through a logger of its own (FMI 3 has no variadic logger, hence no proxy). The stepping loop
+builds its calls from what each class says about its C functions (:attr:`Instance.C_CALLS`,
+:meth:`Instance.array_args`, :meth:`Instance.step_args`), the same way for both versions.
 """
 
 from __future__ import annotations
@@ -22,24 +30,30 @@ import ctypes
 import itertools
 from collections.abc import Mapping
 from pathlib import Path
+from types import MappingProxyType
 
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
+    fmi2Boolean,
     fmi2CallbackAllocateMemoryTYPE,
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
     fmi2Error,
     fmi2Fatal,
+    fmi2Real,
+    fmi2True,
 )
+from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
 
-from harness.errors import ScenarioTypeError
+from harness.errors import ScenarioTypeError, ScenarioValueError
 from harness.fmu_archive import extract_fmu, read_model_description
 from harness.fmus import install_exit_guard, track_library
-from harness.wiring import FMUInterface
+from harness.wiring import FMUInterface, kind
 
-__all__ = ["FMUFailureError", "Instance", "call", "check_logged_errors", "extracted", "failure"]
+__all__ = ["INSTANCES", "FMUFailureError", "Instance", "Instance3", "call",
+           "check_logged_errors", "extracted", "failure"]
 
 _STATUS_LABELS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
 _LOG_TARGETS: dict[int, Instance] = {}  # componentEnvironment -> the live instance
@@ -94,12 +108,31 @@ class Instance:
     ------
     ScenarioTypeError
         The FMU has an output that is neither Real nor Boolean (the loop records only those).
+    ScenarioValueError
+        The FMU is not of this class's FMI version (:attr:`FMI_VERSION`).
     """
+
+    FMI_VERSION = 2
+    #: The FMU's C functions the stepping loop calls, by what they do.
+    C_CALLS = MappingProxyType({"get_real": "fmi2GetReal", "get_boolean": "fmi2GetBoolean",
+                                "set_real": "fmi2SetReal", "do_step": "fmi2DoStep"})
+    C_BOOLEAN = fmi2Boolean  # the C type of a Boolean value
+    # fmpy's slave class, its methods by the kind of the variable, and its free function
+    _SLAVE = FMU2Slave
+    _SETTERS = MappingProxyType({"Real": "setReal", "Boolean": "setBoolean",
+                                 "Integer": "setInteger", "Enumeration": "setInteger"})
+    _GET_REAL = "getReal"
+    _FREE = "fmi2FreeInstance"
 
     def __init__(self, role: str, path: Path, errors: list):
         self.role = role
         self.path = path
         self.md = read_model_description(path)  # the archive checked first
+        if not str(self.md.fmiVersion).startswith(f"{self.FMI_VERSION}."):
+            raise ScenarioValueError(
+                f"fmi_version: {path} is an FMI {self.md.fmiVersion} FMU; expected an FMI "
+                f"{self.FMI_VERSION}.0 FMU (fmi_version = {self.FMI_VERSION})"
+            )
         self.interface = FMUInterface.of(self.md)
         self.name = self.interface.name
         self.vars = self.interface.variables
@@ -108,7 +141,7 @@ class Instance:
         self.real_inputs = self.interface.real_inputs
         self.messages: list[tuple[int, str]] = []
         self._errors = errors
-        self.slave: FMU2Slave | None = None
+        self.slave: FMU2Slave | FMU3Slave | None = None
         self.callbacks = None
         self.env = 0  # componentEnvironment of this instance (see _dispatch_log)
         self.initialized = False  # enterInitializationMode was called since the last reset
@@ -129,7 +162,7 @@ class Instance:
     def load(self) -> None:
         """Extract and load the FMU and instantiate it (logging on, messages captured)."""
         install_exit_guard()  # before loading: see harness.fmus on pythonfmu and exit
-        self.slave = FMU2Slave(
+        self.slave = self._SLAVE(
             guid=self.md.guid,
             unzipDirectory=extracted(self.path),
             modelIdentifier=self.name,
@@ -138,8 +171,11 @@ class Instance:
         track_library(self.slave.dll)
         self.env = next(_ENV_IDS)
         _LOG_TARGETS[self.env] = self
-        self.callbacks = _callbacks(self.env)
+        self.callbacks = self._callbacks()
         self._instantiate()
+
+    def _callbacks(self):
+        return _callbacks(self.env)
 
     def _instantiate(self) -> None:
         # pythonfmu forwards no message at all (not even errors) unless logging is on.
@@ -149,6 +185,18 @@ class Instance:
     def setup(self, start_time: float, stop_time: float) -> None:
         """``fmi2SetupExperiment(t0, stop)`` (no tolerance)."""
         self.slave.setupExperiment(startTime=start_time, stopTime=stop_time)
+
+    def enter_initialization(self) -> None:
+        """``fmi2EnterInitializationMode`` (after :meth:`setup`)."""
+        self.slave.enterInitializationMode()
+
+    def array_args(self, comp: ctypes.c_void_p, vrs: ctypes.Array, values: ctypes.Array) -> tuple:
+        """The arguments of a get/set call of the loop (:attr:`C_CALLS`) on ``values``."""
+        return comp, vrs, ctypes.c_size_t(len(values)), values
+
+    def step_args(self, comp: ctypes.c_void_p, time: ctypes.c_double, h: float) -> tuple:
+        """The arguments of the loop's doStep at the time ``time`` holds, step ``h`` [s]."""
+        return comp, time, fmi2Real(h), fmi2Boolean(fmi2True)
 
     def reset(self) -> None:
         """Back to the state right after instantiation, for the next run.
@@ -171,24 +219,18 @@ class Instance:
         """Set parameters by name with the FMU's type (call in initialisation mode)."""
         for name, value in values.items():
             var = self.vars[name]
-            vr = [var.valueReference]
-            if var.type == "Real":
-                self.slave.setReal(vr, [float(value)])
-            elif var.type == "Boolean":
-                self.slave.setBoolean(vr, [bool(value)])
-            elif var.type in ("Integer", "Enumeration"):
-                self.slave.setInteger(vr, [int(value)])
-            else:
-                self.slave.setString(vr, [str(value)])
+            fmi_type = kind(var.type)
+            setter = getattr(self.slave, self._SETTERS.get(fmi_type, "setString"))
+            setter([var.valueReference], [_CASTS.get(fmi_type, str)(value)])
 
     def read_reals(self, causalities: tuple[str, ...]) -> dict[str, float]:
         """Current values of the Real variables of the given causalities, by name."""
         names = [
             v.name
             for v in self.md.modelVariables
-            if v.type == "Real" and v.causality in causalities
+            if kind(v.type) == "Real" and v.causality in causalities
         ]
-        values = self.slave.getReal([self.vars[n].valueReference for n in names])
+        values = getattr(self.slave, self._GET_REAL)([self.vars[n].valueReference for n in names])
         return dict(zip(names, values, strict=True))
 
     def _free(self) -> None:
@@ -202,7 +244,7 @@ class Instance:
         except FMICallException:
             pass  # the failure that got us here is already recorded
         finally:
-            slave.fmi2FreeInstance(slave.component)
+            getattr(slave, self._FREE)(slave.component)
             slave.component = None
 
     def close(self) -> None:
@@ -227,6 +269,71 @@ class Instance:
     def formatted_log(self) -> list[str]:
         """The messages as ``"[STATUS] <FMU>: message"``, in the order logged."""
         return [f"[{_STATUS_LABELS[s]}] {self.name}: {m}" for s, m in self.messages]
+
+
+_CASTS = {"Real": float, "Boolean": bool, "Integer": int, "Enumeration": int}
+
+
+class Instance3(Instance):
+    """One FMI 3.0 co-simulation FMU in a role: :class:`Instance` through fmpy's FMU3Slave.
+
+    The same life cycle and messages; what differs is said here: set-up goes to
+    ``fmi3EnterInitializationMode`` (no tolerance, the stop time defined), Reals are Float64,
+    Booleans ``fmi3Boolean`` (one byte), the get/set calls give the number of values twice, and
+    ``fmi3DoStep`` reports through four flags (kept here, read by no one: the FMUs use no
+    events, early return or requested termination, and a failed step is its status).
+    """
+
+    FMI_VERSION = 3
+    C_CALLS = MappingProxyType({"get_real": "fmi3GetFloat64", "get_boolean": "fmi3GetBoolean",
+                                "set_real": "fmi3SetFloat64", "do_step": "fmi3DoStep"})
+    C_BOOLEAN = fmi3Boolean
+    _SLAVE = FMU3Slave
+    _SETTERS = MappingProxyType({"Real": "setFloat64", "Boolean": "setBoolean",
+                                 "Integer": "setInt32", "Enumeration": "setInt64"})
+    _GET_REAL = "getFloat64"
+    _FREE = "fmi3FreeInstance"
+
+    def __init__(self, role: str, path: Path, errors: list):
+        super().__init__(role, path, errors)
+        self._times = (0.0, None)  # (start, stop) [s] of the next initialisation
+        # doStep's output flags: eventHandlingNeeded, terminateSimulation, earlyReturn (bool),
+        # lastSuccessfulTime (s)
+        self._flags = (fmi3Boolean(), fmi3Boolean(), fmi3Boolean(), fmi3Float64())
+
+    def _callbacks(self):
+        env = self.env  # fmpy's FMU3Slave instantiates with no instance environment
+
+        def log(_env, status, category, message) -> None:  # called from C; never raises
+            _dispatch_log(env, None, status, category, message)
+
+        return log  # fmpy keeps the C callback made of it with the slave
+
+    def _instantiate(self) -> None:
+        self.slave.instantiate(loggingOn=True, logMessage=self.callbacks)
+        self.initialized = self.fatal = False
+
+    def setup(self, start_time: float, stop_time: float) -> None:
+        """Remember the times for :meth:`enter_initialization` (FMI 3 has no set-up call)."""
+        self._times = (start_time, stop_time)
+
+    def enter_initialization(self) -> None:
+        """``fmi3EnterInitializationMode`` with the times of :meth:`setup` (no tolerance)."""
+        start, stop = self._times
+        self.slave.enterInitializationMode(startTime=start, stopTime=stop)
+
+    def array_args(self, comp: ctypes.c_void_p, vrs: ctypes.Array, values: ctypes.Array) -> tuple:
+        n = ctypes.c_size_t(len(values))  # as many values as variables: scalars only
+        return comp, vrs, n, values, n
+
+    def step_args(self, comp: ctypes.c_void_p, time: ctypes.c_double, h: float) -> tuple:
+        # noSetFMUStatePriorToCurrentPoint = true, as fmi2DoStep's; then the flags' addresses
+        return (comp, time, fmi3Float64(h), fmi3Boolean(True),
+                *(ctypes.byref(flag) for flag in self._flags))
+
+
+#: The instance class of each FMI version (``Scenario.fmi_version``).
+INSTANCES = MappingProxyType({2: Instance, 3: Instance3})
 
 
 def _callbacks(env: int) -> fmi2CallbackFunctions:

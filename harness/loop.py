@@ -36,7 +36,7 @@ from typing import NamedTuple
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import fmi2Boolean, fmi2Real, fmi2True, fmi2ValueReference, fmi2Warning
+from fmpy.fmi2 import fmi2Boolean, fmi2Real, fmi2ValueReference, fmi2Warning
 
 from harness.instance import Instance, call, check_logged_errors, failure
 from harness.scenario import Scenario
@@ -125,34 +125,39 @@ class Side:
         if not self._library or self._library[0] is not dll:
             self._library = (dll, c_library(dll))
         lib, comp = self._library[1], ctypes.c_void_p(inst.slave.component)
-        n_out, n_bool = len(self.out), len(self.bool_out)
-        get_real = (comp, _vrs(inst, inst.real_outputs), ctypes.c_size_t(n_out), self.out)
-        self.read = (Call(lib.fmi2GetReal, get_real, inst, "fmi2GetReal"),)
-        if n_bool:
-            get_bool = (comp, _vrs(inst, inst.bool_outputs), ctypes.c_size_t(n_bool), self.bool_out)
-            self.read += (Call(lib.fmi2GetBoolean, get_bool, inst, "fmi2GetBoolean"),)
-        self.write = self._write(lib.fmi2SetReal, comp, shared_out) if len(self.inp) else ()
-        self.step = (Call(lib.fmi2DoStep, (comp, self.time, fmi2Real(h), fmi2Boolean(fmi2True)),
-                          inst, "fmi2DoStep"),)
+        # the C functions and their arguments as the instance's FMI version has them
+        fn = {what: (getattr(lib, name), name) for what, name in inst.C_CALLS.items()}
 
-    def _write(self, set_real, comp, shared_out: ctypes.Array) -> tuple:
-        """The input call: straight from the shared buffer when every input takes one value of
-        a contiguous block of it, in order; else gathered into :attr:`inp` first."""
-        inst, inp, plan = self.inst, self.inp, sorted(self.plan, key=lambda p: p[1])
+        def make(what: str, args: tuple) -> Call:
+            return Call(fn[what][0], args, inst, fn[what][1])
+
+        self.read = (make("get_real", inst.array_args(comp, _vrs(inst, inst.real_outputs),
+                                                      self.out)),)
+        if len(self.bool_out):
+            self.read += (make("get_boolean", inst.array_args(
+                comp, _vrs(inst, inst.bool_outputs), self.bool_out)),)
+        self.write = self._write(fn["set_real"], comp, shared_out) if len(self.inp) else ()
+        self.step = (make("do_step", inst.step_args(comp, self.time, h)),)
+
+    def _write(self, set_real: tuple, comp, shared_out: ctypes.Array) -> tuple:
+        """The input call (``set_real``: the C function and its name): straight from the shared
+        buffer when every input takes one value of a contiguous block of it, in order; else
+        gathered into :attr:`inp` first."""
+        (set_real, name), inst = set_real, self.inst
+        inp, plan = self.inp, sorted(self.plan, key=lambda p: p[1])
         names = [self.inputs[j] for j, _ in plan]
         first = plan[0][1] if plan else 0
         if len(plan) == len(inp) and [i for _, i in plan] == list(range(first, first + len(inp))):
             source = (fmi2Real * len(inp)).from_buffer(shared_out, ctypes.sizeof(fmi2Real) * first)
-            args = (comp, _vrs(inst, names), ctypes.c_size_t(len(inp)), source)
-            return (Call(set_real, args, inst, "fmi2SetReal"),)
-        args, pairs = (comp, _vrs(inst, self.inputs), ctypes.c_size_t(len(inp)), inp), plan
+            return (Call(set_real, inst.array_args(comp, _vrs(inst, names), source), inst, name),)
+        args, pairs = inst.array_args(comp, _vrs(inst, self.inputs), inp), plan
 
         def gather() -> int:
             for j, i in pairs:
                 inp[j] = shared_out[i]
             return set_real(*args)
 
-        return (Call(gather, (), inst, "fmi2SetReal"),)
+        return (Call(gather, (), inst, name),)
 
 
 def make_sides(plant: Instance, controller: Instance, conns: list[Connection]):
@@ -171,7 +176,9 @@ def make_sides(plant: Instance, controller: Instance, conns: list[Connection]):
     n_real = {r: len(i.real_outputs) for r, i in insts.items()}
     n_bool = {r: len(i.bool_outputs) for r, i in insts.items()}
     out = (fmi2Real * sum(n_real.values()))()
-    bool_out = (fmi2Boolean * sum(n_bool.values()))()
+    # the C type of a Boolean of the FMUs' FMI version (fmi2Boolean for FMI 2, the default)
+    boolean = getattr(plant, "C_BOOLEAN", fmi2Boolean)
+    bool_out = (boolean * sum(n_bool.values()))()
     first = {"plant": 0, "controller": n_real["plant"]}  # offset of each FMU in `out`
     # the connected inputs, in model-description order; the others keep their start values
     # (or are driven by the scenario's [inputs], with a call of their own)
@@ -182,8 +189,8 @@ def make_sides(plant: Instance, controller: Instance, conns: list[Connection]):
         role: Side(
             inst=inst,
             out=(fmi2Real * n_real[role]).from_buffer(out, ctypes.sizeof(fmi2Real) * first[role]),
-            bool_out=(fmi2Boolean * n_bool[role]).from_buffer(
-                bool_out, ctypes.sizeof(fmi2Boolean) * bfirst[role]),
+            bool_out=(boolean * n_bool[role]).from_buffer(
+                bool_out, ctypes.sizeof(boolean) * bfirst[role]),
             inp=(fmi2Real * len(inputs[role]))(),
             inputs=inputs[role],
         )
@@ -231,14 +238,13 @@ def initialise(insts: Mapping[str, Instance], scenario: Scenario, errors: list, 
     for inst in insts.values():
         call(inst, t0, inst.setup, t0, stop)
     for inst in insts.values():
-        call(inst, t0, inst.slave.enterInitializationMode)
+        call(inst, t0, inst.enter_initialization)
         inst.initialized = True
     for role, inst in insts.items():
         call(inst, t0, inst.set_parameters, specs[role].parameters)
     for role, feed in feeds.items():  # [inputs] at t0: an FMU may design from them
         inst = insts[role]
-        vrs = [inst.vars[name].valueReference for name in feed.names]
-        call(inst, t0, inst.slave.setReal, vrs, [float(x) for x in feed.values[0]])
+        call(inst, t0, inst.set_parameters, dict(zip(feed.names, feed.values[0], strict=True)))
     for inst in insts.values():
         call(inst, t0, inst.slave.exitInitializationMode)
     # Design errors are logged with fmi2Error while exitInitializationMode returns OK.
@@ -271,15 +277,15 @@ def _feed_calls(lp: Loop) -> dict:
         side = lp.plant if role == "plant" else lp.controller
         inst, n, rows = side.inst, len(feed.names), iter(feed.values.tolist())
         values = (fmi2Real * n)()
-        args = (ctypes.c_void_p(inst.slave.component), _vrs(inst, feed.names),
-                ctypes.c_size_t(n), values)
-        set_real = side._library[1].fmi2SetReal
+        args = inst.array_args(ctypes.c_void_p(inst.slave.component), _vrs(inst, feed.names),
+                               values)
+        set_real = getattr(side._library[1], inst.C_CALLS["set_real"])
 
         def set_next(values=values, rows=rows, args=args, set_real=set_real) -> int:
             values[:] = next(rows)
             return set_real(*args)
 
-        calls[role] = (Call(set_next, (), inst, "fmi2SetReal"),)
+        calls[role] = (Call(set_next, (), inst, inst.C_CALLS["set_real"]),)
     return calls
 
 

@@ -33,6 +33,7 @@ from reference import schema
 
 __all__ = [
     "ALGORITHMS",
+    "FMI_VERSIONS",
     "OUTCOMES",
     "PAPER_SCENARIOS",
     "SCENARIO_DIR",
@@ -58,6 +59,7 @@ PAPER_SCENARIOS = (
     "nonlinear_lqr",
 )
 ALGORITHMS = schema.ALGORITHMS
+FMI_VERSIONS = schema.FMI_VERSIONS
 OUTCOMES = schema.OUTCOMES
 # The exception for each kind of schema problem (reference.schema.Problem.kind).
 _ERRORS = {
@@ -133,6 +135,8 @@ class Scenario:
     path: Path | None = None
     #: ``[inputs]``: ``{"role.input": ((t, value), ...)}``, piecewise constant, times increasing
     inputs: Mapping[str, tuple[tuple[float, float], ...]] = field(default_factory=dict)
+    #: the FMI version of the FMUs run: 2 (``<dir>/<Name>.fmu``) or 3 (``<dir>/fmi3/<Name>.fmu``)
+    fmi_version: int = schema.default("fmi_version")
 
     @property
     def title(self) -> str:
@@ -150,13 +154,15 @@ class Scenario:
         algorithm: str | None = None,
         step: float | None = None,
         stop_time: float | None = None,
+        fmi_version: int | None = None,
     ) -> Scenario:
-        """Return a copy with the given run settings replaced (None keeps the current one)."""
-        changes = {
-            k: v
-            for k, v in {"algorithm": algorithm, "step": step, "stop_time": stop_time}.items()
-            if v is not None
-        }
+        """Return a copy with the given run settings replaced (None keeps the current one).
+
+        Raises ScenarioValueError for a setting out of range (e.g. ``fmi_version`` not 2 or 3).
+        """
+        given = {"algorithm": algorithm, "step": step, "stop_time": stop_time,
+                 "fmi_version": fmi_version}
+        changes = {k: v for k, v in given.items() if v is not None}
         new = dataclasses.replace(self, **changes)
         _check_run_settings(new, where=f"scenario '{self.name}'")
         return new
@@ -273,6 +279,7 @@ def _build(data: dict, path: Path) -> Scenario:
             key: tuple((float(t), float(v)) for t, v in table["steps"])
             for key, table in data.get("inputs", {}).items()
         }),
+        fmi_version=data.get("fmi_version", schema.default("fmi_version")),
     )
 
 
@@ -282,5 +289,6 @@ def _float(value: float | int | None) -> float | None:
 
 def _check_run_settings(s: Scenario, *, where: str) -> None:
     problems = schema.run_setting_problems(start_time=s.start_time, stop_time=s.stop_time,
-                                           step=s.step, algorithm=s.algorithm)
+                                           step=s.step, algorithm=s.algorithm,
+                                           fmi_version=s.fmi_version)
     _raise_first(problems, where=where)

@@ -43,7 +43,7 @@ from harness.errors import (
 )
 from harness.fmus import fmu_path
 from harness.inputs import plan_inputs
-from harness.instance import FMUFailureError, Instance, call
+from harness.instance import INSTANCES, FMUFailureError, Instance, call
 from harness.loop import Loop, bind, initial_exchange, initialise, make_sides, run_loop
 from harness.result import SimulationResult
 from harness.scenario import FMUSpec, Scenario
@@ -62,16 +62,18 @@ class Session:
     scenario : Scenario
         The base of every run (see :func:`harness.scenario.load_scenario`).
     fmu_dir : path, optional
-        Folder with ``<Name>.fmu`` (default ``$MBSS_FMU_DIR`` or ``<repo>/dist``).
+        Folder with ``<Name>.fmu`` (default ``$MBSS_FMU_DIR`` or ``<repo>/dist``); the FMI 3.0
+        editions, for a scenario with ``fmi_version = 3``, in its ``fmi3/`` folder.
     fmu_paths : mapping, optional
-        ``{model identifier: path}``, taking precedence over ``fmu_dir``.
+        ``{model identifier: path}``, taking precedence over ``fmu_dir`` (the files must be of
+        the scenario's FMI version).
 
     Raises
     ------
     ConfigurationError
-        (subclasses of) for a missing FMU file, an unknown parameter or connection endpoint,
-        a value of the wrong type, or a bound on an output the plant lacks; nothing is loaded
-        then.
+        (subclasses of) for a missing FMU file or one of another FMI version, an unknown
+        parameter or connection endpoint, a value of the wrong type, or a bound on an output
+        the plant lacks; nothing is loaded then.
 
     Notes
     -----
@@ -94,10 +96,12 @@ class Session:
         self._errors: list = []  # error-status messages of the current run, both FMUs
         self._insts: dict[str, Instance] = {}
         self._closed = True  # until loaded: close() then has nothing to free
+        version = scenario.fmi_version  # FMI 3: <fmu_dir>/fmi3/<Name>.fmu, fmpy's FMU3Slave
         insts = {
-            role: Instance(
+            role: INSTANCES[version](
                 role,
-                fmu_path(getattr(scenario, role).fmu, fmu_dir=fmu_dir, fmu_paths=fmu_paths),
+                fmu_path(getattr(scenario, role).fmu, fmu_dir=fmu_dir, fmu_paths=fmu_paths,
+                         fmi_version=version),
                 self._errors,
             )
             for role in ROLES

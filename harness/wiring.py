@@ -3,7 +3,8 @@
 Everything in this module works on model descriptions only, so the master, the session and the
 SSP writer (:mod:`harness.ssp`) check a scenario the same way before anything is instantiated:
 
-* :class:`FMUInterface` -- the variables of one FMU and its Real/Boolean inputs and outputs;
+* :class:`FMUInterface` -- the variables of one FMU and its Real/Boolean inputs and outputs
+  (an FMI 3.0 ``Float64`` is a Real here: :func:`kind`);
 * :func:`check_parameters` -- a scenario's parameter values against the FMU's parameters;
 * :func:`default_connections` and :func:`plan_connections` -- which output feeds which input;
 * :func:`column_names` -- the columns of the recorded trace.
@@ -24,11 +25,23 @@ __all__ = [
     "check_parameters",
     "column_names",
     "default_connections",
+    "kind",
     "plan_connections",
 ]
 
 #: The two FMUs of every scenario, in the order they are set up, stepped and recorded.
 ROLES = ("plant", "controller")
+
+#: The harness's kind of each FMI 3.0 type (FMI 2.0 names its types by kind already).
+_FMI3_KINDS = {"Float64": "Real", "Float32": "Real", "Int8": "Integer", "UInt8": "Integer",
+               "Int16": "Integer", "UInt16": "Integer", "Int32": "Integer", "UInt32": "Integer",
+               "Int64": "Integer", "UInt64": "Integer"}
+
+
+def kind(fmi_type: str) -> str:
+    """The FMI 2.0 name of a variable's type: ``"Real"`` for FMI 3.0's ``"Float64"``, ...;
+    an FMI 2.0 type (and Boolean, String, Enumeration of both) is its own."""
+    return _FMI3_KINDS.get(fmi_type, fmi_type)
 
 
 @dataclass(frozen=True)
@@ -72,7 +85,7 @@ class FMUInterface:
 
         def names(causality: str, type_: str | None = None) -> tuple[str, ...]:
             return tuple(
-                v.name for v in mv if v.causality == causality and type_ in (None, v.type)
+                v.name for v in mv if v.causality == causality and type_ in (None, kind(v.type))
             )
 
         return cls(
@@ -116,10 +129,10 @@ def check_parameters(variables: Mapping[str, object], values: Mapping[str, objec
                 f"{name}: {what} of {who}{nearest(name, settable)}; "
                 f"expected a parameter, one of: {', '.join(settable)}"
             )
-        kind = settable[name].type
-        if not accepts(kind, value):
+        fmi_type = kind(settable[name].type)
+        if not accepts(fmi_type, value):
             raise ScenarioTypeError(
-                f"{name}: expected a {kind} value for {who}, "
+                f"{name}: expected a {fmi_type} value for {who}, "
                 f"got {type(value).__name__} {value!r}"
             )
 

@@ -227,6 +227,9 @@ class Scenario:
     check: dict  # signal -> (rtol, atol)
     expect: dict
     inputs: dict = field(default_factory=dict)  # "role.input" -> ((t, value), ...), [inputs]
+    #: the FMI version the harness runs the FMUs under: recorded only, as the models (and so
+    #: the reference) are the same under FMI 2 and FMI 3
+    fmi_version: int = schema.default("fmi_version")
 
     @property
     def signals(self) -> tuple[str, ...]:
@@ -282,6 +285,7 @@ def parse_scenario(data: dict, *, name: str, sha256: str = "", source: str = "")
         controller=controller, y_max=float(data.get("bounds", {}).get("y_max", math.inf)),
         check=_check(data.get("check", {}), signals, plant_fmu, who),
         expect=_expect(data.get("expect", {}), signals, who), inputs=driven,
+        fmi_version=data.get("fmi_version", schema.default("fmi_version")),
     )
 
 

@@ -26,6 +26,7 @@ except ModuleNotFoundError:  # Python 3.10
 
 __all__ = [
     "ALGORITHMS",
+    "FMI_VERSIONS",
     "OUTCOMES",
     "OUTCOME_STATUS",
     "SCHEMA",
@@ -44,6 +45,8 @@ SCHEMA: dict = tomllib.loads(
 )
 ALGORITHMS: tuple[str, ...] = tuple(SCHEMA["choices"]["algorithm"])
 OUTCOMES: tuple[str, ...] = tuple(SCHEMA["choices"]["expect.outcome"])
+#: The FMI versions a scenario may run its FMUs under (``fmi_version``).
+FMI_VERSIONS: tuple[int, ...] = tuple(SCHEMA["choices"]["fmi_version"])
 #: How a run ends: ``ok``, ``bound``, ``contact`` (legitimate ends) and ``error`` (a failure).
 STATUSES: tuple[str, ...] = tuple(SCHEMA["statuses"])
 #: The status each expected outcome requires, e.g. ``crosses_bound`` -> ``bound``.
@@ -125,16 +128,18 @@ def problems(data: Mapping) -> list[Problem]:
     if found:
         return found
     settings = {k: data.get(k, SCHEMA["defaults"].get(k))
-                for k in ("start_time", "stop_time", "step", "algorithm")}
+                for k in ("start_time", "stop_time", "step", "algorithm", "fmi_version")}
     return run_setting_problems(**settings) or _outcome_problems(data)
 
 
 def run_setting_problems(*, start_time: float, stop_time: float, step: float,
-                         algorithm: str) -> list[Problem]:
-    """Problems of a run's settings (times in s): a known algorithm, and a grid
+                         algorithm: str, fmi_version: int = 2) -> list[Problem]:
+    """Problems of a run's settings (times in s): a known algorithm and FMI version, and a grid
     t_k = t0 + k h with h > 0 that ends exactly at stop_time > start_time."""
     if algorithm not in ALGORITHMS:
         return [_choice_problem("algorithm", algorithm, ALGORITHMS)]
+    if type(fmi_version) is not int or fmi_version not in FMI_VERSIONS:  # bool is no version
+        return [_choice_problem("fmi_version", fmi_version, FMI_VERSIONS)]
     for key, value in (("start_time", start_time), ("stop_time", stop_time), ("step", step)):
         if not math.isfinite(value):
             return [Problem("value", key, "expected a finite number", f", got {value!r}")]
@@ -226,8 +231,9 @@ def _outcome_problems(data: Mapping) -> list[Problem]:
 
 
 def _choice_problem(key: str, value, choices) -> Problem:
-    return Problem("value", key, f"expected one of {', '.join(choices)}",
-                   f", got {value!r}{_nearest(str(value), choices)}")
+    words = [str(c) for c in choices]  # fmi_version's choices are integers
+    return Problem("value", key, f"expected one of {', '.join(words)}",
+                   f", got {value!r}{_nearest(str(value), words)}")
 
 
 def _nearest(name: str, candidates) -> str:

@@ -21,6 +21,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+from harness.cli_args import fmi_version_arg, positive_float, positive_int
 from harness.errors import UsageError
 from harness.fmus import FMU_DIR_HELP, FMU_DIR_LOOKUP, ensure_fmus, resolve_fmu_dir
 from harness.result import SimulationResult, write_csv
@@ -83,6 +84,7 @@ def run_scenario(
     fmu_dir: str | Path | None = None,
     build: bool = True,
     log: Callable[[str], None] | None = None,
+    fmi_version: int | None = None,
 ) -> RunOutput:
     """Load a scenario, run it with ``overrides``, write its CSV and JSON sidecar, summarise it.
 
@@ -92,8 +94,9 @@ def run_scenario(
     so runs with different overrides or settings keep their own files. ``overrides`` are
     ``{"controller.p1": -3.0, ...}``, checked by :meth:`harness.session.Session.run`. FMUs are
     taken from ``fmu_dir`` (default: the lookup order of :mod:`harness.fmus`) and built there
-    first if missing (``build=True``; ``log`` is told). A failed simulation (status ``error``)
-    writes nothing: a trace that ends early is never left as if it were a result.
+    first if missing (``build=True``; ``log`` is told); ``fmi_version`` (2 or 3) replaces the
+    scenario's. A failed simulation (status ``error``) writes nothing: a trace that ends early
+    is never left as if it were a result.
 
     Raises
     ------
@@ -102,11 +105,12 @@ def run_scenario(
     """
     from harness.runs import describe_roles, run_session
 
-    scenario = load_scenario(name_or_file)
+    base = load_scenario(name_or_file)
+    scenario = base.with_overrides(fmi_version=fmi_version)
     folder = resolve_fmu_dir(fmu_dir)
     if build:
         folder = ensure_fmus(folder, names=(scenario.plant.fmu, scenario.controller.fmu),
-                             log=log)
+                             log=log, fmi_version=scenario.fmi_version)
     overrides = dict(overrides or {})
     result = run_session(scenario, overrides, fmu_dir=folder, algorithm=algorithm, step=step,
                          stop_time=stop_time)
@@ -116,16 +120,19 @@ def run_scenario(
     if not result.ok:
         return RunOutput(result=result, summary=summary, csv=None, png=None)
     return _written(RunOutput(result=result, summary=summary, csv=None, png=None), scenario,
-                    overrides, fmus, Path(output_dir), name=name, plot=plot)
+                    overrides, fmus, Path(output_dir), name=name, plot=plot,
+                    fmi_changed=scenario.fmi_version != base.fmi_version)
 
 
 def _written(out: RunOutput, scenario, overrides, fmus, folder: Path, *, name: str | None,
-             plot: bool) -> RunOutput:
-    """``out`` with its CSV, JSON sidecar (and PNG) written into ``folder``."""
+             plot: bool, fmi_changed: bool = False) -> RunOutput:
+    """``out`` with its CSV, JSON sidecar (and PNG) written into ``folder`` (``fmi_changed``:
+    the run's FMI version is not the scenario file's, a change as ``--set`` is)."""
     from harness.record import SETTINGS, output_stem, run_changes, run_record, write_record
 
     result = out.result
     changes = run_changes(scenario, {k: getattr(result, k) for k in SETTINGS}, overrides)
+    changes.update({"fmi_version": scenario.fmi_version} if fmi_changed else {})
     stem = output_stem(scenario.name, changes, name=name)  # may hold dots: "--name run.v2"
     files = {"csv": write_csv(result, folder / f"{stem}.csv")}
     if plot:
@@ -133,7 +140,8 @@ def _written(out: RunOutput, scenario, overrides, fmus, folder: Path, *, name: s
 
         files["png"] = plot_result(result, folder / f"{stem}.png",
                                    title=run_title(result, overrides=overrides))
-    record = run_record(scenario, result, overrides=overrides, fmus=fmus, files=files)
+    record = {**run_record(scenario, result, overrides=overrides, fmus=fmus, files=files),
+              "fmi_version": scenario.fmi_version}
     return dataclasses.replace(out, csv=files["csv"], png=files.get("png"),
                                json=write_record(record, folder / f"{stem}.json"),
                                record=record)
@@ -192,12 +200,13 @@ def _run_args(parser: argparse.ArgumentParser) -> None:
                              "short hash of the overrides and settings when there are any)")
     _set_arg(parser)
     parser.add_argument("--algorithm", choices=ALGORITHMS, help="override the master algorithm")
-    parser.add_argument("--step", type=_positive_float, metavar="H",
+    parser.add_argument("--step", type=positive_float, metavar="H",
                         help="override the communication step [s]")  # fmt: skip
-    parser.add_argument("--stop", type=_positive_float, metavar="T",
+    parser.add_argument("--stop", type=positive_float, metavar="T",
                         help="override the stop time [s]")  # fmt: skip
     parser.add_argument("--plot", action="store_true",
                         help="also draw STEM.png (output, input and states)")
+    fmi_version_arg(parser)
     _fmu_dir_arg(parser)
 
 
@@ -205,7 +214,8 @@ def _run(args: argparse.Namespace) -> int:
     folder, overrides = _prepared(args.scenario, args)
     out = run_scenario(args.scenario, output_dir=args.output_dir, overrides=overrides,
                        algorithm=args.algorithm, step=args.step, stop_time=args.stop,
-                       name=args.name, plot=args.plot, fmu_dir=folder, build=False)
+                       name=args.name, plot=args.plot, fmu_dir=folder, build=False,
+                       fmi_version=args.fmi_version)
     print(format_summary(out.summary))
     if out.csv is not None:
         written = [p for p in (out.csv, out.json, out.png) if p is not None]
@@ -220,27 +230,23 @@ def _prepared(scenario: str, args: argparse.Namespace) -> tuple[Path, dict[str, 
     from harness.overrides import parse_sets, typed_overrides
 
     sets = parse_sets(args.set)  # syntax errors before anything is built
-    loaded = load_scenario(scenario)
-    folder = ensure_fmus(resolve_fmu_dir(args.fmu_dir),
+    version = getattr(args, "fmi_version", None)  # mbss ssp has no --fmi-version
+    loaded = load_scenario(scenario).with_overrides(fmi_version=version)
+    folder = ensure_fmus(resolve_fmu_dir(args.fmu_dir), fmi_version=loaded.fmi_version,
                          names=(loaded.plant.fmu, loaded.controller.fmu), log=_stderr)
     return folder, typed_overrides(sets, loaded, fmu_dir=folder)
 
 
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a number") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a positive number")
-    return value
-
-
-def _ensure_fmus_for(names, fmu_dir) -> Path:
-    """The FMU folder, with the FMUs the scenarios need built there if missing."""
-    scenarios = [load_scenario(n) for n in names]
-    needed = sorted({s.plant.fmu for s in scenarios} | {s.controller.fmu for s in scenarios})
-    return ensure_fmus(resolve_fmu_dir(fmu_dir), names=needed, log=_stderr)
+def _ensure_fmus_for(names, fmu_dir, fmi_version: int | None = None) -> Path:
+    """The FMU folder, with the FMUs the scenarios need (in ``fmi_version``, else each one's)
+    built there if missing."""
+    scenarios = [load_scenario(n).with_overrides(fmi_version=fmi_version) for n in names]
+    folder = resolve_fmu_dir(fmu_dir)
+    for version in sorted({s.fmi_version for s in scenarios}):
+        needed = sorted({fmu for s in scenarios if s.fmi_version == version
+                         for fmu in (s.plant.fmu, s.controller.fmu)})
+        folder = ensure_fmus(folder, names=needed, log=_stderr, fmi_version=version)
+    return folder
 
 
 def _check_args(parser):
@@ -254,6 +260,7 @@ def _check_args(parser):
     _set_arg(parser)
     parser.add_argument("-o", "--output-dir", metavar="DIR",
                         help="also draw an overlay figure per scenario into DIR")
+    fmi_version_arg(parser)
     _fmu_dir_arg(parser)
 
 
@@ -266,11 +273,11 @@ def _check(args) -> int:
     names = scenario_names() if args.all else args.scenarios
     if args.set and len(names) > 1:
         raise UsageError("mbss check: --set applies to one scenario; name exactly one")
-    folder = _ensure_fmus_for(names, args.fmu_dir)
+    folder = _ensure_fmus_for(names, args.fmu_dir, args.fmi_version)
     overrides = _prepared(names[0], args)[1] if args.set else None
     runs = run_and_check(names, fmu_dir=folder, figures_dir=args.output_dir,
                          ref_dir=args.references, overrides=overrides, workers=None,
-                         progress=_stderr)
+                         progress=_stderr, fmi_version=args.fmi_version)
     checks = [run.check for run in runs]
     print(format_table(checks))
     if args.output_dir:
@@ -397,9 +404,9 @@ def _build(args) -> int:
 
 def _bench_args(parser):
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
-    parser.add_argument("--steps", type=_positive_int, default=20_000, metavar="N",
+    parser.add_argument("--steps", type=positive_int, default=20_000, metavar="N",
                         help="communication steps per run (default: 20000)")
-    parser.add_argument("--repeat", type=_positive_int, default=5, metavar="R",
+    parser.add_argument("--repeat", type=positive_int, default=5, metavar="R",
                         help="runs of each contender, in turns; the median is reported "
                              "(default: 5)")
     _fmu_dir_arg(parser)
@@ -414,14 +421,6 @@ def _bench(args) -> int:
     print(bench.main(steps=args.steps, repeat=args.repeat, fmu_dir=folder, as_json=args.json,
                      log=_stderr))
     return EXIT_OK
-
-
-def _positive_int(text: str) -> int:
-    """A whole number >= 1 (``--steps``, ``--repeat``)."""
-    value = int(text) if text.strip().isdigit() else 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a positive whole number")
-    return value
 
 
 COMMANDS: dict[str, Subcommand] = {

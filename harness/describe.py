@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from harness.fmus import fmu_path
+from harness.wiring import kind
 
 __all__ = ["FMUDescription", "Variable", "describe_fmu", "format_description"]
 
@@ -60,15 +61,18 @@ class FMUDescription:
 
 
 def describe_fmu(name: str | Path, *, fmu_dir: str | Path | None = None,
-                 fmu_paths: Mapping[str, Path] | None = None) -> FMUDescription:
-    """The description of the FMU ``name`` (a model identifier, or a path to a ``.fmu``).
+                 fmu_paths: Mapping[str, Path] | None = None,
+                 fmi_version: int = 2) -> FMUDescription:
+    """The description of the FMU ``name`` (a model identifier, or a path to a ``.fmu``) in
+    its FMI 2.0 edition or (``fmi_version = 3``) its FMI 3.0 one, types named as FMI 2.0 does.
 
     Raises
     ------
     FMUNotFoundError
         No such FMU file (see :func:`harness.fmus.fmu_path`).
     """
-    path = fmu_path(str(name), fmu_dir=fmu_dir, fmu_paths=fmu_paths).resolve()
+    path = fmu_path(str(name), fmu_dir=fmu_dir, fmu_paths=fmu_paths,
+                    fmi_version=fmi_version).resolve()
     return _describe(path, path.stat().st_mtime_ns)
 
 
@@ -81,7 +85,7 @@ def _describe(path: Path, mtime_ns: int) -> FMUDescription:
     md = read_model_description(str(path))
     variables = tuple(
         Variable(name=v.name, causality=v.causality or "local", variability=v.variability or "",
-                 type=v.type, unit=_unit(v), start="" if v.start is None else str(v.start),
+                 type=kind(v.type), unit=_unit(v), start="" if v.start is None else str(v.start),
                  description=v.description or "")
         for v in md.modelVariables
     )

@@ -72,4 +72,5 @@ def describe_roles(scenario: Scenario, *, fmu_dir: str | Path | None = None,
                    fmu_paths: Mapping[str, Path] | None = None) -> dict[str, FMUDescription]:
     """``{"plant": ..., "controller": ...}``: the descriptions of the scenario's two FMUs."""
     return {role: describe_fmu(getattr(scenario, role).fmu, fmu_dir=fmu_dir,
-                               fmu_paths=fmu_paths) for role in ROLES}
+                               fmu_paths=fmu_paths, fmi_version=scenario.fmi_version)
+            for role in ROLES}

@@ -24,6 +24,7 @@ from harness.fmus import fmu_path
 from harness.overrides import overrides_text
 from harness.scenario import Scenario, accepts, load_scenario
 from harness.sweep.spec import RUN_KEYS, Axis, Point, SweepSpec, points
+from harness.wiring import kind
 
 __all__ = ["CheckedSweep", "check_sweep", "run_settings"]
 
@@ -70,7 +71,8 @@ def check_sweep(spec: SweepSpec, *, fmu_dir=None, fmu_paths=None,
     for scenario in scenarios.values():
         for role in ("plant", "controller"):
             fmu = getattr(scenario, role).fmu
-            path = fmu_path(fmu, fmu_dir=fmu_dir, fmu_paths=fmu_paths)
+            path = fmu_path(fmu, fmu_dir=fmu_dir, fmu_paths=fmu_paths,
+                            fmi_version=scenario.fmi_version)  # FMI 3: <dir>/fmi3/
             paths[fmu] = str(path.resolve())
             if fmu not in tables:
                 tables[fmu] = _parameters(path)
@@ -95,7 +97,7 @@ def _scenario_names(spec: SweepSpec) -> list[str]:
 def _parameters(path: Path) -> dict[str, str]:
     """Settable parameters of the FMU file: name -> FMI type."""
     md = read_model_description(str(path))
-    return {v.name: v.type for v in md.modelVariables
+    return {v.name: kind(v.type) for v in md.modelVariables
             if v.causality == "parameter" and v.variability != "constant"}
 
 

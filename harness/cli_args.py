@@ -1,0 +1,38 @@
+"""Argument types and shared options of the ``mbss`` subcommands (:mod:`harness.commands`).
+
+Each type turns one command-line word into a value or raises ``argparse.ArgumentTypeError``
+(the parser makes that one ``mbss: error: ...`` line, exit code 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+__all__ = ["fmi_version_arg", "positive_float", "positive_int"]
+
+
+def fmi_version_arg(parser: argparse.ArgumentParser) -> None:
+    """``--fmi-version N``: the FMI edition of the FMUs to run, over the scenario's
+    ``fmi_version`` (None when not given; 2 or 3 is checked with the scenario's settings)."""
+    parser.add_argument("--fmi-version", type=int, metavar="N",
+                        help="run the FMUs' FMI 2.0 (2) or FMI 3.0 (3: FMU folder/fmi3/) "
+                             "editions (default: the scenario's fmi_version, else 2)")
+
+
+def positive_float(text: str) -> float:
+    """A number > 0 (``--step``, ``--stop``)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a number") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a positive number")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """A whole number >= 1 (``--steps``, ``--repeat``)."""
+    value = int(text) if text.strip().isdigit() else 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a positive whole number")
+    return value

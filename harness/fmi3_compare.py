@@ -42,7 +42,7 @@ class VersionDifference:
     scenario : str
         The scenario's name.
     signal : str
-        The signal of the largest relative difference (the first signal if none differs).
+        The signal of the largest relative difference (``time`` if none differs).
     max_abs : float
         Its largest difference, in its unit.
     max_rel : float
@@ -132,7 +132,8 @@ def markdown(diffs: Sequence[VersionDifference]) -> str:
         status = d.statuses[0] if d.statuses[0] == d.statuses[1] else " / ".join(d.statuses)
         rows = str(d.rows[0]) if d.rows[0] == d.rows[1] else f"{d.rows[0]} / {d.rows[1]}"
         verdict = "bit for bit" if d.identical else ("yes" if d.same else "NO")
-        lines.append(f"| {d.scenario} | {status} | {rows} | {d.signal} | {d.max_abs:.3g} "
+        signal = d.signal if d.max_rel > 0 else "-"  # none differs
+        lines.append(f"| {d.scenario} | {status} | {rows} | {signal} | {d.max_abs:.3g} "
                      f"| {d.max_rel:.3g} | {verdict} |")
     return "\n".join(lines)
 

@@ -14,6 +14,7 @@ import math
 
 import mbss_design
 import numpy as np
+from mbss_fmi_states import Status
 from mbss_fmu_base import (
     CALCULATED,
     INPUT,
@@ -23,7 +24,6 @@ from mbss_fmu_base import (
     MbssSlave,
     Var,
 )
-from pythonfmu.enums import Fmi2Status
 
 __all__ = ["ControllerSlave", "StateFeedbackSlave", "COMMON_VARIABLES", "STATE_INPUTS",
            "gain_variables", "pole_variables"]
@@ -156,7 +156,7 @@ class ControllerSlave(MbssSlave):
         unused = [n for n in names if getattr(self, n) != defaults[n]]
         if unused:
             self.log(f"{', '.join(unused)}: set but not used, because {switch} = "
-                     f"{str(not used_when).lower()}", Fmi2Status.warning)
+                     f"{str(not used_when).lower()}", Status.warning)
 
     def control(self, dy, dv, di):
         """The output law for state deviations ``(dy, dv, di)`` (the output ``e``)."""

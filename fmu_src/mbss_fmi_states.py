@@ -1,10 +1,17 @@
-"""The FMI 2 co-simulation state machine of an MBSS slave, which pythonfmu 0.7.0 does not keep.
+"""The co-simulation state machine of an MBSS slave, which neither pythonfmu 0.7.0 (FMI 2.0) nor
+pythonfmu3 0.3.4 (FMI 3.0) keeps: one machine for both FMI front ends.
+
+The FMI 2 and FMI 3 co-simulation states the slave passes through are the same (instantiated,
+initialization mode, stepping, terminated; fmi3 adds event and reconfiguration modes, which the
+MBSS FMUs do not use), so the calls are named with the front end's prefix ``FMI`` ("fmi2" or
+"fmi3"); the text below names the FMI 2 calls.  Nothing here imports either package: the log
+status is :class:`Status`, whose values are those of ``fmi2Status`` and ``fmi3Status`` alike.
 
 No exception ever escapes a callback.  pythonfmu 0.7.0 returns fmi2Fatal for an escaping Python
 exception (the instance is then unusable), fmi2Discard for a falsy ``do_step`` and fmi2OK for
 everything else; it forwards the log messages only while debug logging is on (``loggingOn`` /
-``fmi2SetDebugLogging``), whatever their status.  It cannot return fmi2Error, and it tracks no FMI
-state: the slave does (``phase``), and
+``fmi2SetDebugLogging``), whatever their status (pythonfmu3 alike).  It cannot return fmi2Error,
+and it tracks no FMI state: the slave does (``phase``), and
 
 * a call the FMI 2 state machine forbids now, or one with a bad argument, is *refused*: it
   changes nothing and logs, with status ``fmi2Error``, the call with its own arguments and the
@@ -22,11 +29,21 @@ state: the slave does (``phase``), and
 from __future__ import annotations
 
 import math
+from enum import IntEnum
 
-from pythonfmu.enums import Fmi2Status
+__all__ = ["INITIALISATION", "INSTANTIATED", "STEPPING", "TERMINATED", "Fmi2States", "Status",
+           "reason", "step_call"]
 
-__all__ = ["INITIALISATION", "INSTANTIATED", "STEPPING", "TERMINATED", "Fmi2States", "reason",
-           "step_call"]
+
+class Status(IntEnum):
+    """The status of a log message: the values of ``fmi2Status`` and of ``fmi3Status``."""
+
+    ok = 0
+    warning = 1
+    discard = 2
+    error = 3
+    fatal = 4
+
 
 # The FMI 2 co-simulation states (``Fmi2States.phase``); the error state is ``failure`` being
 # set, in any of them.
@@ -39,13 +56,16 @@ TERMINATED = "terminated"
 class Fmi2States:
     """Mixin of :class:`mbss_fmu_base.MbssSlave`: the calls that change the FMI state.
 
-    The slave sets ``failure = ""``, ``initialised = False``, ``phase = INSTANTIATED`` and
-    ``bad_outputs = set()`` when it is made, and implements ``initialise()`` and ``step()``.
+    (The name is the FMI 2 one it had first; the FMI 3 front end runs the same machine.)
+    The front end sets ``FMI``, the prefix of the calls in the messages, and ``SETUP_CALL``,
+    the call that ``setup_experiment`` answers.  The slave sets ``failure = ""``,
+    ``initialised = False``, ``phase = INSTANTIATED``, ``time`` and ``bad_outputs = set()``
+    when it is made, and implements ``initialise()`` and ``step()``.
     """
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         """fmi2SetupExperiment; returns True when accepted (a subclass then does its part)."""
-        call = f"fmi2SetupExperiment(startTime={start_time!r})"
+        call = f"{self.SETUP_CALL}(startTime={start_time!r})"
         if self.refused(call, (INSTANTIATED,)) or self.refused_if(
                 not math.isfinite(start_time), call, "startTime must be finite"):
             return False
@@ -53,11 +73,11 @@ class Fmi2States:
         return True
 
     def enter_initialization_mode(self):
-        if not self.refused("fmi2EnterInitializationMode", (INSTANTIATED,)):
+        if not self.refused(f"{self.FMI}EnterInitializationMode", (INSTANTIATED,)):
             self.phase = INITIALISATION
 
     def exit_initialization_mode(self):
-        if self.refused("fmi2ExitInitializationMode", (INITIALISATION,)):
+        if self.refused(f"{self.FMI}ExitInitializationMode", (INITIALISATION,)):
             return
         try:
             self.initialise()
@@ -68,7 +88,7 @@ class Fmi2States:
         self.phase = STEPPING
 
     def terminate(self):
-        if not self.refused("fmi2Terminate", (STEPPING,), error_state_ok=True):
+        if not self.refused(f"{self.FMI}Terminate", (STEPPING,), error_state_ok=True):
             self.phase = TERMINATED
 
     def do_step(self, current_time, step_size):
@@ -78,13 +98,14 @@ class Fmi2States:
             return self._refuse_step(current_time, step_size)
         try:
             self.step(float(current_time), float(step_size))
+            self.time = current_time + step_size  # the end of the step (FMI 3's ``time``)
             return True
         except Exception as exc:  # noqa: BLE001
-            self.fail(f"{step_call(current_time, step_size)}: {reason(exc)}")
+            self.fail(f"{step_call(current_time, step_size, self.FMI)}: {reason(exc)}")
             return False
 
     def _refuse_step(self, t, h) -> bool:
-        call = step_call(t, h)
+        call = step_call(t, h, self.FMI)
         if not self.refused(call, (STEPPING,)):
             why = ("step_size must be positive and finite" if not 0.0 < h < math.inf
                    else "currentCommunicationPoint must be finite")
@@ -95,13 +116,13 @@ class Fmi2States:
         """Refuse ``call`` (log, enter the error state) unless the FMU is in one of ``phases``
         and, unless ``error_state_ok``, not in the error state; returns True when refused."""
         if self.failure and not error_state_ok:
-            why = (f"the instance is in the error state since {self.failure}; fmi2Reset (or "
-                   "fmi2SetFMUstate with a state saved before) continues")
+            why = (f"the instance is in the error state since {self.failure}; {self.FMI}Reset "
+                   f"(or {self.FMI}SetFMUstate with a state saved before) continues")
         elif self.phase not in phases:
             why = f"not allowed in the state {self.phase!r} (allowed in: {', '.join(phases)})"
         else:
             return False
-        self.log(f"{call} refused: {why}", Fmi2Status.error)
+        self.log(f"{call} refused: {why}", Status.error)
         if not self.failure:
             self.failure = f"{call} refused: {why}"
         return True
@@ -116,7 +137,7 @@ class Fmi2States:
         """Enter the error state: log with status error; every later doStep is discarded."""
         if not self.failure:
             self.failure = message
-        self.log(message, Fmi2Status.error)
+        self.log(message, Status.error)
 
     def finite_output(self, name: str, value: float) -> float:
         """``value`` if finite; else 0.0, the reason logged (once per output)."""
@@ -126,7 +147,7 @@ class Fmi2States:
             self.bad_outputs.add(name)
             cause = f" (the error state since {self.failure})" if self.failure else ""
             self.log(f"{name}: the output is not a finite number ({value!r}) with the parameters "
-                     f"and inputs as set{cause}; it reads 0.0", Fmi2Status.error)
+                     f"and inputs as set{cause}; it reads 0.0", Status.error)
         return 0.0
 
     @property
@@ -147,8 +168,8 @@ class Fmi2States:
         raise NotImplementedError
 
 
-def step_call(t, h) -> str:
-    return f"fmi2DoStep at t = {t!r} s with step_size = {h!r} s"
+def step_call(t, h, fmi="fmi2") -> str:
+    return f"{fmi}DoStep at t = {t!r} s with step_size = {h!r} s"
 
 
 def reason(exc: BaseException) -> str:

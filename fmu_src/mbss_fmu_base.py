@@ -1,20 +1,24 @@
-"""Base class shared by the MBSS FMU slaves: one variable table, one error policy, full state.
+"""Base class shared by the MBSS FMU models: one variable table, one error policy, full state.
 
-Each FMU script subclasses it (through the plant or controller base) under its own name::
+Each FMU script defines its model under its own name, FMI-independent::
 
     from mbss_plant_core import PlantSlave
 
     class MaglevPlant(PlantSlave):
         ...
 
-pythonfmu 0.7.0 finds the model class both at build time and in its native loader as the class of
-the script whose ``__mro__`` holds pythonfmu's ``Fmi2Slave`` and is the longest, so the bases in
-between may carry names of their own.
+and each FMI edition puts its front end behind it: :mod:`mbss_fmi2` (pythonfmu 0.7.0, FMI 2.0)
+or :mod:`mbss_fmi3` (pythonfmu3 0.3.4, FMI 3.0), as in ``class MaglevPlant(model.MaglevPlant,
+Fmi2Slave)``.  The front end only maps the FMI calls: it registers the variables of the table
+with its package, names the get/set calls after its package and maps the log status.  Nothing
+here imports pythonfmu or pythonfmu3, so the FMI 2 and the FMI 3 edition of an FMU share these
+modules when both are loaded into one interpreter.
 
-The FMI 2 calls that change the state, their refusals and the error state are
-:mod:`mbss_fmi_states`'s (pythonfmu 0.7.0 keeps no FMI state).  The get/set calls are here: a
+The calls that change the FMI state, their refusals and the error state are
+:mod:`mbss_fmi_states`'s (neither package keeps an FMI state).  The get/set calls are here: a
 bad value reference logs an error (a get returns NaN for it), a refused set (a fixed parameter
 after initialisation, any variable after fmi2Terminate, a non-finite input) ignores the value.
+The value reference of a variable is its index in the table, in both editions.
 """
 
 from __future__ import annotations
@@ -24,18 +28,17 @@ import math
 from dataclasses import dataclass
 
 import mbss_host_exit
-from mbss_fmi_states import INSTANTIATED, TERMINATED, Fmi2States, reason
-from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Variability, Real
-from pythonfmu import Fmi2Slave as _PythonFmuSlave
-from pythonfmu.enums import Fmi2Initial, Fmi2Status
+from mbss_fmi_states import INSTANTIATED, TERMINATED, Fmi2States, Status, reason
 
-__all__ = ["MbssSlave", "Var", "PARAMETER", "INPUT", "OUTPUT", "CALCULATED",
-           "OPERATING_POINT_VARIABLES"]
+__all__ = ["MbssSlave", "Var", "PARAMETER", "INPUT", "OUTPUT", "CALCULATED", "INDEPENDENT",
+           "OPERATING_POINT_VARIABLES", "DEFAULT_EXPERIMENT", "description_attributes",
+           "edition"]
 
 PARAMETER = "parameter"
 INPUT = "input"
 OUTPUT = "output"
 CALCULATED = "calculatedParameter"
+INDEPENDENT = "independent"  # FMI 3's time variable (pythonfmu3 needs one; FMI 2 has none)
 
 
 @dataclass(frozen=True)
@@ -65,18 +68,37 @@ OPERATING_POINT_VARIABLES = (
         "the operating point", True, kind="Boolean"),
 )
 
-_CAUSALITY = {
-    PARAMETER: (Fmi2Causality.parameter, Fmi2Variability.fixed, None),
-    INPUT: (Fmi2Causality.input, Fmi2Variability.continuous, None),
-    OUTPUT: (Fmi2Causality.output, Fmi2Variability.continuous, None),
-    CALCULATED: (Fmi2Causality.calculatedParameter, Fmi2Variability.fixed,
-                 Fmi2Initial.calculated),
+#: The ``DefaultExperiment`` of every FMU: 0..50 s at a 1 ms communication step [s].
+DEFAULT_EXPERIMENT = {"start_time": 0.0, "stop_time": 50.0, "step_size": 0.001}
+
+#: causality -> (variability, initial) of its variables, in FMI 2 and FMI 3 alike
+_ATTRIBUTES = {
+    PARAMETER: ("fixed", None),
+    INPUT: ("continuous", None),
+    OUTPUT: ("continuous", None),
+    CALCULATED: ("fixed", "calculated"),
+    INDEPENDENT: ("continuous", None),
 }
 
 
-class MbssSlave(Fmi2States, _PythonFmuSlave):
+def description_attributes(var: Var) -> tuple[str, str | None]:
+    """``(variability, initial)`` of ``var`` in the model description (``initial`` None: the
+    default).  A Boolean cannot be continuous: a Boolean output is discrete."""
+    variability, initial = _ATTRIBUTES[var.causality]
+    if var.kind == "Boolean" and var.causality == OUTPUT:
+        variability = "discrete"
+    return variability, initial
+
+
+class MbssSlave(Fmi2States):
     """Common machinery: variable table, guarded callbacks, full FMU state.
 
+    A front end (:mod:`mbss_fmi2`, :mod:`mbss_fmi3`) follows it in the method resolution order:
+    it provides ``log(msg, status)``, ``register_table_variable(var, getter, setter)`` (returns
+    the getter its package keeps), ``EXTRA_VARIABLES`` (variables of its edition only, after the
+    table's: FMI 3's ``time``), ``FMI``, ``SETUP_CALL`` (:class:`~mbss_fmi_states.Fmi2States`)
+    and ``TYPE_NAMES`` (the FMI type name of each ``Var.kind`` in its messages).
+    ``table`` is ``VARIABLES + EXTRA_VARIABLES``: a value reference is an index in it.
     Subclasses define ``VARIABLES`` (a tuple of :class:`Var`), ``STATE`` (names of the internal
     attributes, beyond the registered variables, that make up the full state) and implement
     ``initialise()`` (called at the end of initialisation; raise ``ValueError`` naming the
@@ -90,8 +112,6 @@ class MbssSlave(Fmi2States, _PythonFmuSlave):
     author = "mbss developers"
     license = "MIT"
     version = "0.1.0"
-    # pythonfmu writes it to the modelDescription: 0..50 s at a 1 ms communication step
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=50.0, step_size=0.001)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -101,8 +121,10 @@ class MbssSlave(Fmi2States, _PythonFmuSlave):
         self.failure = ""  # set: the error state, with its first cause
         self.initialised = False
         self.phase = INSTANTIATED
+        self.time = getattr(self, "time", 0.0)  # [s] the end of the last step (a plant's own)
         self.bad_outputs: set[str] = set()  # outputs that read 0.0 for want of a finite value
-        self.units = {v.name: v.unit for v in self.VARIABLES}
+        self.table = self.VARIABLES + self.EXTRA_VARIABLES
+        self.variable_units = {v.name: v.unit for v in self.table}
         self._inputs = {v.name for v in self.VARIABLES if v.causality == INPUT}
         self._getters = []
         self._setters = []
@@ -111,32 +133,23 @@ class MbssSlave(Fmi2States, _PythonFmuSlave):
                 setattr(self, var.name, var.start)
             elif not hasattr(type(self), var.name):
                 setattr(self, var.name, False if var.kind == "Boolean" else 0.0)
-        for var in self.VARIABLES:
+        for var in self.table:
             self._register(var)
 
     # -- registration -----------------------------------------------------------------------
 
     def _register(self, var: Var) -> None:
-        causality, variability, initial = _CAUSALITY[var.causality]
-        if var.kind == "Boolean":
-            variability = Fmi2Variability.discrete if var.causality == OUTPUT else variability
-            cls = Boolean
-        else:
-            cls = Real
         name = var.name
         setter = None
         if var.causality in (PARAMETER, INPUT):
             setter = self._make_setter(var)
-        sv = cls(name, causality=causality, variability=variability, initial=initial,
-                 description=var.description, getter=lambda n=name: getattr(self, n),
-                 setter=setter)
-        self.register_variable(sv)
-        self._getters.append(sv.getter)
+        getter = self.register_table_variable(var, lambda n=name: getattr(self, n), setter)
+        self._getters.append(getter)
         self._setters.append(setter)
 
     def _make_setter(self, var: Var):
         """The guarded setter of a parameter or an input (a refused value is logged)."""
-        name, call = var.name, f"fmi2Set{var.kind}"
+        name, call = var.name, f"{self.FMI}Set{self.TYPE_NAMES[var.kind]}"
         if var.causality == INPUT and var.kind == "Real":
             def set_input(value):  # set at every step: the usual case is one comparison each
                 if -math.inf < value < math.inf and self.phase != TERMINATED:
@@ -156,36 +169,37 @@ class MbssSlave(Fmi2States, _PythonFmuSlave):
 
     def _refuse_set(self, call: str, name: str, value) -> None:
         if self.phase == TERMINATED:
-            why = "the instance is terminated: only fmi2Reset and fmi2FreeInstance follow"
+            why = (f"the instance is terminated: only {self.FMI}Reset and {self.FMI}FreeInstance "
+                   "follow")
         elif self.initialised and name not in self._inputs:
             why = "parameter is fixed after initialisation"
         else:
             why = f"an input must be a finite number, got {value!r}"
-        self.log(f"{call} refused: {name}: {why}; value {value!r} ignored", Fmi2Status.error)
+        self.log(f"{call} refused: {name}: {why}; value {value!r} ignored", Status.error)
 
     # get/set: a fast path for valid value references (one lookup each in the table of that
     # type, _access), and the checked path (_get/_set) for everything else, which logs the
     # variable and the reason. The fast path gives the same values; it only skips the checks
     # that the table lookup already made.
 
-    def get_real(self, vrs):
+    def read_real(self, vrs):
         try:
             readers = self._access["Real"][0]
             return [float(readers[vr]()) for vr in vrs]
         except Exception:  # noqa: BLE001 - a bad reference or a failing getter: logged below
             return self._get(vrs, "Real", float, math.nan)
 
-    def set_real(self, vrs, values):
+    def write_real(self, vrs, values):
         self._fast_set(vrs, values, "Real", float)
 
-    def get_boolean(self, vrs):
+    def read_boolean(self, vrs):
         try:
             readers = self._access["Boolean"][0]
             return [bool(readers[vr]()) for vr in vrs]
         except Exception:  # noqa: BLE001
             return self._get(vrs, "Boolean", bool, False)
 
-    def set_boolean(self, vrs, values):
+    def write_boolean(self, vrs, values):
         self._fast_set(vrs, values, "Boolean", bool)
 
     def _fast_set(self, vrs, values, kind, convert):
@@ -209,7 +223,7 @@ class MbssSlave(Fmi2States, _PythonFmuSlave):
         variable of that type, or (writers) not settable: the checked path says which.
         """
         tables = {"Real": ({}, {}), "Boolean": ({}, {})}
-        for vr, var in enumerate(self.VARIABLES):
+        for vr, var in enumerate(self.table):
             readers, writers = tables.setdefault(var.kind, ({}, {}))
             prop = getattr(type(self), var.name, None)
             readers[vr] = (prop.fget.__get__(self) if isinstance(prop, property)
@@ -225,7 +239,8 @@ class MbssSlave(Fmi2States, _PythonFmuSlave):
                 self._require_kind(vr, kind)
                 out.append(convert(self._getters[vr]()))
             except Exception as exc:  # noqa: BLE001 - nothing may escape into pythonfmu
-                self.log(f"get{kind}: value reference {vr!r}: {reason(exc)}", Fmi2Status.error)
+                self.log(f"get{self.TYPE_NAMES[kind]}: value reference {vr!r}: {reason(exc)}",
+                         Status.error)
                 out.append(fallback)
         return out
 
@@ -235,19 +250,21 @@ class MbssSlave(Fmi2States, _PythonFmuSlave):
                 self._require_kind(vr, kind)
                 setter = self._setters[vr]
                 if setter is None:
-                    var = self.VARIABLES[vr]
+                    var = self.table[vr]
                     raise ValueError(f"{var.name} ({var.causality}) cannot be set; only "
                                      "inputs and parameters can")
                 setter(convert(value))
             except Exception as exc:  # noqa: BLE001
-                self.log(f"set{kind}: value reference {vr!r}: {reason(exc)}", Fmi2Status.error)
+                self.log(f"set{self.TYPE_NAMES[kind]}: value reference {vr!r}: {reason(exc)}",
+                         Status.error)
 
     def _require_kind(self, vr, kind):
-        if not 0 <= vr < len(self.VARIABLES):
-            raise ValueError(f"no such variable; expected 0..{len(self.VARIABLES) - 1}")
-        var = self.VARIABLES[vr]
+        if not 0 <= vr < len(self.table):
+            raise ValueError(f"no such variable; expected 0..{len(self.table) - 1}")
+        var = self.table[vr]
         if var.kind != kind:
-            raise ValueError(f"{var.name} is a {var.kind} variable, not a {kind}")
+            names = self.TYPE_NAMES
+            raise ValueError(f"{var.name} is a {names[var.kind]} variable, not a {names[kind]}")
 
     # -- full FMU state (registered variables *and* internal state) ---------------------------
 
@@ -259,7 +276,7 @@ class MbssSlave(Fmi2States, _PythonFmuSlave):
         try:
             return {name: _plain(getattr(self, name)) for name in self._state_names()}
         except Exception as exc:  # noqa: BLE001
-            self.log(f"getFMUstate: {reason(exc)}", Fmi2Status.error)
+            self.log(f"getFMUstate: {reason(exc)}", Status.error)
             return {}
 
     def _set_fmu_state(self, state):
@@ -281,7 +298,7 @@ class MbssSlave(Fmi2States, _PythonFmuSlave):
 
     def value_reference(self, name: str) -> int:
         """The value reference of the variable ``name`` (as in the model description)."""
-        for vr, var in self.vars.items():
+        for vr, var in enumerate(self.table):
             if var.name == name:
                 return vr
         raise KeyError(f"{name}: no such variable in {type(self).__name__}")
@@ -291,6 +308,18 @@ class MbssSlave(Fmi2States, _PythonFmuSlave):
             value = getattr(self, name)
             if isinstance(value, bool) or not math.isfinite(value):
                 raise ValueError(f"{name} must be a finite number, got {value!r}")
+
+
+@functools.cache
+def edition(model: type, front: type) -> type:
+    """``class <model's name>(model, front)``: what an FMU script of that edition defines.
+
+    ``front`` is an FMI front end (``mbss_fmi2.Fmi2Slave``, ``mbss_fmi3.Fmi3Slave``); the class
+    keeps the model's name (the model identifier), module and docstring.  One class per pair.
+    """
+    namespace = {"__module__": model.__module__, "__doc__": model.__doc__,
+                 "__qualname__": model.__name__}
+    return type(model.__name__, (model, front), namespace)
 
 
 def _plain(value):

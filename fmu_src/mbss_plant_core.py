@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import math
 
+from mbss_fmi_states import Status
 from mbss_fmu_base import INPUT, OUTPUT, PARAMETER, MbssSlave, Var
-from pythonfmu.enums import Fmi2Status
 
 __all__ = ["PlantSlave", "FORCE_INPUT", "PHYSICAL_VARIABLES", "PLANT_IO_VARIABLES",
            "START_VARIABLES",
@@ -215,7 +215,7 @@ class PlantSlave(MbssSlave):
         """The state held at the magnet face from the free-flight state ``x`` at ``t_hit``."""
         self.log(f"contact: the ball reached the magnet face y_min = {self.y_min} m "
                  f"at t = {t_hit:.9g} s; it is held there while the magnet "
-                 "pulls harder than gravity", Fmi2Status.warning)
+                 "pulls harder than gravity", Status.warning)
         return (self.y_min, 0.0, x[2])
 
     # -- to implement ---------------------------------------------------------------------------

@@ -10,6 +10,10 @@ The registry is found by reading the sources (:mod:`ast`), without importing the
 listing the FMUs never imports the scripts under the top-level names the FMUs themselves use
 inside the same interpreter; only the build and the tests import one
 (:meth:`FMUSource.slave_class`), for its variable table and its role.
+
+Each FMU has an FMI 2.0 and an FMI 3.0 edition: the model ``fmu_src/<Name>.py`` behind the front
+end of that edition (:data:`FRONT_ENDS`, a module of ``fmu_src/`` each); the build writes the
+edition's script, the class ``<Name>(model.<Name>, <front end>)``, into the FMU.
 """
 
 from __future__ import annotations
@@ -24,14 +28,20 @@ from pathlib import Path
 
 from harness.errors import FMUBuildError
 
-__all__ = ["FMU_NAMES", "FMU_SOURCES", "REQUIREMENTS", "SOURCE_DIR", "FMUSource", "discover"]
+__all__ = ["FMI_VERSIONS", "FMU_NAMES", "FMU_SOURCES", "FRONT_ENDS", "REQUIREMENTS", "SOURCE_DIR",
+           "FMUSource", "discover"]
 
 #: The folder of the FMU scripts (the ``fmu_src`` package: in the clone or in site-packages).
 SOURCE_DIR = Path(importlib.util.find_spec("fmu_src").origin).resolve().parent
 #: Packages an FMU module may import at run time -> its line in ``resources/requirements.txt``.
 REQUIREMENTS = {"numpy": "numpy>=1.24", "scipy": "scipy>=1.10"}
-#: Imports that need no requirement: pythonfmu copies itself into every FMU's resources/.
-_EMBEDDED = frozenset({"pythonfmu"})
+#: Imports that need no requirement: pythonfmu (FMI 2) and pythonfmu3 (FMI 3) copy themselves
+#: into every FMU's resources/.
+_EMBEDDED = frozenset({"pythonfmu", "pythonfmu3"})
+#: FMI version -> the module of ``fmu_src/`` that is its front end (each edition ships its own).
+FRONT_ENDS = {2: "mbss_fmi2", 3: "mbss_fmi3"}
+#: The FMI versions the build makes, in the order built.
+FMI_VERSIONS = tuple(FRONT_ENDS)
 
 
 @dataclass(frozen=True)
@@ -71,21 +81,32 @@ class FMUSource:
                                 "(harness.registry.REQUIREMENTS)")
         return [REQUIREMENTS[p] for p in self.packages]
 
-    def slave_class(self):
-        """The slave class, imported as inside the FMU (helpers by their top-level names)."""
-        folder = str(self.script.parent)
-        if folder not in sys.path:
-            sys.path.insert(0, folder)
-        return getattr(importlib.import_module(self.name), self.name)
+    def model_class(self):
+        """The FMI-independent model class, imported as inside the FMU (helpers by their
+        top-level names)."""
+        return getattr(_import(self.script.parent, self.name), self.name)
+
+    def slave_class(self, fmi_version: int = 2):
+        """The slave class of the FMI ``fmi_version`` edition: the model behind its front end,
+        the class the FMU's script defines."""
+        front = _import(self.script.parent, _front_end(self.name, fmi_version))
+        return front.edition(self.model_class())
+
+    def edition_modules(self, fmi_version: int) -> tuple[Path, ...]:
+        """The helper modules the FMI ``fmi_version`` edition ships: :attr:`modules` and the
+        front end with what it imports."""
+        front = self.script.parent / f"{_front_end(self.name, fmi_version)}.py"
+        helpers, _ = _closure(front, self.script.parent)
+        return tuple(sorted({*self.modules, front, *helpers}))
 
     @property
     def role(self) -> str:
         """``"plant"`` or ``"controller"``: the scenario table the FMU can fill."""
-        return self.slave_class().ROLE
+        return self.model_class().ROLE
 
     def parameter_defaults(self) -> dict[str, float | bool]:
         """``{parameter name: default}`` from the variable table (causality ``parameter``)."""
-        return {v.name: v.start for v in self.slave_class().VARIABLES
+        return {v.name: v.start for v in self.model_class().VARIABLES
                 if v.causality == "parameter"}
 
 
@@ -100,7 +121,27 @@ def _defines_own_class(path: Path) -> bool:
     return any(isinstance(n, ast.ClassDef) and n.name == path.stem for n in tree.body)
 
 
+def _import(folder: Path, module: str):
+    if str(folder) not in sys.path:
+        sys.path.insert(0, str(folder))
+    return importlib.import_module(module)
+
+
+def _front_end(name: str, fmi_version: int) -> str:
+    if fmi_version not in FRONT_ENDS:
+        raise FMUBuildError(f"{name}: fmi_version {fmi_version!r}; expected one of "
+                            f"{', '.join(map(str, FRONT_ENDS))}")
+    return FRONT_ENDS[fmi_version]
+
+
 def _source(script: Path, src_dir: Path) -> FMUSource:
+    helpers, packages = _closure(script, src_dir)
+    return FMUSource(script.stem, script, tuple(sorted(helpers)), tuple(sorted(packages)))
+
+
+def _closure(script: Path, src_dir: Path) -> tuple[set[Path], set[str]]:
+    """The helper modules of ``src_dir`` that ``script`` imports, directly or not, and the
+    other packages they import (beyond the standard library and the embedded packages)."""
     helpers, packages, todo = set(), set(), [script]
     while todo:
         path = todo.pop()
@@ -112,7 +153,7 @@ def _source(script: Path, src_dir: Path) -> FMUSource:
                     todo.append(local)
             elif module not in sys.stdlib_module_names and module not in _EMBEDDED:
                 packages.add(module)
-    return FMUSource(script.stem, script, tuple(sorted(helpers)), tuple(sorted(packages)))
+    return helpers, packages
 
 
 def _imported_modules(path: Path) -> frozenset[str]:

@@ -66,11 +66,25 @@ def test_version(capsys):
 
 
 def test_mbss_build_only_one_into_dest(tmp_path, capsys):
-    assert main(["build", "--only", "MaglevPlant", "--dest", str(tmp_path)]) == 0
+    assert main(["build", "--only", "MaglevPlant", "--dest", str(tmp_path),
+                 "--fmi-version", "2"]) == 0
     path = tmp_path / "MaglevPlant.fmu"
     assert capsys.readouterr().out == f"MaglevPlant: {path} (validate_fmu: no problems)\n"
     assert [p.name for p in tmp_path.iterdir()] == ["MaglevPlant.fmu"]
     assert "resources/mbss_plant_core.py" in zipfile.ZipFile(path).namelist()
+
+
+@pytest.mark.parametrize("version, folders", [("3", ["fmi3"]), ("both", ["", "fmi3"])])
+def test_mbss_build_fmi_version_picks_the_editions(tmp_path, capsys, version, folders):
+    assert main(["build", "--only", "MaglevPlant", "--dest", str(tmp_path),
+                 "--fmi-version", version]) == 0
+    paths = [tmp_path / folder / "MaglevPlant.fmu" for folder in folders]
+    assert capsys.readouterr().out == "".join(
+        f"MaglevPlant: {p} (validate_fmu: no problems)\n" for p in paths)
+    assert sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*.fmu")) == sorted(
+        p.relative_to(tmp_path).as_posix() for p in paths)
+    for path in paths:
+        assert "resources/mbss_plant_core.py" in zipfile.ZipFile(path).namelist()
 
 
 def test_mbss_build_defaults_to_the_fmu_folder(monkeypatch, tmp_path, capsys):

@@ -23,7 +23,7 @@ _RUN = """
 import json
 import sys
 sys.path[:0] = [{resources!r}, {packages!r}]
-import {name} as script
+import {module} as script
 slave = getattr(script, {name!r})(instance_name="isolated", resources={resources!r})
 slave.setup_experiment(0.0)
 slave.enter_initialization_mode()
@@ -55,8 +55,10 @@ def link_distributions(names: list[str], folder: Path) -> Path:
 
 
 def run_isolated(name: str, resources: Path, packages: Path):
+    # the module the FMU's loader imports: its edition's script, which imports the model
+    module = (resources / "slavemodule.txt").read_text().strip()
     code = _RUN.format(resources=str(resources), packages=str(packages), name=name,
-                       watched=list(REQUIREMENTS))
+                       module=module, watched=list(REQUIREMENTS))
     return subprocess.run([sys.executable, "-I", "-S", "-c", code], capture_output=True,
                           text=True, timeout=120)
 

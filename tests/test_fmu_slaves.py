@@ -9,12 +9,15 @@ import sys
 import numpy as np
 import pytest
 import scipy.linalg
-from MaglevLinearPlant import MaglevLinearPlant
-from MaglevLQR import MaglevLQR
-from MaglevObserverController import MaglevObserverController
-from MaglevPlant import MaglevPlant
-from MaglevStateFeedback import MaglevStateFeedback
 from scipy.integrate import solve_ivp
+
+from harness.registry import FMU_SOURCES
+
+# the FMI 2.0 editions: each model behind the FMI 2 front end, the class its FMU script defines
+MaglevLinearPlant, MaglevLQR, MaglevObserverController, MaglevPlant, MaglevStateFeedback = (
+    FMU_SOURCES[name].slave_class(2) for name in ("MaglevLinearPlant", "MaglevLQR",
+                                                 "MaglevObserverController", "MaglevPlant",
+                                                 "MaglevStateFeedback"))
 
 ALL = (MaglevPlant, MaglevLinearPlant, MaglevStateFeedback, MaglevObserverController, MaglevLQR)
 PAPER_K = (4268.074324324331, 242.6013513513518, -281.6666666666671)

@@ -7,15 +7,14 @@ import math
 
 import numpy as np
 import pytest
-from MaglevLinearPlant import MaglevLinearPlant
-from MaglevPlant import MaglevPlant
-from MaglevServoController import MaglevServoController
-from test_fmu_slaves import errors_logged, make
+from test_fmu_slaves import MaglevLinearPlant, MaglevPlant, errors_logged, make
 
+from harness.registry import FMU_SOURCES
 from reference import models
 from reference.servo import servo_gain as reference_servo_gain
 
 SERVO_DEFAULTS = models.FMU_PARAMETERS["MaglevServoController"]
+MaglevServoController = FMU_SOURCES["MaglevServoController"].slave_class(2)  # FMI 2 edition
 
 
 def gains(s):

@@ -126,13 +126,12 @@ def run_scenario(
 
 def _written(out: RunOutput, scenario, overrides, fmus, folder: Path, *, name: str | None,
              plot: bool, fmi_changed: bool = False) -> RunOutput:
-    """``out`` with its CSV, JSON sidecar (and PNG) written into ``folder`` (``fmi_changed``:
-    the run's FMI version is not the scenario file's, a change as ``--set`` is)."""
+    """``out`` with its CSV, JSON sidecar (and PNG) written into ``folder``."""
     from harness.record import SETTINGS, output_stem, run_changes, run_record, write_record
 
     result = out.result
     changes = run_changes(scenario, {k: getattr(result, k) for k in SETTINGS}, overrides)
-    changes.update({"fmi_version": scenario.fmi_version} if fmi_changed else {})
+    changes.update({"fmi_version": scenario.fmi_version} if fmi_changed else {})  # not the file's
     stem = output_stem(scenario.name, changes, name=name)  # may hold dots: "--name run.v2"
     files = {"csv": write_csv(result, folder / f"{stem}.csv")}
     if plot:
@@ -238,8 +237,7 @@ def _prepared(scenario: str, args: argparse.Namespace) -> tuple[Path, dict[str, 
 
 
 def _ensure_fmus_for(names, fmu_dir, fmi_version: int | None = None) -> Path:
-    """The FMU folder, with the FMUs the scenarios need (in ``fmi_version``, else each one's)
-    built there if missing."""
+    """The FMU folder, with the FMUs the scenarios need (of their FMI version) built if missing."""
     scenarios = [load_scenario(n).with_overrides(fmi_version=fmi_version) for n in names]
     folder = resolve_fmu_dir(fmu_dir)
     for version in sorted({s.fmi_version for s in scenarios}):

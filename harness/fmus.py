@@ -54,7 +54,7 @@ FMU_DIR_HELP = f"FMU folder (default: {FMU_DIR_LOOKUP})"
 FMI_FOLDERS = {2: ".", 3: "fmi3"}
 #: How to build the FMUs of each FMI version into a folder DIR (for "no FMU file" messages).
 BUILD_HINTS = {2: "`mbss build --dest DIR`",
-               3: "`mbss build --dest DIR` (the FMI 3.0 editions go to DIR/fmi3/)"}
+               3: "`mbss build --dest DIR` (FMI 3.0 editions only: --fmi-version 3)"}
 
 
 def package_version() -> str:
@@ -200,7 +200,7 @@ def ensure_fmus(
     if log is not None:
         log(f"FMUs missing in {folder} ({', '.join(missing)}): building them (mbss build)")
     try:
-        _import_build_fmu().build_all(dest=folder)
+        _import_build_fmu().build_all(dest=folder)  # every edition
     except Exception as exc:  # a failed build is reported, whatever raised it
         raise FMUBuildError(f"mbss build: building into {folder} failed: {exc}") from exc
     return folder

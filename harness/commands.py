@@ -94,9 +94,8 @@ def run_scenario(
     so runs with different overrides or settings keep their own files. ``overrides`` are
     ``{"controller.p1": -3.0, ...}``, checked by :meth:`harness.session.Session.run`. FMUs are
     taken from ``fmu_dir`` (default: the lookup order of :mod:`harness.fmus`) and built there
-    first if missing (``build=True``; ``log`` is told); ``fmi_version`` (2 or 3) replaces the
-    scenario's. A failed simulation (status ``error``) writes nothing: a trace that ends early
-    is never left as if it were a result.
+    first if missing (``build=True``; ``log`` is told), in ``fmi_version`` (2, 3) if given. A
+    failed run (status ``error``) writes nothing: a trace that ends early is never a result.
 
     Raises
     ------

@@ -74,6 +74,29 @@ def _dispatch_log(env, instance, status, category, message) -> None:
 
 
 _LOGGER = fmi2CallbackLoggerTYPE(_dispatch_log)  # module-level: must outlive every instance
+
+# What the harness calls, by what it does: (FMI 2.0 name, FMI 3.0 name). The FMU's C functions
+# of the stepping loop (harness.loop), then the methods of fmpy's slave the instance uses.
+_C_CALLS = {
+    "get_real": ("fmi2GetReal", "fmi3GetFloat64"),
+    "get_boolean": ("fmi2GetBoolean", "fmi3GetBoolean"),
+    "set_real": ("fmi2SetReal", "fmi3SetFloat64"),
+    "do_step": ("fmi2DoStep", "fmi3DoStep"),
+}
+_SLAVE_METHODS = {
+    "set Real": ("setReal", "setFloat64"),
+    "set Boolean": ("setBoolean", "setBoolean"),
+    "set Integer": ("setInteger", "setInt32"),
+    "set Enumeration": ("setInteger", "setInt64"),
+    "set String": ("setString", "setString"),
+    "get Real": ("getReal", "getFloat64"),
+    "free": ("fmi2FreeInstance", "fmi3FreeInstance"),
+}
+
+
+def _column(table: Mapping[str, tuple[str, str]], fmi_version: int) -> Mapping[str, str]:
+    """One FMI version's names of a table of (FMI 2.0 name, FMI 3.0 name) pairs."""
+    return MappingProxyType({use: names[fmi_version - 2] for use, names in table.items()})
 _EXTRACTED: dict[tuple, str] = {}
 
 
@@ -113,16 +136,10 @@ class Instance:
     """
 
     FMI_VERSION = 2
-    #: The FMU's C functions the stepping loop calls, by what they do.
-    C_CALLS = MappingProxyType({"get_real": "fmi2GetReal", "get_boolean": "fmi2GetBoolean",
-                                "set_real": "fmi2SetReal", "do_step": "fmi2DoStep"})
+    C_CALLS = _column(_C_CALLS, FMI_VERSION)  # the C functions of the stepping loop, by use
     C_BOOLEAN = fmi2Boolean  # the C type of a Boolean value
-    # fmpy's slave class, its methods by the kind of the variable, and its free function
-    _SLAVE = FMU2Slave
-    _SETTERS = MappingProxyType({"Real": "setReal", "Boolean": "setBoolean",
-                                 "Integer": "setInteger", "Enumeration": "setInteger"})
-    _GET_REAL = "getReal"
-    _FREE = "fmi2FreeInstance"
+    _SLAVE = FMU2Slave  # fmpy's slave class, and the methods of it the instance calls:
+    _METHODS = _column(_SLAVE_METHODS, FMI_VERSION)
 
     def __init__(self, role: str, path: Path, errors: list):
         self.role = role
@@ -220,7 +237,8 @@ class Instance:
         for name, value in values.items():
             var = self.vars[name]
             fmi_type = kind(var.type)
-            setter = getattr(self.slave, self._SETTERS.get(fmi_type, "setString"))
+            setter = getattr(self.slave, self._METHODS.get(f"set {fmi_type}",
+                                                           self._METHODS["set String"]))
             setter([var.valueReference], [_CASTS.get(fmi_type, str)(value)])
 
     def read_reals(self, causalities: tuple[str, ...]) -> dict[str, float]:
@@ -230,7 +248,8 @@ class Instance:
             for v in self.md.modelVariables
             if kind(v.type) == "Real" and v.causality in causalities
         ]
-        values = getattr(self.slave, self._GET_REAL)([self.vars[n].valueReference for n in names])
+        values = getattr(self.slave, self._METHODS["get Real"])(
+            [self.vars[n].valueReference for n in names])
         return dict(zip(names, values, strict=True))
 
     def _free(self) -> None:
@@ -244,7 +263,7 @@ class Instance:
         except FMICallException:
             pass  # the failure that got us here is already recorded
         finally:
-            getattr(slave, self._FREE)(slave.component)
+            getattr(slave, self._METHODS["free"])(slave.component)
             slave.component = None
 
     def close(self) -> None:
@@ -285,14 +304,10 @@ class Instance3(Instance):
     """
 
     FMI_VERSION = 3
-    C_CALLS = MappingProxyType({"get_real": "fmi3GetFloat64", "get_boolean": "fmi3GetBoolean",
-                                "set_real": "fmi3SetFloat64", "do_step": "fmi3DoStep"})
+    C_CALLS = _column(_C_CALLS, FMI_VERSION)
     C_BOOLEAN = fmi3Boolean
     _SLAVE = FMU3Slave
-    _SETTERS = MappingProxyType({"Real": "setFloat64", "Boolean": "setBoolean",
-                                 "Integer": "setInt32", "Enumeration": "setInt64"})
-    _GET_REAL = "getFloat64"
-    _FREE = "fmi3FreeInstance"
+    _METHODS = _column(_SLAVE_METHODS, FMI_VERSION)
 
     def __init__(self, role: str, path: Path, errors: list):
         super().__init__(role, path, errors)

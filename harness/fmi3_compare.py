@@ -166,8 +166,11 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     print(markdown(diffs))
     worst = max(diffs, key=lambda d: d.max_rel)
-    print(f"\nworst: {worst.scenario}, {worst.signal}: {worst.max_rel:.3g} of its range "
-          f"(tolerance {TOLERANCE:g})")
+    if all(d.identical for d in diffs):
+        print(f"\nall {len(diffs)} traces are the same under FMI 3 as under FMI 2, bit for bit")
+    else:
+        print(f"\nworst: {worst.scenario}, {worst.signal}: {worst.max_rel:.3g} of its range "
+              f"(tolerance {TOLERANCE:g})")
     return 0 if all(d.same for d in diffs) else 1
 
 

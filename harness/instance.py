@@ -53,7 +53,7 @@ from harness.fmus import install_exit_guard, track_library
 from harness.wiring import FMUInterface, kind
 
 __all__ = ["INSTANCES", "FMUFailureError", "Instance", "Instance3", "call",
-           "check_logged_errors", "extracted", "failure"]
+           "check_logged_errors", "extracted", "failure", "instance_class"]
 
 _STATUS_LABELS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
 _LOG_TARGETS: dict[int, Instance] = {}  # componentEnvironment -> the live instance
@@ -97,6 +97,8 @@ _SLAVE_METHODS = {
 def _column(table: Mapping[str, tuple[str, str]], fmi_version: int) -> Mapping[str, str]:
     """One FMI version's names of a table of (FMI 2.0 name, FMI 3.0 name) pairs."""
     return MappingProxyType({use: names[fmi_version - 2] for use, names in table.items()})
+
+
 _EXTRACTED: dict[tuple, str] = {}
 
 
@@ -349,6 +351,14 @@ class Instance3(Instance):
 
 #: The instance class of each FMI version (``Scenario.fmi_version``).
 INSTANCES = MappingProxyType({2: Instance, 3: Instance3})
+
+
+def instance_class(fmi_version: int) -> type[Instance]:
+    """The class of an FMU instance of ``fmi_version``; ScenarioValueError for another value."""
+    if type(fmi_version) is not int or fmi_version not in INSTANCES:
+        raise ScenarioValueError(f"fmi_version: expected one of "
+                                 f"{', '.join(map(str, INSTANCES))}, got {fmi_version!r}")
+    return INSTANCES[fmi_version]
 
 
 def _callbacks(env: int) -> fmi2CallbackFunctions:

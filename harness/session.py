@@ -43,7 +43,7 @@ from harness.errors import (
 )
 from harness.fmus import fmu_path
 from harness.inputs import plan_inputs
-from harness.instance import INSTANCES, FMUFailureError, Instance, call
+from harness.instance import FMUFailureError, Instance, call, instance_class
 from harness.loop import Loop, bind, initial_exchange, initialise, make_sides, run_loop
 from harness.result import SimulationResult
 from harness.scenario import FMUSpec, Scenario
@@ -97,8 +97,9 @@ class Session:
         self._insts: dict[str, Instance] = {}
         self._closed = True  # until loaded: close() then has nothing to free
         version = scenario.fmi_version  # FMI 3: <fmu_dir>/fmi3/<Name>.fmu, fmpy's FMU3Slave
+        kind = instance_class(version)
         insts = {
-            role: INSTANCES[version](
+            role: kind(
                 role,
                 fmu_path(getattr(scenario, role).fmu, fmu_dir=fmu_dir, fmu_paths=fmu_paths,
                          fmi_version=version),

@@ -269,3 +269,9 @@ def test_an_fmi2_file_is_not_run_as_fmi3(built_fmus):
     with pytest.raises(ScenarioValueError, match=r"^fmi_version: .* is an FMI 2.0 FMU; "
                                                   r"expected an FMI 3.0 FMU"):
         Session(scenario, fmu_paths=built_fmus)
+
+
+def test_a_session_refuses_an_fmi_version_it_has_no_instance_for():
+    scenario = dataclasses.replace(load_scenario("linear_lqr"), fmi_version=4)  # unchecked
+    with pytest.raises(ScenarioValueError, match=r"^fmi_version: expected one of 2, 3, got 4"):
+        Session(scenario)

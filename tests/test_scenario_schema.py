@@ -67,6 +67,7 @@ GOOD_VARIANTS = {
     "no_start_time_no_algorithm": edited("start_time = 0.0\n", "").replace(
         'algorithm = "gauss-seidel"\n', ""),
     "unbounded_limit": BASE + "\n[bounds]\ny_max = inf\n",
+    "fmi_version_3": "fmi_version = 3\n" + BASE,
 }
 
 
@@ -78,6 +79,7 @@ def test_both_readers_accept_the_same_variants_alike(tmp_path, case):
     for signal, pair in r.check.items():
         assert h.check.tolerance(signal) == pair, signal
     assert (h.start_time, h.algorithm) == (r.start_time, r.algorithm)
+    assert h.fmi_version == r.fmi_version == (3 if case == "fmi_version_3" else 2)
 
 
 def test_default_rtol_is_by_plant():
@@ -119,6 +121,10 @@ BAD = {
     "unknown_algorithm": (edited('"gauss-seidel"', '"jacobii"'), ScenarioValueError,
                           r"^algorithm: expected one of gauss-seidel, jacobi in .*, got "
                           r"'jacobii'; did you mean 'jacobi'\?$"),
+    "unknown_fmi_version": ("fmi_version = 1\n" + BASE, ScenarioValueError,
+                            r"^fmi_version: expected one of 2, 3 in .*, got 1$"),
+    "fmi_version_not_an_integer": ('fmi_version = "3"\n' + BASE, ScenarioTypeError,
+                                   r"^fmi_version: expected an integer in .*, got str '3'$"),
     "missing_description": (BASE[BASE.index("start_time"):], ScenarioValueError,
                             r"^description: missing required key in "),
     "missing_fmu": (edited('fmu = "MaglevLQR"\n', ""), ScenarioValueError,

@@ -22,9 +22,13 @@ pythonfmu 0.7.0 and process exit
     exit only, so the FMU never loads a library, never keeps one loaded, and leaves one the host
     already unloaded alone.
 
+pythonfmu3 0.3.4 (the FMI 3.0 editions) keeps its state the same way, exports the same
+    ``finalizePythonInterpreter`` and resets it in a library destructor too: the same call
+    protects its binaries (``binaries/x86_64-linux/``).
+
 pythonfmu 0.7.0 and ``sys.path``
-    Each ``fmi2Instantiate`` inserts the FMU's resources folder at the front of ``sys.path``
-    again, so a host that instantiates an FMU many times grows it without bound (and every later
+    Each ``fmi2Instantiate`` (and pythonfmu3's ``fmi3InstantiateCoSimulation``) inserts the
+    FMU's resources folder at the front of ``sys.path`` again, so a host that instantiates an FMU many times grows it without bound (and every later
     import of a new module searches each copy).  :func:`drop_repeated_path` keeps the first copy.
 """
 
@@ -38,8 +42,9 @@ from pathlib import Path
 
 __all__ = ["drop_repeated_path", "host_is_python", "library_path", "protect_host_exit"]
 
-#: sys.platform prefix -> (binaries folder, library suffix) of an FMI 2.0 binary
-_PLATFORMS = {"linux": ("linux64", ".so"), "darwin": ("darwin64", ".dylib")}
+#: sys.platform prefix -> (binaries folders: FMI 2.0's, FMI 3.0's; library suffix)
+_PLATFORMS = {"linux": (("linux64", "x86_64-linux"), ".so"),
+              "darwin": (("darwin64", "x86_64-darwin"), ".dylib")}
 _PROTECTED: set[str] = set()  # libraries whose release is registered in this process
 
 
@@ -58,9 +63,10 @@ def library_path(resources: str | None, model_identifier: str) -> Path | None:
     platform = next((v for k, v in _PLATFORMS.items() if sys.platform.startswith(k)), None)
     if not resources or platform is None:
         return None
-    folder, suffix = platform
-    path = Path(resources).resolve().parent / "binaries" / folder / f"{model_identifier}{suffix}"
-    return path if path.is_file() else None
+    folders, suffix = platform
+    binaries = Path(resources).resolve().parent / "binaries"
+    paths = (binaries / folder / f"{model_identifier}{suffix}" for folder in folders)
+    return next((path for path in paths if path.is_file()), None)
 
 
 def protect_host_exit(resources: str | None, model_identifier: str) -> bool:

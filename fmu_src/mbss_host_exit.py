@@ -28,8 +28,9 @@ pythonfmu3 0.3.4 (the FMI 3.0 editions) keeps its state the same way, exports th
 
 pythonfmu 0.7.0 and ``sys.path``
     Each ``fmi2Instantiate`` (and pythonfmu3's ``fmi3InstantiateCoSimulation``) inserts the
-    FMU's resources folder at the front of ``sys.path`` again, so a host that instantiates an FMU many times grows it without bound (and every later
-    import of a new module searches each copy).  :func:`drop_repeated_path` keeps the first copy.
+    FMU's resources folder at the front of ``sys.path`` again, so a host that instantiates an
+    FMU many times grows it without bound (and every later import of a new module searches each
+    copy).  :func:`drop_repeated_path` keeps the first copy.
 """
 
 from __future__ import annotations

@@ -117,6 +117,7 @@ class MbssSlave(Fmi2States):
         super().__init__(**kwargs)
         resources = kwargs.get("resources")
         mbss_host_exit.drop_repeated_path(resources)
+        mbss_host_exit.check_shared_modules(resources, type(self).__name__)
         mbss_host_exit.protect_host_exit(resources, type(self).__name__)
         self.failure = ""  # set: the error state, with its first cause
         self.initialised = False

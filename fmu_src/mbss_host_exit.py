@@ -26,6 +26,14 @@ pythonfmu3 0.3.4 (the FMI 3.0 editions) keeps its state the same way, exports th
     ``finalizePythonInterpreter`` and resets it in a library destructor too: the same call
     protects its binaries (``binaries/x86_64-linux/``).
 
+Modules shared by name
+    pythonfmu and pythonfmu3 import an FMU's script and its helper modules by their names into
+    the host's interpreter, so every FMU loaded into one process uses the modules of the first
+    one that imported them.  The FMI 2 and the FMI 3 edition of one build ship the same files
+    (their scripts and front ends have names of their own), so they run side by side; an FMU of
+    another build would silently run the first build's code.  :func:`check_shared_modules`
+    refuses that: the instance is not made, and the error names the module and both files.
+
 pythonfmu 0.7.0 and ``sys.path``
     Each ``fmi2Instantiate`` (and pythonfmu3's ``fmi3InstantiateCoSimulation``) inserts the
     FMU's resources folder at the front of ``sys.path`` again, so a host that instantiates an
@@ -41,12 +49,14 @@ import os
 import sys
 from pathlib import Path
 
-__all__ = ["drop_repeated_path", "host_is_python", "library_path", "protect_host_exit"]
+__all__ = ["check_shared_modules", "drop_repeated_path", "host_is_python", "library_path",
+           "protect_host_exit"]
 
 #: sys.platform prefix -> (binaries folders: FMI 2.0's, FMI 3.0's; library suffix)
 _PLATFORMS = {"linux": (("linux64", "x86_64-linux"), ".so"),
               "darwin": (("darwin64", "x86_64-darwin"), ".dylib")}
 _PROTECTED: set[str] = set()  # libraries whose release is registered in this process
+_CHECKED: set[str] = set()  # resources folders whose modules are the ones loaded here
 
 
 def host_is_python() -> bool:
@@ -109,3 +119,29 @@ def drop_repeated_path(resources: str | None) -> None:
     if resources and sys.path.count(resources) > 1:
         first = sys.path.index(resources) + 1
         sys.path[first:] = [p for p in sys.path[first:] if p != resources]
+
+
+def check_shared_modules(resources: str | None, model_identifier: str) -> None:
+    """Raise ImportError unless every module of the FMU's resources folder that this process
+    has loaded from another file has the same text (checked once per folder).
+
+    The FMU's own helper modules are the ``*.py`` files at the top of ``resources``; a module
+    loaded from another folder with other text is another build's.
+    """
+    if not resources or resources in _CHECKED:
+        return
+    folder = Path(resources)
+    for path in sorted(folder.glob("*.py")):
+        loaded = getattr(sys.modules.get(path.stem), "__file__", None)
+        if loaded is None or Path(loaded).resolve() == path.resolve():
+            continue
+        try:
+            same = Path(loaded).read_bytes() == path.read_bytes()
+        except OSError:
+            same = False
+        if not same:
+            raise ImportError(
+                f"{path.stem}: the module this process has loaded ({loaded}) is not "
+                f"{model_identifier}'s own ({path}); expected FMUs of one mbss build per "
+                "process: FMUs share their Python modules by name in one interpreter")
+    _CHECKED.add(resources)

@@ -132,14 +132,22 @@ class {name}(model.{name}, {front}):
 # second crashes the process.  pythonfmu3 0.3.4 imports the module and does not run it again.
 
 
-def build_all(
+def build_all(dest: str | Path, only: Iterable[str] | None = None, **options) -> dict[str, Path]:
+    """Build (and validate) FMUs of the registry into ``dest``: :func:`build_editions` (the
+    same arguments), returning ``{model identifier: path of the .fmu}`` of the lowest FMI
+    version built (the FMI 2 edition unless only FMI 3 was asked)."""
+    built = build_editions(dest, only, **options)
+    return built[min(built)]
+
+
+def build_editions(
     dest: str | Path,
     only: Iterable[str] | None = None,
     *,
     fmi_versions: Iterable[int] = FMI_VERSIONS,
     validate: bool = True,
     log: Callable[[str], None] | None = None,
-) -> dict[str, Path]:
+) -> dict[int, dict[str, Path]]:
     """Build (and validate) FMUs of the registry into ``dest``, in each FMI version asked.
 
     Parameters
@@ -158,8 +166,7 @@ def build_all(
     Returns
     -------
     dict
-        ``{model identifier: path of the .fmu}`` of the lowest FMI version built (the FMI 2
-        edition unless only FMI 3 was asked); :func:`build_editions` returns every edition.
+        ``{FMI version: {model identifier: path of the .fmu}}``.
 
     Raises
     ------
@@ -167,28 +174,7 @@ def build_all(
         An unknown name or FMI version, or an FMU that failed to build or to validate (the
         message names it).
     """
-    built = build_editions(dest, only, fmi_versions=fmi_versions, validate=validate, log=log)
-    return built[min(built)]
-
-
-def build_editions(
-    dest: str | Path,
-    only: Iterable[str] | None = None,
-    *,
-    fmi_versions: Iterable[int] = FMI_VERSIONS,
-    validate: bool = True,
-    log: Callable[[str], None] | None = None,
-) -> dict[int, dict[str, Path]]:
-    """:func:`build_all`, returning ``{FMI version: {model identifier: path}}``."""
-    names = list(FMU_SOURCES) if only is None else list(only)
-    unknown = [n for n in names if n not in FMU_SOURCES]
-    if unknown:
-        raise FMUBuildError(f"{unknown[0]}: no such FMU; expected one of {', '.join(FMU_SOURCES)}")
-    versions = sorted(set(fmi_versions))
-    bad = [v for v in versions if v not in EDITIONS]
-    if bad or not versions:
-        raise FMUBuildError(f"fmi_versions: {bad or 'none'}; expected some of "
-                            f"{', '.join(map(str, EDITIONS))}")
+    names, versions = _checked(only, fmi_versions)
     built: dict[int, dict[str, Path]] = {}
     for version in versions:
         edition = EDITIONS[version]
@@ -202,6 +188,20 @@ def build_editions(
             if log is not None:
                 log(f"{name}: {path}" + (" (validate_fmu: no problems)" if validate else ""))
     return built
+
+
+def _checked(only, fmi_versions) -> tuple[list[str], list[int]]:
+    """The names and FMI versions to build, in order; FMUBuildError for an unknown one."""
+    names = list(FMU_SOURCES) if only is None else list(only)
+    unknown = [n for n in names if n not in FMU_SOURCES]
+    if unknown:
+        raise FMUBuildError(f"{unknown[0]}: no such FMU; expected one of {', '.join(FMU_SOURCES)}")
+    versions = sorted(set(fmi_versions))
+    bad = [v for v in versions if v not in EDITIONS]
+    if bad or not versions:
+        raise FMUBuildError(f"fmi_versions: {bad or 'none'}; expected some of "
+                            f"{', '.join(map(str, EDITIONS))}")
+    return names, versions
 
 
 def _validate(name: str, path: Path) -> None:
@@ -266,23 +266,42 @@ def complete_model_description(xml: bytes, slave) -> bytes:
     slave : mbss_fmu_base.MbssSlave
         An instance of the FMU's slave class (its ``VARIABLES`` table is the authority).
     """
+    return completed(xml, slave, slave.VARIABLES, real=lambda sv: sv.find("Real"),
+                     key=lambda k, sv: k, structure=_model_structure)
+
+
+def completed(xml: bytes, slave, variables, *, real, key, structure) -> bytes:
+    """``xml`` with the ``UnitDefinitions`` of ``variables``, their units and starts
+    (:func:`complete_variables` with ``real`` and ``key``) and its ModelStructure rewritten by
+    ``structure(element, slave.VARIABLES, keys)``."""
     root = ET.fromstring(xml)
-    table = {v.name: v for v in slave.VARIABLES}
+    table = {v.name: v for v in variables}
     insert_after(root, ("CoSimulation",), unit_definitions(table))
-    index = {}
-    for k, sv in enumerate(root.find("ModelVariables"), start=1):
-        var = table[sv.get("name")]
-        index[var.name] = k
-        if not sv.get("description"):
-            raise FMUBuildError(f"{slave.modelName}: variable {var.name} has no description")
-        real = sv.find("Real")
-        if real is not None:
-            real.set("unit", var.unit or "1")
-            if real.get("start") is not None:
-                real.set("start", xs_double(real.get("start")))
-    _model_structure(root.find("ModelStructure"), slave.VARIABLES, index)
+    keys = complete_variables(root, slave, table, real=real, key=key)
+    structure(root.find("ModelStructure"), slave.VARIABLES, keys)
     ET.indent(root, space="  ")
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def complete_variables(root: ET.Element, slave, table, *, real, key) -> dict[str, int]:
+    """Check every variable's description, give each Real its ``unit`` and an ``xs:double``
+    start; returns ``{name: key(k, element)}`` (``k`` counts the variables from 1).
+
+    ``real(element)`` is the element of a variable that carries its unit and start (None for a
+    variable that is not a Real) and ``key`` the number the model structure refers to it by.
+    """
+    keys = {}
+    for k, node in enumerate(root.find("ModelVariables"), start=1):
+        var = table[node.get("name")]
+        keys[var.name] = key(k, node)
+        if not node.get("description"):
+            raise FMUBuildError(f"{slave.modelName}: variable {var.name} has no description")
+        element = real(node)
+        if element is not None:
+            element.set("unit", var.unit or "1")
+            if element.get("start") is not None:
+                element.set("start", xs_double(element.get("start")))
+    return keys
 
 
 def _model_structure(structure: ET.Element, variables, index: Mapping[str, int]) -> None:

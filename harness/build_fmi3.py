@@ -14,52 +14,31 @@ from __future__ import annotations
 from collections.abc import Mapping
 from xml.etree import ElementTree as ET
 
-from harness.build import insert_after, unit_definitions
-from harness.errors import FMUBuildError
-from harness.xsd import xs_double
+from harness.build import completed
 
 __all__ = ["complete_model_description"]
 
 
 def complete_model_description(xml: bytes, slave) -> bytes:
-    """Add units, dependencies and initial unknowns to pythonfmu3's XML; return the new XML.
-
-    Parameters
-    ----------
-    xml : bytes
-        The modelDescription.xml pythonfmu3 wrote.
-    slave : mbss_fmi3.Fmi3Slave
-        An instance of the FMU's FMI 3 slave class (its ``table`` is the authority).
-    """
-    root = ET.fromstring(xml)
-    table = {v.name: v for v in slave.table}
-    insert_after(root, ("CoSimulation",), unit_definitions(table))
-    refs = {}
-    for mv in root.find("ModelVariables"):
-        var = table[mv.get("name")]
-        refs[var.name] = mv.get("valueReference")
-        if not mv.get("description"):
-            raise FMUBuildError(f"{slave.modelName}: variable {var.name} has no description")
-        if mv.tag == "Float64":
-            mv.set("unit", var.unit or "1")
-            if mv.get("start") is not None:
-                mv.set("start", xs_double(mv.get("start")))
-    _model_structure(root.find("ModelStructure"), slave.VARIABLES, refs)
-    ET.indent(root, space="  ")
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    """pythonfmu3's modelDescription.xml ``xml`` completed as the module's text says, for an
+    instance ``slave`` of the FMU's FMI 3 slave class (its ``table`` is the authority)."""
+    return completed(xml, slave, slave.table,
+                     real=lambda mv: mv if mv.tag == "Float64" else None,
+                     key=lambda k, mv: int(mv.get("valueReference")),
+                     structure=_model_structure)
 
 
-def _model_structure(structure: ET.Element, variables, refs: Mapping[str, str]) -> None:
+def _model_structure(structure: ET.Element, variables, refs: Mapping[str, int]) -> None:
     """Outputs with their dependencies, then the InitialUnknowns (in value-reference order)."""
     for child in list(structure):
         structure.remove(child)
     for var in variables:
         if var.causality == "output":
-            attrib = {"valueReference": refs[var.name],
-                      "dependencies": " ".join(refs[d] for d in var.depends)}
+            attrib = {"valueReference": str(refs[var.name]),
+                      "dependencies": " ".join(str(refs[d]) for d in var.depends)}
             if var.depends:
                 attrib["dependenciesKind"] = " ".join("dependent" for _ in var.depends)
             ET.SubElement(structure, "Output", attrib)
     unknowns = [v for v in variables if v.causality in ("output", "calculatedParameter")]
-    for var in sorted(unknowns, key=lambda v: int(refs[v.name])):
-        ET.SubElement(structure, "InitialUnknown", {"valueReference": refs[var.name]})
+    for var in sorted(unknowns, key=lambda v: refs[v.name]):
+        ET.SubElement(structure, "InitialUnknown", {"valueReference": str(refs[var.name])})

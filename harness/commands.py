@@ -383,13 +383,9 @@ def _build_args(parser):
                         help="build only these FMUs")
     parser.add_argument("--markdown", action="store_true",
                         help="print the README's variable tables and exit (builds nothing)")
-    parser.add_argument("--fmi-version", choices=tuple(_FMI_VERSION_CHOICES), default="both",
-                        help="the FMI editions to build: 2 (DIR/<Name>.fmu), 3 "
+    parser.add_argument("--fmi-version", choices=("2", "3", "both"), default="both",
+                        help="the editions to build: FMI 2 (DIR/<Name>.fmu), FMI 3 "
                              "(DIR/fmi3/<Name>.fmu) or both (the default)")
-
-
-#: ``mbss build --fmi-version`` -> the FMI versions built
-_FMI_VERSION_CHOICES = {"2": (2,), "3": (3,), "both": (2, 3)}
 
 
 def _build(args) -> int:
@@ -398,8 +394,8 @@ def _build(args) -> int:
     if args.markdown:
         print(markdown_tables())
     else:
-        build_all(resolve_fmu_dir(args.dest), args.only, log=print,
-                  fmi_versions=_FMI_VERSION_CHOICES[args.fmi_version])
+        versions = (2, 3) if args.fmi_version == "both" else (int(args.fmi_version),)
+        build_all(resolve_fmu_dir(args.dest), args.only, log=print, fmi_versions=versions)
     return EXIT_OK
 
 

@@ -293,3 +293,11 @@ def test_fmi3_a_bad_parameter_fails_initialisation_by_name(editions):
     assert any("M must be > 0" in m for m in inst.errors())
     assert _fmi3_status(inst.slave.doStep, 0.0, H) == DISCARD
     inst.close()
+
+
+def test_an_unknown_fmi_version_is_named(tmp_path):
+    from harness.errors import FMUBuildError
+
+    with pytest.raises(FMUBuildError, match=r"^fmi_versions: \[4\]; expected some of 2, 3"):
+        build_editions(tmp_path, ["MaglevPlant"], fmi_versions=(4,))
+    assert list(tmp_path.iterdir()) == []

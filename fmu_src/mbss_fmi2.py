@@ -35,6 +35,7 @@ class Fmi2Slave(_PythonFmuSlave):
     SETUP_CALL = "fmi2SetupExperiment"
     TYPE_NAMES = {"Real": "Real", "Boolean": "Boolean"}
     EXTRA_VARIABLES: tuple[Var, ...] = ()
+    DISCARDED = False  # pythonfmu: fmi2Discard (and fmi2Terminated = true)
     # pythonfmu writes it to the modelDescription (a class attribute, as it reads it)
     default_experiment = DefaultExperiment(**DEFAULT_EXPERIMENT)
 

@@ -14,10 +14,11 @@ the script's text: a line ``class <Name>(... Fmi3Slave ...):``; hence this front
 It maps FMI 3 onto the model (:mod:`mbss_fmu_base`): the table's variables become ``Float64``
 (with their ``unit``) and ``Boolean`` variables, ``fmi3Get/SetFloat64`` and
 ``fmi3Get/SetBoolean`` are the model's guarded reads and writes, a log status becomes an
-``Fmi3Status``.  What FMI 3 adds, and pythonfmu3 needs, is the independent variable ``time``
-(after the table's, so every other value reference is the FMI 2 one): it reads the end of the
-last communication step (``startTime`` is not passed on: pythonfmu3 0.3.4 calls no
-``setup_experiment``, so it reads 0 until the first step).
+``Fmi3Status``, and a discarded step returns fmi3Discard with ``terminateSimulation`` set.
+What FMI 3 adds, and pythonfmu3 needs, is the independent variable ``time`` (after the table's,
+so every other value reference is the FMI 2 one): it reads the end of the last communication
+step (``startTime`` is not passed on: pythonfmu3 0.3.4 calls no ``setup_experiment``, so it
+reads 0 until the first step; a controller's is not part of its FMU state).
 pythonfmu3 sets ``description``, ``author`` etc. to None on the instance (pythonfmu reads the
 class attributes): the front end sets them again from the class.
 """
@@ -27,7 +28,7 @@ from __future__ import annotations
 from mbss_fmi_states import Status
 from mbss_fmu_base import DEFAULT_EXPERIMENT, INDEPENDENT, MbssSlave, Var, description_attributes
 from mbss_fmu_base import edition as _edition
-from pythonfmu3 import Boolean, DefaultExperiment, Float64
+from pythonfmu3 import Boolean, DefaultExperiment, Float64, Fmi3StepResult
 from pythonfmu3 import Fmi3Slave as _PythonFmu3Slave
 from pythonfmu3.enums import Fmi3Causality, Fmi3Initial, Fmi3Status, Fmi3Variability
 
@@ -46,6 +47,9 @@ class Fmi3Slave(_PythonFmu3Slave):
     SETUP_CALL = "fmi3EnterInitializationMode"
     TYPE_NAMES = {"Real": "Float64", "Boolean": "Boolean"}
     EXTRA_VARIABLES = (TIME,)
+    # a discarded step: the error state holds until fmi3Reset or fmi3SetFMUState, so the
+    # simulation cannot go on (pythonfmu3 reads status and terminateSimulation from it)
+    DISCARDED = Fmi3StepResult(Fmi3Status.discard, terminateSimulation=True)
 
     get_float64 = MbssSlave.read_real
     set_float64 = MbssSlave.write_real

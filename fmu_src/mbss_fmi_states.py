@@ -57,10 +57,11 @@ class Fmi2States:
     """Mixin of :class:`mbss_fmu_base.MbssSlave`: the calls that change the FMI state.
 
     (The name is the FMI 2 one it had first; the FMI 3 front end runs the same machine.)
-    The front end sets ``FMI``, the prefix of the calls in the messages, and ``SETUP_CALL``,
-    the call that ``setup_experiment`` answers.  The slave sets ``failure = ""``,
-    ``initialised = False``, ``phase = INSTANTIATED``, ``time`` and ``bad_outputs = set()``
-    when it is made, and implements ``initialise()`` and ``step()``.
+    The front end sets ``FMI``, the prefix of the calls in the messages, ``SETUP_CALL``, the
+    call that ``setup_experiment`` answers, and ``DISCARDED``, what a discarded ``do_step``
+    returns to its package (FMI 2: False; FMI 3: fmi3Discard with terminateSimulation).
+    The slave sets ``failure = ""``, ``initialised = False``, ``phase = INSTANTIATED``, ``time``
+    and ``bad_outputs = set()`` when it is made, and implements ``initialise()`` and ``step()``.
     """
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
@@ -102,15 +103,15 @@ class Fmi2States:
             return True
         except Exception as exc:  # noqa: BLE001
             self.fail(f"{step_call(current_time, step_size, self.FMI)}: {reason(exc)}")
-            return False
+            return self.DISCARDED
 
-    def _refuse_step(self, t, h) -> bool:
+    def _refuse_step(self, t, h):
         call = step_call(t, h, self.FMI)
         if not self.refused(call, (STEPPING,)):
             why = ("step_size must be positive and finite" if not 0.0 < h < math.inf
                    else "currentCommunicationPoint must be finite")
             self.refused_if(True, call, why)
-        return False
+        return self.DISCARDED
 
     def refused(self, call: str, phases: tuple[str, ...], *, error_state_ok=False) -> bool:
         """Refuse ``call`` (log, enter the error state) unless the FMU is in one of ``phases``

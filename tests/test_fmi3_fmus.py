@@ -12,7 +12,6 @@ claim).
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 
 import pytest
@@ -31,18 +30,19 @@ H = 1e-3
 
 
 @pytest.fixture(scope="module")
-def editions(tmp_path_factory) -> dict[int, dict[str, Path]]:
-    """``{FMI version: {name: path}}``: from ``$MBSS_FMU_DIR`` (``<dir>/<Name>.fmu`` and
-    ``<dir>/fmi3/<Name>.fmu``) when set, else built once for this module."""
-    given = os.environ.get("MBSS_FMU_DIR")
-    if given:
-        paths = {2: {n: Path(given) / f"{n}.fmu" for n in FMU_NAMES},
-                 3: {n: Path(given) / "fmi3" / f"{n}.fmu" for n in FMU_NAMES}}
-        missing = [str(p) for d in paths.values() for p in d.values() if not p.is_file()]
-        if missing:
-            pytest.fail(f"MBSS_FMU_DIR={given} lacks {missing}; run mbss build --dest {given}")
-        return paths
-    return build_editions(tmp_path_factory.mktemp("editions"), validate=False)
+def editions(built_fmus) -> dict[int, dict[str, Path]]:
+    """``{FMI version: {name: path}}``: the session's FMUs (``mbss build`` puts the FMI 3
+    editions into ``fmi3/`` of the same folder; with ``$MBSS_FMU_DIR``, that folder's)."""
+    return fmi3_editions(built_fmus)
+
+
+def fmi3_editions(built_fmus) -> dict[int, dict[str, Path]]:
+    fmi3 = {n: Path(p).parent / "fmi3" / f"{n}.fmu" for n, p in built_fmus.items()}
+    missing = [str(p) for p in fmi3.values() if not p.is_file()]
+    if missing:
+        pytest.fail(f"no FMI 3 editions beside the FMI 2 ones: {missing}; run mbss build "
+                    f"--dest {Path(next(iter(built_fmus.values()))).parent}")
+    return {2: dict(built_fmus), 3: fmi3}
 
 
 class Slave:
@@ -301,3 +301,14 @@ def test_an_unknown_fmi_version_is_named(tmp_path):
     with pytest.raises(FMUBuildError, match=r"^fmi_versions: \[4\]; expected some of 2, 3"):
         build_editions(tmp_path, ["MaglevPlant"], fmi_versions=(4,))
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_discarded_step_asks_fmi3_to_terminate_and_fmi2_to_discard():
+    from pythonfmu3 import Fmi3Status
+
+    plants = {v: FMU_SOURCES["MaglevPlant"].slave_class(v)(instance_name="t") for v in (2, 3)}
+    fmi3 = plants[3].do_step(0.0, H)  # before initialisation: refused
+    assert (fmi3.status, fmi3.terminateSimulation) == (Fmi3Status.discard, True)
+    assert plants[2].do_step(0.0, H) is False
+    assert [m.msg for m in plants[3].log_queue][0].startswith("fmi3DoStep at t = 0.0 s")
+    assert [m.msg for m in plants[2].log_queue][0].startswith("fmi2DoStep at t = 0.0 s")

@@ -13,15 +13,13 @@ editions advancing together.
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 import zipfile
 from pathlib import Path
 
 import pytest
-
-from harness.build import build_editions
+from test_fmi3_fmus import fmi3_editions
 
 PAIR = ("MaglevPlant", "MaglevStateFeedback")
 
@@ -84,14 +82,9 @@ print(json.dumps({"traces": {str(k): v for k, v in traces.items()}, "modules": m
 
 
 @pytest.fixture(scope="module")
-def pair_paths(tmp_path_factory) -> dict[str, dict[str, str]]:
+def pair_paths(built_fmus) -> dict[str, dict[str, str]]:
     """``{"2": {"plant": path, "ctrl": path}, "3": {...}}`` of the two FMUs of :data:`PAIR`."""
-    given = os.environ.get("MBSS_FMU_DIR")
-    if given:
-        built = {2: {n: Path(given) / f"{n}.fmu" for n in PAIR},
-                 3: {n: Path(given) / "fmi3" / f"{n}.fmu" for n in PAIR}}
-    else:
-        built = build_editions(tmp_path_factory.mktemp("pair"), PAIR, validate=False)
+    built = fmi3_editions(built_fmus)
     return {str(v): {"plant": str(built[v][PAIR[0]]), "ctrl": str(built[v][PAIR[1]])}
             for v in (2, 3)}
 

@@ -1,4 +1,4 @@
-"""MaglevLQR: optimal state feedback (LQR) of sec. III.c, as an FMI 2.0 CS FMU.
+"""MaglevLQR: optimal state feedback (LQR) of sec. III.c, as an FMU.
 
 Minimises the integral of ``dx^T diag(Q1, Q2, Q3) dx + Ru du^2`` on the linearised plant; the gain
 comes from the continuous algebraic Riccati equation and is returned in the state-feedback output

@@ -1,4 +1,4 @@
-"""MaglevPlant: the nonlinear magnetic ball suspension system of eq. (9), as an FMI 2.0 CS FMU.
+"""MaglevPlant: the nonlinear magnetic ball suspension system of eq. (9), as an FMU.
 
     y' = v,   v' = g - K i^2 / (M y^2) + f_d / M,   i' = (y / L) (e - R i)
 

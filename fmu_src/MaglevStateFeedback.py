@@ -1,4 +1,4 @@
-"""MaglevStateFeedback: pole-placement state feedback of sec. III.a, as an FMI 2.0 CS FMU.
+"""MaglevStateFeedback: pole-placement state feedback of sec. III.a, as an FMU.
 
     e = clip(e_op + K1 (y - y_op) + K2 v + K3 (i - i_op), e_min, e_max),  eig(A + B K) = p1..p3
 

@@ -117,7 +117,10 @@ class MbssSlave(Fmi2States):
         super().__init__(**kwargs)
         resources = kwargs.get("resources")
         mbss_host_exit.drop_repeated_path(resources)
-        mbss_host_exit.check_shared_modules(resources, type(self).__name__)
+        for module, loaded, own in mbss_host_exit.foreign_modules(resources):
+            self.log(f"{module}: this process runs the module loaded from {loaded}, not "
+                     f"{type(self).__name__}'s own {own}; expected FMUs of one mbss build per "
+                     "process (FMUs share their Python modules by name)", Status.warning)
         mbss_host_exit.protect_host_exit(resources, type(self).__name__)
         self.failure = ""  # set: the error state, with its first cause
         self.initialised = False

@@ -31,8 +31,10 @@ Modules shared by name
     the host's interpreter, so every FMU loaded into one process uses the modules of the first
     one that imported them.  The FMI 2 and the FMI 3 edition of one build ship the same files
     (their scripts and front ends have names of their own), so they run side by side; an FMU of
-    another build would silently run the first build's code.  :func:`check_shared_modules`
-    refuses that: the instance is not made, and the error names the module and both files.
+    another build runs the first build's code.  :func:`foreign_modules` finds those modules, and
+    the FMU logs a warning naming each module and both files (it runs, as before, but not
+    silently; a refusal would also stop a process whose in-process copy of the sources is newer
+    than its built FMUs, which is a test session's common case).
 
 pythonfmu 0.7.0 and ``sys.path``
     Each ``fmi2Instantiate`` (and pythonfmu3's ``fmi3InstantiateCoSimulation``) inserts the
@@ -49,7 +51,7 @@ import os
 import sys
 from pathlib import Path
 
-__all__ = ["check_shared_modules", "drop_repeated_path", "host_is_python", "library_path",
+__all__ = ["drop_repeated_path", "foreign_modules", "host_is_python", "library_path",
            "protect_host_exit"]
 
 #: sys.platform prefix -> (binaries folders: FMI 2.0's, FMI 3.0's; library suffix)
@@ -121,17 +123,17 @@ def drop_repeated_path(resources: str | None) -> None:
         sys.path[first:] = [p for p in sys.path[first:] if p != resources]
 
 
-def check_shared_modules(resources: str | None, model_identifier: str) -> None:
-    """Raise ImportError unless every module of the FMU's resources folder that this process
-    has loaded from another file has the same text (checked once per folder).
+def foreign_modules(resources: str | None) -> list[tuple[str, str, str]]:
+    """The modules of the FMU's resources folder that this process has loaded from another file
+    with other text: ``[(name, loaded file, own file)]`` (each folder is looked at once).
 
-    The FMU's own helper modules are the ``*.py`` files at the top of ``resources``; a module
-    loaded from another folder with other text is another build's.
+    The FMU's own helper modules are the ``*.py`` files at the top of ``resources``.
     """
     if not resources or resources in _CHECKED:
-        return
-    folder = Path(resources)
-    for path in sorted(folder.glob("*.py")):
+        return []
+    _CHECKED.add(resources)
+    found = []
+    for path in sorted(Path(resources).glob("*.py")):
         loaded = getattr(sys.modules.get(path.stem), "__file__", None)
         if loaded is None or Path(loaded).resolve() == path.resolve():
             continue
@@ -140,8 +142,5 @@ def check_shared_modules(resources: str | None, model_identifier: str) -> None:
         except OSError:
             same = False
         if not same:
-            raise ImportError(
-                f"{path.stem}: the module this process has loaded ({loaded}) is not "
-                f"{model_identifier}'s own ({path}); expected FMUs of one mbss build per "
-                "process: FMUs share their Python modules by name in one interpreter")
-    _CHECKED.add(resources)
+            found.append((path.stem, str(loaded), str(path)))
+    return found

@@ -220,7 +220,7 @@ def test_fmi3_time_is_the_end_of_the_last_step(editions):
     inst.close()
 
 
-@pytest.mark.parametrize("name", ["MaglevPlant", "MaglevObserverController"])
+@pytest.mark.parametrize("name", FMU_NAMES)
 def test_fmi3_state_round_trip_and_serialisation_continue_bit_identically(editions, name):
     inst = Slave(editions[3][name], 3).init()
     outputs = _outputs(inst.md)

@@ -138,7 +138,8 @@ b = FMU3Slave(guid=md.guid, unzipDirectory=extract(other), instanceName="other",
 messages = []
 log = fmi3LogMessageCallback(lambda env, status, category, m: messages.append(m.decode()))
 try:
-    b.instantiate(logMessage=log)
+    b.instantiate(logMessage=log, loggingOn=True)
+    b.enterInitializationMode(startTime=0.0)  # (the messages of instantiation come with it)
     made = True
 except Exception:
     made = False
@@ -157,12 +158,15 @@ def _another_build(path: Path, into: Path) -> Path:
     return into
 
 
-def test_an_fmu_of_another_build_is_refused_by_name(pair_paths, tmp_path):
+def test_an_fmu_of_another_build_warns_by_name(pair_paths, tmp_path):
     other = _another_build(Path(pair_paths["3"]["plant"]), tmp_path / "MaglevPlant.fmu")
     proc = subprocess.run([sys.executable, "-c", _MIXED, pair_paths["2"]["plant"], str(other)],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout.splitlines()[-1])
-    assert not out["made"]
-    assert any("mbss_plant_core: the module this process has loaded" in m
-               and "expected FMUs of one mbss build per process" in m for m in out["messages"])
+    assert out["made"]
+    warned = [m for m in out["messages"] if m.startswith("mbss_plant_core: this process runs")]
+    assert len(warned) == 1 and "expected FMUs of one mbss build per process" in warned[0]
+    assert str(tmp_path) not in warned[0].split(", not ")[0]  # the file run is the first FMU's
+    # the modules both builds share unchanged are not named
+    assert not any(m.startswith("mbss_fmu_base:") for m in out["messages"])

@@ -58,7 +58,8 @@ __all__ = ["drop_repeated_path", "foreign_modules", "host_is_python", "library_p
 _PLATFORMS = {"linux": (("linux64", "x86_64-linux"), ".so"),
               "darwin": (("darwin64", "x86_64-darwin"), ".dylib")}
 _PROTECTED: set[str] = set()  # libraries whose release is registered in this process
-_CHECKED: set[str] = set()  # resources folders whose modules are the ones loaded here
+_CHECKED: set[str] = set()  # resources folders whose modules were compared with those loaded
+_LOADED: dict[tuple[str, str], bytes] = {}  # (module, file it was loaded from) -> its text
 
 
 def host_is_python() -> bool:
@@ -127,7 +128,9 @@ def foreign_modules(resources: str | None) -> list[tuple[str, str, str]]:
     """The modules of the FMU's resources folder that this process has loaded from another file
     with other text: ``[(name, loaded file, own file)]`` (each folder is looked at once).
 
-    The FMU's own helper modules are the ``*.py`` files at the top of ``resources``.
+    The FMU's own helper modules are the ``*.py`` files at the top of ``resources``.  The text
+    of a loaded module's file is kept when first seen (hosts such as ``fmpy.simulate_fmu``
+    delete an FMU's folder after its run); a module whose file is gone unseen is not judged.
     """
     if not resources or resources in _CHECKED:
         return []
@@ -135,12 +138,22 @@ def foreign_modules(resources: str | None) -> list[tuple[str, str, str]]:
     found = []
     for path in sorted(Path(resources).glob("*.py")):
         loaded = getattr(sys.modules.get(path.stem), "__file__", None)
-        if loaded is None or Path(loaded).resolve() == path.resolve():
+        if loaded is None:
             continue
-        try:
-            same = Path(loaded).read_bytes() == path.read_bytes()
-        except OSError:
-            same = False
-        if not same:
+        own = path.read_bytes()
+        text = _LOADED.get((path.stem, loaded))
+        if text is None:
+            text = own if Path(loaded).resolve() == path.resolve() else _read(loaded)
+            if text is None:
+                continue
+            _LOADED[(path.stem, loaded)] = text
+        if text != own:
             found.append((path.stem, str(loaded), str(path)))
     return found
+
+
+def _read(path: str) -> bytes | None:
+    try:
+        return Path(path).read_bytes()
+    except OSError:
+        return None

@@ -170,3 +170,28 @@ def test_an_fmu_of_another_build_warns_by_name(pair_paths, tmp_path):
     assert str(tmp_path) not in warned[0].split(", not ")[0]  # the file run is the first FMU's
     # the modules both builds share unchanged are not named
     assert not any(m.startswith("mbss_fmu_base:") for m in out["messages"])
+
+
+_SIMULATE = r"""
+import json, math, sys
+from fmpy import simulate_fmu
+
+paths, lines = json.loads(sys.argv[1]), []
+for path in paths:  # each run extracts the FMU into a folder of its own and deletes it after
+    result = simulate_fmu(path, stop_time=2.0, output_interval=1e-3,
+                          logger=lambda *a: lines.append(a[-1].decode()),
+                          debug_logging=False)
+    assert abs(result["time"][-1] - 2.0) < 1e-9 and len(result) == 2001, path
+    assert all(math.isfinite(float(x)) for c in result.dtype.names for x in result[c]), path
+print(json.dumps(lines))
+"""
+
+
+def test_every_edition_simulates_in_one_process_without_a_warning(built_fmus):
+    """fmpy.simulate_fmu of all twelve FMUs, one after the other in one process: the folders of
+    the FMUs run before are gone, and the modules they loaded are not taken for another build's."""
+    paths = [str(p) for v in (2, 3) for p in fmi3_editions(built_fmus)[v].values()]
+    proc = subprocess.run([sys.executable, "-c", _SIMULATE, json.dumps(paths)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert [m for m in json.loads(proc.stdout.splitlines()[-1]) if "this process runs" in m] == []

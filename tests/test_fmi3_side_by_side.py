@@ -138,7 +138,8 @@ b = FMU3Slave(guid=md.guid, unzipDirectory=extract(other), instanceName="other",
 messages = []
 log = fmi3LogMessageCallback(lambda env, status, category, m: messages.append(m.decode()))
 try:
-    b.instantiate(logMessage=log)
+    b.instantiate(logMessage=log, loggingOn=True)
+    b.enterInitializationMode(startTime=0.0)  # (the messages of instantiation come with it)
     made = True
 except Exception:
     made = False
@@ -157,12 +158,40 @@ def _another_build(path: Path, into: Path) -> Path:
     return into
 
 
-def test_an_fmu_of_another_build_is_refused_by_name(pair_paths, tmp_path):
+def test_an_fmu_of_another_build_warns_by_name(pair_paths, tmp_path):
     other = _another_build(Path(pair_paths["3"]["plant"]), tmp_path / "MaglevPlant.fmu")
     proc = subprocess.run([sys.executable, "-c", _MIXED, pair_paths["2"]["plant"], str(other)],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout.splitlines()[-1])
-    assert not out["made"]
-    assert any("mbss_plant_core: the module this process has loaded" in m
-               and "expected FMUs of one mbss build per process" in m for m in out["messages"])
+    assert out["made"]
+    warned = [m for m in out["messages"] if m.startswith("mbss_plant_core: this process runs")]
+    assert len(warned) == 1 and "expected FMUs of one mbss build per process" in warned[0]
+    assert str(tmp_path) not in warned[0].split(", not ")[0]  # the file run is the first FMU's
+    # the modules both builds share unchanged are not named
+    assert not any(m.startswith("mbss_fmu_base:") for m in out["messages"])
+
+
+_SIMULATE = r"""
+import json, math, sys
+from fmpy import simulate_fmu
+
+paths, lines = json.loads(sys.argv[1]), []
+for path in paths:  # each run extracts the FMU into a folder of its own and deletes it after
+    result = simulate_fmu(path, stop_time=2.0, output_interval=1e-3,
+                          logger=lambda *a: lines.append(a[-1].decode()),
+                          debug_logging=False)
+    assert abs(result["time"][-1] - 2.0) < 1e-9 and len(result) == 2001, path
+    assert all(math.isfinite(float(x)) for c in result.dtype.names for x in result[c]), path
+print(json.dumps(lines))
+"""
+
+
+def test_every_edition_simulates_in_one_process_without_a_warning(built_fmus):
+    """fmpy.simulate_fmu of all twelve FMUs, one after the other in one process: the folders of
+    the FMUs run before are gone, and the modules they loaded are not taken for another build's."""
+    paths = [str(p) for v in (2, 3) for p in fmi3_editions(built_fmus)[v].values()]
+    proc = subprocess.run([sys.executable, "-c", _SIMULATE, json.dumps(paths)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert [m for m in json.loads(proc.stdout.splitlines()[-1]) if "this process runs" in m] == []

@@ -22,7 +22,10 @@ block of it (the default wiring), and per step it makes one ``fmi2GetReal`` (plu
 ``[inputs]`` that drive it, if any: see :mod:`harness.inputs`) and one ``fmi2DoStep``. Each is a
 :class:`Call`: the FMU's C function with its
 arguments built once per run, called without ctypes argument conversion and without releasing
-the GIL (the FMU's own Python takes it right back), its status checked here.
+the GIL (the FMU's own Python takes it right back), its status checked here. An FMI 3.0 FMU
+(:class:`harness.instance.Instance3`) makes the same calls, each its fmi3 counterpart
+(``fmi3GetFloat64``, ``fmi3GetBoolean``, ``fmi3SetFloat64``, ``fmi3DoStep``): the instance
+names its C functions and builds their arguments (``C_CALLS``, ``array_args``, ``step_args``).
 """
 
 from __future__ import annotations

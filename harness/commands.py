@@ -21,6 +21,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+from harness import container
 from harness.errors import UsageError
 from harness.fmus import FMU_DIR_HELP, FMU_DIR_LOOKUP, ensure_fmus, resolve_fmu_dir
 from harness.result import SimulationResult, write_csv
@@ -434,6 +435,8 @@ COMMANDS: dict[str, Subcommand] = {
     "report": Subcommand("write the HTML reproduction report", _report_args, _report),
     "ssp": Subcommand("write SSP 1.0 packages of scenarios (for libcosim, Ecos, OMSimulator)",
                       _ssp_args, _ssp),
+    "container": Subcommand("write a scenario's closed loop as one FMU (fmu-manipulation-toolbox)",
+                            container.add_arguments, container.handle),
     "fmu": Subcommand("describe a built FMU: its equations and its variables (causality, unit, "
                       "default, description)", _fmu_args, _fmu),
     "build": Subcommand("build the FMUs from their sources in fmu_src/ (into the FMU folder)",

@@ -30,6 +30,7 @@ __all__ = [
     "UnknownVariableError",
     "UnknownParameterError",
     "SessionClosedError",
+    "MissingExtraError",
     "nearest",
     "ReferenceNotFoundError",
     "ReferenceFormatError",
@@ -95,6 +96,10 @@ class UnknownParameterError(UnknownVariableError):
 
 class SessionClosedError(ConfigurationError, ValueError):
     """A run asked of a :class:`harness.session.Session` that was already closed."""
+
+
+class MissingExtraError(ConfigurationError, ImportError):
+    """A command that needs an optional dependency group (an extra) that is not installed."""
 
 
 def nearest(name: str, candidates: Iterable[str]) -> str:

@@ -43,8 +43,8 @@ from harness.result import atomic_output
 from harness.scenario import ALGORITHMS, Scenario, load_scenario
 from harness.wiring import ROLES, FMUInterface, column_names, plan_connections
 
-__all__ = ["EXTRA", "ContainerFMU", "ContainerPlan", "input_signals", "plan_container",
-           "restore_units", "write_container"]
+__all__ = ["EXTRA", "STATE_FROM_INPUTS", "ContainerFMU", "ContainerPlan", "input_signals",
+           "plan_container", "restore_units", "sequential_schedule", "write_container"]
 
 #: The optional dependency group that installs fmu-manipulation-toolbox.
 EXTRA = "container"
@@ -247,11 +247,13 @@ def plan_container(scenario: Scenario, *, overrides: Mapping[str, object] | None
     return ContainerPlan(scenario=scenario, sides=sides, links=tuple(links), outputs=outputs,
                          inputs=_free_inputs(scenario, sides, links),
                          loop_starts=_loop_starts(links, first.array[0], outputs),
-                         sequential=_sequential(scenario, mds["controller"]))
+                         sequential=sequential_schedule(scenario, mds["controller"]))
 
 
-def _sequential(scenario: Scenario, controller_md) -> bool:
-    """The toolbox's ``sequential`` flag that gives the harness's ``scenario.algorithm``.
+def sequential_schedule(scenario: Scenario, controller_md) -> bool:
+    """Whether the controller must step after the plant, with the plant's outputs of the same
+    communication point, to give the harness's ``scenario.algorithm``: the toolbox's
+    ``sequential`` flag (and the mosaik recipe's single time-shifted connection).
 
     Jacobi is the toolbox's default mode. Gauss-Seidel (``u_k = f(x_k)``) is its sequential
     mode, plant first, for a controller whose outputs depend on its inputs directly (declared
@@ -273,9 +275,10 @@ def _sequential(scenario: Scenario, controller_md) -> bool:
         from harness.errors import ScenarioValueError
 
         raise ScenarioValueError(
-            f"{name}: no gauss-seidel container: the toolbox's sequential mode would advance "
-            f"{STATE_FROM_INPUTS[name]} with the plant's outputs at the end of each step, not "
-            f"at its start; expected --algorithm jacobi (exact) for scenario {scenario.name}")
+            f"{name}: no exact gauss-seidel schedule: stepping it after the plant (the "
+            f"toolbox's sequential mode) advances {STATE_FROM_INPUTS[name]} with the plant's "
+            f"outputs at the end of each step, not at its start; expected --algorithm jacobi "
+            f"(exact) for scenario {scenario.name}")
     return feedthrough
 
 

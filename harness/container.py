@@ -14,8 +14,10 @@ parameters (with overrides) as the embedded FMUs' start values, steps them every
 The toolbox's default mode steps both FMUs with the values of the previous exchange: the
 harness's ``jacobi``; its sequential mode steps them one after the other in the order they are
 declared, plant first, so the controller reads the plant's new outputs: the harness's
-``gauss-seidel``. The container's trace (``fmpy.simulate_fmu`` with ``output_interval = h``) is
-the harness's, bit for bit (tests/test_container.py).
+``gauss-seidel`` for a controller with direct feedthrough and no state
+(:func:`sequential_schedule`: the observer keeps the default mode, the servo's Gauss-Seidel is
+refused). The container's trace (``fmpy.simulate_fmu`` with ``output_interval = h``, its inputs
+from :func:`input_signals`) is the harness's, bit for bit (tests/test_container.py).
 
 The toolbox's own model description drops the units; :func:`restore_units` writes them back
 (the embedded FMUs' ``UnitDefinitions`` and each variable's ``unit``), and sets the

@@ -87,8 +87,9 @@ def test_container_trace_is_the_harness_trace(container, fmu_dir, name, stop, al
 
 @pytest.mark.parametrize("name", ["servo_setpoint_steps", "servo_force_step"])
 def test_servo_gauss_seidel_refused(fmu_dir, tmp_path, name):
-    with pytest.raises(ScenarioValueError, match="^MaglevServoController: no gauss-seidel "
-                                                 "container: .* expected --algorithm jacobi"):
+    with pytest.raises(ScenarioValueError, match="^MaglevServoController: no exact "
+                                                 "gauss-seidel schedule: .* expected "
+                                                 "--algorithm jacobi"):
         write_container(name, output=tmp_path / "x.fmu", algorithm="gauss-seidel",
                         fmu_dir=fmu_dir, build=False)
     assert not (tmp_path / "x.fmu").exists()

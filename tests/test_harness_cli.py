@@ -42,7 +42,7 @@ def test_every_subcommand_with_fmus_has_the_one_fmu_dir_option():
     subparsers = next(a for a in build_parser()._actions if a.dest == "command")
     with_option = {name for name, p in subparsers.choices.items()
                    if any("--fmu-dir" in a.option_strings for a in p._actions)}
-    assert with_option == {"run", "check", "report", "ssp", "sweep", "fmu", "bench"}
+    assert with_option == {"run", "check", "report", "ssp", "sweep", "fmu", "bench", "container"}
 
 
 @pytest.mark.parametrize(

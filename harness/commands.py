@@ -21,7 +21,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness import container
+from harness import container_cli
 from harness.errors import UsageError
 from harness.fmus import FMU_DIR_HELP, FMU_DIR_LOOKUP, ensure_fmus, resolve_fmu_dir
 from harness.result import SimulationResult, write_csv
@@ -436,7 +436,7 @@ COMMANDS: dict[str, Subcommand] = {
     "ssp": Subcommand("write SSP 1.0 packages of scenarios (for libcosim, Ecos, OMSimulator)",
                       _ssp_args, _ssp),
     "container": Subcommand("write a scenario's closed loop as one FMU (fmu-manipulation-toolbox)",
-                            container.add_arguments, container.handle),
+                            container_cli.add_arguments, container_cli.handle),
     "fmu": Subcommand("describe a built FMU: its equations and its variables (causality, unit, "
                       "default, description)", _fmu_args, _fmu),
     "build": Subcommand("build the FMUs from their sources in fmu_src/ (into the FMU folder)",

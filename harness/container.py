@@ -19,9 +19,10 @@ declared, plant first, so the controller reads the plant's new outputs: the harn
 refused). The container's trace (``fmpy.simulate_fmu`` with ``output_interval = h``, its inputs
 from :func:`input_signals`) is the harness's, bit for bit (tests/test_container.py).
 
-The toolbox's own model description drops the units; :func:`restore_units` writes them back
-(the embedded FMUs' ``UnitDefinitions`` and each variable's ``unit``), and sets the
-``DefaultExperiment`` to the scenario's start, stop and step.
+The toolbox's own model description drops the units; :mod:`harness.container_md` writes them
+back (the embedded FMUs' ``UnitDefinitions`` and each variable's ``unit``) and sets the
+``DefaultExperiment`` to the scenario's start, stop and step. The subcommand is
+:mod:`harness.container_cli`.
 """
 
 from __future__ import annotations
@@ -31,12 +32,11 @@ import logging
 import re
 import shutil
 import tempfile
-import zipfile
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from xml.etree import ElementTree as ET
 
+from harness.container_md import restore_model_description
 from harness.errors import MissingExtraError
 from harness.fmu_archive import read_model_description
 from harness.fmus import ensure_fmus, fmu_path, resolve_fmu_dir
@@ -45,8 +45,8 @@ from harness.result import atomic_output
 from harness.scenario import ALGORITHMS, Scenario, load_scenario
 from harness.wiring import ROLES, FMUInterface, column_names, plan_connections
 
-__all__ = ["EXTRA", "STATE_FROM_INPUTS", "ContainerFMU", "ContainerPlan", "input_signals",
-           "plan_container", "restore_units", "sequential_schedule", "write_container"]
+__all__ = ["EXTRA", "STATE_FROM_INPUTS", "ContainerFMU", "ContainerPlan", "assembly_node",
+           "input_signals", "plan_container", "sequential_schedule", "write_container"]
 
 #: The optional dependency group that installs fmu-manipulation-toolbox.
 EXTRA = "container"
@@ -156,8 +156,14 @@ def input_signals(scenario: Scenario, container: ContainerFMU, *,
     return table
 
 
-def _assembly_node():
-    """The toolbox's ``AssemblyNode``, or :class:`MissingExtraError` naming the extra."""
+def assembly_node():
+    """The toolbox's ``AssemblyNode`` class.
+
+    Raises
+    ------
+    MissingExtraError
+        fmu-manipulation-toolbox is not installed (the message names the extra).
+    """
     try:
         from fmu_manipulation_toolbox.assembly import AssemblyNode
     except ImportError:
@@ -202,7 +208,7 @@ def write_container(
     OutputError
         ``output`` cannot be written.
     """
-    node_class = _assembly_node()  # before any work: the missing extra is the first error
+    node_class = assembly_node()  # before any work: the missing extra is the first error
     scenario = load_scenario(name_or_file)
     folder = resolve_fmu_dir(fmu_dir)
     if build:
@@ -210,13 +216,22 @@ def write_container(
                              log=log)
     plan = plan_container(scenario, overrides=overrides, algorithm=algorithm, fmu_dir=folder)
     target = Path(output) if output is not None else Path("out") / f"{scenario.name}.fmu"
+    return _build(node_class, plan, target, fmu_dir=folder)
+
+
+def _build(node_class, plan: ContainerPlan, target: Path, *, fmu_dir: Path) -> ContainerFMU:
+    """Assemble the container in a temporary folder, then write it to ``target`` (atomically)
+    with its model description completed."""
+    scenario = plan.scenario
     with tempfile.TemporaryDirectory(prefix="mbss-container-") as tmp:
-        built, messages = _assemble(node_class, plan, Path(tmp), fmu_dir=folder)
+        built, messages = _assemble(node_class, plan, Path(tmp), fmu_dir=fmu_dir)
         with atomic_output(target) as partial:
-            restore_units(built, partial, plan)
-    return ContainerFMU(path=target, scenario=plan.scenario.name,
-                        algorithm=plan.scenario.algorithm, step=plan.scenario.step,
-                        inputs=tuple(p.name for p in plan.inputs),
+            restore_model_description(
+                built, partial, units=_variable_units(plan),
+                embedded=[Path(tmp) / f"{role}.fmu" for role in ROLES],
+                experiment=(scenario.start_time, scenario.stop_time, scenario.step))
+    return ContainerFMU(path=target, scenario=scenario.name, algorithm=scenario.algorithm,
+                        step=scenario.step, inputs=tuple(p.name for p in plan.inputs),
                         outputs=tuple(p.name for p in plan.outputs),
                         starts={p.name: p.start for p in plan.inputs}, messages=messages)
 
@@ -404,111 +419,11 @@ class _ToolboxLog(logging.Handler):
         logger.setLevel(level)
 
 
-def restore_units(built: Path, target: Path, plan: ContainerPlan) -> Path:
-    """Copy the container ``built`` to ``target`` with the units and experiment restored.
-
-    The toolbox writes its variables without ``unit`` and without ``UnitDefinitions``; every
-    variable of the container is one variable of an embedded FMU (outputs and inputs by the
-    plan, the locals of the links as ``<role>.<variable>``), so its unit is that variable's,
-    and the unit definitions are the embedded FMUs' (the same names, one definition each).
-    Nothing else is changed: value references, causalities and the model structure stay the
-    toolbox's. The ``DefaultExperiment`` becomes the scenario's start, stop and step (the
-    toolbox takes the first FMU's).
-    """
-    with zipfile.ZipFile(built) as src:
-        root = ET.fromstring(src.read("modelDescription.xml"))
-        _write_units(root, plan, src_fmus=built.parent)
-        _write_experiment(root, plan.scenario)
-        text = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-        with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:
-            for info in src.infolist():
-                data = text if info.filename == "modelDescription.xml" else src.read(info)
-                dst.writestr(info, data)
-    return target
-
-
-def _write_units(root: ET.Element, plan: ContainerPlan, *, src_fmus: Path) -> None:
+def _variable_units(plan: ContainerPlan) -> dict[str, str]:
+    """``{container variable: unit}``: each variable of the container is one variable of an
+    embedded FMU (outputs and inputs by the plan, the locals of the links as ``role.var``)."""
     units = {f"{role}.{n}": v.unit for role in ROLES
              for n, v in plan.sides[role].variables.items() if getattr(v, "unit", None)}
     units.update({p.name: units[f"{p.role}.{p.var}"] for p in (*plan.outputs, *plan.inputs)
                   if f"{p.role}.{p.var}" in units})
-    used = set()
-    for sv in root.iter("ScalarVariable"):
-        real = sv.find("Real")
-        unit = units.get(sv.get("name"))
-        if real is not None and unit:
-            real.set("unit", unit)
-            used.add(unit)
-    definitions = _unit_definitions(src_fmus, used)
-    if definitions is not None:
-        position = list(root).index(root.find("CoSimulation")) + 1
-        root.insert(position, definitions)
-
-
-def _unit_definitions(src_fmus: Path, used: set[str]) -> ET.Element | None:
-    """``<UnitDefinitions>`` with the embedded FMUs' definition of every unit in ``used``."""
-    found: dict[str, ET.Element] = {}
-    for role in ROLES:
-        with zipfile.ZipFile(src_fmus / f"{role}.fmu") as fmu:
-            md = ET.fromstring(fmu.read("modelDescription.xml"))
-        for unit in md.iter("Unit"):
-            if unit.get("name") in used:
-                found.setdefault(unit.get("name"), unit)
-    if not found:
-        return None
-    definitions = ET.Element("UnitDefinitions")
-    definitions.extend(found[name] for name in sorted(found))
-    return definitions
-
-
-def _write_experiment(root: ET.Element, scenario: Scenario) -> None:
-    experiment = root.find("DefaultExperiment")
-    if experiment is None:
-        experiment = ET.Element("DefaultExperiment")
-        root.insert(list(root).index(root.find("ModelVariables")), experiment)
-    experiment.attrib.update(startTime=repr(scenario.start_time),
-                             stopTime=repr(scenario.stop_time), stepSize=repr(scenario.step))
-
-
-# ---------------------------------------------------------------------------------------------
-# The subcommand (registered in harness.commands.COMMANDS)
-
-
-def add_arguments(parser) -> None:
-    """``mbss container NAME|SCENARIO.toml [-o FILE] [--algorithm A] [--set ...]``."""
-    from harness.fmus import FMU_DIR_HELP
-
-    parser.add_argument("scenario", metavar="NAME|FILE", help="scenario name or .toml file")
-    parser.add_argument("-o", "--output", metavar="FILE",
-                        help="the container FMU to write (default: out/<scenario>.fmu)")
-    parser.add_argument("--algorithm", choices=ALGORITHMS,
-                        help="the container's schedule (default: the scenario's): jacobi = the "
-                             "toolbox's default mode, gauss-seidel = its sequential mode")
-    parser.add_argument("--set", action="append", default=[], metavar="ROLE.NAME=VALUE",
-                        help="override a parameter (written as a start value; repeatable)")
-    parser.add_argument("--fmu-dir", metavar="DIR", help=FMU_DIR_HELP)
-
-
-def handle(args) -> int:
-    """Write the container; print its file and interface; the toolbox's warnings on stderr."""
-    import sys
-
-    from harness.overrides import parse_sets, typed_overrides
-
-    _assembly_node()  # the missing extra first, before FMUs are built
-    sets = parse_sets(args.set)
-    scenario = load_scenario(args.scenario)
-    folder = ensure_fmus(resolve_fmu_dir(args.fmu_dir),
-                         names=(scenario.plant.fmu, scenario.controller.fmu),
-                         log=lambda line: print(line, file=sys.stderr))
-    out = write_container(args.scenario, output=args.output, algorithm=args.algorithm,
-                          overrides=typed_overrides(sets, scenario, fmu_dir=folder),
-                          fmu_dir=folder, build=False)
-    for message in out.messages:
-        print(f"mbss container: fmu-manipulation-toolbox {message}", file=sys.stderr)
-    print(f"wrote {out.path} ({out.scenario}, {out.algorithm}, step {out.step} s; "
-          f"inputs: {', '.join(out.inputs) or 'none'}; outputs: {', '.join(out.outputs)})")
-    return 0
-
-
-__all__ += ["add_arguments", "handle"]
+    return units

@@ -66,11 +66,11 @@ def container(fmu_dir, tmp_path_factory):
     return make
 
 
-@pytest.mark.parametrize("algorithm", ALGORITHMS)
-@pytest.mark.parametrize(("name", "stop"), CASES)
+@pytest.mark.parametrize(("name", "stop", "algorithm"), [
+    (name, stop, algorithm) for name, stop in CASES for algorithm in ALGORITHMS
+    # the servo has no gauss-seidel container: test_servo_gauss_seidel_refused
+    if not (algorithm == "gauss-seidel" and name.startswith("servo_"))])
 def test_container_trace_is_the_harness_trace(container, fmu_dir, name, stop, algorithm):
-    if algorithm == "gauss-seidel" and name.startswith("servo_"):
-        pytest.skip("no gauss-seidel container for the servo: test_servo_gauss_seidel_refused")
     out = container(name, algorithm)
     got, _ = _container_trace(out, name, stop)
     want = run_session(load_scenario(name), fmu_dir=fmu_dir, algorithm=algorithm,
@@ -204,3 +204,15 @@ def test_missing_extra_is_a_typed_error(monkeypatch, tmp_path, capsys):
     assert isinstance(MissingExtraError("x"), ImportError)
     assert main(["container", "linear_lqr", "-o", str(tmp_path / "x.fmu")]) == 2
     assert "pip install 'mbss[container]'" in capsys.readouterr().err
+
+
+def test_readme_example_runs(monkeypatch, fmu_dir, tmp_path, capsys):
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    body = readme.split("\n## Closed-loop FMU\n", 1)[1].split("\n## ", 1)[0]
+    code = body.split("```python\n", 1)[1].split("```", 1)[0]
+    monkeypatch.setenv("MBSS_FMU_DIR", str(fmu_dir))
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "README: Closed-loop FMU", "exec"), {})
+    printed = capsys.readouterr().out.strip()
+    assert printed.startswith("('f_d', 'y_ref') ('y', 'v', 'i', 'contact', 'e')")
+    assert abs(float(printed.split()[-1]) - 0.055) < 1e-6  # the last set point, reached

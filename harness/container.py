@@ -249,16 +249,18 @@ def plan_container(scenario: Scenario, *, overrides: Mapping[str, object] | None
 
     if algorithm is not None and algorithm not in ALGORITHMS:
         raise _algorithm_error(algorithm)
+    paths = {role: fmu_path(getattr(scenario, role).fmu, fmu_dir=fmu_dir) for role in ROLES}
+    # the overrides checked as `mbss run --set` checks them (not as the file's own values)
+    first = run_session(scenario, dict(overrides or {}), stop_time=scenario.start_time
+                        + scenario.step, fmu_paths={getattr(scenario, r).fmu: paths[r]
+                                                    for r in ROLES})
+    if not first.ok:
+        raise _first_step_error(scenario, first.message)
     scenario = apply_overrides(scenario, dict(overrides or {})).with_overrides(
         algorithm=algorithm)
-    paths = {role: fmu_path(getattr(scenario, role).fmu, fmu_dir=fmu_dir) for role in ROLES}
     mds = {role: read_model_description(paths[role]) for role in ROLES}
     sides = {role: FMUInterface.of(mds[role]) for role in ROLES}
     links = plan_connections(sides["plant"], sides["controller"], scenario.connections)
-    first = run_session(scenario, fmu_paths={getattr(scenario, r).fmu: paths[r] for r in ROLES},
-                        stop_time=scenario.start_time + scenario.step)
-    if not first.ok:
-        raise _first_step_error(scenario, first.message)
     outputs = tuple(Port(column, role, var)
                     for role, var, column in column_names(sides["plant"], sides["controller"]))
     return ContainerPlan(scenario=scenario, sides=sides, links=tuple(links), outputs=outputs,

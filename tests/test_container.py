@@ -216,3 +216,21 @@ def test_readme_example_runs(monkeypatch, fmu_dir, tmp_path, capsys):
     printed = capsys.readouterr().out.strip()
     assert printed.startswith("('f_d', 'y_ref') ('y', 'v', 'i', 'contact', 'e')")
     assert abs(float(printed.split()[-1]) - 0.055) < 1e-6  # the last set point, reached
+
+
+def test_cli_bad_set_exits_2_as_run_does(fmu_dir, capsys):
+    argv = ["linear_lqr", "--set", "controller.Q9=1", "--fmu-dir", str(fmu_dir)]
+    assert main(["container", *argv, "-o", "unused.fmu"]) == 2
+    container_err = capsys.readouterr().err.strip().splitlines()
+    assert main(["run", *argv, "-o", "unused"]) == 2
+    assert container_err == capsys.readouterr().err.strip().splitlines()
+    assert container_err[0].startswith("mbss: error: controller.Q9: is not a variable of "
+                                       "MaglevLQR (controller)")
+
+
+def test_bad_design_is_refused_before_building(fmu_dir, tmp_path):
+    with pytest.raises(ScenarioValueError, match="^linear_lqr: the first communication step "
+                                                 "fails in the harness .*Ru must be > 0"):
+        write_container("linear_lqr", output=tmp_path / "x.fmu", overrides={"controller.Ru": 0.0},
+                        fmu_dir=fmu_dir, build=False)
+    assert not (tmp_path / "x.fmu").exists()

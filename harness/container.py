@@ -37,7 +37,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from harness.container_md import restore_model_description
-from harness.errors import MissingExtraError
+from harness.errors import MissingExtraError, ScenarioValueError, UsageError
 from harness.fmu_archive import read_model_description
 from harness.fmus import ensure_fmus, fmu_path, resolve_fmu_dir
 from harness.overrides import apply_overrides
@@ -85,7 +85,7 @@ class ContainerPlan:
     loop_starts : mapping
         ``{(role, input): value}``: the value each linked input gets from the loop at t0.
     sequential : bool
-        The toolbox's scheduling flag for the scenario's algorithm (:func:`_sequential`).
+        The toolbox's scheduling flag for the scenario's algorithm (:func:`sequential_schedule`).
     """
 
     scenario: Scenario
@@ -291,8 +291,6 @@ def sequential_schedule(scenario: Scenario, controller_md) -> bool:
     feedthrough = any(unknown.dependencies for unknown in controller_md.outputs)
     name = scenario.controller.fmu
     if feedthrough and name in STATE_FROM_INPUTS:
-        from harness.errors import ScenarioValueError
-
         raise ScenarioValueError(
             f"{name}: no exact gauss-seidel schedule: stepping it after the plant (the "
             f"toolbox's sequential mode) advances {STATE_FROM_INPUTS[name]} with the plant's "
@@ -301,15 +299,11 @@ def sequential_schedule(scenario: Scenario, controller_md) -> bool:
     return feedthrough
 
 
-def _algorithm_error(algorithm: str):
-    from harness.errors import UsageError
-
+def _algorithm_error(algorithm: str) -> UsageError:
     return UsageError(f"{algorithm}: unknown algorithm; expected one of {', '.join(ALGORITHMS)}")
 
 
-def _first_step_error(scenario: Scenario, message: str):
-    from harness.errors import ScenarioValueError
-
+def _first_step_error(scenario: Scenario, message: str) -> ScenarioValueError:
     return ScenarioValueError(f"{scenario.name}: the first communication step fails in the "
                               f"harness ({message}); expected a scenario that runs")
 
@@ -338,12 +332,13 @@ def _loop_starts(links, row0, outputs: tuple[Port, ...]) -> dict[tuple[str, str]
     having no first FMU, cuts it before the plant: the plant goes through its initialisation
     with its own start value of ``e`` (8 V), not the controller's first voltage (29.34 V for
     the paper's start), and it warns so. Our plants do not read ``e`` before their first step
-    and the container sets the linked inputs before it, so the trace would still agree; but an
-    embedded FMU that evaluates its inputs when initialisation ends (as the servo evaluates
-    ``y_ref``) would start from values no loop produces. Writing what the loop gives at t0 --
-    the harness's first row: the plant's start state and the controller's first voltage --
-    as the start value of every linked input makes the initialisation the harness's whatever
-    the order, so the container's first communication point equals the harness's.
+    and the container sets the linked inputs before it, so the trace would still agree
+    (measured); but an embedded FMU that evaluates an input when initialisation ends (as the
+    servo designs at the ``y_ref`` it has then) would start from values no loop produces.
+    Writing what the loop gives at t0 -- the harness's first row: the plant's start state and
+    the controller's first voltage -- as the start value of every linked input makes the
+    initialisation the harness's whatever the order, so the container's first communication
+    point equals the harness's.
     """
     column = {(p.role, p.var): p.name for p in outputs}
     return {(c.dst_role, c.dst): float(row0[column[c.src_role, c.src]]) for c in links}
@@ -402,6 +397,7 @@ class _ToolboxLog(logging.Handler):
     def __init__(self) -> None:
         super().__init__(level=logging.WARNING)
         self.messages: list[str] = []
+        self._saved: tuple[bool, int] = (True, logging.NOTSET)  # the logger's, while inside
 
     def emit(self, record: logging.LogRecord) -> None:
         self.messages.append(f"{record.levelname.lower()}: {record.getMessage()}")

@@ -17,7 +17,7 @@ from harness.expect import check_expectation
 from harness.result import SIGNAL_UNITS, SimulationResult
 from harness.scenario import Scenario
 
-__all__ = ["Summary", "format_summary", "settling_time", "summarize"]
+__all__ = ["Summary", "format_summary", "set_point", "settling_time", "summarize"]
 
 #: Signals reported in the final state, in this order, when the result has them.
 STATE_SIGNALS = ("y", "v", "i", "y_hat", "v_hat", "i_hat", "e")
@@ -28,10 +28,12 @@ class Summary:
     """Summary of one run (units: m, m/s, A, V, s).
 
     ``settling_time`` is the 2 % settling time of y (None if the run did not complete);
-    ``offset`` is final y minus the controller's set point y_op; ``problems`` are the unmet
+    ``offset`` is final y minus the set point in force at the end (:func:`set_point`);
+    ``problems`` are the unmet
     parts of the scenario's expectation (``expectation_met`` is None without one).
     ``calculated`` holds the calculated parameters read back from the FMUs (the designed gains)
-    as ``{name: (value, unit)}``; ``overrides`` the run's ``--set`` values.
+    as ``{name: (value, unit)}``; ``overrides`` the run's ``--set`` values;
+    ``set_point_name`` says which set point ``set_point`` is (``y_op`` or ``y_ref``).
     """
 
     scenario: str
@@ -49,6 +51,7 @@ class Summary:
     problems: list[str] = field(default_factory=list)
     calculated: Mapping[str, tuple[float, str]] = field(default_factory=dict)
     overrides: Mapping[str, object] = field(default_factory=dict)
+    set_point_name: str = "y_op"  # or y_ref: the last value a scenario's [inputs] applied
 
     @property
     def expectation_met(self) -> bool | None:
@@ -85,6 +88,18 @@ def settling_time(t: np.ndarray, y: np.ndarray, *, fraction: float = 0.02) -> fl
     return float(t[min(last + 1, len(t) - 1)])
 
 
+def set_point(result: SimulationResult) -> float | None:
+    """The gap set point in force at the end of ``result`` [m] (None if it has none).
+
+    A scenario whose ``[inputs]`` drive the controller's ``y_ref`` records it as a trace
+    column: the set point at the end is the last value applied, not the operating point the
+    controller was designed at. Otherwise it is the controller's ``y_op`` as read back.
+    """
+    if "y_ref" in result.names and len(result.array):
+        return float(result.array["y_ref"][-1])
+    return result.parameters.get("controller", {}).get("y_op")
+
+
 def summarize(result: SimulationResult, scenario: Scenario | None = None, *,
               calculated: Mapping[str, tuple[float, str]] | None = None,
               overrides: Mapping[str, object] | None = None) -> Summary:
@@ -96,9 +111,9 @@ def summarize(result: SimulationResult, scenario: Scenario | None = None, *,
     arr = result.array
     names = result.names
     final = {n: result.final(n) for n in STATE_SIGNALS if n in names and len(arr)}
-    set_point = result.parameters.get("controller", {}).get("y_op")
+    target = set_point(result)
     y_final = final.get("y")
-    offset = y_final - set_point if (set_point is not None and y_final is not None) else None
+    offset = y_final - target if (target is not None and y_final is not None) else None
     settle = settling_time(arr["time"], arr["y"]) if result.complete and "y" in names else None
 
     def peak(name: str) -> float:
@@ -111,7 +126,7 @@ def summarize(result: SimulationResult, scenario: Scenario | None = None, *,
         message=result.message,
         end_time=result.end_time,
         final=final,
-        set_point=set_point,
+        set_point=target,
         offset=offset,
         settling_time=settle,
         peak_abs_e=peak("e"),
@@ -121,6 +136,7 @@ def summarize(result: SimulationResult, scenario: Scenario | None = None, *,
         problems=check_expectation(result, expect),
         calculated=dict(calculated or {}),
         overrides=dict(overrides or {}),
+        set_point_name="y_ref" if "y_ref" in names else "y_op",
     )
 
 
@@ -141,7 +157,8 @@ def format_summary(s: Summary) -> str:
         lines.append(f"final state:    t = {s.end_time:g} s: {state}")
     if s.offset is not None and math.isfinite(s.offset):
         lines.append(
-            f"offset:         y - y_op = {s.offset:.3g} m (set point y_op = {s.set_point:.9g} m)"
+            f"offset:         y - {s.set_point_name} = {s.offset:.3g} m "
+            f"(set point {s.set_point_name} = {s.set_point:.9g} m)"
         )
     if s.status != "error":
         lines.append("settling (2 %): " + (f"{s.settling_time:g} s" if s.settling_time is not None

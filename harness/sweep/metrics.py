@@ -4,7 +4,9 @@ Columns (units m, m/s, A, V, s) after the point index and the varied parameters:
 
 * ``status``, ``message``: the harness's (ok, bound, contact, error) and why it ended;
 * ``t_end``: time of the last row; ``final_y``, ``final_v``, ``final_i``, ``final_e``: the
-  last row; ``offset``: ``final_y - y_op`` (the controller's set point as read back);
+  last row; ``offset``: ``final_y`` minus the set point in force at the end
+  (:func:`harness.summary.set_point`: the last ``y_ref`` a scenario's ``[inputs]`` applied,
+  else the controller's ``y_op`` as read back);
 * ``settling_time``: the 2 % settling time of y as :func:`harness.summary.settling_time`
   defines it (the band is 2 % of the total change ``|y(0) - y(t_end)|`` around the final
   value); NaN if the run did not reach its stop time, or if y entered that band only in the
@@ -27,7 +29,7 @@ import math
 import numpy as np
 
 from harness.result import SimulationResult
-from harness.summary import settling_time
+from harness.summary import set_point, settling_time
 
 __all__ = ["METRICS", "SETTLED_FRACTION", "point_metrics"]
 
@@ -48,8 +50,8 @@ def point_metrics(result: SimulationResult, *, wall_s: float) -> dict[str, objec
     row["t_end"] = result.end_time
     for name in ("y", "v", "i", "e"):
         row[f"final_{name}"] = result.final(name) if name in names and len(arr) else _NAN
-    y_op = controller.get("y_op", _NAN)
-    row["offset"] = row["final_y"] - y_op
+    target = set_point(result)
+    row["offset"] = row["final_y"] - (_NAN if target is None else target)
     row["settling_time"], row["overshoot"], row["swings"] = _settling(result)
     for name in ("e", "i"):
         row[f"peak_{name}"] = float(np.max(np.abs(arr[name]))) if len(arr) else _NAN

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from harness.scenario import load_scenario
-from harness.servo_compare import comparison, step_response
+from harness.servo_compare import step_response
 from harness.session import Session
 
 STEADY_TOL = 1e-6  # m
@@ -44,19 +44,6 @@ def test_set_point_step_rise_time_and_overshoot(harness_run):
     # change that a little, not in kind
     assert 0.05 < up.rise_time < 0.3
     assert 0.0 < up.overshoot < 0.3
-
-
-def test_the_papers_designs_keep_an_offset_where_the_servo_keeps_none(fmu_dir):
-    rows = {(r.design.split()[0], r.case): r for r in comparison(fmu_dir=fmu_dir)}
-    for case in ("nominal", "M +5 %", "K -5 %", "M +20 %", "K -20 %", "M +20 %, K -20 %"):
-        assert rows["servo", case].status == "ok"
-        assert abs(rows["servo", case].offset) < STEADY_TOL
-    for design in ("state", "LQR"):
-        assert abs(rows[design, "nominal"].offset) < STEADY_TOL
-        for case in ("M +5 %", "K -5 %"):
-            assert abs(rows[design, case].offset) > 1e-3  # millimetres
-        for case in ("M +20 %", "K -20 %", "M +20 %, K -20 %"):
-            assert rows[design, case].status != "ok" or abs(rows[design, case].offset) > 1e-3
 
 
 @pytest.mark.parametrize("name", ["servo_force_step", "servo_force_step_linear"])

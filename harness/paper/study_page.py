@@ -61,12 +61,11 @@ class StudyJob:
     fmu_paths: Mapping[str, Path] | None = None
 
     def cost(self) -> float:
-        from harness.sweep.spec import load_spec
-        from harness.sweep.studies import STUDIES, coarse_spec
+        from harness.sweep.studies import STUDIES, coarse_of
 
         if not self.coarse:
             return _POINT_COST  # figures only
-        return _POINT_COST * sum(coarse_spec(load_spec(n), max_points=self.max_points).n_points
+        return _POINT_COST * sum(coarse_of(n, max_points=self.max_points).n_points
                                  for n in STUDIES[self.key].specs)
 
 
@@ -112,7 +111,8 @@ def study_job(job: StudyJob) -> StudyRun:
                               keys=(job.key,))
         root = job.root
     else:
-        sections = study_sections(job.sweep_dir, figures_dir=job.figures, keys=(job.key,))
+        sections = study_sections(job.sweep_dir, figures_dir=job.figures, keys=(job.key,),
+                                  fmu_dir=job.fmu_dir, fmu_paths=job.fmu_paths)
         root = job.sweep_dir
     return StudyRun(job.key, sections[0], root, job.coarse, job.max_points,
                     time.perf_counter() - wall, time.process_time() - cpu)
@@ -177,7 +177,18 @@ def _study_html(run: StudyRun, out: Path) -> str:
                f"</summary><table><tr><th>what</th><th>value</th></tr>{rows}</table></details>"
                if rows else "<p>No results to show.</p>")
     return (f'<h3 id="study-{run.key}">{html.escape(s.title)}</h3><p class="src">{where}</p>'
-            f"<p>{linked(s.text, ())}</p>{figures}{numbers}")
+            f"<p>{linked(s.text, ())}</p>{_table_html(s.table)}{figures}{numbers}")
+
+
+def _table_html(table: Sequence[Sequence[str]]) -> str:
+    """A study's own table (:attr:`harness.sweep.studies.StudySection.table`), header first."""
+    if not table:
+        return ""
+    head, *rows = table
+    cells = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in row) + "</tr>"
+                    for row in rows)
+    return ('<table class="study"><tr>' + "".join(f"<th>{html.escape(c)}</th>" for c in head)
+            + f"</tr>{cells}</table>")
 
 
 def claims_html(claims, note: str = "") -> str:

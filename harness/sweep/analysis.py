@@ -40,7 +40,8 @@ RESTING_SPEED = 1e-4  # m/s
 OUTCOMES = ("recovered", "converging", "elsewhere", "moving", "contact", "bound", "error")
 RECOVERABLE = ("recovered", "converging")
 
-_DESIGNS = {"state_feedback": "state feedback", "lqr": "LQR", "observer": "observer"}
+_DESIGNS = {"state_feedback": "state feedback", "lqr": "LQR", "observer": "observer",
+            "servo": "servo"}
 _POINTS = {"keep_gap": "keep gap", "keep_voltage": "keep voltage", "keep_gap_2mm": "keep gap"}
 
 

@@ -30,13 +30,15 @@ def list_lines() -> list[str]:
     return [f"{s.name:<{width}}  {s.n_points:>6} points  {s.title}" for s in specs]
 
 
-def studies_lines(root: str) -> list[str]:
-    """The studies' sections (figures written under ROOT/figures) and the verdicts, as text."""
+def studies_lines(root: str, *, fmu_dir=None) -> list[str]:
+    """The studies' sections (figures written under ROOT/figures) and the verdicts, as text
+    (``fmu_dir``: the FMUs of a study that runs a scenario of its own)."""
     from harness.sweep.studies import claim_verdicts, study_sections
 
     lines = []
-    for section in study_sections(root):
+    for section in study_sections(root, fmu_dir=fmu_dir):
         lines += [f"## {section.title}", f"   ({section.source})"]
+        lines += ["   " + " | ".join(row) for row in section.table]
         lines += [f"   {what}: {value}" for what, value in section.numbers]
         lines += [f"   figure: {path}" for path in section.figures]
     lines.append("## The paper's claims")
@@ -86,7 +88,7 @@ def handle(args: argparse.Namespace) -> int:
             print(line)
         return EXIT_OK
     if args.studies:
-        for line in studies_lines(args.output_dir or "out/sweep"):
+        for line in studies_lines(args.output_dir or "out/sweep", fmu_dir=args.fmu_dir):
             print(line)
         return EXIT_OK
     if not args.spec:

@@ -27,8 +27,9 @@ from harness.sweep.analysis import (
 )
 
 __all__ = ["design_labels", "gap_headline", "gap_tables", "monte_carlo_headline",
-           "monte_carlo_tables", "observer_headline", "observer_tables", "rho_table",
-           "roa_headline", "roa_tables", "sampling_headline", "sampling_tables"]  # fmt: skip
+           "monte_carlo_number", "monte_carlo_tables", "observer_headline", "observer_tables",
+           "rho_table", "roa_headline", "roa_tables", "sampling_headline",
+           "sampling_tables"]  # fmt: skip
 
 Frames = Mapping[str, pd.DataFrame]
 #: Designs of the sampling-period study on the linear plant (eq. 20 as printed).
@@ -130,16 +131,21 @@ def monte_carlo_tables(frames: Frames) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def monte_carlo_number(design: str, stats: Mapping[str, float]) -> tuple[str, str]:
+    """One design's Monte Carlo line from its :func:`~harness.sweep.analysis.suspended_stats`."""
+    return (f"{design}: recovered / suspended of {int(stats['n'])} draws",
+            f"{stats['recovered']:.1%} / {stats['suspended']:.1%}; |offset| median "
+            f"{_mm(stats['offset_median'])}, 95 % {_mm(stats['offset_p95'])}; effort median "
+            f"{stats['effort_median']:.3g} V^2 s")
+
+
 def monte_carlo_headline(frames: Frames, folder: Path):
     table = monte_carlo_tables(frames)
     panels = {r: frames[n] for r, n in zip(table["design"], [n for n in MONTE_CARLO
                                                               if n in frames])}
     figs = [figures.histograms(panels, folder / "monte_carlo.png",
                                title="Steady offset under +-20 % errors in M, K, R, L")]
-    numbers = [(f"{r['design']}: recovered / suspended of {int(r['n'])} draws",
-                f"{r['recovered']:.1%} / {r['suspended']:.1%}; |offset| median "
-                f"{_mm(r['offset_median'])}, 95 % {_mm(r['offset_p95'])}; effort median "
-                f"{r['effort_median']:.3g} V^2 s") for _, r in table.iterrows()]
+    numbers = [monte_carlo_number(r["design"], r) for _, r in table.iterrows()]
     text = ("The plant's M, K, R, L drawn uniformly within +-20 % (the same draws for every "
             "design), the design at nominal values; 5 s runs from 5 mm below y_op (observer: "
             "2 mm, inside its region).")

@@ -8,8 +8,9 @@ by default under ``out/sweep``). For a report:
   (title, text, figure paths, headline numbers, and where the numbers came from);
 * :func:`claim_verdicts` returns the paper's qualitative claims, each judged from the results
   (:mod:`harness.sweep.claims`);
-* :func:`run_coarse` runs a thinned version of every spec (a few points per axis) within a
-  small budget, for a report that has no full results; its sections say so.
+* :func:`run_coarse` runs a thinned version of every spec (a few points per axis, or the
+  study's own :attr:`Study.coarse`) within a small budget, for a report that has no full
+  results; its sections say so.
 """
 
 from __future__ import annotations
@@ -20,22 +21,31 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from harness import servo_compare
 from harness.sweep import headlines
 from harness.sweep.spec import Axis, SweepSpec, load_spec
 from harness.sweep.store import RESULTS, read_results
 
-__all__ = ["STUDIES", "Study", "StudySection", "claim_verdicts", "coarse_spec", "load_frames",
-           "run_coarse", "study_sections"]  # fmt: skip
+__all__ = ["STUDIES", "Study", "StudySection", "claim_verdicts", "coarse_of", "coarse_spec",
+           "load_frames", "run_coarse", "study_sections"]  # fmt: skip
 
 
 @dataclass(frozen=True)
 class Study:
-    """A shipped study: its specs and the function drawing its headline."""
+    """A shipped study: its specs and the function drawing its headline.
+
+    ``headline(frames, folder)`` returns ``(text, figures, numbers)`` and optionally a
+    ``table`` (rows of strings, the header first); with ``uses_fmus`` it also takes
+    ``fmu_dir``/``fmu_paths`` (it runs a scenario of its own). ``coarse(spec, max_points=)``
+    makes a spec's coarse version (default :func:`coarse_spec`).
+    """
 
     key: str
     title: str
     specs: tuple[str, ...]
     headline: Callable
+    uses_fmus: bool = False
+    coarse: Callable | None = None
 
 
 @dataclass(frozen=True)
@@ -54,6 +64,7 @@ class StudySection:
     numbers: tuple[tuple[str, str], ...]
     source: str
     missing: tuple[str, ...] = ()
+    table: tuple[tuple[str, ...], ...] = ()
 
 
 STUDIES: dict[str, Study] = {s.key: s for s in (
@@ -66,6 +77,9 @@ STUDIES: dict[str, Study] = {s.key: s for s in (
     Study("observer_poles", "Observer poles", ("observer_poles",), headlines.observer_headline),
     Study("operating_gap", "Operating gap", ("operating_gap", "operating_gap_robustness"),
           headlines.gap_headline),
+    Study("servo", "Servo controller against the paper's designs",
+          (servo_compare.ERRORS, servo_compare.MONTE_CARLO), servo_compare.servo_headline,
+          uses_fmus=True, coarse=servo_compare.coarse_version),
 )}
 
 
@@ -78,8 +92,8 @@ def load_frames(results_root: str | Path, names: Sequence[str] | None = None) ->
 
 
 def study_sections(results_root: str | Path, *, figures_dir: str | Path | None = None,
-                   source: str | None = None,
-                   keys: Sequence[str] | None = None) -> list[StudySection]:
+                   source: str | None = None, keys: Sequence[str] | None = None,
+                   fmu_dir=None, fmu_paths=None) -> list[StudySection]:
     """One section per study of :data:`STUDIES`, from the results under ``results_root``.
 
     Parameters
@@ -93,6 +107,9 @@ def study_sections(results_root: str | Path, *, figures_dir: str | Path | None =
         ``mbss sweep`` run).
     keys : sequence of str, optional
         Only these studies (keys of :data:`STUDIES`), in this order (default: every one).
+    fmu_dir, fmu_paths : optional
+        The FMUs of a study that runs a scenario of its own (:attr:`Study.uses_fmus`), as
+        :class:`harness.session.Session` takes them.
     """
     root = Path(results_root)
     folder = Path(figures_dir) if figures_dir is not None else root / "figures"
@@ -108,9 +125,11 @@ def study_sections(results_root: str | Path, *, figures_dir: str | Path | None =
                                          + "; ".join(f"`mbss sweep {n}`" for n in missing),
                                          missing))
             continue
-        text, figs, numbers = study.headline(have, folder)
+        fmus = {"fmu_dir": fmu_dir, "fmu_paths": fmu_paths} if study.uses_fmus else {}
+        text, figs, numbers, *table = study.headline(have, folder, **fmus)
         sections.append(StudySection(study.key, study.title, text, tuple(figs),
-                                     tuple(numbers), f"{how}, read from {root}", missing))
+                                     tuple(numbers), f"{how}, read from {root}", missing,
+                                     tuple(table[0]) if table else ()))
     return sections
 
 
@@ -155,6 +174,14 @@ def coarse_spec(spec: SweepSpec, *, max_points: int) -> SweepSpec:
                                n_samples=min(spec.n_samples, max_points), digest=digest)
 
 
+def coarse_of(name: str, *, max_points: int) -> SweepSpec:
+    """The coarse version of shipped spec ``name``: its study's :attr:`Study.coarse`, else
+    :func:`coarse_spec`."""
+    study = next((s for s in STUDIES.values() if name in s.specs), None)
+    thin = study.coarse if study is not None and study.coarse is not None else coarse_spec
+    return thin(load_spec(name), max_points=max_points)
+
+
 def run_coarse(out_root: str | Path, *, max_points: int = 8, options=None,
                specs: Sequence[str] | None = None, figures_dir: str | Path | None = None,
                keys: Sequence[str] | None = None) -> list[StudySection]:
@@ -173,8 +200,9 @@ def run_coarse(out_root: str | Path, *, max_points: int = 8, options=None,
     root = Path(out_root)
     names = specs or [n for s in STUDIES.values() for n in s.specs]
     for name in names:
-        coarse = coarse_spec(load_spec(name), max_points=max_points)
+        coarse = coarse_of(name, max_points=max_points)
         run_sweep(coarse, root / name, options=dataclasses.replace(options, resume=True))
     return study_sections(root, figures_dir=figures_dir, keys=keys,
+                          fmu_dir=options.fmu_dir, fmu_paths=options.fmu_paths,
                           source=f"a coarse run (at most about {max_points} points per "
                                  f"spec, `harness.sweep.studies.run_coarse`)")

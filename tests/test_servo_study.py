@@ -231,3 +231,13 @@ def test_the_report_reads_the_servo_study_from_the_sweep_folder(tmp_path, built_
     assert '<table class="study">' not in part  # no parameter-error results: no table
     assert "<td>servo: recovered / suspended of 2 draws</td><td>100.0% / 100.0%" in part
     assert not {r.key: r for r in report.studies}["servo"].coarse
+
+
+def test_the_built_fmu_declares_feedthrough_from_all_four_inputs(built_fmus):
+    """The modelDescription (not only the FMU source) says e depends on y, v, i and y_ref."""
+    from fmpy import read_model_description
+
+    md = read_model_description(str(built_fmus["MaglevServoController"]))
+    (e,) = [u for u in md.outputs if u.variable.name == "e"]
+    assert sorted(v.name for v in e.dependencies) == ["i", "v", "y", "y_ref"]
+    assert set(e.dependenciesKind) == {"dependent"}

@@ -168,7 +168,8 @@ def _list(args: argparse.Namespace) -> int:
 
 #: What ``mbss run --help`` says about the summary's numbers.
 _RUN_EPILOG = (
-    "The summary gives the final state, the offset from the set point y_op, the 2 % settling "
+    "The summary gives the final state, the offset from the set point (y_op, or the last "
+    "y_ref a scenario's [inputs] applied), the 2 % settling "
     "time of the gap y (the first time from which y stays within 2 % of its total change "
     "|y(t0) - y(end)| around its final value y(end)), the peak |e| and |i|, the gains the "
     "controller designed (read back from the FMU), the status and whether the scenario's "

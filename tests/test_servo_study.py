@@ -241,3 +241,16 @@ def test_the_built_fmu_declares_feedthrough_from_all_four_inputs(built_fmus):
     (e,) = [u for u in md.outputs if u.variable.name == "e"]
     assert sorted(v.name for v in e.dependencies) == ["i", "v", "y", "y_ref"]
     assert set(e.dependenciesKind) == {"dependent"}
+
+
+def test_sweep_studies_prints_the_offsets_table(tmp_path, fmu_dir):
+    from harness.sweep.cli import studies_lines
+
+    run_sweep(coarse_of(servo_compare.ERRORS, max_points=4), tmp_path / servo_compare.ERRORS,
+              options=SweepOptions(workers=0, fmu_dir=fmu_dir, progress=False))
+    lines = studies_lines(str(tmp_path), fmu_dir=fmu_dir)
+    start = lines.index("## Servo controller against the paper's designs")
+    assert lines[start + 2] == "   design | " + " | ".join(COARSE_CASES)
+    servo = lines[start + 5]
+    assert servo.startswith("   servo, keep gap | ") and servo.count(".000 mm") == 3
+    assert lines[start + 6].startswith("   servo gains (LQR, read back from the FMU): K1 = ")

@@ -128,15 +128,13 @@ def write_csv(result: SimulationResult, path: str | Path) -> Path:
     cell as a float. The file is written atomically.
 
     The same bytes as ``fmpy.util.write_csv`` (a quoted header, each value as ``str`` of its
-    numpy scalar, which for float64 is Python's shortest round-trip ``repr``), written from
-    Python floats a column at a time instead of cell by cell: about three times faster (the
-    shortest round-trip formatting of each float is most of what remains).
+    numpy scalar, which for float64 is Python's shortest round-trip ``repr``), by
+    :func:`harness.csvtext.write_rows` (pyarrow's C++ formatter where it is installed).
     """
+    from harness.csvtext import write_rows
+
     arr = result.array
-    columns = [list(map(str, (arr[n].astype(np.int8) if arr.dtype[n] == np.bool_ else arr[n])
-                        .tolist())) for n in arr.dtype.names]  # formatted a column at a time
-    body = "\n".join(map(",".join, zip(*columns)))
-    with atomic_output(path) as tmp, open(tmp, "w") as csv:
-        csv.write(",".join(f'"{n}"' for n in arr.dtype.names) + "\n")
-        csv.write(body + "\n" if body else "")
+    with atomic_output(path) as tmp, open(tmp, "wb") as csv:
+        csv.write((",".join(f'"{n}"' for n in arr.dtype.names) + "\n").encode("ascii"))
+        write_rows(arr, csv)
     return Path(path)

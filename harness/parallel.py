@@ -21,7 +21,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
 
-__all__ = ["default_workers", "run_parallel"]
+__all__ = ["default_workers", "run_parallel", "start_workers"]
 
 #: Modules the fork server imports once, so that every worker starts with them loaded.
 PRELOAD = ["numpy", "fmpy", "fmpy.fmi2", "harness.check", "harness.session",
@@ -34,6 +34,20 @@ def default_workers() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # not Linux
         return max(1, os.cpu_count() or 1)
+
+
+def start_workers(preload: Sequence[str] = ()) -> None:
+    """Start the fork server now, so that it imports :data:`PRELOAD` and ``preload`` (module
+    names) while the caller prepares its jobs; :func:`run_parallel` forks its workers from it.
+
+    Without a fork server (``spawn``) this does nothing; once the server runs, a later
+    ``preload`` is not imported by it.
+    """
+    ctx = _context(preload)
+    if ctx.get_start_method() == "forkserver":
+        from multiprocessing import forkserver
+
+        forkserver.ensure_running()
 
 
 def run_parallel(fn: Callable[[Any], Any], tasks: Sequence[Any], *, workers: int | None = None,
@@ -84,9 +98,9 @@ def run_parallel(fn: Callable[[Any], Any], tasks: Sequence[Any], *, workers: int
     return results
 
 
-def _context():
+def _context(preload: Sequence[str] = ()):
     if "forkserver" in multiprocessing.get_all_start_methods():
         ctx = multiprocessing.get_context("forkserver")
-        ctx.set_forkserver_preload(PRELOAD)
+        ctx.set_forkserver_preload([*PRELOAD, *preload])
         return ctx
     return multiprocessing.get_context("spawn")

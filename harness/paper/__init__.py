@@ -28,12 +28,23 @@ One job per module, each importing only the ones before it:
 * :mod:`~harness.paper.report` -- the HTML report (:func:`~harness.paper.report.write_report`).
 """
 
-from harness.paper.loops import Y_MIN
+import importlib
+
 from harness.paper.printed import Printed, load_printed, parse_printed
 from harness.paper.render import FORMATS, format_cell, render
-from harness.paper.rows import PaperRow
-from harness.paper.table import paper_table
 from harness.paper.verdict import VERDICTS, classify
+
+#: name -> the module of this package that defines it, imported when first asked for (PEP 562):
+#: the report's processes import this package for its sections and figures, which need neither
+#: python-control nor scipy (about 1.5 s to import; the paper table needs them).
+_LAZY = {"Y_MIN": "loops", "PaperRow": "rows", "paper_table": "table"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        return getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "FORMATS",

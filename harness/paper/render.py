@@ -8,12 +8,14 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from harness.errors import UsageError
-from harness.paper.rows import PaperRow
+
+if TYPE_CHECKING:  # (rows imports python-control: not needed to render)
+    from harness.paper.rows import PaperRow
 
 __all__ = ["FORMATS", "format_cell", "render"]
 

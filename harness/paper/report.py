@@ -72,6 +72,10 @@ PAPER_FIGURES = dict(zip(PAPER_SCENARIOS, (8, 12, 16, 10, 14, 18), strict=True))
 #: scenario -> the row of the numbers table (``mbss paper``) about its outcome.
 PAPER_ROWS = {"nonlinear_state_feedback": "nl_state_feedback",
               "nonlinear_observer": "nl_observer", "nonlinear_lqr": "nl_lqr"}
+#: What every job needs beyond :data:`harness.parallel.PRELOAD`, imported once by the fork
+#: server instead of once per worker: this module, scipy for the checks (fmpy's
+#: ``validate_signal``) and for the LQR FMUs' design.
+_PRELOAD = ("harness.paper.report", "scipy.interpolate", "scipy.ndimage", "scipy.linalg")
 #: The paper table's job costs about as much as a 50 s linear run (see CheckTask.cost).
 _PAPER_COST = 50_000.0
 
@@ -157,10 +161,12 @@ def write_report(out_dir: str | Path, *, fmu_dir=None, fmu_paths=None,
     pool). ``extra_sections`` are ``(title, html)`` pairs shown after the gap (and studies)
     section.
     """
-    from harness.parallel import run_parallel
+    from harness.parallel import run_parallel, start_workers
     from harness.scenario import scenario_names
 
     wall, cpu = time.perf_counter(), time.process_time()
+    if workers is None or workers > 1:  # the workers' imports, while the jobs are prepared
+        start_workers(_PRELOAD)
     out = Path(out_dir)
     names = list(names or scenario_names())
     tasks = check_tasks(names, fmu_dir=fmu_dir, fmu_paths=fmu_paths,

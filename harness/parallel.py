@@ -52,7 +52,8 @@ def start_workers(preload: Sequence[str] = ()) -> None:
 
 def run_parallel(fn: Callable[[Any], Any], tasks: Sequence[Any], *, workers: int | None = None,
                  cost: Callable[[Any], float] | None = None,
-                 on_done: Callable[[int, Any], None] | None = None) -> list:
+                 on_done: Callable[[int, Any], None] | None = None,
+                 meanwhile: Callable[[], None] | None = None) -> list:
     """``[fn(task) for task in tasks]``, computed in up to ``workers`` processes.
 
     Parameters
@@ -69,6 +70,9 @@ def run_parallel(fn: Callable[[Any], Any], tasks: Sequence[Any], *, workers: int
         the last job to finish is a short one.
     on_done : callable, optional
         ``on_done(index, result)`` in this process as each task finishes.
+    meanwhile : callable, optional
+        ``meanwhile()`` in this process once the tasks are handed out, before waiting for them
+        (work that needs none of their results; with one worker, before the tasks).
 
     Raises
     ------
@@ -79,14 +83,12 @@ def run_parallel(fn: Callable[[Any], Any], tasks: Sequence[Any], *, workers: int
     order = sorted(range(len(tasks)), key=lambda k: -cost(tasks[k])) if cost else range(len(tasks))
     results: list = [None] * len(tasks)
     if workers <= 1:
-        for k in order:
-            results[k] = fn(tasks[k])
-            if on_done is not None:
-                on_done(k, results[k])
-        return results
+        return _run_here(fn, tasks, order, on_done, meanwhile)
     with ProcessPoolExecutor(max_workers=workers, mp_context=_context()) as pool:
         futures = {pool.submit(fn, tasks[k]): k for k in order}
         try:
+            if meanwhile is not None:
+                meanwhile()
             for future in as_completed(futures):
                 k = futures[future]
                 results[k] = future.result()
@@ -95,6 +97,18 @@ def run_parallel(fn: Callable[[Any], Any], tasks: Sequence[Any], *, workers: int
         except BaseException:
             pool.shutdown(wait=True, cancel_futures=True)  # the jobs not yet started never run
             raise
+    return results
+
+
+def _run_here(fn, tasks, order, on_done, meanwhile) -> list:
+    """:func:`run_parallel` with one worker: every task in this process, in ``order``."""
+    if meanwhile is not None:
+        meanwhile()
+    results: list = [None] * len(tasks)
+    for k in order:
+        results[k] = fn(tasks[k])
+        if on_done is not None:
+            on_done(k, results[k])
     return results
 
 

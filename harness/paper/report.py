@@ -181,8 +181,8 @@ def write_report(out_dir: str | Path, *, fmu_dir=None, fmu_paths=None,
         if progress is not None:
             progress(_progress(len(done), len(jobs), outcome))
 
-    rows, *runs = run_parallel(_job, jobs, workers=workers, cost=lambda j: j.cost(),
-                               on_done=tell)
+    rows, *runs = run_parallel(_job, jobs, workers=workers, cost=lambda j: j.cost(), on_done=tell,
+                               meanwhile=_import_verdicts if studies is not None else None)
     runs, study_runs = runs[:len(tasks)], tuple(runs[len(tasks):])
     entries = [_entry(load_scenario(name), run, out) for name, run in zip(names, runs)]
     job_cpu = rows[2] + sum(run.cpu for run in runs) + sum(r.cpu for r in study_runs)
@@ -195,6 +195,11 @@ def write_report(out_dir: str | Path, *, fmu_dir=None, fmu_paths=None,
     checked = tuple(CheckedRun(e.scenario, e.run.result, e.run.check) for e in entries)
     return Report(path, checked, time.perf_counter() - wall,
                   time.process_time() - cpu + job_cpu, study_runs)
+
+
+def _import_verdicts() -> None:
+    """The Studies section's imports (pandas, scipy: about 1 s), made while the jobs run."""
+    import harness.sweep.claims  # noqa: F401
 
 
 def _progress(done: int, total: int, outcome) -> str:

@@ -7,7 +7,8 @@
   0.45 us per number, most of it the shortest round-trip digit generation;
 * where pyarrow is installed, its C++ cast of float64 to text (also the shortest round-trip
   digits, and the same digits: both take the shortest string that reads back as the same
-  double, the closest such where several are) and its CSV writer, about six times faster.
+  double, the closest such where several are) and its CSV writer: about 0.85 us per row of
+  six numbers once pyarrow is imported (importing it costs about 0.06 s), Python 3 us.
   Arrow lays some numbers out differently, so its text is brought to Python's by the rules of
   :data:`_FIXES` (applied only to the numbers of each class); the numbers it writes in a form
   no rule covers (1e10 <= |x| < 1e16, non-finite values) are formatted by Python.

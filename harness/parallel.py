@@ -21,7 +21,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
 
-__all__ = ["default_workers", "run_parallel"]
+__all__ = ["default_workers", "run_parallel", "start_workers"]
 
 #: Modules the fork server imports once, so that every worker starts with them loaded.
 PRELOAD = ["numpy", "fmpy", "fmpy.fmi2", "harness.check", "harness.session",
@@ -36,9 +36,24 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def start_workers(preload: Sequence[str] = ()) -> None:
+    """Start the fork server now, so that it imports :data:`PRELOAD` and ``preload`` (module
+    names) while the caller prepares its jobs; :func:`run_parallel` forks its workers from it.
+
+    Without a fork server (``spawn``) this does nothing; once the server runs, a later
+    ``preload`` is not imported by it.
+    """
+    ctx = _context(preload)
+    if ctx.get_start_method() == "forkserver":
+        from multiprocessing import forkserver
+
+        forkserver.ensure_running()
+
+
 def run_parallel(fn: Callable[[Any], Any], tasks: Sequence[Any], *, workers: int | None = None,
                  cost: Callable[[Any], float] | None = None,
-                 on_done: Callable[[int, Any], None] | None = None) -> list:
+                 on_done: Callable[[int, Any], None] | None = None,
+                 meanwhile: Callable[[], None] | None = None) -> list:
     """``[fn(task) for task in tasks]``, computed in up to ``workers`` processes.
 
     Parameters
@@ -55,6 +70,9 @@ def run_parallel(fn: Callable[[Any], Any], tasks: Sequence[Any], *, workers: int
         the last job to finish is a short one.
     on_done : callable, optional
         ``on_done(index, result)`` in this process as each task finishes.
+    meanwhile : callable, optional
+        ``meanwhile()`` in this process once the tasks are handed out, before waiting for them
+        (work that needs none of their results; with one worker, before the tasks).
 
     Raises
     ------
@@ -65,14 +83,12 @@ def run_parallel(fn: Callable[[Any], Any], tasks: Sequence[Any], *, workers: int
     order = sorted(range(len(tasks)), key=lambda k: -cost(tasks[k])) if cost else range(len(tasks))
     results: list = [None] * len(tasks)
     if workers <= 1:
-        for k in order:
-            results[k] = fn(tasks[k])
-            if on_done is not None:
-                on_done(k, results[k])
-        return results
+        return _run_here(fn, tasks, order, on_done, meanwhile)
     with ProcessPoolExecutor(max_workers=workers, mp_context=_context()) as pool:
         futures = {pool.submit(fn, tasks[k]): k for k in order}
         try:
+            if meanwhile is not None:
+                meanwhile()
             for future in as_completed(futures):
                 k = futures[future]
                 results[k] = future.result()
@@ -84,9 +100,21 @@ def run_parallel(fn: Callable[[Any], Any], tasks: Sequence[Any], *, workers: int
     return results
 
 
-def _context():
+def _run_here(fn, tasks, order, on_done, meanwhile) -> list:
+    """:func:`run_parallel` with one worker: every task in this process, in ``order``."""
+    if meanwhile is not None:
+        meanwhile()
+    results: list = [None] * len(tasks)
+    for k in order:
+        results[k] = fn(tasks[k])
+        if on_done is not None:
+            on_done(k, results[k])
+    return results
+
+
+def _context(preload: Sequence[str] = ()):
     if "forkserver" in multiprocessing.get_all_start_methods():
         ctx = multiprocessing.get_context("forkserver")
-        ctx.set_forkserver_preload(PRELOAD)
+        ctx.set_forkserver_preload([*PRELOAD, *preload])
         return ctx
     return multiprocessing.get_context("spawn")

@@ -91,6 +91,10 @@ def test_the_wheel_carries_the_fmu_sources_references_and_license(dists):
             f"harness/scenarios/{SCENARIO}.toml"} <= names
     assert any(n.endswith("licenses/LICENSE") for n in names)
     assert "build_fmu.py" not in names
+    # every module of the source tree's packages, so that no subcommand is lost in an install
+    sources = {p.relative_to(ROOT).as_posix() for top in ("harness", "reference", "fmu_src")
+               for p in (ROOT / top).rglob("*.py")}
+    assert sources - names == set()
 
 
 def test_the_installed_package_resolves_into_the_new_venv(venv, outside):
@@ -138,3 +142,11 @@ def assert_matches_reference(csv: Path) -> None:
     for signal in opt["Signals"]:
         error = np.max(np.abs(trace[signal][rows] - ref[signal]))
         assert error <= opt["signals"][signal]["tol"], (signal, error)
+
+
+def test_every_subcommand_answers_help_when_installed(venv, outside):
+    cwd, env = outside
+    from harness.commands import COMMANDS
+
+    for name in COMMANDS:  # each imports its own modules for its arguments
+        run([venv / "bin" / "mbss", name, "--help"], cwd=cwd, env=env)

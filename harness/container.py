@@ -249,6 +249,9 @@ def plan_container(scenario: Scenario, *, overrides: Mapping[str, object] | None
 
     if algorithm is not None and algorithm not in ALGORITHMS:
         raise _algorithm_error(algorithm)
+    # the container is FMI 2.0 and the toolbox assembles FMI 2.0 FMUs: a scenario written for
+    # the FMI 3.0 editions gets their FMI 2.0 editions, whose traces are bit-equal to them
+    scenario = scenario.with_overrides(fmi_version=2)
     paths = {role: fmu_path(getattr(scenario, role).fmu, fmu_dir=fmu_dir) for role in ROLES}
     # the overrides checked as `mbss run --set` checks them (not as the file's own values)
     first = run_session(scenario, dict(overrides or {}), stop_time=scenario.start_time

@@ -234,3 +234,17 @@ def test_bad_design_is_refused_before_building(fmu_dir, tmp_path):
         write_container("linear_lqr", output=tmp_path / "x.fmu", overrides={"controller.Ru": 0.0},
                         fmu_dir=fmu_dir, build=False)
     assert not (tmp_path / "x.fmu").exists()
+
+
+def test_a_scenario_for_fmi3_gets_the_fmi2_editions(container, fmu_dir, tmp_path):
+    """The container is FMI 2.0: a scenario written for the FMI 3.0 editions is assembled from
+    their FMI 2.0 editions (bit-equal traces), not refused for a version it did not choose."""
+    source = Path(load_scenario("linear_state_feedback").path).read_text()
+    scenario = tmp_path / "linear_state_feedback_fmi3.toml"
+    scenario.write_text("fmi_version = 3\n" + source)
+    out = write_container(str(scenario), output=tmp_path / "x.fmu", algorithm="jacobi",
+                          fmu_dir=fmu_dir, build=False)
+    got, _ = _container_trace(out, "linear_state_feedback", 0.2)
+    want, _ = _container_trace(container("linear_state_feedback", "jacobi"),
+                               "linear_state_feedback", 0.2)
+    np.testing.assert_array_equal(got, want)

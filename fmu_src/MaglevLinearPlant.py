@@ -53,7 +53,9 @@ class MaglevLinearPlant(PlantSlave):
 
     def advance(self, x, e, tau, *, cached=True):
         """The absolute state after ``tau`` seconds from ``x`` with ``e`` held (exact)."""
-        (a0, a1, a2), ((b0,), (b1,), (b2,)) = (self.zoh if cached else self.zoh.matrices)(tau)
+        zoh = self.zoh
+        (a0, a1, a2), ((b0,), (b1,), (b2,)) = ((zoh.lookup(tau) or zoh(tau)) if cached
+                                               else zoh.matrices(tau))
         y_op, i_op = self.y_op, self.i_op
         d0, d1, d2, du = x[0] - y_op, x[1], x[2] - i_op, e - self.e_op
         n0 = a0[0] * d0 + a0[1] * d1 + a0[2] * d2 + b0 * du

@@ -49,6 +49,7 @@ COMMON_VARIABLES = OPERATING_POINT_VARIABLES + (
     Var("e_max", PARAMETER, "V", "Upper voltage limit (used when limit_voltage = true)", 24.0),
 )
 _GAIN_UNITS = ("V/m", "V.s/m", "V/A")
+_INF = math.inf
 
 
 def gain_variables(how: str):
@@ -196,9 +197,9 @@ class StateFeedbackSlave(ControllerSlave):
         e = self.e_op + k1 * (self.y - self.y_op) + k2 * self.v + k3 * (self.i - self.i_op)
         if self.limit_voltage:
             e = self.clip(e)
-        return e if -math.inf < e < math.inf else self.finite_output("e", e)
+        return e if -_INF < e < _INF else self.finite_output("e", e)
 
     def step(self, t: float, h: float) -> None:
         # The inputs arrive as floats (set_real converts); a finite sum means each is finite.
-        if not math.isfinite(self.y + self.v + self.i):
+        if not -_INF < self.y + self.v + self.i < _INF:
             self.require_finite("y", "v", "i")

@@ -116,6 +116,9 @@ class HeldInputZOH:
         self.a = np.asarray(a, dtype=float)
         self.b = np.asarray(b, dtype=float).reshape(len(self.a), -1)
         self._cache: dict[float, tuple] = {}
+        #: ``lookup(h)``: the cached ``(ad, bd)`` of ``h``, or None (a dict's ``get``: the
+        #: cheapest call for the step size a fixed-step master uses at every step)
+        self.lookup = self._cache.get
 
     def __call__(self, h: float):
         hit = self._cache.get(h)

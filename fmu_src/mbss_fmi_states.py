@@ -45,6 +45,8 @@ class Status(IntEnum):
     fatal = 4
 
 
+_INF = math.inf
+
 # The FMI 2 co-simulation states (``Fmi2States.phase``); the error state is ``failure`` being
 # set, in any of them.
 INSTANTIATED = "instantiated"
@@ -94,8 +96,8 @@ class Fmi2States:
 
     def do_step(self, current_time, step_size):
         # the usual case is checked first, without formatting anything
-        if (self.failure or self.phase != STEPPING or not 0.0 < step_size < math.inf
-                or not -math.inf < current_time < math.inf):
+        if (self.failure or self.phase != STEPPING or not 0.0 < step_size < _INF
+                or not -_INF < current_time < _INF):
             return self._refuse_step(current_time, step_size)
         try:
             self.step(float(current_time), float(step_size))

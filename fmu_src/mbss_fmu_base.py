@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import functools
 import math
+import operator
 from dataclasses import dataclass
 
 import mbss_host_exit
@@ -39,6 +40,9 @@ INPUT = "input"
 OUTPUT = "output"
 CALCULATED = "calculatedParameter"
 INDEPENDENT = "independent"  # FMI 3's time variable (pythonfmu3 needs one; FMI 2 has none)
+
+_INF = math.inf
+_FAST_CALLS = 64  # the value-reference lists an instance remembers per type (get) and for set
 
 
 @dataclass(frozen=True)
@@ -132,6 +136,10 @@ class MbssSlave(Fmi2States):
         self._inputs = {v.name for v in self.VARIABLES if v.causality == INPUT}
         self._getters = []
         self._setters = []
+        # the fast paths of get/set (see read_real): {value references: getter} per type, and
+        # {value references: names} of the lists of Real inputs only
+        self._fast_reads = {"Real": {}, "Boolean": {}}
+        self._fast_writes = {}
         for var in self.VARIABLES:
             if var.start is not None:
                 setattr(self, var.name, var.start)
@@ -181,30 +189,77 @@ class MbssSlave(Fmi2States):
             why = f"an input must be a finite number, got {value!r}"
         self.log(f"{call} refused: {name}: {why}; value {value!r} ignored", Status.error)
 
-    # get/set: a fast path for valid value references (one lookup each in the table of that
-    # type, _access), and the checked path (_get/_set) for everything else, which logs the
-    # variable and the reason. The fast path gives the same values; it only skips the checks
-    # that the table lookup already made.
+    # get/set: a fast path for the value references of a call seen before (the same list at
+    # every step: one dict lookup gives a C-level attribute getter, or the names of the Real
+    # inputs to update), the table path for a first call (one lookup per reference in the
+    # table of that type, _access) and the checked path (_get/_set) for everything else, which
+    # logs the variable and the reason. Each gives the same values and the same refusals; the
+    # faster ones only skip checks already made (a set with any value that is not finite, or
+    # after fmi2Terminate, takes the table path, which refuses it as ever).
 
-    def read_real(self, vrs):
-        try:
-            readers = self._access["Real"][0]
-            return [float(readers[vr]()) for vr in vrs]
-        except Exception:  # noqa: BLE001 - a bad reference or a failing getter: logged below
-            return self._get(vrs, "Real", float, math.nan)
+    def _reader(kind, convert, fallback):  # noqa: N805 - a method factory, used below
+        def read(self, vrs):
+            try:
+                getter, n = self._fast_reads[kind][tuple(vrs)]
+            except Exception:  # noqa: BLE001 - a first call, or a bad reference: see _read
+                return self._read(vrs, kind, convert, fallback)
+            try:
+                return [convert(getter(self))] if n == 1 else list(map(convert, getter(self)))
+            except Exception:  # noqa: BLE001 - a failing getter: logged by the checked path
+                return self._get(vrs, kind, convert, fallback)
+
+        return read
+
+    read_real = _reader("Real", float, math.nan)
+    read_boolean = _reader("Boolean", bool, False)
+    del _reader
 
     def write_real(self, vrs, values):
-        self._fast_set(vrs, values, "Real", float)
-
-    def read_boolean(self, vrs):
         try:
-            readers = self._access["Boolean"][0]
-            return [bool(readers[vr]()) for vr in vrs]
-        except Exception:  # noqa: BLE001
-            return self._get(vrs, "Boolean", bool, False)
+            names = self._fast_writes[tuple(vrs)]
+            values = list(map(float, values))
+        except Exception:  # noqa: BLE001 - not Real inputs only (or a first call), or a
+            # value that is not convertible: the table path, with the values as given
+            return self._write(vrs, values)
+        # (a finite sum has no NaN or inf term; a sum that overflows takes the table path)
+        if len(values) == len(names) and -_INF < sum(values) < _INF and self.phase != TERMINATED:
+            self.__dict__.update(zip(names, values))  # what each input's setter does then
+        else:
+            self._fast_set(vrs, values, "Real", float)
 
     def write_boolean(self, vrs, values):
         self._fast_set(vrs, values, "Boolean", bool)
+
+    def _read(self, vrs, kind, convert, fallback):
+        """The table path of a get; remembers the references of a valid call (fast path)."""
+        try:
+            readers = self._access[kind][0]
+            values = [convert(readers[vr]()) for vr in vrs]
+        except Exception:  # noqa: BLE001 - a bad reference or a failing getter: logged below
+            return self._get(vrs, kind, convert, fallback)
+        key, fast = tuple(vrs), self._fast_reads[kind]
+        if key and len(fast) < _FAST_CALLS:
+            fast[key] = (self.fast_getter(tuple(self.table[vr].name for vr in key)), len(key))
+        return values
+
+    def fast_getter(self, names: tuple[str, ...]):
+        """``getter(self)``: the values of the variables ``names`` (a tuple of them, or the
+        value itself for one name), as their getters give them.  A subclass may answer a list
+        it reads at every step with something cheaper that gives the same values."""
+        return operator.attrgetter(*names)
+
+    def _write(self, vrs, values):
+        """The table path of a Real set; remembers references that are all Real inputs."""
+        self._fast_set(vrs, values, "Real", float)
+        try:
+            key = tuple(vrs)
+            variables = [self.table[vr] for vr in key if vr >= 0]
+        except Exception:  # noqa: BLE001 - not a sequence of references: nothing to remember
+            return
+        if (key and len(variables) == len(key) and len(self._fast_writes) < _FAST_CALLS
+                and all(v.causality == INPUT and v.kind == "Real"
+                        and not hasattr(type(self), v.name) for v in variables)):
+            self._fast_writes[key] = tuple(v.name for v in variables)
 
     def _fast_set(self, vrs, values, kind, convert):
         done = 0

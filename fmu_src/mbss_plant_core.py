@@ -48,7 +48,13 @@ START_VARIABLES = (
         0.005),
 )
 
+_INF = math.inf
 _MAX_PHASES = 64  # contact/free switches within one communication step before holding contact
+
+
+def _read_state(plant):
+    """``(y, v, i)`` of ``plant``, as its output properties give them."""
+    return plant.x if plant.initialised else (plant.y, plant.v, plant.i)
 
 
 def contact_phase(i0, a, b, lo, hi, tau_max):
@@ -144,6 +150,11 @@ class PlantSlave(MbssSlave):
     def contact(self):
         return self.in_contact
 
+    def fast_getter(self, names):
+        if names == ("y", "v", "i"):  # what a master reads at every step: the state itself
+            return _read_state
+        return super().fast_getter(names)
+
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         accepted = super().setup_experiment(start_time, stop_time, tolerance)
         if accepted:
@@ -169,10 +180,12 @@ class PlantSlave(MbssSlave):
 
     def step(self, t: float, h: float) -> None:
         e = float(self.e)
-        if not math.isfinite(e):
+        if not -_INF < e < _INF:
             raise ValueError(f"e must be a finite voltage, got {e!r}")
-        self.require_finite("f_d")
-        self.accel_d = self.f_d / self.M
+        f_d = self.f_d
+        if f_d.__class__ is not float or not -_INF < f_d < _INF:  # the usual case: one test
+            self.require_finite("f_d")
+        self.accel_d = f_d / self.M
         x, left, contact, phases = self.x, h, self.in_contact, _MAX_PHASES
         if not contact:  # the common case first: free flight, most often through the whole step
             x, tau, hit = self.free_flight(x, e, h)
@@ -182,7 +195,7 @@ class PlantSlave(MbssSlave):
         if left > 0.0:
             x, contact = self._phases(x, e, left, contact, t + h, phases)
         # (a finite sum has no NaN or inf term; only then is the element-wise test needed)
-        if not math.isfinite(x[0] + x[1] + x[2]) and not all(math.isfinite(c) for c in x):
+        if not -_INF < x[0] + x[1] + x[2] < _INF and not all(math.isfinite(c) for c in x):
             raise ValueError(f"the state became non-finite: {x}")
         self.x, self.in_contact = x, contact
         self.time = t + h

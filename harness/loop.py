@@ -318,6 +318,7 @@ def end_conditions(lp: Loop) -> Callable[[int, float], tuple | None]:
     """
     plant = lp.plant.inst
     out, data, isfinite = lp.out, lp.data, math.isfinite
+    values = memoryview(out).cast("B").cast("d")  # the buffer's doubles, without a copy
     iy = plant.real_outputs.index("y") if "y" in plant.real_outputs else None
     ic = plant.bool_outputs.index("contact") if "contact" in plant.bool_outputs else None
     contact = lp.bool_out if ic is not None else (fmi2Boolean * 1)()  # never true without one
@@ -327,9 +328,9 @@ def end_conditions(lp: Loop) -> Callable[[int, float], tuple | None]:
     names = [f"{s.inst.name}.{n}" for s in (lp.plant, lp.controller) for n in s.inst.real_outputs]
 
     def ended(k: int, t: float):
-        # A NaN or inf makes the sum non-finite; out[:] is a list, cheaper to sum than
-        # iterating the ctypes array.
-        if not isfinite(sum(out[:])):
+        # A NaN or inf makes the sum non-finite; a memoryview of the buffer is cheaper to sum
+        # than the ctypes array or a list copied from it.
+        if not isfinite(sum(values)):
             bad = [n for n, x in zip(names, data[k], strict=True) if not isfinite(x)]
             if bad:  # (none only if a sum of huge finite values overflowed)
                 return k, "error", f"non-finite value of {', '.join(bad)} at t = {t:.9g} s"

@@ -33,7 +33,7 @@ from mbss_fmi_states import INSTANTIATED, TERMINATED, Fmi2States, Status, reason
 
 __all__ = ["MbssSlave", "Var", "PARAMETER", "INPUT", "OUTPUT", "CALCULATED", "INDEPENDENT",
            "OPERATING_POINT_VARIABLES", "DEFAULT_EXPERIMENT", "description_attributes",
-           "edition"]
+           "edition", "hoist"]
 
 PARAMETER = "parameter"
 INPUT = "input"
@@ -222,7 +222,8 @@ class MbssSlave(Fmi2States):
             # value that is not convertible: the table path, with the values as given
             return self._write(vrs, values)
         # (a finite sum has no NaN or inf term; a sum that overflows takes the table path)
-        if len(values) == len(names) and -_INF < sum(values) < _INF and self.phase != TERMINATED:
+        # (zip pairs the references and the values as the table path does)
+        if -_INF < sum(values) < _INF and self.phase != TERMINATED:
             self.__dict__.update(zip(names, values))  # what each input's setter does then
         else:
             self._fast_set(vrs, values, "Real", float)
@@ -379,6 +380,21 @@ def edition(model: type, front: type) -> type:
     namespace = {"__module__": model.__module__, "__doc__": model.__doc__,
                  "__qualname__": model.__name__}
     return type(model.__name__, (model, front), namespace)
+
+
+def hoist(cls: type, names: tuple[str, ...]) -> None:
+    """Put the attributes ``names`` of ``cls``, as its MRO resolves them, into ``cls`` itself.
+
+    pythonfmu's C++ finds the method of every FMI call by a name string it makes afresh, which
+    the type's method cache never holds: each call walks the MRO (an FMU class has eight
+    classes) until a class defines it.  Hoisted, the walk stops at the first.  Nothing else
+    changes: the same objects, found first where they were found anyway.
+    """
+    for name in names:
+        for klass in cls.__mro__:
+            if name in vars(klass):
+                setattr(cls, name, vars(klass)[name])
+                break
 
 
 def _plain(value):

@@ -188,6 +188,7 @@ def make_sides(plant: Instance, controller: Instance, conns: list[Connection]):
     fed = {(c.dst_role, c.dst) for c in conns}
     inputs = {r: tuple(n for n in i.real_inputs if (r, n) in fed) for r, i in insts.items()}
     bfirst = {"plant": 0, "controller": n_bool["plant"]}
+    clock = fmi2Real()  # both step at the same t_k: one time argument, set once per step
     sides = {
         role: Side(
             inst=inst,
@@ -196,6 +197,7 @@ def make_sides(plant: Instance, controller: Instance, conns: list[Connection]):
                 bool_out, ctypes.sizeof(boolean) * bfirst[role]),
             inp=(fmi2Real * len(inputs[role]))(),
             inputs=inputs[role],
+            time=clock,
         )
         for role, inst in insts.items()
     }
@@ -215,7 +217,9 @@ class Loop:
     out: ctypes.Array  # the shared Real output buffer (see make_sides)
     bool_out: ctypes.Array  # the shared Boolean output buffer
     data: np.ndarray  # (N+1, n_real_out_plant + n_real_out_controller) float64
-    bdata: np.ndarray  # (N+1, n_bool_out_plant + n_bool_out_controller) int32
+    # (N+1, n_bool_out_plant + n_bool_out_controller) int32, zeros when made: the loop copies
+    # only the rows with a true value
+    bdata: np.ndarray
     errors: list  # shared with both instances: error-status log messages
     t0: float
     h: float
@@ -358,9 +362,11 @@ def run_loop(lp: Loop, *, jacobi: bool) -> tuple[int, str, str]:
     feeds = _feed_calls(lp) if lp.feeds else {}
     exchange = _exchange(lp, jacobi=jacobi, feeds=feeds)
     steps = lp.plant.step + lp.controller.step
-    clocks = (lp.plant.time, lp.controller.time)  # the time arguments of fmi2DoStep
+    # the time arguments of fmi2DoStep (one, when the sides share it: make_sides)
+    clocks = tuple({id(c): c for c in (lp.plant.time, lp.controller.time)}.values())
     row_view, brow_view = np.ctypeslib.as_array(lp.out), np.ctypeslib.as_array(lp.bool_out)
     data, bdata, errors, has_bool = lp.data, lp.bdata, lp.errors, len(lp.bool_out) > 0
+    bool_bytes = memoryview(lp.bool_out).cast("B")  # any byte not 0: a true value to record
     ended = end_conditions(lp)
     t0, h, n = lp.t0, lp.h, lp.n
     t, rows = t0, 0
@@ -371,7 +377,7 @@ def run_loop(lp: Loop, *, jacobi: bool) -> tuple[int, str, str]:
                 if (status := fn(*args)) > fmi2Warning:
                     raise _CallError(inst, FMICallException(name, status))
             data[k] = row_view
-            if has_bool:
+            if has_bool and any(bool_bytes):  # (a row of false values is there already)
                 bdata[k] = brow_view
             rows = k + 1
             if (end := ended(k, t)) is not None:

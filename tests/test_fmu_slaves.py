@@ -372,3 +372,35 @@ def test_wrong_type_and_output_sets_are_logged_with_the_variable_name():
         "setBoolean: value reference 0: e is a Real variable, not a Boolean",
     ]
     assert c.y == 0.06 and c.e == 8.0
+
+
+def test_remembered_value_references_give_the_same_values_and_refusals():
+    c = make(MaglevStateFeedback)
+    ins, out = [c.value_reference(n) for n in ("y", "v", "i")], [c.value_reference("e")]
+    c.set_real(ins, [0.061, 0.01, 0.79])  # first call: the table path, which remembers it
+    first = c.get_real(out)
+    c.set_real(ins, [0.061, 0.01, 0.79])  # the remembered lists: the fast paths
+    assert c.get_real(out) == first == [c._get(out, "Real", float, math.nan)[0]]
+    assert tuple(ins) in c._fast_writes and tuple(out) in c._fast_reads["Real"]
+    c.set_real(ins, [0.062, 2, 0.8])  # converted like the table path: a float is stored
+    assert (c.y, c.v, c.i) == (0.062, 2.0, 0.8) and isinstance(c.v, float)
+    c.set_real(ins, [0.05, math.nan, 0.7])  # a non-finite value: refused item by item
+    assert (c.y, c.v, c.i) == (0.05, 2.0, 0.7)
+    assert errors_logged(c) == ["fmi2SetReal refused: v: an input must be a finite number, got "
+                                "nan; value nan ignored"]
+    c.terminate()
+    c.set_real(ins, [0.06, 0.0, 0.8])
+    assert (c.y, c.v, c.i) == (0.05, 2.0, 0.7) and len(errors_logged(c)) == 4
+
+
+def test_remembered_plant_state_read_is_the_output_properties():
+    p = make(MaglevLinearPlant)
+    refs = [p.value_reference(n) for n in ("y", "v", "i")]
+    p.get_real(refs)
+    assert p.get_real(refs) == [p.y, p.v, p.i] == list(p.x)
+    p.e = 9.0  # off the operating point: the state moves
+    assert p.do_step(0.0, 1e-3) is True and p.get_real(refs) == [p.y, p.v, p.i] != [0.06, 0, 0.8]
+    fresh = MaglevLinearPlant(instance_name="fresh")  # before initialisation: the start values
+    fresh.y_start = 0.07
+    fresh.get_real(refs)
+    assert fresh.get_real(refs) == [0.07, 0.0, 0.8]

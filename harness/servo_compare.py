@@ -195,10 +195,15 @@ def meaning(frame: pd.DataFrame, *, tol: float = 1e-4) -> str:
     exact = held & (frame["offset"].abs() <= tol)
     paper = frame[~servo]
     off = paper.loc[held[~servo] & ~exact[~servo], "offset"].abs()
-    n = int(servo.sum())
+    n, lost = int(servo.sum()), len(paper) - int(exact[~servo].sum()) - len(off)
+    low, high = (f"{x * 1e3:.3g}" for x in (off.min(), off.max())) if len(off) else ("", "")
+    offsets = (f"keep a steady offset of {low if low == high else f'{low} to {high}'} mm in "
+               f"{_runs(len(off))}" if len(off) else "keep no steady offset")
     return (f"The servo holds the set point within {tol * 1e3:g} mm under "
             f"{int(exact[servo].sum())} of {n} cases; the paper's designs hold it only without "
-            f"error ({int(exact[~servo].sum())} of {len(paper)} runs), keep a steady offset of "
-            + (f"{off.min() * 1e3:.3g} to {off.max() * 1e3:.3g} mm" if len(off) else "none")
-            + f" in {len(off)} runs, and lose the ball (or are still moving) in the other "
-            f"{len(paper) - int(exact[~servo].sum()) - len(off)}.")
+            f"error ({int(exact[~servo].sum())} of {_runs(len(paper))}), {offsets}, and lose "
+            f"the ball (or are still moving) in {'the other ' if lost else ''}{_runs(lost)}.")
+
+
+def _runs(n: int) -> str:
+    return f"{n} run" if n == 1 else f"{n} runs"

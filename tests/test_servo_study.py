@@ -143,8 +143,14 @@ def test_offsets_table_cells():
 def test_meaning_counts_the_cases():
     text = meaning(_frame())
     assert "within 0.1 mm under 2 of 3 cases" in text
-    assert "(1 of 3 runs)" in text and "23.6 to 23.6 mm in 1 runs" in text
-    assert "in the other 1." in text
+    assert "(1 of 3 runs)" in text and "keep a steady offset of 23.6 mm in 1 run," in text
+    assert "in the other 1 run." in text
+    # two offsets make a range; nothing lost reads so
+    frame = _frame()
+    frame.loc[2, ["status", "final_v", "offset"]] = ["ok", 0.0, -0.0131]
+    text = meaning(frame)
+    assert "keep a steady offset of 13.1 to 23.6 mm in 2 runs," in text
+    assert text.endswith("(or are still moving) in 0 runs.")
 
 
 # ---------------------------------------------------------------------------------------------

@@ -18,6 +18,7 @@ import pandas as pd
 
 from harness.sweep import headlines, zoh
 from harness.sweep.analysis import outcome
+from harness.sweep.headlines import mm_text
 
 __all__ = ["CLAIMS", "Verdict", "verdicts"]
 
@@ -68,7 +69,7 @@ def _lqr(frames: Frames) -> tuple[str, str]:
     robust = lq["suspended"] >= sf["suspended"]
     evidence = (f"+-20 % Monte Carlo ({int(sf['n'])} draws): suspended {lq['suspended']:.1%} "
                 f"(LQR) vs {sf['suspended']:.1%} (state feedback), median steady |offset| "
-                f"{lq['offset_median'] * 1e3:.3g} vs {sf['offset_median'] * 1e3:.3g} mm")
+                f"{mm_text(lq['offset_median'])} vs {mm_text(sf['offset_median'])}")
     ratio, peak = _effort_ratios(frames)
     if math.isnan(ratio):  # no common starts: the Monte Carlo medians
         ratio, peak = (lq["effort_median"] / sf["effort_median"],

@@ -26,7 +26,7 @@ from harness.sweep.analysis import (
     suspended_stats,
 )
 
-__all__ = ["design_labels", "gap_headline", "gap_tables", "monte_carlo_headline",
+__all__ = ["design_labels", "gap_headline", "gap_tables", "mm_text", "monte_carlo_headline",
            "monte_carlo_number", "monte_carlo_tables", "observer_headline", "observer_tables",
            "rho_table", "roa_headline", "roa_tables", "sampling_headline",
            "sampling_tables"]  # fmt: skip
@@ -39,7 +39,9 @@ INITIAL_OFFSET = 0.005  # m: the linear scenarios start 5 mm below y_op
 MONTE_CARLO = ("monte_carlo_state_feedback", "monte_carlo_lqr", "monte_carlo_observer")
 
 
-def _mm(value: float, open_ended: bool = False) -> str:
+def mm_text(value: float, open_ended: bool = False) -> str:
+    """``value`` [m] in mm (3 digits), ``>=`` before it if ``open_ended``; ``n/a`` if not finite
+    (e.g. the median offset of no suspended draw)."""
     if not math.isfinite(value):
         return "n/a"
     return f"{'>= ' if open_ended else ''}{value * 1e3:.3g} mm"
@@ -47,8 +49,8 @@ def _mm(value: float, open_ended: bool = False) -> str:
 
 def _span(r) -> str:
     """'3 mm above to >= 98 mm below' of a recoverable_ranges row."""
-    return (f"{_mm(r['above'], r.get('open_above', False))} above to "
-            f"{_mm(r['below'], r.get('open_below', False))} below")
+    return (f"{mm_text(r['above'], r.get('open_above', False))} above to "
+            f"{mm_text(r['below'], r.get('open_below', False))} below")
 
 
 def design_labels(frame: pd.DataFrame) -> pd.Series:
@@ -135,8 +137,8 @@ def monte_carlo_number(design: str, stats: Mapping[str, float]) -> tuple[str, st
     """One design's Monte Carlo line from its :func:`~harness.sweep.analysis.suspended_stats`."""
     return (f"{design}: recovered / suspended of {int(stats['n'])} draws",
             f"{stats['recovered']:.1%} / {stats['suspended']:.1%}; |offset| median "
-            f"{_mm(stats['offset_median'])}, 95 % {_mm(stats['offset_p95'])}; effort median "
-            f"{stats['effort_median']:.3g} V^2 s")
+            f"{mm_text(stats['offset_median'])}, 95 % {mm_text(stats['offset_p95'])}; effort "
+            f"median {stats['effort_median']:.3g} V^2 s")
 
 
 def monte_carlo_headline(frames: Frames, folder: Path):

@@ -239,7 +239,7 @@ class MbssSlave(Fmi2States):
         except Exception:  # noqa: BLE001 - a bad reference or a failing getter: logged below
             return self._get(vrs, kind, convert, fallback)
         key, fast = tuple(vrs), self._fast_reads[kind]
-        if key and len(fast) < _FAST_CALLS:
+        if len(fast) < _FAST_CALLS:  # (an empty list too: a host may ask for nothing each step)
             fast[key] = (self.fast_getter(tuple(self.table[vr].name for vr in key)), len(key))
         return values
 
@@ -247,7 +247,7 @@ class MbssSlave(Fmi2States):
         """``getter(self)``: the values of the variables ``names`` (a tuple of them, or the
         value itself for one name), as their getters give them.  A subclass may answer a list
         it reads at every step with something cheaper that gives the same values."""
-        return operator.attrgetter(*names)
+        return operator.attrgetter(*names) if names else _nothing
 
     def _write(self, vrs, values):
         """The table path of a Real set; remembers references that are all Real inputs."""
@@ -257,7 +257,7 @@ class MbssSlave(Fmi2States):
             variables = [self.table[vr] for vr in key if vr >= 0]
         except Exception:  # noqa: BLE001 - not a sequence of references: nothing to remember
             return
-        if (key and len(variables) == len(key) and len(self._fast_writes) < _FAST_CALLS
+        if (len(variables) == len(key) and len(self._fast_writes) < _FAST_CALLS
                 and all(v.causality == INPUT and v.kind == "Real"
                         and not hasattr(type(self), v.name) for v in variables)):
             self._fast_writes[key] = tuple(v.name for v in variables)
@@ -380,6 +380,11 @@ def edition(model: type, front: type) -> type:
     namespace = {"__module__": model.__module__, "__doc__": model.__doc__,
                  "__qualname__": model.__name__}
     return type(model.__name__, (model, front), namespace)
+
+
+def _nothing(_slave) -> tuple:
+    """The getter of an empty list of value references."""
+    return ()
 
 
 def hoist(cls: type, names: tuple[str, ...]) -> None:

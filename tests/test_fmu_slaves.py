@@ -404,3 +404,12 @@ def test_remembered_plant_state_read_is_the_output_properties():
     fresh.y_start = 0.07
     fresh.get_real(refs)
     assert fresh.get_real(refs) == [0.07, 0.0, 0.8]
+
+
+def test_an_empty_get_or_set_is_remembered_and_does_nothing():
+    c = make(MaglevStateFeedback)
+    for _ in range(2):  # the table path, then the remembered (fast) one
+        assert c.get_real([]) == [] and c.get_boolean([]) == []
+        c.set_real([], [])
+    assert () in c._fast_reads["Real"] and () in c._fast_writes
+    assert errors_logged(c) == [] and (c.y, c.v, c.i) == (0.06, 0.0, 0.8)

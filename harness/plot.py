@@ -183,7 +183,9 @@ def _draw_result(fig, result: SimulationResult, title: str | None) -> None:
 
     trace(ax_out, t, arr["y"], label="y")
     set_point = result.parameters.get("controller", {}).get("y_op")
-    if set_point is not None:
+    if "y_ref" in names:  # a set point the scenario moves: the one applied at each step
+        trace(ax_out, t, arr["y_ref"], color="k", linestyle=":", label="set point y_ref")
+    elif set_point is not None:
         ax_out.axhline(set_point, color="k", linestyle=":", linewidth=1, label="set point y_op")
     ax_out.set(title="Output response", ylabel="gap y [m]")
     ax_out.legend(loc="best")

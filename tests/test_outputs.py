@@ -109,6 +109,26 @@ def test_a_figure_draws_far_fewer_points_than_the_run(harness_run, tmp_path):
     assert drawn and max(drawn) <= 2 * 1100 + 2  # 11 in at 100 dpi
 
 
+@pytest.mark.parametrize(("name", "label"), [("servo_setpoint_steps", "set point y_ref"),
+                                           ("linear_observer", "set point y_op")])
+def test_the_figure_draws_the_set_point_in_force(harness_run, tmp_path, name, label):
+    """A scenario that moves y_ref draws y_ref as applied, not the design point y_op."""
+    import matplotlib.figure
+
+    from harness.plot import _draw_result
+
+    result = harness_run(name)
+    fig = matplotlib.figure.Figure(figsize=(11, 7.5), dpi=100)
+    _draw_result(fig, result, None)
+    lines = {line.get_label(): line for line in fig.axes[0].get_lines()}
+    assert set(lines) == {"y", label}
+    if label.endswith("y_ref"):  # the schedule's steps, drawn (decimated: its extremes kept)
+        drawn = lines[label].get_ydata()
+        assert min(drawn) == result.array["y_ref"].min()
+        assert max(drawn) == result.array["y_ref"].max()
+        assert max(drawn) > result.parameters["controller"]["y_op"]
+
+
 # -- mbss fmu -----------------------------------------------------------------------------------
 
 def test_mbss_fmu_describes_the_built_fmu(fmu_dir, capsys):

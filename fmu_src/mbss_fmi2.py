@@ -19,7 +19,7 @@ the script whose ``__mro__`` holds pythonfmu's ``Fmi2Slave`` and is the longest.
 from __future__ import annotations
 
 from mbss_fmi_states import Status
-from mbss_fmu_base import DEFAULT_EXPERIMENT, MbssSlave, Var, description_attributes, hoist
+from mbss_fmu_base import DEFAULT_EXPERIMENT, MbssSlave, Var, description_attributes
 from mbss_fmu_base import edition as _edition
 from pythonfmu import Boolean, DefaultExperiment, Real
 from pythonfmu import Fmi2Slave as _PythonFmuSlave
@@ -45,9 +45,7 @@ class Fmi2Slave(_PythonFmuSlave):
     get_boolean = MbssSlave.read_boolean
     set_boolean = MbssSlave.write_boolean
 
-    def __init_subclass__(cls, **kwargs):
-        super().__init_subclass__(**kwargs)
-        hoist(cls, ("get_real", "set_real", "get_boolean", "do_step"))  # the per-step calls
+    PER_STEP_CALLS = ("get_real", "set_real", "get_boolean", "do_step")  # MbssSlave hoists them
 
     def register_table_variable(self, var: Var, getter, setter):
         """Register ``var`` with pythonfmu; returns the getter it keeps."""

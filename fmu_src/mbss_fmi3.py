@@ -26,14 +26,7 @@ class attributes): the front end sets them again from the class.
 from __future__ import annotations
 
 from mbss_fmi_states import Status
-from mbss_fmu_base import (
-    DEFAULT_EXPERIMENT,
-    INDEPENDENT,
-    MbssSlave,
-    Var,
-    description_attributes,
-    hoist,
-)
+from mbss_fmu_base import DEFAULT_EXPERIMENT, INDEPENDENT, MbssSlave, Var, description_attributes
 from mbss_fmu_base import edition as _edition
 from pythonfmu3 import Boolean, DefaultExperiment, Float64, Fmi3StepResult
 from pythonfmu3 import Fmi3Slave as _PythonFmu3Slave
@@ -63,9 +56,7 @@ class Fmi3Slave(_PythonFmu3Slave):
     get_boolean = MbssSlave.read_boolean
     set_boolean = MbssSlave.write_boolean
 
-    def __init_subclass__(cls, **kwargs):
-        super().__init_subclass__(**kwargs)
-        hoist(cls, ("get_float64", "set_float64", "get_boolean", "do_step"))  # per-step calls
+    PER_STEP_CALLS = ("get_float64", "set_float64", "get_boolean", "do_step")  # see MbssSlave
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

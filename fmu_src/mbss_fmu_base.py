@@ -33,7 +33,7 @@ from mbss_fmi_states import INSTANTIATED, TERMINATED, Fmi2States, Status, reason
 
 __all__ = ["MbssSlave", "Var", "PARAMETER", "INPUT", "OUTPUT", "CALCULATED", "INDEPENDENT",
            "OPERATING_POINT_VARIABLES", "DEFAULT_EXPERIMENT", "description_attributes",
-           "edition", "hoist"]
+           "edition"]
 
 PARAMETER = "parameter"
 INPUT = "input"
@@ -101,8 +101,10 @@ class MbssSlave(Fmi2States):
     it provides ``log(msg, status)``, ``register_table_variable(var, getter, setter)`` (returns
     the getter its package keeps), ``EXTRA_VARIABLES`` (variables of its edition only, after the
     table's: FMI 3's ``time``), ``FMI``, ``SETUP_CALL`` (:class:`~mbss_fmi_states.Fmi2States`)
-    and ``TYPE_NAMES`` (the FMI type name of each ``Var.kind`` in its messages).
-    ``table`` is ``VARIABLES + EXTRA_VARIABLES``: a value reference is an index in it.
+    ``TYPE_NAMES`` (the FMI type name of each ``Var.kind`` in its messages) and
+    ``PER_STEP_CALLS`` (its names of the calls a master makes at every step, :func:`hoist`-ed
+    into each FMU class).  ``table`` is ``VARIABLES + EXTRA_VARIABLES``: a value reference is
+    an index in it.
     Subclasses define ``VARIABLES`` (a tuple of :class:`Var`), ``STATE`` (names of the internal
     attributes, beyond the registered variables, that make up the full state) and implement
     ``initialise()`` (called at the end of initialisation; raise ``ValueError`` naming the
@@ -116,6 +118,11 @@ class MbssSlave(Fmi2States):
     author = "mbss developers"
     license = "MIT"
     version = "0.1.0"
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        # (no default here: this class comes before the front end in an FMU class's MRO)
+        hoist(cls, getattr(cls, "PER_STEP_CALLS", ()))
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -312,3 +312,15 @@ def test_a_discarded_step_asks_fmi3_to_terminate_and_fmi2_to_discard():
     assert plants[2].do_step(0.0, H) is False
     assert [m.msg for m in plants[3].log_queue][0].startswith("fmi3DoStep at t = 0.0 s")
     assert [m.msg for m in plants[2].log_queue][0].startswith("fmi2DoStep at t = 0.0 s")
+
+
+@pytest.mark.parametrize("fmi_version", [2, 3])
+@pytest.mark.parametrize("name", FMU_NAMES)
+def test_the_per_step_calls_are_the_fmu_classes_own(name, fmi_version):
+    """pythonfmu looks each call up by a fresh name (no method cache): every edition's class
+    holds its per-step calls itself, the same objects its MRO gives."""
+    cls = FMU_SOURCES[name].slave_class(fmi_version)
+    assert len(cls.PER_STEP_CALLS) == 4
+    for call in cls.PER_STEP_CALLS:
+        inherited = next(vars(k)[call] for k in cls.__mro__[1:] if call in vars(k))
+        assert vars(cls)[call] is inherited, call

@@ -164,5 +164,9 @@ class SweepResultsMismatchError(ConfigurationError, FileExistsError):
     """A results folder that holds the results of a different sweep spec."""
 
 
+class SchedulerError(ConfigurationError, ConnectionError):
+    """A ``--scheduler`` address where no Dask scheduler answers (in time, or at all)."""
+
+
 __all__ += ["UnknownSweepError", "SweepSpecError", "EmptyGridError", "UnknownDistributionError",
-            "SweepResultsMismatchError"]
+            "SweepResultsMismatchError", "SchedulerError"]

@@ -152,12 +152,12 @@ def test_separate_scheduler_and_worker_same_results(tmp_path, fmu_dir, local_swe
     try:
         scheduler = subprocess.Popen(
             dask + ["scheduler", "--host", "127.0.0.1", "--port", str(port),
-                    "--dashboard-address", ":0"],
+                    "--dashboard-address", "127.0.0.1:0"],
             cwd=tmp_path, env=env, start_new_session=True,
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         worker = subprocess.Popen(
             dask + ["worker", address, "--nworkers", "1", "--nthreads", "1",
-                    "--host", "127.0.0.1", "--dashboard-address", ":0"],
+                    "--host", "127.0.0.1", "--dashboard-address", "127.0.0.1:0"],
             cwd=tmp_path, env=env, start_new_session=True,
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         from distributed import Client

@@ -76,13 +76,12 @@ def interleaved(job, pts) -> list[float]:
 
 def _overheads(points: int, stop: float, fmu_dir) -> tuple[float, float]:
     """Median per-point overhead of run_point over Session.run: here and on a Dask worker."""
-    from distributed import Client, LocalCluster
+    from harness.sweep.cluster import local_cluster
 
     checked = check_sweep(_spec(points, stop), fmu_dir=fmu_dir)
     job = make_job(checked)
     here = statistics.median(interleaved(job, checked.points))
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
-                      dashboard_address=":0") as cluster, Client(cluster) as client:
+    with local_cluster(1) as client:
         there = statistics.median(client.submit(interleaved, job, checked.points,
                                                 pure=False).result())
     return here, there

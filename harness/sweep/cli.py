@@ -57,6 +57,16 @@ def _count(text: str) -> int:
     return value
 
 
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a number of seconds") from None
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a finite number of seconds > 0")
+    return value
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``mbss sweep``."""
     parser.add_argument("spec", nargs="?", metavar="NAME|SPEC.toml",
@@ -68,6 +78,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "0: run in this process, without Dask)")
     parser.add_argument("--scheduler", metavar="ADDRESS",
                         help="run on an existing Dask cluster, e.g. tcp://HOST:8786")
+    parser.add_argument("--scheduler-timeout", type=_seconds, metavar="S",
+                        help="seconds the --scheduler has to answer as a Dask scheduler "
+                             "(default 20)")
+    parser.add_argument("--dashboard", action="store_true",
+                        help="serve the local cluster's Dask dashboard on 127.0.0.1 and print "
+                             "its link (default: no dashboard)")
     parser.add_argument("--resume", action="store_true",
                         help="keep the rows already in DIR, run only the missing points")
     parser.add_argument("--set", action="append", default=[], metavar="ROLE.NAME=VALUE",
@@ -95,6 +111,9 @@ def handle(args: argparse.Namespace) -> int:
         raise UsageError("mbss sweep: name a sweep or a SPEC.toml (or give --list)")
     if args.scheduler and args.workers is not None:
         raise UsageError("mbss sweep: --workers is for a local cluster; not with --scheduler")
+    if args.scheduler and args.dashboard:
+        raise UsageError("mbss sweep: --dashboard is for a local cluster; a --scheduler "
+                         "cluster serves its own")
     from harness.fmus import ensure_fmus, resolve_fmu_dir
     from harness.overrides import parse_sets, typed_overrides
     from harness.scenario import load_scenario
@@ -108,7 +127,8 @@ def handle(args: argparse.Namespace) -> int:
     overrides = typed_overrides(sets, load_scenario(spec.scenario), fmu_dir=folder)
     out = args.output_dir or f"out/sweep/{spec.name}"
     options = SweepOptions(workers=args.workers, scheduler=args.scheduler,
-                           resume=args.resume, fmu_dir=folder, overrides=overrides)
+                           resume=args.resume, fmu_dir=folder, overrides=overrides,
+                           dashboard=args.dashboard, scheduler_timeout=args.scheduler_timeout)
     outcome = run_sweep(spec, out, options=options)
     if args.resume:
         print(f"resumed: {outcome.reused} of {outcome.n_points} points reused from {out}")

@@ -20,7 +20,6 @@ from __future__ import annotations
 import atexit
 import contextlib
 import dataclasses
-import logging
 import math
 import os
 import sys
@@ -69,7 +68,9 @@ class SweepOptions:
     forces the bar on/off (None: on a terminal). ``overrides`` (``{"role.name": value}``, the
     ``--set`` of ``mbss sweep``) change the base scenario of every point; a point's own values
     win over them. They are checked with the spec and are part of what identifies the sweep
-    (``--resume`` refuses a folder made with other overrides)."""
+    (``--resume`` refuses a folder made with other overrides). ``dashboard``: serve the local
+    cluster's dashboard (on 127.0.0.1; none by default); ``scheduler_timeout``: seconds a
+    ``scheduler`` has to answer (default :data:`harness.sweep.cluster.PROBE_TIMEOUT`)."""
 
     workers: int | None = None
     scheduler: str | None = None
@@ -78,6 +79,8 @@ class SweepOptions:
     fmu_paths: Mapping[str, Path] | None = None
     progress: bool | None = None
     overrides: Mapping[str, Any] | None = None
+    dashboard: bool = False
+    scheduler_timeout: float | None = None
 
 
 @dataclass(frozen=True)
@@ -204,12 +207,14 @@ def batches(pending: Sequence[Point], n_workers: int) -> list[list[Point]]:
 
 @contextlib.contextmanager
 def _client(options: SweepOptions):
-    """A dask.distributed Client: to ``options.scheduler``, or on a new LocalCluster."""
+    """A dask.distributed Client: to ``options.scheduler`` (probed first), or on a new
+    LocalCluster bound to 127.0.0.1 (:mod:`harness.sweep.cluster`)."""
     import dask
-    from distributed import Client, LocalCluster
+
+    from harness.sweep.cluster import connect, local_cluster
 
     if options.scheduler:
-        with Client(options.scheduler, timeout="20s") as client:
+        with connect(options.scheduler, timeout=options.scheduler_timeout) as client:
             yield client, f" on {options.scheduler}"
         return
     n = options.workers or os.cpu_count() or 1
@@ -217,9 +222,8 @@ def _client(options: SweepOptions):
     # one task at a time per worker thread: a dying worker takes no queued batch with it
     with dask.config.set({"distributed.scheduler.allowed-failures": 1,
                           "distributed.scheduler.worker-saturation": 1.0}), \
-            LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                         dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
-            Client(cluster) as client:
+            local_cluster(n, dashboard=options.dashboard,
+                          log=lambda m: print(m, file=sys.stderr)) as client:
         yield client, f" on {n} local worker process{'es' if n > 1 else ''}"
 
 
@@ -291,6 +295,10 @@ def run_sweep(spec: SweepSpec | str | Path, out_dir: str | Path, *,
     spec = spec if isinstance(spec, SweepSpec) else load_spec(spec)
     checked = check_sweep(spec, fmu_dir=options.fmu_dir, fmu_paths=options.fmu_paths,
                           overrides=options.overrides)
+    if options.scheduler:  # refused before the results folder is touched
+        from harness.sweep.cluster import probe_scheduler
+
+        probe_scheduler(options.scheduler, timeout=options.scheduler_timeout)
     columns = ["point", *checked.spec.columns, *METRICS]
     store = ResultsStore(out_dir, columns, {"name": spec.name, "digest": checked.digest,
                                             "points": len(checked.points),

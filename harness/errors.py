@@ -35,6 +35,7 @@ __all__ = [
     "ReferenceNotFoundError",
     "ReferenceFormatError",
     "OutputError",
+    "LimitError",
 ]
 
 
@@ -134,6 +135,10 @@ class ReferenceNotFoundError(ConfigurationError, FileNotFoundError):
 class ReferenceFormatError(MbssError, ValueError):
     """A reference file (``_ref.csv`` or ``_ref.opt``) that does not read or does not match its
     sidecar (columns, rows)."""
+
+
+class LimitError(ConfigurationError, ValueError):
+    """Work refused before it starts because it is over a size limit (:mod:`harness.limits`)."""
 
 
 class OutputError(MbssError, OSError):

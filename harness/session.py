@@ -44,6 +44,7 @@ from harness.errors import (
 from harness.fmus import fmu_path
 from harness.inputs import plan_inputs
 from harness.instance import FMUFailureError, Instance, call, instance_class
+from harness.limits import check_rows
 from harness.loop import Loop, bind, initial_exchange, initialise, make_sides, run_loop
 from harness.result import SimulationResult
 from harness.scenario import FMUSpec, Scenario
@@ -275,6 +276,9 @@ class Session:
 
     def _new_loop(self, scenario: Scenario) -> Loop:
         n = scenario.n_steps
+        check_rows(f"scenario {scenario.name!r}", stop_time=scenario.stop_time,
+                   start_time=scenario.start_time, step=scenario.step, n_rows=n + 1,
+                   n_columns=len(self._out) + len(self._bool_out))
         return Loop(
             plant=self._sides["plant"],
             controller=self._sides["controller"],

@@ -57,6 +57,13 @@ def _count(text: str) -> int:
     return value
 
 
+def _positive(text: str) -> int:
+    value = _count(text)
+    if value == 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number > 0")
+    return value
+
+
 def _seconds(text: str) -> float:
     try:
         value = float(text)
@@ -84,6 +91,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--dashboard", action="store_true",
                         help="serve the local cluster's Dask dashboard on 127.0.0.1 and print "
                              "its link (default: no dashboard)")
+    parser.add_argument("--max-points", type=_positive, metavar="N",
+                        help="refuse a sweep of more than N points before it starts "
+                             "(default 1,000,000 or $MBSS_MAX_POINTS)")
     parser.add_argument("--resume", action="store_true",
                         help="keep the rows already in DIR, run only the missing points")
     parser.add_argument("--set", action="append", default=[], metavar="ROLE.NAME=VALUE",
@@ -121,14 +131,15 @@ def handle(args: argparse.Namespace) -> int:
     from harness.sweep.spec import load_spec
 
     sets = parse_sets(args.set)  # syntax errors before anything is built
-    spec = load_spec(args.spec)
+    spec = load_spec(args.spec, max_points=args.max_points)
     folder = ensure_fmus(resolve_fmu_dir(args.fmu_dir),
                          log=lambda m: print(m, file=sys.stderr))
     overrides = typed_overrides(sets, load_scenario(spec.scenario), fmu_dir=folder)
     out = args.output_dir or f"out/sweep/{spec.name}"
     options = SweepOptions(workers=args.workers, scheduler=args.scheduler,
                            resume=args.resume, fmu_dir=folder, overrides=overrides,
-                           dashboard=args.dashboard, scheduler_timeout=args.scheduler_timeout)
+                           dashboard=args.dashboard, scheduler_timeout=args.scheduler_timeout,
+                           max_points=args.max_points)
     outcome = run_sweep(spec, out, options=options)
     if args.resume:
         print(f"resumed: {outcome.reused} of {outcome.n_points} points reused from {out}")

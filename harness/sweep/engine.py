@@ -70,7 +70,8 @@ class SweepOptions:
     win over them. They are checked with the spec and are part of what identifies the sweep
     (``--resume`` refuses a folder made with other overrides). ``dashboard``: serve the local
     cluster's dashboard (on 127.0.0.1; none by default); ``scheduler_timeout``: seconds a
-    ``scheduler`` has to answer (default :data:`harness.sweep.cluster.PROBE_TIMEOUT`)."""
+    ``scheduler`` has to answer (default :data:`harness.sweep.cluster.PROBE_TIMEOUT`);
+    ``max_points``: the most points run (default: :mod:`harness.limits`)."""
 
     workers: int | None = None
     scheduler: str | None = None
@@ -81,6 +82,7 @@ class SweepOptions:
     overrides: Mapping[str, Any] | None = None
     dashboard: bool = False
     scheduler_timeout: float | None = None
+    max_points: int | None = None
 
 
 @dataclass(frozen=True)
@@ -294,7 +296,7 @@ def run_sweep(spec: SweepSpec | str | Path, out_dir: str | Path, *,
     t0 = time.perf_counter()
     spec = spec if isinstance(spec, SweepSpec) else load_spec(spec)
     checked = check_sweep(spec, fmu_dir=options.fmu_dir, fmu_paths=options.fmu_paths,
-                          overrides=options.overrides)
+                          overrides=options.overrides, max_points=options.max_points)
     if options.scheduler:  # refused before the results folder is touched
         from harness.sweep.cluster import probe_scheduler
 

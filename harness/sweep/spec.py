@@ -54,6 +54,7 @@ from harness.errors import (
     UnknownSweepError,
     nearest,
 )
+from harness.limits import check_points
 from harness.scenario import ALGORITHMS
 
 __all__ = ["DISTRIBUTIONS", "ROLES", "RUN_KEYS", "STUDY_DIR", "Axis", "Distribution", "Point",
@@ -143,8 +144,9 @@ def spec_names() -> list[str]:
     return sorted(p.stem for p in STUDY_DIR.glob("*.toml"))
 
 
-def load_spec(name_or_path: str | Path) -> SweepSpec:
-    """Read and validate a spec by shipped name or by file path.
+def load_spec(name_or_path: str | Path, *, max_points: int | None = None) -> SweepSpec:
+    """Read and validate a spec by shipped name or by file path (``max_points``: as
+    :func:`parse_spec`).
 
     Raises
     ------
@@ -167,12 +169,17 @@ def load_spec(name_or_path: str | Path) -> SweepSpec:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioSyntaxError(f"{path}: TOML syntax error: {exc}") from None
-    return parse_spec(data, name=path.stem, path=path)
+    return parse_spec(data, name=path.stem, path=path, max_points=max_points)
 
 
-def parse_spec(data: Mapping[str, Any], *, name: str = "sweep",
-               path: Path | None = None) -> SweepSpec:
-    """Validate the spec's data (a dict as TOML gives it) into a :class:`SweepSpec`."""
+def parse_spec(data: Mapping[str, Any], *, name: str = "sweep", path: Path | None = None,
+               max_points: int | None = None) -> SweepSpec:
+    """Validate the spec's data (a dict as TOML gives it) into a :class:`SweepSpec`.
+
+    A ``{start, stop, num}`` range of more levels than the points allowed (``max_points``,
+    default :func:`harness.limits.check_points`'s) is refused before its levels are made; the
+    grid's product and the samples are checked by :func:`harness.sweep.validate.check_sweep`.
+    """
     where = str(path) if path is not None else f"sweep {name!r}"
     _known_keys(data, ("sweep", "grid", "sample"), "", where)
     sweep = _table(data.get("sweep"), "sweep", where, required=True)
@@ -184,7 +191,7 @@ def parse_spec(data: Mapping[str, Any], *, name: str = "sweep",
         raise SweepSpecError(f"sweep.scenario: missing required key in {where}")
     if "algorithm" in sweep:
         _algorithm(sweep["algorithm"], "sweep.algorithm", where)
-    axes = _axes(data, where)
+    axes = _axes(data, where, max_points)
     n, seed, dists = _sample(data.get("sample"), where)
     if not axes and n == 0:
         raise EmptyGridError(f"{where}: no points: expected a [grid] or a [sample] with n > 0")
@@ -259,7 +266,7 @@ def _column(key: str, where: str) -> None:
         )
 
 
-def _axes(data: Mapping, where: str) -> list[Axis]:
+def _axes(data: Mapping, where: str, most: int | None) -> list[Axis]:
     if "grid" not in data:
         return []
     grid = _table(data["grid"], "grid", where)
@@ -268,18 +275,18 @@ def _axes(data: Mapping, where: str) -> list[Axis]:
     axes = []
     for key, value in grid.items():
         if isinstance(value, dict) and not _is_linspace(value):
-            axes.append(_group(key, value, where))
+            axes.append(_group(key, value, where, most))
         else:
-            levels = _levels(key, value, where)
+            levels = _levels(key, value, where, most=most)
             axes.append(Axis(key, (key,), tuple((v,) for v in levels)))
     return axes
 
 
-def _group(name: str, table: Mapping, where: str) -> Axis:
+def _group(name: str, table: Mapping, where: str, most: int | None) -> Axis:
     if not table:
         raise EmptyGridError(f"grid.{name}: empty group in {where}: expected parameter lists")
     columns = tuple(table)
-    lists = [_levels(f"{c}", table[c], where, group=name) for c in columns]
+    lists = [_levels(f"{c}", table[c], where, group=name, most=most) for c in columns]
     lengths = {len(v) for v in lists}
     if len(lengths) != 1:
         sizes = ", ".join(f"{c}: {len(v)}" for c, v in zip(columns, lists))
@@ -292,11 +299,12 @@ def _is_linspace(value: Mapping) -> bool:
     return set(value) <= {"start", "stop", "num"} and "start" in value
 
 
-def _levels(key: str, value, where: str, *, group: str | None = None) -> list:
+def _levels(key: str, value, where: str, *, group: str | None = None,
+            most: int | None = None) -> list:
     full = f"grid.{group}.{key}" if group else f"grid.{key}"
     _column(key, where)
     if isinstance(value, dict):
-        values = _linspace(full, value, where)
+        values = _linspace(full, value, where, most)
     elif isinstance(value, list):
         values = list(value)
     else:
@@ -313,7 +321,7 @@ def _levels(key: str, value, where: str, *, group: str | None = None) -> list:
     return values
 
 
-def _linspace(full: str, table: Mapping, where: str) -> list[float]:
+def _linspace(full: str, table: Mapping, where: str, most: int | None) -> list[float]:
     for k in ("start", "stop", "num"):
         if k not in table:
             raise SweepSpecError(f"{full}.{k}: missing in {where} (a range is start, stop, num)")
@@ -324,6 +332,7 @@ def _linspace(full: str, table: Mapping, where: str) -> list[float]:
         raise ScenarioTypeError(f"{full}.num: expected an integer in {where}, got {num!r}")
     if num < 0:
         raise SweepSpecError(f"{full}.num: expected a count >= 0 in {where}, got {num}")
+    check_points(f"{where}: {full}.num", num, n_columns=1, most=most)
     return [float(v) for v in np.linspace(table["start"], table["stop"], num)]
 
 

@@ -21,8 +21,10 @@ from fmpy import read_model_description
 
 from harness.errors import ScenarioTypeError, UnknownParameterError, nearest
 from harness.fmus import fmu_path
+from harness.limits import check_points
 from harness.overrides import overrides_text
 from harness.scenario import Scenario, accepts, load_scenario
+from harness.sweep.metrics import METRICS
 from harness.sweep.spec import RUN_KEYS, Axis, Point, SweepSpec, points
 from harness.wiring import kind
 
@@ -55,16 +57,22 @@ def run_settings(spec: SweepSpec, point: Point) -> dict[str, Any]:
 
 
 def check_sweep(spec: SweepSpec, *, fmu_dir=None, fmu_paths=None,
-                overrides: Mapping[str, Any] | None = None) -> CheckedSweep:
+                overrides: Mapping[str, Any] | None = None,
+                max_points: int | None = None) -> CheckedSweep:
     """Check ``spec`` and the base ``overrides`` (``{"role.name": value}``) against its
-    scenarios and FMUs; returns the normalised sweep.
+    scenarios and FMUs; returns the normalised sweep. ``max_points``: the most points allowed
+    (default :func:`harness.limits.check_points`'s), checked before any point is made.
 
     Raises
     ------
     UnknownScenarioError, UnknownParameterError, ScenarioTypeError, ScenarioValueError,
     FMUNotFoundError
         The first problem found, naming the spec key and what was expected.
+    LimitError
+        More points than ``max_points``.
     """
+    check_points(f"sweep {spec.name!r}", spec.n_points,
+                 n_columns=1 + len(spec.columns) + len(METRICS), most=max_points)
     names = _scenario_names(spec)
     scenarios = {n: load_scenario(n) for n in names}
     tables, paths = {}, {}

@@ -169,9 +169,13 @@ class SweepResultsMismatchError(ConfigurationError, FileExistsError):
     """A results folder that holds the results of a different sweep spec."""
 
 
+class FolderInUseError(ConfigurationError, BlockingIOError):
+    """An output folder that another live mbss process is writing (harness/folder_lock.py)."""
+
+
 class SchedulerError(ConfigurationError, ConnectionError):
     """A ``--scheduler`` address where no Dask scheduler answers (in time, or at all)."""
 
 
 __all__ += ["UnknownSweepError", "SweepSpecError", "EmptyGridError", "UnknownDistributionError",
-            "SweepResultsMismatchError", "SchedulerError"]
+            "SweepResultsMismatchError", "SchedulerError", "FolderInUseError"]

@@ -28,6 +28,9 @@ from pathlib import Path
 
 import pytest
 
+from harness.errors import FolderInUseError
+from harness.folder_lock import LOCK_NAME, hold
+
 pytestmark = [pytest.mark.slow,
               pytest.mark.skipif(os.name != "posix", reason="SIGKILL of a process group")]
 
@@ -48,7 +51,7 @@ COMMANDS = {  # name: (arguments before -o, output flag, kills)
     "sweep": (["sweep", "{spec}", "--workers", "2"], "-o", 3),
 }
 RNG = random.Random(20240611)
-COUNTS = {"kills": 0, "files": 0, "temporary": 0}
+COUNTS = {"kills": 0, "files": 0, "temporary": 0, "stale locks taken over": 0}
 
 
 def _start(args: list[str], out: Path, env: dict) -> subprocess.Popen:
@@ -122,11 +125,29 @@ def _complete_file(path: Path, whole: Path) -> str:
     return "differs from the complete run's file"
 
 
+def _take_over(folder: Path) -> None:
+    """Take the lock a killed command left; its last processes may take a moment to be gone
+    (killpg sends the signal; the test waited only for the command itself)."""
+    deadline = time.monotonic() + 30
+    while True:
+        try:
+            with hold(folder, "test"):
+                return
+        except FolderInUseError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.1)
+
+
 def _check_folder(out: Path, whole: dict[str, Path]) -> list[str]:
     problems = []
     for rel, path in _files(out).items():
         if TEMPORARY.match(path.name):
             COUNTS["temporary"] += 1
+            continue
+        if path.name == LOCK_NAME:  # the killed writer's: its flock dies with its processes
+            _take_over(path.parent)
+            COUNTS["stale locks taken over"] += 1
             continue
         COUNTS["files"] += 1
         if rel not in whole:

@@ -142,6 +142,11 @@ def handle(args: argparse.Namespace) -> int:
                            max_points=args.max_points)
     outcome = run_sweep(spec, out, options=options)
     if args.resume:
-        print(f"resumed: {outcome.reused} of {outcome.n_points} points reused from {out}")
+        dropped = (f"; {len(outcome.dropped)} row(s) of it dropped and run again:"
+                   if outcome.dropped else "")
+        print(f"resumed: {outcome.reused} of {outcome.n_points} points reused from {out}"
+              f"{dropped}")
+        for why in outcome.dropped:
+            print(f"  {why}")
     print(outcome.summary_line())
     return EXIT_OK

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from harness.folder_lock import hold
 from harness.scenario import SCENARIO_DIR, Bounds, Scenario, load_scenario
 from harness.sweep.metrics import METRICS, point_metrics
 from harness.sweep.spec import RUN_KEYS, Point, SweepSpec, load_spec
@@ -100,6 +101,7 @@ class SweepOutcome:
     lost_batches: int = 0
     where: str = ""
     spec: SweepSpec | None = field(default=None, repr=False)
+    dropped: tuple[str, ...] = ()  # rows of results.csv that --resume did not reuse, and why
 
     def summary_line(self) -> str:
         """One line: points, reused, statuses, time, rate, where the results are."""
@@ -271,6 +273,19 @@ def _run_here(job, todo, store, progress, task) -> tuple[int, str]:
     return 0, " in this process"
 
 
+def _run_points(job, todo, store, options, task, *, total: int, reused: int) -> tuple[int, str]:
+    """Run ``todo`` (here, or on Dask) into ``store``; (batches lost, where it ran)."""
+    with _progress(total, reused, options.progress) as progress:
+        try:
+            if not todo:
+                return 0, ""
+            if options.workers == 0 and not options.scheduler:
+                return _run_here(job, todo, store, progress, task)
+            return _run_on_dask(job, todo, store, progress, options, task)
+        finally:
+            store.close()
+
+
 def run_sweep(spec: SweepSpec | str | Path, out_dir: str | Path, *,
               options: SweepOptions = SweepOptions(),
               task: Callable = run_batch) -> SweepOutcome:
@@ -305,25 +320,18 @@ def run_sweep(spec: SweepSpec | str | Path, out_dir: str | Path, *,
     store = ResultsStore(out_dir, columns, {"name": spec.name, "digest": checked.digest,
                                             "points": len(checked.points),
                                             "overrides": dict(checked.overrides)})
-    reused = store.open(resume=options.resume)
-    todo = [p for p in checked.points if p.index not in store.done]
-    job = make_job(checked)
-    with _progress(len(checked.points), reused, options.progress) as progress:
-        try:
-            if not todo:
-                lost, where = 0, ""
-            elif options.workers == 0 and not options.scheduler:
-                lost, where = _run_here(job, todo, store, progress, task)
-            else:
-                lost, where = _run_on_dask(job, todo, store, progress, options, task)
-        finally:
-            store.close()
-    files = store.finish()
+    with hold(out_dir, f"mbss sweep {spec.name}"):
+        reused = store.open(resume=options.resume, points=checked.points)
+        todo = [p for p in checked.points if p.index not in store.done]
+        lost, where = _run_points(make_job(checked), todo, store, options, task,
+                                  total=len(checked.points), reused=reused)
+        files = store.finish()
     statuses = Counter(store.done[p.index][columns.index("status")] for p in todo)
     return SweepOutcome(name=spec.name, folder=Path(out_dir), files=files,
                         n_points=len(checked.points), reused=reused, ran=len(todo),
                         statuses=dict(statuses), wall_s=time.perf_counter() - t0,
-                        lost_batches=lost, where=where, spec=checked.spec)
+                        lost_batches=lost, where=where, spec=checked.spec,
+                        dropped=tuple(store.dropped))
 
 
 @contextlib.contextmanager

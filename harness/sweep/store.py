@@ -23,11 +23,13 @@ from pathlib import Path
 import numpy as np
 
 from harness.errors import SweepResultsMismatchError
-from harness.result import atomic_output
+from harness.result import STATUSES, atomic_output
+from harness.sweep.metrics import METRICS
 
 __all__ = ["MANIFEST", "RESULTS", "ResultsStore", "format_cell", "read_results"]
 
 RESULTS = "results.csv"
+_METRIC_SET = frozenset(METRICS)
 MANIFEST = "sweep.json"
 
 
@@ -58,14 +60,19 @@ class ResultsStore:
         self.columns = list(columns)
         self.manifest = dict(manifest)
         self.done: dict[int, list[str]] = {}  # point -> its cells, as on disk
+        self.dropped: list[str] = []  # rows of a resumed results.csv not reused, and why
         self._file = None
 
     @property
     def csv_path(self) -> Path:
         return self.folder / RESULTS
 
-    def open(self, *, resume: bool) -> int:
+    def open(self, *, resume: bool, points: Sequence | None = None) -> int:
         """Refuse a folder of another spec; with ``resume`` keep its rows. Returns rows kept.
+
+        With ``points`` (the sweep's :class:`~harness.sweep.spec.Point` list), a kept row must
+        be one of them: its index in range, its parameter cells the point's own, its metric
+        cells well-formed; any other row is dropped, and :attr:`dropped` says why.
 
         Raises
         ------
@@ -77,7 +84,7 @@ class ResultsStore:
         with atomic_output(self.folder / MANIFEST) as tmp:  # before any row: claims the folder
             tmp.write_text(json.dumps(self.manifest, indent=2) + "\n")
         if resume and self.csv_path.is_file():
-            self._load_complete_lines()
+            self._load_complete_lines(points)
         else:
             self.done = {}
             self._write_all([])
@@ -137,23 +144,34 @@ class ResultsStore:
                 f"expected {self.manifest['name']} (digest {self.manifest['digest'][:12]}): "
                 f"use another -o DIR or remove that one")
 
-    def _load_complete_lines(self) -> None:
-        """Keep the rows of complete lines; cut a partial last line off the file."""
+    def _load_complete_lines(self, points: Sequence | None) -> None:
+        """Keep the rows of complete lines that pass :func:`row_problem`; cut a partial last
+        line off the file."""
         data = self.csv_path.read_bytes()
         end = data.rfind(b"\n") + 1
         if end < len(data):
             with self.csv_path.open("r+b") as f:
                 f.truncate(end)
-        lines = data[:end].decode("utf-8").splitlines()
+        try:
+            lines = data[:end].decode("utf-8").splitlines()
+        except UnicodeDecodeError as exc:
+            raise SweepResultsMismatchError(
+                f"{self.csv_path}: not UTF-8 text ({exc.reason} at byte {exc.start}); expected "
+                "the results of this sweep: use another -o DIR or remove that one") from None
         reader = csv.reader(lines)
         header = next(reader, None)
         if header != self.columns:
             raise SweepResultsMismatchError(
                 f"{self.csv_path}: header {header} is not this sweep's; expected {self.columns}")
-        self.done = {}
-        for cells in reader:
-            if len(cells) == len(self.columns):
+        self.done, self.dropped = {}, []
+        for line, cells in enumerate(reader, start=2):
+            why = row_problem(cells, self.columns, points)
+            if why is None and int(cells[0]) in self.done:
+                why = f"point {cells[0]} again (its first row is kept)"
+            if why is None:
                 self.done[int(cells[0])] = cells
+            else:
+                self.dropped.append(f"{RESULTS} line {line}: {why}")
 
     def _write_all(self, rows: list[list[str]]) -> None:
         with atomic_output(self.csv_path) as tmp, tmp.open("w", encoding="utf-8",
@@ -163,6 +181,43 @@ class ResultsStore:
             writer.writerows(rows)
             f.flush()
             os.fsync(f.fileno())
+
+
+_TEXT_METRICS = ("status", "message")
+
+
+def row_problem(cells: Sequence[str], columns: Sequence[str],
+                points: Sequence | None) -> str | None:
+    """Why a row of a results.csv cannot be reused (``None``: it can).
+
+    ``points``: the sweep's points (index -> values); without them only the row's form is
+    checked. Parameter cells must be the point's own, as :func:`format_cell` writes them."""
+    if len(cells) != len(columns):
+        return f"{len(cells)} cells, expected {len(columns)}"
+    text = cells[0]
+    if not (text.isascii() and text.isdigit()):
+        return f"point {text!r} is not a whole number >= 0"
+    index = int(text)
+    if points is not None:
+        if index >= len(points):
+            return f"point {index} is not one of this sweep's (0 to {len(points) - 1})"
+        point = points[index]
+        for column, cell in zip(columns[1:], cells[1:]):
+            if column in _METRIC_SET:
+                break
+            want = format_cell(point.values.get(column))
+            if cell != want:
+                return f"point {index}: {column} = {cell!r}, the sweep's is {want!r}"
+    status = cells[columns.index("status")]
+    if status not in STATUSES:
+        return f"point {index}: status {status!r} is not one of {', '.join(STATUSES)}"
+    for column, cell in zip(columns, cells):
+        if column in _METRIC_SET and column not in _TEXT_METRICS and cell:
+            try:
+                float(cell)
+            except ValueError:
+                return f"point {index}: {column} = {cell!r} is not a number"
+    return None
 
 
 def _refuse_other_overrides(folder: Path, old: Mapping, new: Mapping) -> None:

@@ -1,15 +1,12 @@
 """The ``mbss`` subcommands, as data: :data:`COMMANDS` maps a name to a :class:`Subcommand`.
 
-Each entry is a help text, a function adding its arguments to an ``argparse`` parser and a
-handler ``handler(args) -> exit code``; :mod:`harness.cli` builds the parser from the table, so
-adding a subcommand is adding one entry. The handlers only parse and format: the work is done by
-functions that Python and the tests call directly (:func:`list_lines`, :func:`run_scenario`,
-:func:`harness.check.run_and_check`, :mod:`harness.paper`,
-:func:`harness.paper.report.write_report`, :mod:`harness.ssp`).
+:mod:`harness.cli` builds the parser from the table (help, arguments, handler). The handlers only
+parse and format: the work is done by functions that Python and the tests call directly.
 
 Exit codes: :data:`EXIT_OK` (0) success, :data:`EXIT_FAILED` (1) a failed simulation or check
 (including an unmet expectation), :data:`EXIT_USAGE` (2) bad usage, configuration or input (any
-:class:`~harness.errors.MbssError`: one line on stderr, ``mbss: error: <message>``).
+:class:`~harness.errors.MbssError`: one line on stderr, ``mbss: error: <message>``), 128 + the
+signal (130, 143) a run stopped by SIGINT or SIGTERM, its trace so far written.
 """
 
 from __future__ import annotations
@@ -25,6 +22,7 @@ from harness import container_cli
 from harness.cli_args import fmi_version_arg, positive_float, positive_int
 from harness.errors import UsageError
 from harness.fmus import FMU_DIR_HELP, FMU_DIR_LOOKUP, ensure_fmus, resolve_fmu_dir
+from harness.interrupt import exit_code, interrupted, stop_on_signals
 from harness.result import SimulationResult, write_csv
 from harness.scenario import ALGORITHMS, list_scenarios, load_scenario
 from harness.summary import Summary, format_summary, summarize
@@ -47,7 +45,6 @@ class Subcommand:
 
 def _stderr(message: str) -> None:
     print(message, file=sys.stderr)
-
 
 # ---------------------------------------------------------------------------------------------
 # The functions behind list and run
@@ -212,16 +209,20 @@ def _run_args(parser: argparse.ArgumentParser) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     folder, overrides = _prepared(args.scenario, args)
-    out = run_scenario(args.scenario, output_dir=args.output_dir, overrides=overrides,
-                       algorithm=args.algorithm, step=args.step, stop_time=args.stop,
-                       name=args.name, plot=args.plot, fmu_dir=folder, build=False,
-                       fmi_version=args.fmi_version)
+    with stop_on_signals():  # SIGINT/SIGTERM: the run stops, what it computed is written
+        out = run_scenario(args.scenario, output_dir=args.output_dir, overrides=overrides,
+                           algorithm=args.algorithm, step=args.step, stop_time=args.stop,
+                           name=args.name, plot=args.plot, fmu_dir=folder, build=False,
+                           fmi_version=args.fmi_version)
     print(format_summary(out.summary))
     if out.csv is not None:
         written = [p for p in (out.csv, out.json, out.png) if p is not None]
         print(f"wrote:          {', '.join(str(p) for p in written)}")
     else:
         _stderr(f"mbss: {out.result.scenario}: simulation failed, no output written")
+    if out.result.status == "interrupted":
+        _stderr(f"mbss: {out.result.scenario}: {out.result.message}; the trace so far written")
+        return exit_code(interrupted())
     return EXIT_OK if out.summary.success else EXIT_FAILED
 
 

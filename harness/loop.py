@@ -42,6 +42,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Boolean, fmi2Real, fmi2ValueReference, fmi2Warning
 
 from harness.instance import Instance, call, check_logged_errors, failure
+from harness.interrupt import REQUESTED, signal_name
 from harness.scenario import Scenario
 from harness.wiring import Connection
 
@@ -317,8 +318,9 @@ def end_conditions(lp: Loop) -> Callable[[int, float], tuple | None]:
     Returns ``ended(k, t)``, called after row k (at t = t_k) is recorded: ``(n_rows, status,
     message)`` if the run ends there, else None. In order: a non-finite recorded value
     (status "error", row k dropped), the plant's ``contact`` output ("contact"), the plant's
-    ``y`` above ``y_max`` ("bound"; rows k kept). Works on the output buffers, without numpy
-    in the common case (it runs every step).
+    ``y`` above ``y_max`` ("bound"; rows k kept), a stop asked for by SIGINT or SIGTERM
+    ("interrupted", row k kept: :mod:`harness.interrupt`). Works on the output buffers,
+    without numpy in the common case (it runs every step).
     """
     plant = lp.plant.inst
     out, data, isfinite = lp.out, lp.data, math.isfinite
@@ -330,6 +332,7 @@ def end_conditions(lp: Loop) -> Callable[[int, float], tuple | None]:
     y_max = math.inf if lp.y_max is None else lp.y_max
     iy_max = iy if lp.y_max is not None else 0  # y_max needs a "y" output (checked before)
     names = [f"{s.inst.name}.{n}" for s in (lp.plant, lp.controller) for n in s.inst.real_outputs]
+    stop = REQUESTED  # SIGINT/SIGTERM within harness.interrupt.stop_on_signals
 
     def ended(k: int, t: float):
         # A NaN or inf makes the sum non-finite; a memoryview of the buffer is cheaper to sum
@@ -344,6 +347,8 @@ def end_conditions(lp: Loop) -> Callable[[int, float], tuple | None]:
         if out[iy_max] > y_max:
             y = out[iy_max]
             return k + 1, "bound", f"y = {y:.6g} m exceeds y_max = {y_max:g} m at t = {t:.9g} s"
+        if stop[0]:
+            return k + 1, "interrupted", f"interrupted by {signal_name(stop[0])} at t = {t:.9g} s"
         return None
 
     return ended

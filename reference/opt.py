@@ -45,8 +45,9 @@ _INT_KEYS = {"Steps", "Stride", "Rows"}
 _REQUIRED = ("StartTime", "StopTime", "StepSize", "RelTol", "Algorithm", "Plant", "Controller",
              "Status", "EndTime", "Steps", "Stride", "Rows", "Signals", "ScenarioSha256",
              "Generator")
-# How a reference run can end: the schema's statuses but "error" (the generator raises instead).
-_ENDS = tuple(status for status in STATUSES if status != "error")
+# How a reference run can end: the schema's statuses but the harness's own "error" and
+# "interrupted" (the generator raises, or is stopped, instead).
+_ENDS = tuple(status for status in STATUSES if status not in ("error", "interrupted"))
 
 
 def format_opt(fields: dict) -> str:

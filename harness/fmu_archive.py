@@ -8,16 +8,22 @@ An ``.fmu`` is a zip archive.  Before its model description is read or it is ext
   drive letter, a backslash, or a ``..`` component (fmpy's own check misses ``..``);
 * holding a symbolic link or any other entry that is not a plain file or folder (zip tools
   create links from the Unix mode in a member's external attributes);
-* without a ``modelDescription.xml`` at its top.
+* without a ``modelDescription.xml`` at its top;
+* larger, unpacked, than :data:`MAX_UNPACKED` bytes in all (``$MBSS_MAX_FMU_UNPACKED``), by
+  the sizes its members declare: refused before anything is decompressed (a member whose data
+  is longer than it declares fails its CRC check, so no size a header understates gets through).
 
 :func:`read_model_description` and :func:`extract_fmu` check first; extraction goes into a
-private temporary folder (mode 0700), which :func:`extract_fmu` registers for removal at exit.
+private temporary folder (mode 0700) under :func:`temp_root`, the one folder of the whole
+process tree: the process that makes it removes it at exit, with what its worker processes
+extracted there too (they inherit it, and leave through ``os._exit`` without cleaning up).
 The check of one file version (path, size, modification time) is done once per process.
 """
 
 from __future__ import annotations
 
 import atexit
+import os
 import shutil
 import stat
 import tempfile
@@ -25,8 +31,14 @@ import zipfile
 from pathlib import Path, PurePosixPath
 
 from harness.errors import FMUFileError, FMUNotFoundError
+from harness.limits import limit
 
-__all__ = ["check_fmu_archive", "extract_fmu", "read_model_description"]
+__all__ = ["MAX_UNPACKED", "check_fmu_archive", "extract_fmu", "read_model_description",
+           "temp_root"]
+
+#: Bytes an FMU may take unpacked (ours take about 1 MB); ``$MBSS_MAX_FMU_UNPACKED`` changes it.
+MAX_UNPACKED = 1 << 30
+_TEMP_ROOT = "MBSS_TEMP_ROOT"
 
 _CHECKED: set[tuple] = set()
 
@@ -51,6 +63,7 @@ def check_fmu_archive(path: str | Path) -> Path:
         with zipfile.ZipFile(path) as zf:
             members = zf.infolist()
             problems = [p for info in members if (p := _member_problem(info))]
+            problems += _size_problems(members)
             if not problems:
                 bad = zf.testzip()
                 if bad is not None:
@@ -80,6 +93,15 @@ def _member_problem(info: zipfile.ZipInfo) -> str:
     return ""
 
 
+def _size_problems(members: list[zipfile.ZipInfo]) -> list[str]:
+    most = limit("MBSS_MAX_FMU_UNPACKED", MAX_UNPACKED)
+    total = sum(m.file_size for m in members)
+    if total <= most:
+        return []
+    return [f"it unpacks to {total:,} bytes, more than the limit of {most:,} "
+            "(MBSS_MAX_FMU_UNPACKED=N raises it)"]
+
+
 def read_model_description(path: str | Path):
     """fmpy's model description of the checked FMU file ``path``."""
     from fmpy import read_model_description as fmpy_read
@@ -87,10 +109,21 @@ def read_model_description(path: str | Path):
     return fmpy_read(str(check_fmu_archive(path)))
 
 
+def temp_root() -> str:
+    """The temporary folder of this process tree (made on first use, removed at exit by the
+    process that made it); worker processes started after the first call inherit it."""
+    root = os.environ.get(_TEMP_ROOT)
+    if root and os.path.isdir(root):
+        return root
+    root = tempfile.mkdtemp(prefix="mbss-")  # mode 0700: this user's only
+    os.environ[_TEMP_ROOT] = root
+    atexit.register(shutil.rmtree, root, ignore_errors=True)
+    return root
+
+
 def extract_fmu(path: str | Path) -> str:
-    """Extract the checked FMU into a new private temporary folder, removed at exit."""
+    """Extract the checked FMU into a new private folder under :func:`temp_root`."""
     from fmpy import extract
 
-    folder = tempfile.mkdtemp(prefix="mbss-fmu-")  # mode 0700: this user's only
-    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    folder = tempfile.mkdtemp(prefix="fmu-", dir=temp_root())
     return str(extract(str(check_fmu_archive(path)), unzipdir=folder))

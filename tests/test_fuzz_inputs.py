@@ -9,6 +9,7 @@ members outside their folder or links: refused before anything is extracted.
 
 from __future__ import annotations
 
+import os
 import shutil
 import stat
 import subprocess
@@ -203,12 +204,26 @@ def _zip_with(tmp_path: Path, good: Path, name: str, *, link: bool = False) -> P
     return path
 
 
+def _bomb(tmp_path: Path, good: Path) -> Path:
+    """``good`` with a member of 64 MB of zeros (64 kB compressed): refused under a 32 MB
+    limit, as a 4 GiB one is under the default (the test sets the limit: BOMB_LIMIT)."""
+    path = tmp_path / "bomb.fmu"
+    shutil.copyfile(good, path)
+    with zipfile.ZipFile(path, "a", compression=zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr("resources/zeros.bin", bytes(64 << 20))
+    return path
+
+
+BOMB_LIMIT = str(32 << 20)
+
+
 def _bad_fmus(tmp_path: Path, fmu_dir: Path) -> dict[str, bytes | Path]:
     good = fmu_dir / "MaglevLinearPlant.fmu"
     data = good.read_bytes()
     corrupt = bytearray(data)
     corrupt[len(data) // 3: len(data) // 3 + 64] = bytes(64)  # inside a member's data
     return {
+        "bomb": _bomb(tmp_path, good),
         "truncated": data[: len(data) // 2],
         "not a zip": b"this is not an FMU\n" * 10,
         "empty": b"",
@@ -220,15 +235,24 @@ def _bad_fmus(tmp_path: Path, fmu_dir: Path) -> dict[str, bytes | Path]:
     }
 
 
-CASES = ["truncated", "not a zip", "empty", "corrupt member", "member outside its folder",
+def _extractions() -> set[Path]:
+    """Every FMU extraction folder of mbss (harness.fmu_archive.temp_root's, and the flat ones
+    of mbss before it) in the temporary folder."""
+    tmp = Path(tempfile.gettempdir())
+    return set(tmp.glob("mbss-fmu-*")) | set(tmp.glob("mbss-*/fmu-*"))
+
+
+CASES = ["bomb", "truncated", "not a zip", "empty", "corrupt member", "member outside its folder",
          "absolute member", "link", "the wrong FMU"]
 
 
 @pytest.mark.parametrize("case", CASES)
-def test_a_bad_fmu_file_is_refused_before_extraction(case, fmu_dir, tmp_path, capsys):
+def test_a_bad_fmu_file_is_refused_before_extraction(case, fmu_dir, tmp_path, capsys,
+                                                     monkeypatch):
+    monkeypatch.setenv("MBSS_MAX_FMU_UNPACKED", BOMB_LIMIT)
     content = _bad_fmus(tmp_path, fmu_dir)[case]
     folder = _fmu_folder(tmp_path, fmu_dir, "MaglevLinearPlant", content)
-    before = set(Path(tempfile.gettempdir()).glob("mbss-fmu-*"))
+    before = _extractions()
     code = main(["run", "linear_state_feedback", "-o", str(tmp_path / "out"),
                  "--fmu-dir", str(folder)])
     err = capsys.readouterr().err
@@ -236,14 +260,16 @@ def test_a_bad_fmu_file_is_refused_before_extraction(case, fmu_dir, tmp_path, ca
     assert "MaglevLinearPlant" in err or "MaglevStateFeedback" in err
     if case != "the wrong FMU":
         assert "MaglevLinearPlant.fmu" in err
-        assert set(Path(tempfile.gettempdir()).glob("mbss-fmu-*")) == before  # none extracted
+        assert _extractions() == before  # none extracted
     for planted in (tmp_path.parent / "planted.txt", tmp_path / "abs-planted.txt"):
         assert not planted.exists()
 
 
-def test_the_archive_checks_name_the_problem(fmu_dir, tmp_path):
+def test_the_archive_checks_name_the_problem(fmu_dir, tmp_path, monkeypatch):
+    monkeypatch.setenv("MBSS_MAX_FMU_UNPACKED", BOMB_LIMIT)
     bad = _bad_fmus(tmp_path, fmu_dir)
-    expected = {"member outside its folder": "outside the FMU's folder",
+    expected = {"bomb": "unpacks to 6[0-9],[0-9,]+ bytes, more than the limit of 33,554,432",
+                "member outside its folder": "outside the FMU's folder",
                 "absolute member": "absolute path", "link": "is a link",
                 "corrupt member": "not a valid FMU|corrupt", "truncated": "not a valid FMU",
                 "not a zip": "not a valid FMU", "empty": "not a valid FMU"}
@@ -262,13 +288,16 @@ def test_the_extraction_is_private_and_removed_at_exit(fmu_dir):
     code = ("import os, sys; from harness.fmu_archive import extract_fmu; "
             f"d = extract_fmu({str(fmu_dir / 'MaglevPlant.fmu')!r}); "
             "print(d, oct(os.stat(d).st_mode & 0o777), "
+            "oct(os.stat(os.path.dirname(d)).st_mode & 0o777), "
             "os.path.isfile(d + '/modelDescription.xml'))")
     root = Path(__file__).resolve().parents[1]
+    env = {k: v for k, v in os.environ.items() if k != "MBSS_TEMP_ROOT"}  # its own root
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          cwd=root, check=True)
-    folder, mode, found = proc.stdout.split()
-    assert mode == "0o700" and found == "True"
+                          cwd=root, check=True, env=env)
+    folder, mode, root_mode, found = proc.stdout.split()
+    assert mode == root_mode == "0o700" and found == "True"
     assert not Path(folder).exists()  # removed when the process ended
+    assert not Path(folder).parent.exists()  # and the process's root with it
 
 
 def test_extract_fmu_gives_the_fmu(fmu_dir):

@@ -94,6 +94,9 @@ def local_cluster(n_workers: int, *, dashboard: bool = False, log=None):
     """
     from distributed import Client, LocalCluster
 
+    from harness.fmu_archive import temp_root
+
+    temp_root()  # the workers inherit it: what they extract is removed with this process's
     with LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                       host=LOOPBACK, dashboard_address=f"{LOOPBACK}:0",
                       scheduler_kwargs={"dashboard": dashboard},

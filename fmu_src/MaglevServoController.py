@@ -45,6 +45,7 @@ class MaglevServoController(ControllerSlave):
 
     description = ("MBSS servo controller: state feedback + integral of the gap error, "
                    "set-point input y_ref")
+    DESIGN_INPUTS = ("y_ref",)  # the linearisation point follows y_ref's value (consistent_...)
     VARIABLES = STATE_INPUTS + (
         Var("y_ref", INPUT, "m", "Gap set point", 0.06),
         Var("e", OUTPUT, "V", "Coil voltage command", depends=("y", "v", "i", "y_ref")),

@@ -72,10 +72,12 @@ class ControllerSlave(MbssSlave):
     ROLE = "controller"
     STATE = ("gain",)
     GAIN_SIZE = 3  # entries of ``gain`` (K1..K3; a servo adds Kz)
+    DESIGN_INPUTS: tuple[str, ...] = ()  # inputs whose value when initialisation ends designs
 
     def __init__(self, **kwargs):
         self.gain = (0.0,) * self.GAIN_SIZE
-        self.parameter_names = tuple(v.name for v in self.VARIABLES if v.causality == PARAMETER)
+        self.parameter_names = (*(v.name for v in self.VARIABLES if v.causality == PARAMETER),
+                                *self.DESIGN_INPUTS)
         self.designed_for = None  # the parameters of the last design before initialisation
         super().__init__(**kwargs)
         self.current_gain()  # the defaults' design: what the outputs read until parameters change
@@ -98,7 +100,8 @@ class ControllerSlave(MbssSlave):
         the parameters admit no design (it is reported at exitInitializationMode)."""
         if not self.initialised:
             # pythonfmu reads every variable while registering it and masters read outputs in
-            # initialisation mode: design again only when a parameter changed
+            # initialisation mode: design again only when a parameter (or a DESIGN_INPUTS
+            # input) changed
             given = tuple(getattr(self, n) for n in self.parameter_names)
             if given != self.designed_for:
                 self.designed_for = given

@@ -33,6 +33,21 @@ def test_gains_agree_with_the_independent_design(changes):
                                rtol=1e-9)
 
 
+@pytest.mark.parametrize("y_ref", [0.07, 0.045])
+def test_gains_read_in_initialisation_mode_follow_y_ref_as_set(y_ref):
+    """A master that reads in initialisation mode (libcosim, Ecos) gets the design that
+    initialisation will end with: the linearisation point is y_ref's equilibrium."""
+    s = MaglevServoController(instance_name="test-init-reads")
+    s.setup_experiment(0.0, None, None)
+    s.enter_initialization_mode()
+    before = gains(s)
+    s.y_ref = y_ref
+    during = gains(s)
+    s.exit_initialization_mode()
+    np.testing.assert_array_equal(during, gains(s))
+    assert not np.allclose(before, during)  # y_ref moved the design (the test can fail)
+
+
 def test_default_design_is_stable_also_with_20_percent_errors_in_m_and_k():
     s = make(MaglevServoController)
     k = gains(s)

@@ -176,7 +176,7 @@ def test_overrides_are_checked_by_the_same_rules():
 def test_one_status_vocabulary():
     from reference.opt import read_opt
 
-    assert STATUSES == schema.STATUSES == ("ok", "bound", "contact", "error")
+    assert STATUSES == schema.STATUSES == ("ok", "bound", "contact", "error", "interrupted")
     assert set(schema.OUTCOME_STATUS) == set(schema.OUTCOMES)
     assert set(schema.OUTCOME_STATUS.values()) <= set(STATUSES)
     stored = {read_opt(p)["Status"] for p in (ROOT / "reference").glob("*_ref.opt")}

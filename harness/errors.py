@@ -35,6 +35,7 @@ __all__ = [
     "ReferenceNotFoundError",
     "ReferenceFormatError",
     "OutputError",
+    "LimitError",
 ]
 
 
@@ -136,6 +137,10 @@ class ReferenceFormatError(MbssError, ValueError):
     sidecar (columns, rows)."""
 
 
+class LimitError(ConfigurationError, ValueError):
+    """Work refused before it starts because it is over a size limit (:mod:`harness.limits`)."""
+
+
 class OutputError(MbssError, OSError):
     """An output file or folder that cannot be created (e.g. ``-o`` names a read-only place)."""
 
@@ -164,5 +169,13 @@ class SweepResultsMismatchError(ConfigurationError, FileExistsError):
     """A results folder that holds the results of a different sweep spec."""
 
 
+class FolderInUseError(ConfigurationError, BlockingIOError):
+    """An output folder that another live mbss process is writing (harness/folder_lock.py)."""
+
+
+class SchedulerError(ConfigurationError, ConnectionError):
+    """A ``--scheduler`` address where no Dask scheduler answers (in time, or at all)."""
+
+
 __all__ += ["UnknownSweepError", "SweepSpecError", "EmptyGridError", "UnknownDistributionError",
-            "SweepResultsMismatchError"]
+            "SweepResultsMismatchError", "SchedulerError", "FolderInUseError"]

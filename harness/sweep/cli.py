@@ -57,6 +57,23 @@ def _count(text: str) -> int:
     return value
 
 
+def _positive(text: str) -> int:
+    value = _count(text)
+    if value == 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number > 0")
+    return value
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a number of seconds") from None
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a finite number of seconds > 0")
+    return value
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``mbss sweep``."""
     parser.add_argument("spec", nargs="?", metavar="NAME|SPEC.toml",
@@ -68,6 +85,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "0: run in this process, without Dask)")
     parser.add_argument("--scheduler", metavar="ADDRESS",
                         help="run on an existing Dask cluster, e.g. tcp://HOST:8786")
+    parser.add_argument("--scheduler-timeout", type=_seconds, metavar="S",
+                        help="seconds the --scheduler has to answer as a Dask scheduler "
+                             "(default 20)")
+    parser.add_argument("--dashboard", action="store_true",
+                        help="serve the local cluster's Dask dashboard on 127.0.0.1 and print "
+                             "its link (default: no dashboard)")
+    parser.add_argument("--max-points", type=_positive, metavar="N",
+                        help="refuse a sweep of more than N points before it starts "
+                             "(default 1,000,000 or $MBSS_MAX_POINTS)")
     parser.add_argument("--resume", action="store_true",
                         help="keep the rows already in DIR, run only the missing points")
     parser.add_argument("--set", action="append", default=[], metavar="ROLE.NAME=VALUE",
@@ -95,6 +121,9 @@ def handle(args: argparse.Namespace) -> int:
         raise UsageError("mbss sweep: name a sweep or a SPEC.toml (or give --list)")
     if args.scheduler and args.workers is not None:
         raise UsageError("mbss sweep: --workers is for a local cluster; not with --scheduler")
+    if args.scheduler and args.dashboard:
+        raise UsageError("mbss sweep: --dashboard is for a local cluster; a --scheduler "
+                         "cluster serves its own")
     from harness.fmus import ensure_fmus, resolve_fmu_dir
     from harness.overrides import parse_sets, typed_overrides
     from harness.scenario import load_scenario
@@ -102,15 +131,22 @@ def handle(args: argparse.Namespace) -> int:
     from harness.sweep.spec import load_spec
 
     sets = parse_sets(args.set)  # syntax errors before anything is built
-    spec = load_spec(args.spec)
+    spec = load_spec(args.spec, max_points=args.max_points)
     folder = ensure_fmus(resolve_fmu_dir(args.fmu_dir),
                          log=lambda m: print(m, file=sys.stderr))
     overrides = typed_overrides(sets, load_scenario(spec.scenario), fmu_dir=folder)
     out = args.output_dir or f"out/sweep/{spec.name}"
     options = SweepOptions(workers=args.workers, scheduler=args.scheduler,
-                           resume=args.resume, fmu_dir=folder, overrides=overrides)
+                           resume=args.resume, fmu_dir=folder, overrides=overrides,
+                           dashboard=args.dashboard, scheduler_timeout=args.scheduler_timeout,
+                           max_points=args.max_points)
     outcome = run_sweep(spec, out, options=options)
     if args.resume:
-        print(f"resumed: {outcome.reused} of {outcome.n_points} points reused from {out}")
+        dropped = (f"; {len(outcome.dropped)} row(s) of it dropped and run again:"
+                   if outcome.dropped else "")
+        print(f"resumed: {outcome.reused} of {outcome.n_points} points reused from {out}"
+              f"{dropped}")
+        for why in outcome.dropped:
+            print(f"  {why}")
     print(outcome.summary_line())
     return EXIT_OK

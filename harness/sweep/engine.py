@@ -20,7 +20,6 @@ from __future__ import annotations
 import atexit
 import contextlib
 import dataclasses
-import logging
 import math
 import os
 import sys
@@ -31,6 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from harness.folder_lock import hold
 from harness.scenario import SCENARIO_DIR, Bounds, Scenario, load_scenario
 from harness.sweep.metrics import METRICS, point_metrics
 from harness.sweep.spec import RUN_KEYS, Point, SweepSpec, load_spec
@@ -69,7 +69,10 @@ class SweepOptions:
     forces the bar on/off (None: on a terminal). ``overrides`` (``{"role.name": value}``, the
     ``--set`` of ``mbss sweep``) change the base scenario of every point; a point's own values
     win over them. They are checked with the spec and are part of what identifies the sweep
-    (``--resume`` refuses a folder made with other overrides)."""
+    (``--resume`` refuses a folder made with other overrides). ``dashboard``: serve the local
+    cluster's dashboard (on 127.0.0.1; none by default); ``scheduler_timeout``: seconds a
+    ``scheduler`` has to answer (default :data:`harness.sweep.cluster.PROBE_TIMEOUT`);
+    ``max_points``: the most points run (default: :mod:`harness.limits`)."""
 
     workers: int | None = None
     scheduler: str | None = None
@@ -78,6 +81,9 @@ class SweepOptions:
     fmu_paths: Mapping[str, Path] | None = None
     progress: bool | None = None
     overrides: Mapping[str, Any] | None = None
+    dashboard: bool = False
+    scheduler_timeout: float | None = None
+    max_points: int | None = None
 
 
 @dataclass(frozen=True)
@@ -95,6 +101,7 @@ class SweepOutcome:
     lost_batches: int = 0
     where: str = ""
     spec: SweepSpec | None = field(default=None, repr=False)
+    dropped: tuple[str, ...] = ()  # rows of results.csv that --resume did not reuse, and why
 
     def summary_line(self) -> str:
         """One line: points, reused, statuses, time, rate, where the results are."""
@@ -204,12 +211,14 @@ def batches(pending: Sequence[Point], n_workers: int) -> list[list[Point]]:
 
 @contextlib.contextmanager
 def _client(options: SweepOptions):
-    """A dask.distributed Client: to ``options.scheduler``, or on a new LocalCluster."""
+    """A dask.distributed Client: to ``options.scheduler`` (probed first), or on a new
+    LocalCluster bound to 127.0.0.1 (:mod:`harness.sweep.cluster`)."""
     import dask
-    from distributed import Client, LocalCluster
+
+    from harness.sweep.cluster import connect, local_cluster
 
     if options.scheduler:
-        with Client(options.scheduler, timeout="20s") as client:
+        with connect(options.scheduler, timeout=options.scheduler_timeout) as client:
             yield client, f" on {options.scheduler}"
         return
     n = options.workers or os.cpu_count() or 1
@@ -217,9 +226,8 @@ def _client(options: SweepOptions):
     # one task at a time per worker thread: a dying worker takes no queued batch with it
     with dask.config.set({"distributed.scheduler.allowed-failures": 1,
                           "distributed.scheduler.worker-saturation": 1.0}), \
-            LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                         dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
-            Client(cluster) as client:
+            local_cluster(n, dashboard=options.dashboard,
+                          log=lambda m: print(m, file=sys.stderr)) as client:
         yield client, f" on {n} local worker process{'es' if n > 1 else ''}"
 
 
@@ -265,6 +273,19 @@ def _run_here(job, todo, store, progress, task) -> tuple[int, str]:
     return 0, " in this process"
 
 
+def _run_points(job, todo, store, options, task, *, total: int, reused: int) -> tuple[int, str]:
+    """Run ``todo`` (here, or on Dask) into ``store``; (batches lost, where it ran)."""
+    with _progress(total, reused, options.progress) as progress:
+        try:
+            if not todo:
+                return 0, ""
+            if options.workers == 0 and not options.scheduler:
+                return _run_here(job, todo, store, progress, task)
+            return _run_on_dask(job, todo, store, progress, options, task)
+        finally:
+            store.close()
+
+
 def run_sweep(spec: SweepSpec | str | Path, out_dir: str | Path, *,
               options: SweepOptions = SweepOptions(),
               task: Callable = run_batch) -> SweepOutcome:
@@ -290,30 +311,27 @@ def run_sweep(spec: SweepSpec | str | Path, out_dir: str | Path, *,
     t0 = time.perf_counter()
     spec = spec if isinstance(spec, SweepSpec) else load_spec(spec)
     checked = check_sweep(spec, fmu_dir=options.fmu_dir, fmu_paths=options.fmu_paths,
-                          overrides=options.overrides)
+                          overrides=options.overrides, max_points=options.max_points)
+    if options.scheduler:  # refused before the results folder is touched
+        from harness.sweep.cluster import probe_scheduler
+
+        probe_scheduler(options.scheduler, timeout=options.scheduler_timeout)
     columns = ["point", *checked.spec.columns, *METRICS]
     store = ResultsStore(out_dir, columns, {"name": spec.name, "digest": checked.digest,
                                             "points": len(checked.points),
                                             "overrides": dict(checked.overrides)})
-    reused = store.open(resume=options.resume)
-    todo = [p for p in checked.points if p.index not in store.done]
-    job = make_job(checked)
-    with _progress(len(checked.points), reused, options.progress) as progress:
-        try:
-            if not todo:
-                lost, where = 0, ""
-            elif options.workers == 0 and not options.scheduler:
-                lost, where = _run_here(job, todo, store, progress, task)
-            else:
-                lost, where = _run_on_dask(job, todo, store, progress, options, task)
-        finally:
-            store.close()
-    files = store.finish()
+    with hold(out_dir, f"mbss sweep {spec.name}"):
+        reused = store.open(resume=options.resume, points=checked.points)
+        todo = [p for p in checked.points if p.index not in store.done]
+        lost, where = _run_points(make_job(checked), todo, store, options, task,
+                                  total=len(checked.points), reused=reused)
+        files = store.finish()
     statuses = Counter(store.done[p.index][columns.index("status")] for p in todo)
     return SweepOutcome(name=spec.name, folder=Path(out_dir), files=files,
                         n_points=len(checked.points), reused=reused, ran=len(todo),
                         statuses=dict(statuses), wall_s=time.perf_counter() - t0,
-                        lost_batches=lost, where=where, spec=checked.spec)
+                        lost_batches=lost, where=where, spec=checked.spec,
+                        dropped=tuple(store.dropped))
 
 
 @contextlib.contextmanager

@@ -1,7 +1,8 @@
-"""The reproduction report: one static HTML page with its images (``mbss report``).
+"""The reproduction report: static HTML pages with their images (``mbss report``).
 
 ``write_report(out_dir)`` runs every shipped scenario through the harness, checks each against its
-independent reference, and writes ``out_dir/index.html`` with a table of contents and
+independent reference, and writes ``out_dir/index.html`` (the verdicts, and links to every
+page: :mod:`harness.paper.site`) and the pages of
 
 * the paper's printed numbers beside their live recomputation (:func:`harness.paper.paper_table`),
   the rows that the rest of the page cites by name;
@@ -45,13 +46,11 @@ from harness.paper.figures import paper_figures
 from harness.paper.sections import (
     ScenarioEntry,
     Section,
-    gap_section,
     gaps,
     numbers_section,
     scenario_figures,
-    scenarios_section,
-    sections_html,
 )
+from harness.paper.site import site_pages
 from harness.paper.study_page import (
     StudyJob,
     StudyPlan,
@@ -59,6 +58,7 @@ from harness.paper.study_page import (
     plan_jobs,
     studies_section,
     study_job,
+    study_pages,
 )
 from harness.result import SimulationResult, atomic_output
 from harness.scenario import PAPER_SCENARIOS, load_scenario
@@ -105,6 +105,7 @@ class Report:
     wall_time: float = 0.0
     cpu_time: float = 0.0
     studies: tuple[StudyRun, ...] = ()
+    pages: tuple[Path, ...] = ()
 
     @property
     def passed(self) -> bool:
@@ -186,15 +187,20 @@ def write_report(out_dir: str | Path, *, fmu_dir=None, fmu_paths=None,
     runs, study_runs = runs[:len(tasks)], tuple(runs[len(tasks):])
     entries = [_entry(load_scenario(name), run, out) for name, run in zip(names, runs)]
     job_cpu = rows[2] + sum(run.cpu for run in runs) + sum(r.cpu for r in study_runs)
-    extra = [studies_section(study_runs, out, studies)] if studies is not None else []
-    sections = _sections(rows[0], entries, extra, extra_sections)
-    path = out / "index.html"
-    page = _page(sections, _made(len(jobs), workers, wall, cpu, job_cpu))
-    with atomic_output(path) as tmp:
-        tmp.write_text(page, encoding="utf-8")
+    section = studies_section(study_runs, out, studies) if studies is not None else None
+    made = _made(len(jobs), workers, wall, cpu, job_cpu)
+    pages = site_pages(_intro(made), rows[0], entries, _figures(entries, rows[0]),
+                       numbers_section(rows[0]), section,
+                       study_pages(study_runs, out) if studies else {},
+                       [Section(f"extra-{k}", title, body)
+                        for k, (title, body) in enumerate(extra_sections, start=1)])
+    for name, (title, body) in pages.items():
+        with atomic_output(out / name) as tmp:
+            tmp.write_text(_page(title, body), encoding="utf-8")
     checked = tuple(CheckedRun(e.scenario, e.run.result, e.run.check) for e in entries)
-    return Report(path, checked, time.perf_counter() - wall,
-                  time.process_time() - cpu + job_cpu, study_runs)
+    return Report(out / "index.html", checked, time.perf_counter() - wall,
+                  time.process_time() - cpu + job_cpu, study_runs,
+                  tuple(out / name for name in pages))
 
 
 def _import_verdicts() -> None:
@@ -221,27 +227,23 @@ def _entry(scenario, run: ReportRun, out: Path) -> ScenarioEntry:
     return ScenarioEntry(scenario, run, summarize(run.result, scenario), link)
 
 
-def _sections(rows, entries: list[ScenarioEntry], own: list[Section], extra) -> list[Section]:
+def _figures(entries: list[ScenarioEntry], rows) -> Section:
+    """Figs. 8-19 of the scenarios that drew them (an empty body: none did)."""
     row_names = [row.name for row in rows]
     by_name = {e.name: e for e in entries}
+    drawn = [(name, number) for name, number in sorted(PAPER_FIGURES.items(),
+                                                         key=lambda item: item[1])
+             if name in by_name and by_name[name].run.figures]
     figures = [scenario_figures(by_name[name], number, by_name[name].run.figures, row_names,
-                                PAPER_ROWS.get(name))
-               for name, number in sorted(PAPER_FIGURES.items(), key=lambda item: item[1])
-               if name in by_name and by_name[name].run.figures]
+                                PAPER_ROWS.get(name)) for name, number in drawn]
     intro = ("<p><b>What it shows.</b> The output response y(t) (Figs. 8, 10, ...) and the "
              "states with the coil voltage (Figs. 9, 11, ...) of the paper's six runs: each "
              "controller on the linearised and on the nonlinear plant, the ball starting 5 mm "
              "below the operating point.</p>")
     parts = tuple((f"fig-{name}", f"Figs. {number}-{number + 1}: {name}")
-                  for name, number in sorted(PAPER_FIGURES.items(), key=lambda item: item[1])
-                  if name in by_name and by_name[name].run.figures)
-    sections = [numbers_section(rows),
-                Section("figures", "Figs. 8-19 regenerated", intro + "".join(figures), parts),
-                scenarios_section(entries),
-                gap_section(entries), *own]
-    sections += [Section(f"extra-{k}", title, body)
-                 for k, (title, body) in enumerate(extra, start=1)]
-    return sections
+                  for name, number in drawn)
+    return Section("figures", "Figs. 8-19 regenerated",
+                   intro + "".join(figures) if figures else "", parts)
 
 
 def _machine() -> str:
@@ -287,14 +289,15 @@ _STYLE = (
     "summary .g{font-size:11px}summary .w{text-align:right}.made{color:#555;font-size:13px}"
     # the studies: their numbers folded as a plain line, the verdicts in bold
     "details.nums summary{display:block}.src{font-size:13px;color:#333}"
-    ".figs{display:flex;flex-wrap:wrap;gap:0 1%;align-items:flex-start}"
-    ".figs img{max-width:49.5%}.figs img:only-child{max-width:80%}"
+    # one figure per line at its natural size (<= 1068 px: harness.paper.figcheck)
+    ".figs img{max-width:100%;width:auto}"
     "table.claims td.v{font-weight:bold;white-space:nowrap}"
 )
 
 
-def _page(sections: list[Section], made: str) -> str:
-    intro = ("<h1>mbss: reproduction of <i>Design, Modelling, and Control of Magnetic Ball "
+def _intro(made: str) -> str:
+    """The index's heading, provenance line and what the report is."""
+    return ("<h1>mbss: reproduction of <i>Design, Modelling, and Control of Magnetic Ball "
              "Suspension System</i></h1>"
              f'<p class="made">{made}</p>'
              "<p>The magnetic ball suspension system of the paper as FMI 2.0 co-simulation FMUs "
@@ -305,6 +308,10 @@ def _page(sections: list[Section], made: str) -> str:
              "point (0.06 m, 0.8 A, 8 V) is not an equilibrium of its own model (row "
              '<a href="#row-x0_is_equilibrium">x0_is_equilibrium</a>); the nonlinear runs show '
              "what follows.</p>")
-    return ('<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>mbss report'
-            f"</title><style>{_STYLE}</style></head><body>{intro}{sections_html(sections)}"
+
+
+def _page(title: str, body: str) -> str:
+    """One page of the report: ``title`` and ``body`` (HTML) with the report's style."""
+    return ('<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>'
+            f"{html.escape(title)}</title><style>{_STYLE}</style></head><body>{body}"
             "</body></html>")

@@ -22,7 +22,7 @@ from pathlib import Path
 from harness.paper.sections import Section, linked
 
 __all__ = ["COARSE_POINTS", "StudyJob", "StudyPlan", "StudyRun", "plan_jobs", "studies_section",
-           "study_job"]
+           "study_file", "study_job", "study_pages"]
 
 #: Points per spec of a report's coarse run: about 100 co-simulations of 3-6 s in all (the
 #: designs are never thinned), about 20 s of CPU time with the figures (README, "Studies").
@@ -31,8 +31,6 @@ COARSE_POINTS = 4
 #: (communication steps, the nonlinear plant's counted twice): a 3-6 s run at 1 ms, plus its
 #: share of the figures.
 _POINT_COST = 10_000.0
-#: A study's table of headline numbers is shown open up to this many rows, else folded away.
-_OPEN_NUMBERS = 12
 
 
 @dataclass(frozen=True)
@@ -123,7 +121,8 @@ def study_job(job: StudyJob) -> StudyRun:
 
 
 def studies_section(runs: Sequence[StudyRun], out: Path, plan: StudyPlan) -> Section:
-    """The Studies section: one part per study, then the claims table."""
+    """The Studies section of the index: what the studies are, one line per study linking its
+    own page (:func:`study_pages`), then the claims table."""
     from harness.sweep.claims import verdicts
     from harness.sweep.studies import STUDIES, load_frames
 
@@ -136,24 +135,75 @@ def studies_section(runs: Sequence[StudyRun], out: Path, plan: StudyPlan) -> Sec
         "<p><b>What it shows.</b> How far each design can be trusted beyond the paper's six "
         "runs: thousands of co-simulations over initial offsets, parameter errors, sampling "
         "periods, observer poles and operating gaps (<code>mbss sweep --list</code>), each "
-        "study with its headline figures and numbers, and below them the paper's qualitative "
-        "claims judged from these results.</p><p><b>Which data.</b> "
+        "study on its own page with its figures, numbers and results files, and below them "
+        "the paper's qualitative claims judged from these results.</p><p><b>Which data.</b> "
         + (f"{len(coarse)} of {len(runs)} studies are from a <b>coarse run</b> this report made "
            f"itself (at most about {plan.max_points} points per spec, not the full grids): "
-           "their shapes are indicative and their numbers at grid resolution. Each says the "
-           "command for its full study; <code>mbss report</code> shows the full results it "
-           f"finds under <code>{html.escape(str(plan.sweep_dir))}</code> (option "
+           "they show only what so few points resolve, each says the command for its full "
+           "study and what it costs; <code>mbss report</code> shows the full results it finds "
+           f"under <code>{html.escape(str(plan.sweep_dir))}</code> (option "
            "<code>--sweep-dir DIR</code>)." if coarse else
            "every study from the full results of <code>mbss sweep</code> under "
            f"<code>{html.escape(str(plan.sweep_dir))}</code>.")
         + "</p>")
-    parts = [_study_html(run, out) for run in runs]
+    lines = "".join(f'<li id="study-{r.key}"><a href="{study_file(r.key)}">'
+                    f"{html.escape(r.section.title)}</a>: "
+                    + ("coarse run" if r.coarse else "full results")
+                    + f"; figures: {len(r.section.figures)}, headline numbers: "
+                    f"{len(r.section.numbers)}</li>"
+                    for r in runs)
     toc = tuple((f"study-{r.key}", r.section.title) for r in runs) + (
         ("claims", "The paper's qualitative claims"),)
-    note = (" The verdicts rest on coarse runs where the studies above say so: read them as "
-            "provisional until the full studies are run." if coarse else "")
-    return Section("studies", "Studies", intro + "".join(parts) + claims_html(claims, note),
+    note = (" The verdicts rest on coarse runs where the studies say so." if coarse else "")
+    return Section("studies", "Studies", intro + f"<ul>{lines}</ul>" + claims_html(claims, note),
                    toc)
+
+
+def study_file(key: str) -> str:
+    """The page of study ``key``, beside ``index.html``."""
+    return f"study-{key}.html"
+
+
+def study_pages(runs: Sequence[StudyRun], out: Path) -> dict[str, tuple[str, str]]:
+    """``{file name: (title, body HTML)}``: one page per study, its results CSVs copied under
+    ``out/studies/<key>/<spec>/results.csv`` and linked."""
+    return {study_file(r.key): (r.section.title, _study_html(r, out)) for r in runs}
+
+
+def _csv_links(run: StudyRun, out: Path) -> str:
+    """Links to each spec's results.csv (copied beside the page when the results are not)."""
+    from harness.sweep.store import RESULTS
+
+    links = []
+    for name in _specs(run.key):
+        source = Path(run.root) / name / RESULTS
+        if not source.is_file():
+            continue
+        target = out / "studies" / run.key / name / RESULTS
+        if source.resolve() != target.resolve():
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(source, target)
+        rel = os.path.relpath(target, out)
+        links.append(f'<a href="{html.escape(rel)}">{html.escape(name)}/results.csv</a>')
+    return f'<p class="src">Results: {", ".join(links)}.</p>' if links else ""
+
+
+def _cost(run: StudyRun) -> str:
+    """What the full study costs, estimated from the coarse run's own points."""
+    from harness.sweep.spec import load_spec
+    from harness.sweep.store import RESULTS, read_results
+
+    walls, points = [], 0
+    for name in _specs(run.key):
+        points += load_spec(name).n_points
+        if (Path(run.root) / name / RESULTS).is_file():
+            walls += list(read_results(Path(run.root) / name)["wall_s"])
+    if not walls:
+        return f"{points} points"
+    per = sum(walls) / len(walls)
+    minutes = points * per / 60
+    return (f"{points} points, about {minutes:.3g} CPU minutes at the {per:.2g} s per point "
+            "this coarse run took")
 
 
 def _study_html(run: StudyRun, out: Path) -> str:
@@ -161,7 +211,8 @@ def _study_html(run: StudyRun, out: Path) -> str:
     if run.coarse:
         full = "; ".join(f"<code>mbss sweep {n}</code>" for n in _specs(run.key))
         where = (f"<b>Coarse run</b> made by this report (at most about {run.max_points} points "
-                 f"per spec). The full study: {full}, then <code>mbss report</code>.")
+                 f"per spec), showing only what it resolves. The full study is one command per "
+                 f"spec away: {full} ({_cost(run)}), then <code>mbss report</code>.")
     else:
         where = f"Full results of <code>mbss sweep</code> ({html.escape(str(run.root))})."
         if s.missing:
@@ -172,12 +223,12 @@ def _study_html(run: StudyRun, out: Path) -> str:
     figures = f'<div class="figs">{figures}</div>' if figures else ""
     rows = "".join(f"<tr><td>{html.escape(w)}</td><td>{html.escape(v)}</td></tr>"
                    for w, v in s.numbers)
-    fold = "" if len(s.numbers) > _OPEN_NUMBERS else " open"
-    numbers = (f'<details class="nums"{fold}><summary>{len(s.numbers)} headline numbers'
-               f"</summary><table><tr><th>what</th><th>value</th></tr>{rows}</table></details>"
-               if rows else "<p>No results to show.</p>")
-    return (f'<h3 id="study-{run.key}">{html.escape(s.title)}</h3><p class="src">{where}</p>'
-            f"<p>{linked(s.text, ())}</p>{_table_html(s.table)}{figures}{numbers}")
+    numbers = (f'<h3>{len(s.numbers)} headline numbers</h3><table><tr><th>what</th>'
+               f"<th>value</th></tr>{rows}</table>" if rows else "<p>No results to show.</p>")
+    return (f'<p><a href="index.html#studies">Back to the report</a></p>'
+            f'<h2 id="study-{run.key}">{html.escape(s.title)}</h2><p class="src">{where}</p>'
+            f"{_csv_links(run, out)}<p>{linked(s.text, ())}</p>{_table_html(s.table)}"
+            f"{figures}{numbers}")
 
 
 def _table_html(table: Sequence[Sequence[str]]) -> str:
@@ -200,8 +251,11 @@ def claims_html(claims, note: str = "") -> str:
         "</tr>" for c in claims)
     return ('<h3 id="claims">The paper\'s qualitative claims</h3><p><b>What it shows.</b> '
             "Each qualitative claim of the paper, judged from the studies above: "
-            "<b>supported</b>, <b>partly supported</b>, <b>not supported</b>, or "
-            "<b>not evaluated</b> where the results it needs are missing. The evidence "
+            "<b>supported</b>, <b>partly supported</b>, <b>not supported</b>, "
+            "<b>not evaluated</b> where the results it needs are missing, or <b>not decided "
+            "(coarse grid)</b> where they are there but cannot tell (overlapping 95 % "
+            "intervals, a range no grid start bounds, too few pairs for a sign test). The "
+            "evidence "
             f"states the numbers and thresholds the verdict rests on.{note}</p>"
             '<table class="claims"><tr><th>where</th><th>claim</th><th>verdict</th>'
             f"<th>evidence</th></tr>{rows}</table>")

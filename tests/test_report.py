@@ -9,10 +9,15 @@ import numpy as np
 from harness.paper.report import write_report
 
 
+def _pages(report) -> str:
+    """Every page of the report, one after the other."""
+    return "".join(p.read_text() for p in report.pages)
+
+
 def test_report_has_numbers_figures_checks_and_gap(built_fmus, tmp_path):
     report = write_report(tmp_path / "report", fmu_paths=built_fmus,
                           names=["linear_state_feedback", "nonlinear_lqr"])
-    path, page = report.path, report.path.read_text()
+    path, page = report.path, _pages(report)
     assert report.passed and len(report.runs) == 2
     for heading in ("The paper's printed numbers", "Figs. 8-19 regenerated",
                     "independent reference", "continuous design"):
@@ -52,20 +57,22 @@ def observer_report(built_fmus, tmp_path_factory):
     lines = []
     report = write_report(tmp_path_factory.mktemp("report") / "r", fmu_paths=built_fmus,
                           names=NAMES, workers=2, progress=lines.append)
-    return report, report.path.read_text(), lines
+    return report, _pages(report), lines
 
 
 def test_report_has_contents_and_every_section_says_what_it_shows_and_means(observer_report):
-    _, page, _ = observer_report
-    toc = page.split("<nav>")[1].split("</nav>")[0]
+    report, page, _ = observer_report
+    index = report.path.read_text()
+    pages = re.findall(r'<li><a href="([\w-]+\.html)">', index.split('id="pages"')[1])
+    assert pages == ["numbers.html", "figures.html", "scenarios-paper.html"]
+    assert [p.name for p in report.pages] == ["index.html", *pages]
+    figures = (report.path.parent / "figures.html").read_text()
+    toc = figures.split("<nav>")[1].split("</nav>")[0]
     anchors = re.findall(r'<li><a href="#([\w-]+)">', toc)
-    assert [a for a in anchors if not a.startswith("fig-")] == ["numbers", "figures",
-                                                                  "scenarios", "gap"]
-    assert [a for a in anchors if a.startswith("fig-")] == ["fig-linear_observer",
-                                                             "fig-nonlinear_observer"]
+    assert anchors == ["figures", "fig-linear_observer", "fig-nonlinear_observer"]
     for anchor in anchors:
-        assert f'id="{anchor}"' in page
-    for anchor in (a for a in anchors if not a.startswith("fig-")):
+        assert f'id="{anchor}"' in figures
+    for anchor in ("numbers", "figures", "scenarios", "gap"):
         section = page.split(f'<h2 id="{anchor}">')[1].split("<h2 ")[0]
         assert "<b>What it shows.</b>" in section and "<b>What it means.</b>" in section, anchor
 
@@ -91,7 +98,7 @@ def test_the_observer_runs_contact_is_explained(observer_report):
     figures = page.split('<h3 id="fig-nonlinear_observer">')[1].split("<h3 ")[0]
     assert "status contact at t = 2.651 s (the ball reached the magnet face)" in figures
     assert "region of attraction" in figures  # the reason, from the scenario
-    assert '<a href="#row-nl_observer">nl_observer</a>' in figures
+    assert '<a href="numbers.html#row-nl_observer">nl_observer</a>' in figures
     assert 'id="row-nl_observer"' in page
 
 
@@ -99,15 +106,15 @@ def test_the_page_names_no_file_the_package_does_not_ship(observer_report):
     report, page, _ = observer_report
     assert "ERRATA" not in page and "README" not in page
     for link in re.findall(r'(?:src|href)="([^"#][^"]*)"', page):
-        assert (report.path.parent / link).is_file(), link
+        assert (report.path.parent / link.partition("#")[0]).is_file(), link
     for code in re.findall(r"<code>([^<]+)</code>", page):
         if "/" in code:
             assert code.split("/")[0] in SHIPPED and (ROOT / code).is_file(), code
 
 
 def test_the_report_says_how_it_was_made(observer_report):
-    _, page, lines = observer_report
-    made = re.search(r'<p class="made">(.*?)</p>', page)[1]
+    report, page, lines = observer_report
+    made = re.search(r'<p class="made">(.*?)</p>', report.path.read_text())[1]
     assert re.search(r"mbss \S+", made) and re.search(r"on \d{4}-\d\d-\d\d \d\d:\d\d UTC", made)
     assert "cores)" in made and re.search(r"in \d+\.\d s wall time, \d+\.\d s CPU time", made)
     for name in NAMES:  # the wall time of each run

@@ -19,7 +19,8 @@ from harness.sweep.engine import SweepOptions, run_sweep
 from harness.sweep.spec import load_spec
 from harness.sweep.studies import coarse_spec
 
-VERDICTS = ("supported", "partly supported", "not supported", "not evaluated")
+VERDICTS = ("supported", "partly supported", "not supported", "not evaluated",
+            "not decided (coarse grid)")
 
 
 @pytest.fixture(scope="module")
@@ -38,33 +39,38 @@ def studies_report(built_fmus, tmp_path_factory):
     return report, report.path.read_text(), lines, sweep_dir
 
 
-def _part(page: str, key: str) -> str:
-    return page.split(f'id="study-{key}"')[1].split("<h3 ")[0]
+def _part(page: str, key: str, report=None) -> str:
+    """Study ``key``'s own page."""
+    del page
+    return (report.path.parent / f"study-{key}.html").read_text()
 
 
 def test_a_study_with_results_in_the_sweep_folder_shows_them(studies_report):
     report, page, _, sweep_dir = studies_report
-    part = _part(page, "observer_poles")
+    part = _part(page, "observer_poles", report)
     assert "Full results of <code>mbss sweep</code>" in part and str(sweep_dir) in part
     assert "coarse" not in part.lower()
     images = re.findall(r'src="([^"]+)"', part)
     assert images == ["img/studies/observer_poles/observer_poles.png"]
     assert (report.path.parent / images[0]).stat().st_size > 1000
     assert re.search(r"<td>observer poles \|q\| = [^<]+</td><td>recovers", part)
+    assert 'href="studies/observer_poles/observer_poles/results.csv"' in part
     run = {r.key: r for r in report.studies}["observer_poles"]
     assert not run.coarse and run.root == sweep_dir
 
 
 def test_a_study_without_results_is_a_coarse_run_that_says_so(studies_report):
     report, page, lines, _ = studies_report
-    part = _part(page, "monte_carlo")
+    part = _part(page, "monte_carlo", report)
     assert "<b>Coarse run</b> made by this report (at most about 2 points per spec)" in part
+    assert "The full study is one command per spec away" in part
     for name in ("monte_carlo_state_feedback", "monte_carlo_lqr", "monte_carlo_observer"):
         assert f"<code>mbss sweep {name}</code>" in part
         assert (report.path.parent / "studies" / "monte_carlo" / name / "results.csv").is_file()
-    assert re.findall(r'src="([^"]+)"', part) == ["img/studies/monte_carlo/monte_carlo.png"]
+    # two draws per design: a histogram only for a design with a suspended draw, or none
+    assert re.findall(r'src="([^"]+)"', part) in ([], ["img/studies/monte_carlo/monte_carlo.png"])
     assert "1 of 2 studies are from a <b>coarse run</b>" in page
-    assert "read them as provisional until the full studies are run" in page
+    assert "The verdicts rest on coarse runs where the studies say so" in page
     assert any(re.match(r"\[\d/4\] study monte_carlo: coarse run", line) for line in lines)
     assert any(re.match(r"\[\d/4\] study observer_poles: full results", line) for line in lines)
 

@@ -205,8 +205,7 @@ def _servo_part(tmp_path, built_fmus, sweep_dir) -> tuple[str, object]:
     plan = StudyPlan(sweep_dir=sweep_dir, max_points=2, keys=("servo",))
     report = write_report(tmp_path / "r", fmu_paths=built_fmus, names=["linear_lqr"],
                           workers=1, studies=plan)
-    page = report.path.read_text()
-    return page.split('id="study-servo"')[1].split("<h3 ")[0], report
+    return (report.path.parent / "study-servo.html").read_text(), report
 
 
 def test_the_report_runs_the_servo_study_coarse_and_says_so(tmp_path, built_fmus):
@@ -221,7 +220,7 @@ def test_the_report_runs_the_servo_study_coarse_and_says_so(tmp_path, built_fmus
     gains = ", ".join(f"{n} = {v:.6g}" for n, v in set_point_step(
         fmu_paths=built_fmus).gains.items())
     assert f"<td>servo gains (LQR, read back from the FMU)</td><td>{gains} " in part
-    assert "<td>servo: recovered / suspended of 2 draws</td>" in part
+    assert "<td>servo: 2 draws</td><td>recovered 2 of 2 (100.0%, 95 % interval" in part
     assert "rise time (10-90 %) " in part and "The servo holds the set point" in part
     assert {r.key: r for r in report.studies}["servo"].coarse
 
@@ -235,7 +234,8 @@ def test_the_report_reads_the_servo_study_from_the_sweep_folder(tmp_path, built_
     assert "Full results of <code>mbss sweep</code>" in part and "coarse" not in part.lower()
     assert f"Not run yet: <code>mbss sweep {servo_compare.ERRORS}</code>." in part
     assert '<table class="study">' not in part  # no parameter-error results: no table
-    assert "<td>servo: recovered / suspended of 2 draws</td><td>100.0% / 100.0%" in part
+    assert ("<td>servo: 2 draws</td><td>recovered 2 of 2 (100.0%, 95 % interval 34%-100%); "
+            "suspended 2 of 2 (100.0%") in part
     assert not {r.key: r for r in report.studies}["servo"].coarse
 
 

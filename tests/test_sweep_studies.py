@@ -4,6 +4,7 @@ recoverable range, the coarse run with its sections, figures and verdicts."""
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pandas as pd
@@ -107,7 +108,105 @@ def test_coarse_run_sections_figures_and_verdicts(tmp_path, fmu_dir):
     rows = claim_verdicts(tmp_path)
     assert [v.key for v in rows] == [key for key, _, _ in CLAIMS]
     verdict = {v.key: v for v in rows}
-    assert verdict["lqr"].verdict in ("supported", "partly supported", "not supported")
-    assert "Monte Carlo" in verdict["lqr"].evidence
+    # 3 draws per design cannot decide a comparison of fractions: said so, not guessed
+    assert verdict["lqr"].verdict == "not decided (coarse grid)"
+    assert "Monte Carlo" in verdict["lqr"].evidence and "3 (state feedback)" in \
+        verdict["lqr"].evidence
     assert verdict["oscillations"].verdict == "not evaluated"
     assert "spectral radius" in verdict["linear"].evidence
+
+
+# -- bounded by physics and by the grid ---------------------------------------------------------
+
+from harness.sweep.analysis import recoverable_ranges, span_text  # noqa: E402
+from harness.sweep.claims import compare_fractions, paired_sign  # noqa: E402
+
+
+def _line(starts, good, y_op):
+    return _rows(**{"plant.y_start": starts, "controller.y_op": [y_op] * len(starts)},
+                 status=["ok" if g else "contact" for g in good],
+                 offset=[0.0 if g else 0.005 - y_op for g in good],
+                 final_y=[y_op if g else 0.005 for g in good])
+
+
+@pytest.mark.parametrize("y_op, side, words", [
+    (0.02, "below", "away from it at least 63 mm (the grid's end)"),
+    (0.10, "above", "toward the magnet at least 17 mm (the grid's end; at most 95 mm, the "
+                    "magnet face)")])
+def test_one_start_far_from_y_op_bounds_one_side_only(y_op, side, words):
+    """The coarse operating-gap run: one start at 83 mm. At y_op = 20 mm it says nothing of
+    the side toward the magnet (no grid start there), never '-63 mm'."""
+    r = recoverable_ranges(_line([0.083], [True], y_op), ["controller.y_op"],
+                           y_op="controller.y_op").iloc[0]
+    other = "above" if side == "below" else "below"
+    assert r[f"{side}_seen"] and not r[f"{other}_seen"] and r[f"open_{side}"]
+    assert r["above"] >= 0 and r["below"] >= 0 and r["above_max"] <= y_op - 0.005
+    text = span_text(r)
+    assert words in text and "not resolved (no grid start on this side)" in text
+    assert "-" not in text.replace("y_op", "")
+
+
+def test_a_grid_bounds_each_side_between_two_starts():
+    starts = np.round(np.arange(0.050, 0.0751, 0.003), 4)  # 50, 53, ... 74 mm
+    good = [False, False, True, True, True, True, True, False, False]  # 56 .. 68 mm recover
+    r = recoverable_ranges(_line(starts, good, 0.06), ["controller.y_op"],
+                           y_op="controller.y_op").iloc[0]
+    assert (r["above"], r["above_max"]) == pytest.approx((0.004, 0.007))
+    assert (r["below"], r["below_max"]) == pytest.approx((0.008, 0.011))
+    assert span_text(r) == "toward the magnet 4 to 7 mm; away from it 8 to 11 mm"
+    good[4] = good[5] = False  # 62 and 65 mm fail: the first start below already
+    r = recoverable_ranges(_line(starts, good, 0.06), ["controller.y_op"],
+                           y_op="controller.y_op").iloc[0]
+    assert span_text(r) == "toward the magnet 4 to 7 mm; away from it less than 2 mm"
+
+
+def test_fractions_and_pairs_are_decided_only_when_the_data_can_tell():
+    assert compare_fractions(0, 4, 1, 4) is None  # the report's coarse Monte Carlo
+    assert compare_fractions(200, 200, 100, 200) == "higher"
+    assert compare_fractions(100, 200, 200, 200) == "lower"
+    assert compare_fractions(200, 200, 199, 200) == "equal"
+    assert compare_fractions(3, 4, 1, 4) is None
+    assert paired_sign([0.5] * 5) == (None, 5)  # 2 * 0.5^5 > 5 %: cannot decide
+    assert paired_sign([0.5] * 6) == ("lower", 6)
+    assert paired_sign([0.5, 2.0] * 10) == ("equal", 20)
+
+
+# -- every figure and sentence, at full and at coarse resolution ---------------------------------
+
+from figaudit import audited  # noqa: E402
+from synthetic_studies import write_results  # noqa: E402
+
+from harness.sweep.cli import studies_lines  # noqa: E402
+from harness.sweep.studies import study_sections  # noqa: E402
+
+NOT_A_NUMBER = re.compile(r"(?<![\w.])(nan|inf|n/a)(?![\w])", re.IGNORECASE)
+
+
+@pytest.mark.parametrize("coarse", [None, 4], ids=["full", "coarse"])
+def test_every_study_figure_and_line_is_readable_and_has_numbers(tmp_path, fmu_dir, coarse):
+    """What ``mbss sweep --studies`` prints and draws, from results of every shipped spec:
+    each figure passes harness.paper.figcheck (no overlapping ticks, no empty panel, legends
+    outside, >= 8 pt at the page's width), no line says nan, inf or n/a."""
+    root = write_results(tmp_path / "sweep", coarse_points=coarse)
+    with audited() as found:
+        lines = studies_lines(str(root), fmu_dir=fmu_dir)
+    assert found, "no figure drawn"
+    assert [(name, p) for name, p in found if p] == []
+    if coarse is None:  # at full resolution every study draws its figures
+        names = {name for name, _ in found}
+        assert {"region_of_attraction.png", "region_of_attraction_estimate.png",
+                "monte_carlo.png", "sampling_period.png", "observer_poles.png",
+                "operating_gap.png"} <= names
+    bad = [line for line in lines if NOT_A_NUMBER.search(line)]
+    assert bad == []
+    text = "\n".join(lines)
+    assert not re.search(r"-\d[\d.]* mm (above|below)", text)
+
+
+def test_a_coarse_study_says_what_it_did_not_draw(tmp_path):
+    root = write_results(tmp_path / "sweep", coarse_points=4)
+    sections = {s.key: s for s in study_sections(root, keys=("region_of_attraction",
+                                                             "operating_gap"))}
+    roa = sections["region_of_attraction"]
+    assert roa.figures == () and "Not drawn: the outcome map" in roa.text
+    assert "1 start per gap" in sections["operating_gap"].text

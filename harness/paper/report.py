@@ -187,20 +187,28 @@ def write_report(out_dir: str | Path, *, fmu_dir=None, fmu_paths=None,
     runs, study_runs = runs[:len(tasks)], tuple(runs[len(tasks):])
     entries = [_entry(load_scenario(name), run, out) for name, run in zip(names, runs)]
     job_cpu = rows[2] + sum(run.cpu for run in runs) + sum(r.cpu for r in study_runs)
+    pages = _write_pages(out, rows[0], entries, study_runs, studies, extra_sections,
+                         _made(len(jobs), workers, wall, cpu, job_cpu))
+    checked = tuple(CheckedRun(e.scenario, e.run.result, e.run.check) for e in entries)
+    return Report(out / "index.html", checked, time.perf_counter() - wall,
+                  time.process_time() - cpu + job_cpu, study_runs,
+                  tuple(out / name for name in pages))
+
+
+def _write_pages(out: Path, rows, entries, study_runs, studies, extra_sections,
+                 made: str) -> list[str]:
+    """Every page of the report (:func:`harness.paper.site.site_pages`) into ``out``; their
+    file names."""
     section = studies_section(study_runs, out, studies) if studies is not None else None
-    made = _made(len(jobs), workers, wall, cpu, job_cpu)
-    pages = site_pages(_intro(made), rows[0], entries, _figures(entries, rows[0]),
-                       numbers_section(rows[0]), section,
+    pages = site_pages(_intro(made), rows, entries, _figures(entries, rows),
+                       numbers_section(rows), section,
                        study_pages(study_runs, out) if studies else {},
                        [Section(f"extra-{k}", title, body)
                         for k, (title, body) in enumerate(extra_sections, start=1)])
     for name, (title, body) in pages.items():
         with atomic_output(out / name) as tmp:
             tmp.write_text(_page(title, body), encoding="utf-8")
-    checked = tuple(CheckedRun(e.scenario, e.run.result, e.run.check) for e in entries)
-    return Report(out / "index.html", checked, time.perf_counter() - wall,
-                  time.process_time() - cpu + job_cpu, study_runs,
-                  tuple(out / name for name in pages))
+    return list(pages)
 
 
 def _import_verdicts() -> None:

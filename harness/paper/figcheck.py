@@ -13,7 +13,9 @@ each naming the axes and the text:
 * **no empty axes**: every visible axes has data (a line with a point, a filled collection, an
   image or a bar);
 * **legends outside the data**: no legend box lies over any visible axes' plotting area (the
-  report places every legend beside or below its panels).
+  report places every legend beside or below its panels);
+* **nothing cut off**: every text and legend lies inside the figure (a legend wider than its
+  figure loses its ends in the PNG).
 """
 
 from __future__ import annotations
@@ -30,11 +32,19 @@ def shown_scale(fig, dpi: float, width_px: float = PAGE_WIDTH_PX) -> float:
 
 
 def _texts(fig):
-    """Every visible, non-empty text artist of the figure."""
+    """Every visible, non-empty text artist of the figure that is drawn (a tick label outside
+    its axis' limits is not)."""
     from matplotlib.text import Text
 
+    off = set()
+    for ax in fig.axes:
+        for axis, (lo, hi) in ((ax.xaxis, ax.get_xlim()), (ax.yaxis, ax.get_ylim())):
+            lo, hi = sorted((lo, hi))
+            for tick in [*axis.get_major_ticks(), *axis.get_minor_ticks()]:
+                if not lo - 1e-12 * abs(hi - lo) <= tick.get_loc() <= hi + 1e-12 * abs(hi - lo):
+                    off.update((id(tick.label1), id(tick.label2)))
     return [t for t in fig.findobj(Text) if t.get_visible() and t.get_text().strip()
-            and _shown(t)]
+            and _shown(t) and id(t) not in off]
 
 
 def _shown(artist) -> bool:
@@ -97,6 +107,13 @@ def figure_problems(fig, *, dpi: float, width_px: float = PAGE_WIDTH_PX,
             problems.append(f"{_name(ax)} is empty")
         problems += _tick_overlaps(ax, renderer, "x") + _tick_overlaps(ax, renderer, "y")
     legends = [*fig.legends, *(ax.get_legend() for ax in axes if ax.get_legend() is not None)]
+    canvas = fig.bbox
+    for artist in [*legends, *_texts(fig)]:
+        box = artist.get_window_extent(renderer)
+        if box.x0 < canvas.x0 - 1 or box.x1 > canvas.x1 + 1 or box.y0 < canvas.y0 - 1 or \
+                box.y1 > canvas.y1 + 1:
+            what = getattr(artist, "get_text", lambda: "a legend")()
+            problems.append(f"{what[:40]!r} is cut off at the figure's edge")
     for legend in legends:
         box = legend.get_window_extent(renderer)
         for ax in axes:

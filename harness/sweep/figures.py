@@ -155,7 +155,7 @@ def sampling_figure(rho: pd.DataFrame, fmu: pd.DataFrame, path) -> Path:
             _log_ticks(right.xaxis, fmu["step"] * 1e3)
         handles = [Line2D([], [], color=c, label=label) for label, c in colour.items()]
         handles += [Line2D([], [], color="k", linestyle=st, label=a) for a, st in styles.items()]
-        fig.legend(handles=handles, loc="outside lower center", ncols=4)
+        fig.legend(handles=handles, loc="outside lower center", ncols=4 if both else 2)
     return Path(path)
 
 

@@ -63,7 +63,8 @@ def observer_report(built_fmus, tmp_path_factory):
 def test_report_has_contents_and_every_section_says_what_it_shows_and_means(observer_report):
     report, page, _ = observer_report
     index = report.path.read_text()
-    pages = re.findall(r'<li><a href="([\w-]+\.html)">', index.split('id="pages"')[1].split("</ol>")[0])
+    listed = index.split('id="pages"')[1].split("</ol>")[0]
+    pages = re.findall(r'<li><a href="([\w-]+\.html)">', listed)
     assert pages == ["numbers.html", "figures.html", "scenarios-paper.html"]
     assert [p.name for p in report.pages] == ["index.html", *pages]
     figures = (report.path.parent / "figures.html").read_text()

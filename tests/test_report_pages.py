@@ -118,3 +118,32 @@ def test_no_recoverable_range_is_negative_or_past_the_magnet(coarse_report):
         assert not re.search(r"-\d[\d.]*\s*mm", text.replace("y_op = ", "")), key
     index = _text(report.path.read_text())
     assert not re.search(r"-\d[\d.]* mm \(-\d+% of y_op\)", index)
+
+
+def test_the_figure_rules_have_teeth():
+    """Each rule of harness.paper.figcheck catches the fault it names (the issue's figures:
+    log ticks '3x10^0 4x10^0' overlapping, 7 pt legends over the data, an empty panel, a
+    legend wider than its figure)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+
+    from harness.paper.figcheck import figure_problems
+
+    fig = Figure(figsize=(12, 4))
+    FigureCanvasAgg(fig)
+    log, _, empty = fig.subplots(1, 3)
+    log.plot([2.5, 40], [55, 99], label="data")
+    log.set(xscale="log", yscale="log", title="log")
+    log.legend(fontsize=7)
+    empty.set_title("empty")
+    fig.axes[1].plot([0, 1], [0, 1])
+    labels = [f"a very long legend label, number {k} of six, {'wide ' * 4}" for k in range(6)]
+    fig.legend([Line2D([], [], label=label) for label in labels], labels, ncols=6,
+               loc="lower center")
+    problems = "\n".join(figure_problems(fig, dpi=90))
+    assert "text 'data' is 6.5 pt as shown (< 8 pt)" in problems
+    assert "axes 'log': x tick labels" in problems and "overlap" in problems
+    assert "axes 'empty' is empty" in problems
+    assert "a legend lies over the plotting area of axes 'log'" in problems
+    assert "is cut off at the figure's edge" in problems

@@ -102,7 +102,7 @@ def test_each_study_page_links_its_results_and_says_what_the_full_study_costs(co
         for name in study.specs:
             link = f"studies/{key}/{name}/results.csv"
             assert f'href="{link}"' in page and (out / link).stat().st_size > 100
-        cost = re.search(r"\((\d+) points, about ([\d.e+]+) CPU minutes at the ([\d.e+-]+) s "
+        cost = re.search(r"\((\d+) points, about ([\d.e+]+) worker minutes at the ([\d.e+-]+) s "
                          r"per point this coarse run took\)", page)
         assert cost, key
         assert int(cost[1]) == sum(load_spec(n).n_points for n in study.specs)

@@ -189,7 +189,9 @@ def _csv_links(run: StudyRun, out: Path) -> str:
 
 
 def _cost(run: StudyRun) -> str:
-    """What the full study costs, estimated from the coarse run's own points."""
+    """What the full study costs, estimated from the coarse run's own points: their mean
+    ``wall_s`` (the time a point took in its worker) times the full study's points, in minutes
+    of one worker (divide by the workers of ``mbss sweep``, one per core by default)."""
     from harness.sweep.spec import load_spec
     from harness.sweep.store import RESULTS, read_results
 
@@ -202,7 +204,7 @@ def _cost(run: StudyRun) -> str:
         return f"{points} points"
     per = sum(walls) / len(walls)
     minutes = points * per / 60
-    return (f"{points} points, about {minutes:.3g} CPU minutes at the {per:.2g} s per point "
+    return (f"{points} points, about {minutes:.3g} worker minutes at the {per:.2g} s per point "
             "this coarse run took")
 
 

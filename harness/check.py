@@ -286,7 +286,8 @@ class CheckTask:
 
     ``scenario`` is a shipped name or a path; ``stored`` its reference, already read;
     ``figures_dir`` where its overlay goes (None: no figure); ``overrides`` as for
-    :func:`check_result`; ``fmi_version`` (2 or 3) replaces the scenario's (None keeps it).
+    :func:`check_result`; ``fmi_version`` (2 or 3) and ``edition`` ("python", "native")
+    replace the scenario's (None keeps it).
     """
 
     scenario: str
@@ -297,6 +298,7 @@ class CheckTask:
     ref_dir: Path | None = None
     overrides: Mapping[str, object] | None = None
     fmi_version: int | None = None
+    edition: str | None = None
 
     def cost(self) -> float:
         """Rough run time: communication steps, the nonlinear plant's about twice as dear."""
@@ -309,7 +311,8 @@ def check_one(task: CheckTask) -> tuple[SimulationResult, ScenarioCheck]:
     from harness.runs import run_session
     from harness.scenario import load_scenario
 
-    scenario = load_scenario(task.scenario).with_overrides(fmi_version=task.fmi_version)
+    scenario = load_scenario(task.scenario).with_overrides(fmi_version=task.fmi_version,
+                                                           edition=task.edition)
     result = run_session(scenario, task.overrides, fmu_dir=task.fmu_dir,
                          fmu_paths=task.fmu_paths)
     check = check_result(result, scenario=scenario, stored=task.stored,
@@ -351,13 +354,14 @@ def _stored(scenario: Scenario, ref_dir: Path) -> StoredReference:
 def run_and_check(names, *, fmu_dir=None, fmu_paths=None, figures_dir=None, ref_dir=None,
                   overrides=None, workers: int | None = 1,
                   progress: Callable[[str], None] | None = None,
-                  fmi_version: int | None = None) -> list[CheckedRun]:
+                  fmi_version: int | None = None,
+                  edition: str | None = None) -> list[CheckedRun]:
     """Simulate each scenario, check it, and (with ``figures_dir``) write
     ``<figures_dir>/<name>_check.png`` overlays; returns the :class:`CheckedRun` list.
 
     ``ref_dir`` is where the references are (default: the package's); ``overrides`` apply to
-    every scenario (:func:`check_result`); ``fmi_version`` (2 or 3) replaces every scenario's
-    (the references are the same). ``workers`` processes run the scenarios
+    every scenario (:func:`check_result`); ``fmi_version`` (2 or 3) and ``edition`` replace
+    every scenario's (the references are the same). ``workers`` processes run the scenarios
     (:func:`harness.parallel.run_parallel`; None: every core); ``progress`` gets one line per
     scenario as it finishes. Every scenario and its reference are read before the first
     simulation, so a bad name or a missing or broken reference fails at once (the typed errors
@@ -367,7 +371,8 @@ def run_and_check(names, *, fmu_dir=None, fmu_paths=None, figures_dir=None, ref_
     from harness.scenario import load_scenario
 
     tasks = check_tasks(names, ref_dir=ref_dir, fmu_dir=fmu_dir, fmu_paths=fmu_paths,
-                        figures_dir=figures_dir, overrides=overrides, fmi_version=fmi_version)
+                        figures_dir=figures_dir, overrides=overrides, fmi_version=fmi_version,
+                        edition=edition)
     done = []
 
     def tell(index: int, outcome) -> None:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 
-__all__ = ["fmi_version_arg", "positive_float", "positive_int"]
+__all__ = ["edition_arg", "fmi_version_arg", "positive_float", "positive_int"]
 
 
 def fmi_version_arg(parser: argparse.ArgumentParser) -> None:
@@ -17,6 +17,16 @@ def fmi_version_arg(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fmi-version", type=int, metavar="N",
                         help="run the FMUs' FMI 2.0 (2) or FMI 3.0 (3: FMU folder/fmi3/) "
                              "editions (default: the scenario's fmi_version, else 2)")
+    edition_arg(parser)
+
+
+def edition_arg(parser: argparse.ArgumentParser) -> None:
+    """``--edition python|native``: which build of the FMUs to run, over the scenario's
+    ``edition`` (None when not given); every command with ``--fmi-version`` has it."""
+    parser.add_argument("--edition", choices=("python", "native"),
+                        help="run the pythonfmu editions (python) or the native C ones "
+                             "(native: FMU folder/native/) (default: the scenario's edition, "
+                             "else python)")
 
 
 def positive_float(text: str) -> float:

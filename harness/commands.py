@@ -21,10 +21,10 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness import container_cli
+from harness import build_cli, container_cli
 from harness.cli_args import fmi_version_arg, positive_float, positive_int
 from harness.errors import UsageError
-from harness.fmus import FMU_DIR_HELP, FMU_DIR_LOOKUP, ensure_fmus, resolve_fmu_dir
+from harness.fmus import FMU_DIR_HELP, ensure_fmus, resolve_fmu_dir
 from harness.result import SimulationResult, write_csv
 from harness.scenario import ALGORITHMS, list_scenarios, load_scenario
 from harness.summary import Summary, format_summary, summarize
@@ -86,6 +86,7 @@ def run_scenario(
     build: bool = True,
     log: Callable[[str], None] | None = None,
     fmi_version: int | None = None,
+    edition: str | None = None,
 ) -> RunOutput:
     """Load a scenario, run it with ``overrides``, write its CSV and JSON sidecar, summarise it.
 
@@ -95,7 +96,8 @@ def run_scenario(
     so runs with different overrides or settings keep their own files. ``overrides`` are
     ``{"controller.p1": -3.0, ...}``, checked by :meth:`harness.session.Session.run`. FMUs are
     taken from ``fmu_dir`` (default: the lookup order of :mod:`harness.fmus`) and built there
-    first if missing (``build=True``; ``log`` is told), in ``fmi_version`` (2, 3) if given. A
+    first if missing (``build=True``; ``log`` is told), in ``fmi_version`` (2, 3) and
+    ``edition`` ("python", "native") if given. A
     failed run (status ``error``) writes nothing: a trace that ends early is never a result.
 
     Raises
@@ -106,11 +108,11 @@ def run_scenario(
     from harness.runs import describe_roles, run_session
 
     base = load_scenario(name_or_file)
-    scenario = base.with_overrides(fmi_version=fmi_version)
+    scenario = base.with_overrides(fmi_version=fmi_version, edition=edition)
     folder = resolve_fmu_dir(fmu_dir)
     if build:
         folder = ensure_fmus(folder, names=(scenario.plant.fmu, scenario.controller.fmu),
-                             log=log, fmi_version=scenario.fmi_version)
+                             log=log, fmi_version=scenario.fmi_version, edition=scenario.edition)
     overrides = dict(overrides or {})
     result = run_session(scenario, overrides, fmu_dir=folder, algorithm=algorithm, step=step,
                          stop_time=stop_time)
@@ -121,7 +123,8 @@ def run_scenario(
         return RunOutput(result=result, summary=summary, csv=None, png=None)
     return _written(RunOutput(result=result, summary=summary, csv=None, png=None), scenario,
                     overrides, fmus, Path(output_dir), name=name, plot=plot,
-                    fmi_changed=scenario.fmi_version != base.fmi_version)
+                    fmi_changed=(scenario.fmi_version, scenario.edition)
+                    != (base.fmi_version, base.edition))
 
 
 def _written(out: RunOutput, scenario, overrides, fmus, folder: Path, *, name: str | None,
@@ -131,7 +134,8 @@ def _written(out: RunOutput, scenario, overrides, fmus, folder: Path, *, name: s
 
     result = out.result
     changes = run_changes(scenario, {k: getattr(result, k) for k in SETTINGS}, overrides)
-    changes.update({"fmi_version": scenario.fmi_version} if fmi_changed else {})  # not the file's
+    changes.update({"fmi_version": scenario.fmi_version, "edition": scenario.edition}
+                   if fmi_changed else {})  # not the file's
     stem = output_stem(scenario.name, changes, name=name)  # may hold dots: "--name run.v2"
     files = {"csv": write_csv(result, folder / f"{stem}.csv")}
     if plot:
@@ -140,7 +144,7 @@ def _written(out: RunOutput, scenario, overrides, fmus, folder: Path, *, name: s
         files["png"] = plot_result(result, folder / f"{stem}.png",
                                    title=run_title(result, overrides=overrides))
     record = {**run_record(scenario, result, overrides=overrides, fmus=fmus, files=files),
-              "fmi_version": scenario.fmi_version}
+              "fmi_version": scenario.fmi_version, "edition": scenario.edition}
     return dataclasses.replace(out, csv=files["csv"], png=files.get("png"),
                                json=write_record(record, folder / f"{stem}.json"),
                                record=record)
@@ -215,7 +219,7 @@ def _run(args: argparse.Namespace) -> int:
     out = run_scenario(args.scenario, output_dir=args.output_dir, overrides=overrides,
                        algorithm=args.algorithm, step=args.step, stop_time=args.stop,
                        name=args.name, plot=args.plot, fmu_dir=folder, build=False,
-                       fmi_version=args.fmi_version)
+                       fmi_version=args.fmi_version, edition=args.edition)
     print(format_summary(out.summary))
     if out.csv is not None:
         written = [p for p in (out.csv, out.json, out.png) if p is not None]
@@ -231,20 +235,26 @@ def _prepared(scenario: str, args: argparse.Namespace) -> tuple[Path, dict[str, 
 
     sets = parse_sets(args.set)  # syntax errors before anything is built
     version = getattr(args, "fmi_version", None)  # mbss ssp has no --fmi-version
-    loaded = load_scenario(scenario).with_overrides(fmi_version=version)
+    loaded = load_scenario(scenario).with_overrides(fmi_version=version,
+                                                    edition=getattr(args, "edition", None))
     folder = ensure_fmus(resolve_fmu_dir(args.fmu_dir), fmi_version=loaded.fmi_version,
-                         names=(loaded.plant.fmu, loaded.controller.fmu), log=_stderr)
+                         names=(loaded.plant.fmu, loaded.controller.fmu), log=_stderr,
+                         edition=loaded.edition)
     return folder, typed_overrides(sets, loaded, fmu_dir=folder)
 
 
-def _ensure_fmus_for(names, fmu_dir, fmi_version: int | None = None) -> Path:
-    """The FMU folder, with the FMUs the scenarios need (of their FMI version) built if missing."""
-    scenarios = [load_scenario(n).with_overrides(fmi_version=fmi_version) for n in names]
+def _ensure_fmus_for(names, fmu_dir, fmi_version: int | None = None,
+                     edition: str | None = None) -> Path:
+    """The FMU folder, with the FMUs the scenarios need (of their FMI version and edition)
+    built if missing."""
+    scenarios = [load_scenario(n).with_overrides(fmi_version=fmi_version, edition=edition)
+                 for n in names]
     folder = resolve_fmu_dir(fmu_dir)
-    for version in sorted({s.fmi_version for s in scenarios}):
-        needed = sorted({fmu for s in scenarios if s.fmi_version == version
+    for version, kind in sorted({(s.fmi_version, s.edition) for s in scenarios}):
+        needed = sorted({fmu for s in scenarios if (s.fmi_version, s.edition) == (version, kind)
                          for fmu in (s.plant.fmu, s.controller.fmu)})
-        folder = ensure_fmus(folder, names=needed, log=_stderr, fmi_version=version)
+        folder = ensure_fmus(folder, names=needed, log=_stderr, fmi_version=version,
+                             edition=kind)
     return folder
 
 
@@ -272,11 +282,11 @@ def _check(args) -> int:
     names = scenario_names() if args.all else args.scenarios
     if args.set and len(names) > 1:
         raise UsageError("mbss check: --set applies to one scenario; name exactly one")
-    folder = _ensure_fmus_for(names, args.fmu_dir, args.fmi_version)
+    folder = _ensure_fmus_for(names, args.fmu_dir, args.fmi_version, args.edition)
     overrides = _prepared(names[0], args)[1] if args.set else None
     runs = run_and_check(names, fmu_dir=folder, figures_dir=args.output_dir,
                          ref_dir=args.references, overrides=overrides, workers=None,
-                         progress=_stderr, fmi_version=args.fmi_version)
+                         progress=_stderr, fmi_version=args.fmi_version, edition=args.edition)
     checks = [run.check for run in runs]
     print(format_table(checks))
     if args.output_dir:
@@ -380,31 +390,6 @@ def _fmu(args) -> int:
     return EXIT_OK
 
 
-def _build_args(parser):
-    from harness.registry import FMU_NAMES
-
-    parser.add_argument("--dest", metavar="DIR",
-                        help=f"folder for the .fmu files (default: {FMU_DIR_LOOKUP})")
-    parser.add_argument("--only", nargs="+", metavar="NAME", choices=FMU_NAMES,
-                        help="build only these FMUs")
-    parser.add_argument("--markdown", action="store_true",
-                        help="print the README's variable tables and exit (builds nothing)")
-    parser.add_argument("--fmi-version", choices=("2", "3", "both"), default="both",
-                        help="the editions to build: FMI 2 (DIR/<Name>.fmu), FMI 3 "
-                             "(DIR/fmi3/<Name>.fmu) or both (the default)")
-
-
-def _build(args) -> int:
-    from harness.build import build_all, markdown_tables
-
-    if args.markdown:
-        print(markdown_tables())
-    else:
-        versions = (2, 3) if args.fmi_version == "both" else (int(args.fmi_version),)
-        build_all(resolve_fmu_dir(args.dest), args.only, log=print, fmi_versions=versions)
-    return EXIT_OK
-
-
 def _bench_args(parser):
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
     parser.add_argument("--steps", type=positive_int, default=20_000, metavar="N",
@@ -441,7 +426,7 @@ COMMANDS: dict[str, Subcommand] = {
     "fmu": Subcommand("describe a built FMU: its equations and its variables (causality, unit, "
                       "default, description)", _fmu_args, _fmu),
     "build": Subcommand("build the FMUs from their sources in fmu_src/ (into the FMU folder)",
-                        _build_args, _build),
+                        build_cli.add_arguments, build_cli.handle),
     "sweep": Subcommand("run a parameter sweep or a shipped study on Dask",
                         sweep_cli.add_arguments, sweep_cli.handle),
     "bench": Subcommand("time the harness beside libcosim, Ecos, fmpy, python-control, scipy "

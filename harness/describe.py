@@ -62,9 +62,10 @@ class FMUDescription:
 
 def describe_fmu(name: str | Path, *, fmu_dir: str | Path | None = None,
                  fmu_paths: Mapping[str, Path] | None = None,
-                 fmi_version: int = 2) -> FMUDescription:
+                 fmi_version: int = 2, edition: str = "python") -> FMUDescription:
     """The description of the FMU ``name`` (a model identifier, or a path to a ``.fmu``) in
-    its FMI 2.0 edition or (``fmi_version = 3``) its FMI 3.0 one, types named as FMI 2.0 does.
+    its FMI 2.0 edition or (``fmi_version = 3``) its FMI 3.0 one, types named as FMI 2.0 does;
+    ``edition`` "native": its native (C) edition.
 
     Raises
     ------
@@ -72,7 +73,7 @@ def describe_fmu(name: str | Path, *, fmu_dir: str | Path | None = None,
         No such FMU file (see :func:`harness.fmus.fmu_path`).
     """
     path = fmu_path(str(name), fmu_dir=fmu_dir, fmu_paths=fmu_paths,
-                    fmi_version=fmi_version).resolve()
+                    fmi_version=fmi_version, edition=edition).resolve()
     return _describe(path, path.stat().st_mtime_ns)
 
 

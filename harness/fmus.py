@@ -10,7 +10,9 @@ of
    ``~/.local/share/mbss/<version>/fmus`` on Linux, or under ``$XDG_DATA_HOME``).
 
 FMU files are named after their model identifier: ``<dir>/<Name>.fmu``, and their FMI 3.0
-editions ``<dir>/fmi3/<Name>.fmu`` (:data:`FMI_FOLDERS`). A missing FMU is built into that
+editions ``<dir>/fmi3/<Name>.fmu`` (:data:`FMI_FOLDERS`); the native (C) editions are in
+``<dir>/native/`` the same way (:data:`EDITION_FOLDERS`: ``native/<Name>.fmu``,
+``native/fmi3/<Name>.fmu``). A missing FMU is built into that
 folder on first use (:func:`ensure_fmus`), so an installed mbss never writes into its own
 site-packages.
 """
@@ -29,6 +31,7 @@ __all__ = [
     "FMU_DIR_LOOKUP",
     "FMU_NAMES",
     "BUILD_HINTS",
+    "EDITION_FOLDERS",
     "FMI_FOLDERS",
     "REPO_ROOT",
     "clone_root",
@@ -52,9 +55,12 @@ FMU_DIR_LOOKUP = ("$MBSS_FMU_DIR, else dist/ of the repository clone, else the p
 FMU_DIR_HELP = f"FMU folder (default: {FMU_DIR_LOOKUP})"
 #: Where the FMUs of each FMI version are, relative to the FMU folder.
 FMI_FOLDERS = {2: ".", 3: "fmi3"}
+#: Where the FMUs of each edition are, relative to the FMU folder (then :data:`FMI_FOLDERS`).
+EDITION_FOLDERS = {"python": ".", "native": "native"}
 #: How to build the FMUs of each FMI version into a folder DIR (for "no FMU file" messages).
 BUILD_HINTS = {2: "`mbss build --dest DIR`",
                3: "`mbss build --dest DIR` (FMI 3.0 editions only: --fmi-version 3)"}
+_EDITION_HINT = {"python": "", "native": " (native editions only: --edition native)"}
 
 
 def package_version() -> str:
@@ -108,6 +114,7 @@ def fmu_path(
     fmu_dir: str | Path | None = None,
     fmu_paths: Mapping[str, Path] | None = None,
     fmi_version: int = 2,
+    edition: str = "python",
 ) -> Path:
     """Path of the FMU ``name`` (a model identifier, or a path ending in ``.fmu``).
 
@@ -122,6 +129,8 @@ def fmu_path(
         (e.g. what :func:`harness.build.build_all` returns).
     fmi_version : int
         2 (``<dir>/<Name>.fmu``) or 3 (``<dir>/fmi3/<Name>.fmu``, the FMI 3.0 edition).
+    edition : str
+        "python" (the pythonfmu editions) or "native" (``<dir>/native/...``).
 
     Raises
     ------
@@ -133,7 +142,7 @@ def fmu_path(
     elif name.endswith(".fmu"):
         path = Path(name)
     else:
-        path = _version_dir(resolve_fmu_dir(fmu_dir), fmi_version) / f"{name}.fmu"
+        path = _version_dir(resolve_fmu_dir(fmu_dir), fmi_version, edition) / f"{name}.fmu"
     if path.is_file():
         return path
     folder = path.parent
@@ -142,24 +151,28 @@ def fmu_path(
     if name not in FMU_NAMES and not name.endswith(".fmu"):
         expected = f"expected one of {', '.join(FMU_NAMES)}"
     else:
-        expected = f"build it with {BUILD_HINTS[fmi_version]}"
+        expected = f"build it with {BUILD_HINTS[fmi_version]}{_EDITION_HINT[edition]}"
     held = f"{folder} holds {', '.join(present)}" if present else f"{folder} holds no FMUs"
     raise FMUNotFoundError(f"{name}: no FMU file {path}{hint} ({held}; {expected})")
 
 
-def _version_dir(folder: Path, fmi_version: int) -> Path:
-    """The folder of the FMUs of ``fmi_version`` in the FMU folder (:data:`FMI_FOLDERS`)."""
+def _version_dir(folder: Path, fmi_version: int, edition: str = "python") -> Path:
+    """The folder of the FMUs of ``fmi_version`` and ``edition`` in the FMU folder
+    (:data:`EDITION_FOLDERS`, :data:`FMI_FOLDERS`)."""
     if fmi_version not in FMI_FOLDERS:
         raise ScenarioValueError(f"fmi_version: expected one of "
                                  f"{', '.join(map(str, FMI_FOLDERS))}, got {fmi_version!r}")
-    return folder / FMI_FOLDERS[fmi_version]
+    if edition not in EDITION_FOLDERS:
+        raise ScenarioValueError(f"edition: expected one of {', '.join(EDITION_FOLDERS)}, got "
+                                 f"{edition!r}")
+    return folder / EDITION_FOLDERS[edition] / FMI_FOLDERS[fmi_version]
 
 
 def missing_fmus(fmu_dir: str | Path | None, names: Iterable[str] = FMU_NAMES, *,
-                 fmi_version: int = 2) -> list[str]:
+                 fmi_version: int = 2, edition: str = "python") -> list[str]:
     """The model identifiers among ``names`` that have no ``<dir>/<Name>.fmu`` (FMI 3:
-    ``<dir>/fmi3/<Name>.fmu``)."""
-    folder = _version_dir(resolve_fmu_dir(fmu_dir), fmi_version)
+    ``<dir>/fmi3/<Name>.fmu``; native: under ``<dir>/native/``)."""
+    folder = _version_dir(resolve_fmu_dir(fmu_dir), fmi_version, edition)
     return [n for n in names if not (folder / f"{n}.fmu").is_file()]
 
 
@@ -169,6 +182,7 @@ def ensure_fmus(
     names: Iterable[str] = FMU_NAMES,
     log=None,
     fmi_version: int = 2,
+    edition: str = "python",
 ) -> Path:
     """Make sure the named FMUs exist in the folder; build all of them there if any is missing.
 
@@ -182,6 +196,9 @@ def ensure_fmus(
         ``log(message)`` told about a build in one line (the CLI passes a printer to stderr).
     fmi_version : int
         The edition needed: 2 or 3 (``<dir>/fmi3/``); the build makes what it makes.
+    edition : str
+        "python" (pythonfmu, both FMI versions built) or "native" (the C editions, both FMI
+        versions built).
 
     Returns
     -------
@@ -194,13 +211,20 @@ def ensure_fmus(
         The build failed.
     """
     folder = resolve_fmu_dir(fmu_dir)
-    missing = missing_fmus(folder, [n for n in names if n in FMU_NAMES], fmi_version=fmi_version)
+    missing = missing_fmus(folder, [n for n in names if n in FMU_NAMES], fmi_version=fmi_version,
+                           edition=edition)
     if not missing:
         return folder
     if log is not None:
-        log(f"FMUs missing in {folder} ({', '.join(missing)}): building them (mbss build)")
+        log(f"FMUs missing in {folder} ({', '.join(missing)}): building them (mbss build"
+            f"{' --edition native' if edition == 'native' else ''})")
     try:
-        _import_build_fmu().build_all(dest=folder)  # every edition
+        if edition == "native":
+            from harness.native_build import build_native
+
+            build_native(folder)  # both FMI versions
+        else:
+            _import_build_fmu().build_all(dest=folder)  # both FMI versions
     except Exception as exc:  # a failed build is reported, whatever raised it
         raise FMUBuildError(f"mbss build: building into {folder} failed: {exc}") from exc
     return folder

@@ -72,5 +72,6 @@ def describe_roles(scenario: Scenario, *, fmu_dir: str | Path | None = None,
                    fmu_paths: Mapping[str, Path] | None = None) -> dict[str, FMUDescription]:
     """``{"plant": ..., "controller": ...}``: the descriptions of the scenario's two FMUs."""
     return {role: describe_fmu(getattr(scenario, role).fmu, fmu_dir=fmu_dir,
-                               fmu_paths=fmu_paths, fmi_version=scenario.fmi_version)
+                               fmu_paths=fmu_paths, fmi_version=scenario.fmi_version,
+                               edition=scenario.edition)
             for role in ROLES}

@@ -137,6 +137,8 @@ class Scenario:
     inputs: Mapping[str, tuple[tuple[float, float], ...]] = field(default_factory=dict)
     #: the FMI version of the FMUs run: 2 (``<dir>/<Name>.fmu``) or 3 (``<dir>/fmi3/<Name>.fmu``)
     fmi_version: int = schema.default("fmi_version")
+    #: the edition of the FMUs run: "python" (pythonfmu) or "native" (C, ``<dir>/native/...``)
+    edition: str = schema.default("edition")
 
     @property
     def title(self) -> str:
@@ -155,13 +157,15 @@ class Scenario:
         step: float | None = None,
         stop_time: float | None = None,
         fmi_version: int | None = None,
+        edition: str | None = None,
     ) -> Scenario:
         """Return a copy with the given run settings replaced (None keeps the current one).
 
-        Raises ScenarioValueError for a setting out of range (e.g. ``fmi_version`` not 2 or 3).
+        Raises ScenarioValueError for a setting out of range (e.g. ``fmi_version`` not 2 or 3,
+        ``edition`` not "python" or "native").
         """
         given = {"algorithm": algorithm, "step": step, "stop_time": stop_time,
-                 "fmi_version": fmi_version}
+                 "fmi_version": fmi_version, "edition": edition}
         changes = {k: v for k, v in given.items() if v is not None}
         new = dataclasses.replace(self, **changes)
         _check_run_settings(new, where=f"scenario '{self.name}'")
@@ -280,6 +284,7 @@ def _build(data: dict, path: Path) -> Scenario:
             for key, table in data.get("inputs", {}).items()
         }),
         fmi_version=data.get("fmi_version", schema.default("fmi_version")),
+        edition=data.get("edition", schema.default("edition")),
     )
 
 
@@ -290,5 +295,5 @@ def _float(value: float | int | None) -> float | None:
 def _check_run_settings(s: Scenario, *, where: str) -> None:
     problems = schema.run_setting_problems(start_time=s.start_time, stop_time=s.stop_time,
                                            step=s.step, algorithm=s.algorithm,
-                                           fmi_version=s.fmi_version)
+                                           fmi_version=s.fmi_version, edition=s.edition)
     _raise_first(problems, where=where)

@@ -102,7 +102,7 @@ class Session:
             role: kind(
                 role,
                 fmu_path(getattr(scenario, role).fmu, fmu_dir=fmu_dir, fmu_paths=fmu_paths,
-                         fmi_version=version),
+                         fmi_version=version, edition=scenario.edition),
                 self._errors,
             )
             for role in ROLES

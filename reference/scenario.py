@@ -230,6 +230,8 @@ class Scenario:
     #: the FMI version the harness runs the FMUs under: recorded only, as the models (and so
     #: the reference) are the same under FMI 2 and FMI 3
     fmi_version: int = schema.default("fmi_version")
+    #: the edition of the FMUs (pythonfmu or native C): recorded only, the same models
+    edition: str = schema.default("edition")
 
     @property
     def signals(self) -> tuple[str, ...]:
@@ -286,6 +288,7 @@ def parse_scenario(data: dict, *, name: str, sha256: str = "", source: str = "")
         check=_check(data.get("check", {}), signals, plant_fmu, who),
         expect=_expect(data.get("expect", {}), signals, who), inputs=driven,
         fmi_version=data.get("fmi_version", schema.default("fmi_version")),
+        edition=data.get("edition", schema.default("edition")),
     )
 
 

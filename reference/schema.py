@@ -27,6 +27,7 @@ except ModuleNotFoundError:  # Python 3.10
 __all__ = [
     "ALGORITHMS",
     "FMI_VERSIONS",
+    "FMU_EDITIONS",
     "OUTCOMES",
     "OUTCOME_STATUS",
     "SCHEMA",
@@ -47,6 +48,8 @@ ALGORITHMS: tuple[str, ...] = tuple(SCHEMA["choices"]["algorithm"])
 OUTCOMES: tuple[str, ...] = tuple(SCHEMA["choices"]["expect.outcome"])
 #: The FMI versions a scenario may run its FMUs under (``fmi_version``).
 FMI_VERSIONS: tuple[int, ...] = tuple(SCHEMA["choices"]["fmi_version"])
+#: The editions of the FMUs a scenario may run (``edition``): pythonfmu's or the native (C) one.
+FMU_EDITIONS: tuple[str, ...] = tuple(SCHEMA["choices"]["edition"])
 #: How a run ends: ``ok``, ``bound``, ``contact`` (legitimate ends) and ``error`` (a failure).
 STATUSES: tuple[str, ...] = tuple(SCHEMA["statuses"])
 #: The status each expected outcome requires, e.g. ``crosses_bound`` -> ``bound``.
@@ -128,16 +131,20 @@ def problems(data: Mapping) -> list[Problem]:
     if found:
         return found
     settings = {k: data.get(k, SCHEMA["defaults"].get(k))
-                for k in ("start_time", "stop_time", "step", "algorithm", "fmi_version")}
+                for k in ("start_time", "stop_time", "step", "algorithm", "fmi_version",
+                          "edition")}
     return run_setting_problems(**settings) or _outcome_problems(data)
 
 
 def run_setting_problems(*, start_time: float, stop_time: float, step: float,
-                         algorithm: str, fmi_version: int = 2) -> list[Problem]:
-    """Problems of a run's settings (times in s): a known algorithm and FMI version, and a grid
-    t_k = t0 + k h with h > 0 that ends exactly at stop_time > start_time."""
+                         algorithm: str, fmi_version: int = 2,
+                         edition: str = "python") -> list[Problem]:
+    """Problems of a run's settings (times in s): a known algorithm, FMI version and edition,
+    and a grid t_k = t0 + k h with h > 0 that ends exactly at stop_time > start_time."""
     if algorithm not in ALGORITHMS:
         return [_choice_problem("algorithm", algorithm, ALGORITHMS)]
+    if edition not in FMU_EDITIONS:
+        return [_choice_problem("edition", edition, FMU_EDITIONS)]
     if type(fmi_version) is not int or fmi_version not in FMI_VERSIONS:  # bool is no version
         return [_choice_problem("fmi_version", fmi_version, FMI_VERSIONS)]
     for key, value in (("start_time", start_time), ("stop_time", stop_time), ("step", step)):

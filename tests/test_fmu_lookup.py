@@ -66,7 +66,7 @@ def test_version(capsys):
 
 
 def test_mbss_build_only_one_into_dest(tmp_path, capsys):
-    assert main(["build", "--only", "MaglevPlant", "--dest", str(tmp_path),
+    assert main(["build", "--only", "MaglevPlant", "--dest", str(tmp_path), "--edition", "python",
                  "--fmi-version", "2"]) == 0
     path = tmp_path / "MaglevPlant.fmu"
     assert capsys.readouterr().out == f"MaglevPlant: {path} (validate_fmu: no problems)\n"
@@ -76,7 +76,7 @@ def test_mbss_build_only_one_into_dest(tmp_path, capsys):
 
 @pytest.mark.parametrize("version, folders", [("3", ["fmi3"]), ("both", ["", "fmi3"])])
 def test_mbss_build_fmi_version_picks_the_editions(tmp_path, capsys, version, folders):
-    assert main(["build", "--only", "MaglevPlant", "--dest", str(tmp_path),
+    assert main(["build", "--only", "MaglevPlant", "--dest", str(tmp_path), "--edition", "python",
                  "--fmi-version", version]) == 0
     paths = [tmp_path / folder / "MaglevPlant.fmu" for folder in folders]
     assert capsys.readouterr().out == "".join(

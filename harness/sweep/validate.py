@@ -72,7 +72,8 @@ def check_sweep(spec: SweepSpec, *, fmu_dir=None, fmu_paths=None,
         for role in ("plant", "controller"):
             fmu = getattr(scenario, role).fmu
             path = fmu_path(fmu, fmu_dir=fmu_dir, fmu_paths=fmu_paths,
-                            fmi_version=scenario.fmi_version)  # FMI 3: <dir>/fmi3/
+                            fmi_version=scenario.fmi_version,  # FMI 3: <dir>/fmi3/
+                            edition=scenario.edition)  # native: <dir>/native/
             paths[fmu] = str(path.resolve())
             if fmu not in tables:
                 tables[fmu] = _parameters(path)

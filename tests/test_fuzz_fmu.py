@@ -14,6 +14,12 @@ value, doStep with any step size, terminate, reset, get/setFMUstate), and checks
 
 The examples are derandomized (a fixed seed), so CI runs the same sequences every time; a final
 test runs each FMU once more, normally, in the same process: it is not poisoned.
+
+The native (C) editions run the same machine, with the differences the standard lets them have
+and pythonfmu did not: a refused or failed call returns fmi2Error (not fmi2Discard), and every
+call that returns fmi2Error puts the instance in the error state (a refused set too); their
+messages name the fmi2 call (``fmi2ExitInitializationMode: ...``); a get of an output that is
+not finite returns fmi2Error (the value still reads 0.0).
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
 from harness.registry import FMU_NAMES
+from tests.native_support import native_fmu_dir, native_paths
 
 hypothesis = pytest.importorskip("hypothesis")
 st = hypothesis.strategies
@@ -47,7 +54,10 @@ COUNTS = {"examples": 0, "calls": 0, "refused": 0, "stepped": 0, "discarded": 0}
 class Driver:
     """One FMU loaded once; its calls' messages are collected per call."""
 
-    def __init__(self, path):
+    def __init__(self, path, native=False):
+        self.native = native
+        self.refused_step = ERROR if native else DISCARD  # what a refused doStep returns
+        self.init_prefix = "fmi2ExitInitializationMode: " if native else "exitInitializationMode: "
         self.md = read_model_description(str(path))
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=extract(str(path)),
@@ -83,10 +93,19 @@ class Driver:
 _DRIVERS: dict[str, Driver] = {}
 
 
-def driver(built_fmus, name) -> Driver:
-    if name not in _DRIVERS:
-        _DRIVERS[name] = Driver(built_fmus[name])
-    return _DRIVERS[name]
+def driver(built_fmus, name, native=False) -> Driver:
+    key = f"{name}/native" if native else name
+    if key not in _DRIVERS:
+        _DRIVERS[key] = Driver(built_fmus[name], native)
+    return _DRIVERS[key]
+
+
+@pytest.fixture(scope="module", params=["python", "native"])
+def edition_fmus(request, tmp_path_factory):
+    """(``{name: FMI 2 path}``, native?) of the pythonfmu editions, then the native ones."""
+    if request.param == "python":
+        return request.getfixturevalue("built_fmus"), False
+    return native_paths(native_fmu_dir(tmp_path_factory), 2), True
 
 
 def machine(d: Driver):
@@ -138,16 +157,16 @@ def machine(d: Driver):
             else:
                 self.phase = STEPPING
                 self.error = bool(errors)  # an impossible design or start value: named, logged
-                assert all(m.startswith("exitInitializationMode: ") for m in errors), errors
+                assert all(m.startswith(d.init_prefix) for m in errors), errors
 
         @stateful.rule(h=STEP_SIZES)
         def do_step(self, h):
             status, errors = d.call(self.s.doStep, self.t, h)
             forbidden = self.error or self.phase != STEPPING or not 0.0 < h < math.inf
             if forbidden:
-                assert status == DISCARD
+                assert status == d.refused_step
                 self.refused(status, errors, "fmi2DoStep")
-            elif status == DISCARD:  # a failure of this step (e.g. the state diverged): said why
+            elif status == d.refused_step:  # a failure of this step (e.g. divergence): said why
                 assert errors and all("fmi2DoStep" in m for m in errors), errors
                 COUNTS["discarded"] += 1
                 self.error = True
@@ -185,6 +204,7 @@ def machine(d: Driver):
             if forbidden:
                 assert any(name in m for m in errors), (name, errors)
                 COUNTS["refused"] += 1
+                self.error = self.error or d.native
             else:
                 assert errors == []
 
@@ -195,6 +215,7 @@ def machine(d: Driver):
             if forbidden:
                 assert any(name in m for m in errors), (name, errors)
                 COUNTS["refused"] += 1
+                self.error = self.error or d.native
             else:
                 assert errors == []
 
@@ -202,11 +223,13 @@ def machine(d: Driver):
         def set_real_on_a_boolean(self, name):
             _, errors = d.call(self.s.setReal, [d.vars[name].valueReference], [1.0])
             assert any(name in m for m in errors), errors
+            self.error = self.error or d.native
 
         @stateful.rule(vr=st.sampled_from([999, 2**31 - 1, 10_000]))
         def bad_value_reference(self, vr):
             _, errors = d.call(self.s.getReal, [vr])
             assert any(str(vr) in m for m in errors), errors
+            self.error = self.error or d.native
 
         @stateful.rule()
         def terminate(self):
@@ -248,8 +271,12 @@ def machine(d: Driver):
             if not outputs:
                 return
             status, errors = d.call(self.s.getReal, [d.vars[n].valueReference for n in outputs])
-            values = self.s.getReal([d.vars[n].valueReference for n in outputs])
-            assert status == 0
+            try:
+                values = self.s.getReal([d.vars[n].valueReference for n in outputs])
+            except FMICallException:  # the native editions: fmi2Error, the values still 0.0
+                values = _raw_get_real(self.s, [d.vars[n].valueReference for n in outputs])
+            assert status == 0 or (d.native and status == ERROR and all(
+                "not a finite number" in m for m in errors)), (status, errors)
             assert all(math.isfinite(v) for v in values), dict(zip(outputs, values))
             if self.phase == TERMINATED:  # the final values may be read after terminate
                 assert all("not a finite number" in m for m in errors), errors
@@ -262,9 +289,19 @@ def machine(d: Driver):
     return FMUCalls
 
 
+def _raw_get_real(slave, vrs) -> list[float]:
+    """fmi2GetReal through ctypes, whatever its status (fmpy raises for fmi2Error)."""
+    import ctypes
+
+    refs, out = (ctypes.c_uint * len(vrs))(*vrs), (ctypes.c_double * len(vrs))()
+    slave.dll.fmi2GetReal(ctypes.c_void_p(slave.component), refs, ctypes.c_size_t(len(vrs)), out)
+    return list(out)
+
+
 @pytest.mark.parametrize("name", FMU_NAMES)
-def test_any_call_sequence_is_safe(built_fmus, name, capsys):
-    d = driver(built_fmus, name)
+def test_any_call_sequence_is_safe(edition_fmus, name, capsys):
+    built_fmus, native = edition_fmus
+    d = driver(built_fmus, name, native)
     before = dict(COUNTS)
     settings = hypothesis.settings(max_examples=EXAMPLES, stateful_step_count=STEPS,
                                    derandomize=True, database=None, deadline=None,
@@ -272,7 +309,8 @@ def test_any_call_sequence_is_safe(built_fmus, name, capsys):
     stateful.run_state_machine_as_test(machine(d), settings=settings)
     got = {k: COUNTS[k] - before[k] for k in COUNTS}
     with capsys.disabled():
-        print(f"\n[reliability] fuzz: {name}: {got['examples']} generated call sequences, "
+        print(f"\n[reliability] fuzz: {name}{' (native)' if native else ''}: "
+              f"{got['examples']} generated call sequences, "
               f"{got['calls']} FMI calls, {got['refused']} refused with a named reason, "
               f"{got['stepped']} steps taken, {got['discarded']} discarded by the model; no "
               "crash, no non-finite output")
@@ -280,8 +318,9 @@ def test_any_call_sequence_is_safe(built_fmus, name, capsys):
 
 
 @pytest.mark.parametrize("name", FMU_NAMES)
-def test_the_process_is_not_poisoned(built_fmus, name):
-    d = driver(built_fmus, name)
+def test_the_process_is_not_poisoned(edition_fmus, name):
+    built_fmus, native = edition_fmus
+    d = driver(built_fmus, name, native)
     s = d.slave
     d.call(s.instantiate, False, d.callbacks, True)
     for fn, *args in ((s.setupExperiment, None, 0.0), (s.enterInitializationMode,),

@@ -314,8 +314,16 @@ def run_ecos_ssp(pair, ssp):
 # Fixtures: one harness run, two loop runs and each engine run per scenario, cached per module
 
 
-@pytest.fixture(scope="module")
-def runs(built_fmus, tmp_path_factory):
+@pytest.fixture(scope="module", params=["python", "native"])
+def runs(request, tmp_path_factory):
+    """Every run of a scenario, cached; once with the pythonfmu editions, once with the native
+    (C) editions (the same scenarios, the same tolerances)."""
+    if request.param == "python":
+        built_fmus = request.getfixturevalue("built_fmus")
+    else:
+        from tests.native_support import native_fmu_dir, native_paths
+
+        built_fmus = native_paths(native_fmu_dir(tmp_path_factory), 2)
     _quiet_engines()
     cache = {}
     extracted = {}

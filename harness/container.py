@@ -182,6 +182,7 @@ def write_container(
     fmu_dir: str | Path | None = None,
     build: bool = True,
     log: Callable[[str], None] | None = None,
+    edition: str | None = None,
 ) -> ContainerFMU:
     """Write the scenario's closed loop as one FMI 2.0 co-simulation FMU.
 
@@ -198,6 +199,8 @@ def write_container(
         gives them: written into the start values.
     fmu_dir : path, optional
         The FMU folder (FMUs built there if missing with ``build=True``; ``log`` is told).
+    edition : {"python", "native"}, optional
+        The edition of the FMUs contained (default: the scenario's).
 
     Raises
     ------
@@ -209,11 +212,11 @@ def write_container(
         ``output`` cannot be written.
     """
     node_class = assembly_node()  # before any work: the missing extra is the first error
-    scenario = load_scenario(name_or_file)
+    scenario = load_scenario(name_or_file).with_overrides(edition=edition)
     folder = resolve_fmu_dir(fmu_dir)
     if build:
         folder = ensure_fmus(folder, names=(scenario.plant.fmu, scenario.controller.fmu),
-                             log=log)
+                             log=log, edition=scenario.edition)
     plan = plan_container(scenario, overrides=overrides, algorithm=algorithm, fmu_dir=folder)
     target = Path(output) if output is not None else Path("out") / f"{scenario.name}.fmu"
     return _build(node_class, plan, target, fmu_dir=folder)
@@ -252,7 +255,8 @@ def plan_container(scenario: Scenario, *, overrides: Mapping[str, object] | None
     # the container is FMI 2.0 and the toolbox assembles FMI 2.0 FMUs: a scenario written for
     # the FMI 3.0 editions gets their FMI 2.0 editions, whose traces are bit-equal to them
     scenario = scenario.with_overrides(fmi_version=2)
-    paths = {role: fmu_path(getattr(scenario, role).fmu, fmu_dir=fmu_dir) for role in ROLES}
+    paths = {role: fmu_path(getattr(scenario, role).fmu, fmu_dir=fmu_dir,
+                            edition=scenario.edition) for role in ROLES}
     # the overrides checked as `mbss run --set` checks them (not as the file's own values)
     first = run_session(scenario, dict(overrides or {}), stop_time=scenario.start_time
                         + scenario.step, fmu_paths={getattr(scenario, r).fmu: paths[r]
@@ -357,8 +361,8 @@ def _assemble(node_class, plan: ContainerPlan, tmp: Path, *,
     """
     scenario = plan.scenario
     for role in ROLES:
-        shutil.copyfile(fmu_path(getattr(scenario, role).fmu, fmu_dir=fmu_dir),
-                        tmp / f"{role}.fmu")
+        shutil.copyfile(fmu_path(getattr(scenario, role).fmu, fmu_dir=fmu_dir,
+                                 edition=scenario.edition), tmp / f"{role}.fmu")
     node = node_class(f"{_identifier(scenario.name)}.fmu", step_size=scenario.step,
                       sequential=plan.sequential, auto_link=False,
                       auto_input=False, auto_output=False)

@@ -248,3 +248,21 @@ def test_a_scenario_for_fmi3_gets_the_fmi2_editions(container, fmu_dir, tmp_path
     want, _ = _container_trace(container("linear_state_feedback", "jacobi"),
                                "linear_state_feedback", 0.2)
     np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize(("name", "stop"), CASES)
+def test_native_container_trace_is_the_harness_native_trace(tmp_path_factory, tmp_path, name,
+                                                            stop):
+    """The native (C) editions contained: the harness's native trace, bit for bit."""
+    from tests.native_support import native_fmu_dir
+
+    folder = native_fmu_dir(tmp_path_factory)
+    out = write_container(name, output=tmp_path / f"{name}.fmu", algorithm="jacobi",
+                          fmu_dir=folder, build=False, edition="native")
+    got, messages = _container_trace(out, name, stop)
+    want = run_session(load_scenario(name).with_overrides(edition="native"), fmu_dir=folder,
+                       algorithm="jacobi", stop_time=stop).array
+    assert len(got) == len(want)
+    assert not [m for _, m in messages if "refused" in m or "fmi2" in m], messages  # ours none
+    for column in out.outputs:
+        np.testing.assert_array_equal(got[column], want[column], err_msg=column)

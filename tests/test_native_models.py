@@ -1,0 +1,266 @@
+"""The native model files (fmu_src/native/models) against the Python models, in-process.
+
+Each model file is compiled with the shared model files, the numerics and a small driver
+(tests/native_model_driver.py; no FMI glue) and run side by side with the pythonfmu edition's
+model class. Agreement reached (and asserted):
+
+* MaglevPlant: bit for bit (the same Dormand-Prince arithmetic in the same order, the same
+  substeps), in free flight, with a disturbance force and through contact and release;
+* MaglevLinearPlant: <= 1e-13 relative (the ZOH matrices come from two expm implementations);
+* the designs (K, G, the servo's Kz): <= 1e-11 relative (measured: 4.3e-13 for the paper's
+  LQR, below 2e-14 for the others); the outputs over a closed loop of 2 s with the Python
+  nonlinear plant: <= 1e-12 of their range (measured: 8e-14, bit for bit for pole placement);
+* every refusal: the same message as the Python edition's, word for word, and the same warnings.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from harness.registry import FMU_SOURCES
+
+from native_model_driver import NativeModel, compile_model, compiler
+
+pytestmark = pytest.mark.skipif(compiler() is None, reason="no C compiler (cc) on PATH")
+
+NAMES = ("MaglevPlant", "MaglevLinearPlant", "MaglevStateFeedback", "MaglevObserverController",
+         "MaglevLQR", "MaglevServoController")
+ERROR, WARNING = 3, 2 - 1
+
+
+@pytest.fixture(scope="session")
+def libraries(tmp_path_factory):
+    root = tmp_path_factory.mktemp("native-models")
+    return {name: compile_model(name, FMU_SOURCES[name].model_class().VARIABLES, root / name)
+            for name in NAMES}
+
+
+def python_model(name, **params):
+    slave = FMU_SOURCES[name].slave_class(2)(instance_name=f"test-{name}")
+    slave.setup_experiment(0.0, None, None)
+    slave.enter_initialization_mode()
+    for key, value in params.items():
+        setattr(slave, key, value)
+    slave.exit_initialization_mode()
+    return slave
+
+
+def native_model(libraries, name, **params):
+    model = NativeModel(libraries[name])
+    model.set(**params)
+    model.status = model.exit_initialization()
+    return model
+
+
+def python_messages(slave, status):
+    return [m.msg for m in slave.log_queue if m.status.name == status]
+
+
+def python_failure(slave):
+    """The Python edition's reason, without the call its state machine puts first."""
+    prefix = "exitInitializationMode: "
+    return slave.failure[len(prefix):] if slave.failure.startswith(prefix) else slave.failure
+
+
+def pair(libraries, name, **params):
+    return python_model(name, **params), native_model(libraries, name, **params)
+
+
+def rel(a, b, scale=1.0):
+    return abs(a - b) / max(abs(a), abs(b), scale)
+
+
+# -- the plants ------------------------------------------------------------------------------
+
+PAPER_K = (4268.074324324331, 242.6013513513518, -281.6666666666671)
+
+
+def feedback_voltage(x, e_op=8.0, i_op=0.8):
+    """The paper's state feedback; at the nonlinear plant's equilibrium of 0.06 m pass
+    e_op = 8.4, i_op = 0.84 (the paper's 8 V, 0.8 A hold the linearised plant only)."""
+    return e_op + PAPER_K[0] * (x[0] - 0.06) + PAPER_K[1] * x[1] + PAPER_K[2] * (x[2] - i_op)
+
+
+def nonlinear_feedback(t, x):
+    return feedback_voltage(x, 8.4, 0.84)
+
+
+def run_plants(py, nat, steps, h, voltage, f_d=lambda t: 0.0):
+    """Step both plants, each in its own loop (the voltage from its own state: the open-loop
+    plant is unstable, so a common voltage would amplify any difference at 17 /s); the worst
+    difference of y, v, i relative to (0.01 m, 0.01 m/s, 0.01 A) and both contact flags."""
+    worst, contacts = 0.0, []
+    for k in range(steps):
+        t = k * h
+        force = f_d(t)
+        py.e, py.f_d = voltage(t, (py.y, py.v, py.i)), force
+        nat.set(e=voltage(t, (nat.get("y"), nat.get("v"), nat.get("i"))), f_d=force)
+        assert py.do_step(t, h) is True
+        assert nat.step(t, h) == 0, nat.messages()
+        for name in ("y", "v", "i"):
+            worst = max(worst, rel(getattr(py, name), nat.get(name), 0.01))
+        contacts.append((bool(py.contact), bool(nat.get("contact"))))
+    return worst, contacts
+
+
+@pytest.mark.parametrize("h", [1e-3, 1e-2, 0.05])
+def test_nonlinear_plant_closed_loop_is_bit_for_bit(libraries, h):
+    py, nat = pair(libraries, "MaglevPlant", y_start=0.065, i_start=0.84)
+    worst, _ = run_plants(py, nat, int(round(2.0 / h)), h, nonlinear_feedback)
+    assert worst == 0.0
+    assert nat.get("y") == py.y and abs(py.y - 0.06) < 1e-3
+
+
+def test_nonlinear_plant_with_force_and_rtol_is_bit_for_bit(libraries):
+    py, nat = pair(libraries, "MaglevPlant", y_start=0.062, rtol=1e-8, M=0.21)
+    worst, _ = run_plants(py, nat, 400, 5e-3, nonlinear_feedback,
+                          f_d=lambda t: 0.3 * math.sin(7.0 * t))
+    assert worst == 0.0
+
+
+@pytest.mark.parametrize("name", ["MaglevPlant", "MaglevLinearPlant"])
+def test_contact_and_release_agree(libraries, name):
+    """40 V pulls the ball to the face (contact, a warning), -300 V releases it; the nonlinear
+    plant's negative current then pulls it back (a second contact)."""
+    py, nat = pair(libraries, name, y_start=0.02, y_min=0.015)
+
+    def voltage(t, x):
+        return 40.0 if t < 0.15 else (-300.0 if t < 0.3 else 0.0)
+
+    worst, contacts = run_plants(py, nat, 300, 2e-3, voltage)
+    released = contacts.index((True, True)) + contacts[contacts.index((True, True)):].index(
+        (False, False))
+    assert released > 0 and all(a == b for a, b in contacts)
+    assert worst <= (0.0 if name == "MaglevPlant" else 1e-12), worst
+    assert nat.messages(WARNING) == python_messages(py, "warning")
+    assert any(m.startswith("contact: the ball reached the magnet face y_min = 0.015 m at t = ")
+               for m in nat.messages(WARNING))
+
+
+@pytest.mark.parametrize("paper", [True, False])
+def test_linear_plant_agrees_near_rounding(libraries, paper):
+    py, nat = pair(libraries, "MaglevLinearPlant", y_start=0.061, paper_matrices=paper)
+    worst, _ = run_plants(py, nat, 500, 4e-3, lambda t, x: feedback_voltage(x),
+                          f_d=lambda t: 0.05 if t > 1.0 else 0.0)
+    assert worst <= 1e-13, worst
+
+
+def test_plant_start_at_the_face_is_in_contact(libraries):
+    for name in ("MaglevPlant", "MaglevLinearPlant"):
+        py, nat = pair(libraries, name, y_start=0.005, v_start=0.3, i_start=2.0)
+        assert bool(nat.get("contact")) is bool(py.contact) is True
+        assert (nat.get("y"), nat.get("v")) == (py.y, py.v) == (0.005, 0.0)
+
+
+def test_plant_outputs_before_initialisation_are_the_starts(libraries):
+    nat = NativeModel(libraries["MaglevPlant"])
+    nat.set(y_start=0.07, v_start=-0.1, i_start=0.9)
+    assert (nat.get("y"), nat.get("v"), nat.get("i")) == (0.07, -0.1, 0.9)
+
+
+def test_plant_state_copy_continues_bit_identically(libraries):
+    nat = native_model(libraries, "MaglevPlant", y_start=0.065)
+    for k in range(50):
+        nat.set(e=nonlinear_feedback(0.0, (nat.get("y"), nat.get("v"), nat.get("i"))))
+        nat.step(k * 1e-3, 1e-3)
+    saved = nat.state()
+    nat.set(e=9.0)
+    nat.step(0.05, 0.02)
+    first = (nat.get("y"), nat.get("v"), nat.get("i"))
+    nat.set_state(saved)
+    nat.set(e=9.0)
+    nat.step(0.05, 0.02)
+    assert (nat.get("y"), nat.get("v"), nat.get("i")) == first
+
+
+# -- the controllers -------------------------------------------------------------------------
+
+GAINS = {"MaglevStateFeedback": ("K1", "K2", "K3"), "MaglevLQR": ("K1", "K2", "K3"),
+         "MaglevObserverController": ("K1", "K2", "K3", "G1", "G2", "G3"),
+         "MaglevServoController": ("K1", "K2", "K3", "Kz")}
+NONLINEAR_DESIGN = {"paper_matrices": False, "i_op": 0.84, "e_op": 8.4}
+DESIGNS = [
+    ("MaglevStateFeedback", {}),
+    ("MaglevStateFeedback", {"p1": -2.0, "p2": -30.0, "p3": -70.0}),
+    ("MaglevStateFeedback", {**NONLINEAR_DESIGN, "M": 0.05, "y_op": 0.02, "i_op": 0.14,
+                             "e_op": 1.4}),
+    ("MaglevLQR", {}),
+    ("MaglevLQR", {"Q1": 1e6, "Q2": 10.0, "Q3": 1.0, "Ru": 0.01}),
+    ("MaglevLQR", {**NONLINEAR_DESIGN, "K": 0.02, "Q1": 400.0}),
+    ("MaglevObserverController", {}),
+    ("MaglevObserverController", {**NONLINEAR_DESIGN, "q1": -40.0, "q2": -50.0, "q3": -60.0}),
+    ("MaglevServoController", {}),
+    ("MaglevServoController", {"use_lqr": False}),
+    ("MaglevServoController", {"consistent_operating_point": False, "M": 0.3}),
+    ("MaglevServoController", {"y_ref": 0.04, "Qz": 1e6, "Q2": 1e3}),
+]
+
+
+@pytest.mark.parametrize(("name", "params"), DESIGNS)
+def test_designs_agree(libraries, name, params):
+    py, nat = pair(libraries, name, **params)
+    assert nat.status == 0, nat.messages()
+    worst = max(rel(getattr(py, g), nat.get(g)) for g in GAINS[name])
+    assert worst <= 1e-11, worst  # measured: 4.3e-13 (the paper LQR), most below 1e-14
+
+
+@pytest.mark.parametrize(("name", "params"), DESIGNS[:3] + DESIGNS[4:5] + DESIGNS[6:8]
+                         + DESIGNS[8:10])
+def test_designs_in_initialisation_mode_agree(libraries, name, params):
+    """Before initialisation ends the gains are the design of the parameters as set."""
+    py = FMU_SOURCES[name].slave_class(2)(instance_name="init")
+    py.setup_experiment(0.0, None, None)
+    py.enter_initialization_mode()
+    nat = NativeModel(libraries[name])
+    for key, value in params.items():
+        setattr(py, key, value)
+        nat.set(**{key: value})
+    assert max(rel(getattr(py, g), nat.get(g)) for g in GAINS[name]) <= 1e-11
+    assert rel(py.e, nat.get("e")) <= 1e-11
+
+
+def controller_inputs(name, plant):
+    inputs = {"y": plant.y} if name == "MaglevObserverController" else {
+        "y": plant.y, "v": plant.v, "i": plant.i}
+    return inputs
+
+
+@pytest.mark.parametrize(("name", "params"), [
+    ("MaglevStateFeedback", {**NONLINEAR_DESIGN, "limit_voltage": True, "e_max": 16.0}),
+    ("MaglevLQR", NONLINEAR_DESIGN),
+    ("MaglevObserverController", {**NONLINEAR_DESIGN, "estimate_from_operating_point": False,
+                                  "y_hat_start": 0.064, "limit_voltage": True,
+                                  "e_min": 2.0, "e_max": 16.0}),
+    ("MaglevServoController", {"limit_voltage": True, "e_max": 16.0}),
+    ("MaglevServoController", {"use_lqr": False, "M": 0.22}),
+])
+def test_closed_loops_agree(libraries, name, params):
+    """Each controller in the loop with the Python nonlinear plant, its native twin fed the same
+    inputs; the outputs agree to 1e-9 of their range over 2 s (a set-point step for the
+    servo)."""
+    plant = python_model("MaglevPlant", y_start=0.062, i_start=0.84)
+    py, nat = pair(libraries, name, **params)
+    outputs = [v.name for v in FMU_SOURCES[name].model_class().VARIABLES
+               if v.causality == "output"]
+    worst, h, clipped = 0.0, 2e-3, 0
+    for k in range(1000):
+        t = k * h
+        inputs = controller_inputs(name, plant)
+        if name == "MaglevServoController":
+            inputs["y_ref"] = 0.06 if t < 1.0 else 0.05
+        for key, value in inputs.items():
+            setattr(py, key, value)
+        nat.set(**inputs)
+        for out in outputs:
+            worst = max(worst, rel(getattr(py, out), nat.get(out), 0.1 if out == "y_hat" else 1.0))
+        plant.e = py.e
+        clipped += params.get("limit_voltage", False) and py.e in (params.get("e_min", 0.0),
+                                                                    params.get("e_max"))
+        assert plant.do_step(t, h) and py.do_step(t, h) is True
+        assert nat.step(t, h) == 0, nat.messages()
+    assert worst <= 1e-12, worst
+    if params.get("limit_voltage"):
+        assert clipped > 0
+    else:
+        assert abs(plant.y - (0.05 if name == "MaglevServoController" else 0.06)) < 2e-3

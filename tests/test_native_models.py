@@ -18,9 +18,9 @@ from __future__ import annotations
 import math
 
 import pytest
-from harness.registry import FMU_SOURCES
-
 from native_model_driver import NativeModel, compile_model, compiler
+
+from harness.registry import FMU_SOURCES
 
 pytestmark = pytest.mark.skipif(compiler() is None, reason="no C compiler (cc) on PATH")
 
@@ -188,6 +188,7 @@ DESIGNS = [
     ("MaglevLQR", {}),
     ("MaglevLQR", {"Q1": 1e6, "Q2": 10.0, "Q3": 1.0, "Ru": 0.01}),
     ("MaglevLQR", {**NONLINEAR_DESIGN, "K": 0.02, "Q1": 400.0}),
+    ("MaglevLQR", {"Q1": 0.0}),  # Q = 0: the least-effort stabilising gain
     ("MaglevObserverController", {}),
     ("MaglevObserverController", {**NONLINEAR_DESIGN, "q1": -40.0, "q2": -50.0, "q3": -60.0}),
     ("MaglevServoController", {}),
@@ -264,3 +265,78 @@ def test_closed_loops_agree(libraries, name, params):
         assert clipped > 0
     else:
         assert abs(plant.y - (0.05 if name == "MaglevServoController" else 0.06)) < 2e-3
+
+
+# -- refusals and warnings: the Python edition's messages, word for word -------------------------
+
+NAN, INF = math.nan, math.inf
+REFUSALS = [
+    ("MaglevPlant", {"M": 0.0}), ("MaglevPlant", {"K": NAN}), ("MaglevPlant", {"y_min": -1.0}),
+    ("MaglevPlant", {"y_start": 0.001}), ("MaglevPlant", {"rtol": 0.1}),
+    ("MaglevPlant", {"rtol": NAN}), ("MaglevPlant", {"e": INF}), ("MaglevPlant", {"g": -9.8}),
+    ("MaglevLinearPlant", {"y_op": NAN}), ("MaglevLinearPlant", {"L": 0.0}),
+    ("MaglevLinearPlant", {"paper_matrices": False, "y_op": -0.01}),
+    ("MaglevLinearPlant", {"v_start": INF}),
+    ("MaglevStateFeedback", {"p1": -2.0, "p2": -2.0}),
+    ("MaglevStateFeedback", {"p3": NAN}),
+    ("MaglevStateFeedback", {"paper_matrices": False, "i_op": 0.0}),
+    ("MaglevStateFeedback", {"e_min": 5.0, "e_max": 1.0}),
+    ("MaglevStateFeedback", {"e_max": NAN}),
+    ("MaglevStateFeedback", {"paper_matrices": False, "M": -0.2}),
+    ("MaglevStateFeedback", {"y_op": INF}),
+    ("MaglevLQR", {"Ru": 0.0}), ("MaglevLQR", {"Ru": NAN}), ("MaglevLQR", {"Q1": NAN}),
+    ("MaglevLQR", {"Q2": -1.0}), ("MaglevLQR", {"Q3": -1e-3, "Q1": 1e4}),
+    ("MaglevLQR", {"paper_matrices": False, "i_op": 0.0}),
+    ("MaglevObserverController", {"q1": -7.0, "q3": -7.0}),
+    ("MaglevObserverController", {"p2": INF}),
+    ("MaglevObserverController", {"y_hat_start": NAN}),
+    ("MaglevObserverController", {"y": NAN}),
+    ("MaglevObserverController", {"paper_matrices": False, "i_op": 0.0}),
+    ("MaglevServoController", {"Ru": -1.0}), ("MaglevServoController", {"y_ref": -0.01}),
+    ("MaglevServoController", {"M": -1.0}), ("MaglevServoController", {"K": NAN}),
+    ("MaglevServoController", {"limit_voltage": True, "e_min": 5.0, "e_max": 5.0}),
+    ("MaglevServoController", {"limit_voltage": True, "e_min": -INF}),
+    ("MaglevServoController", {"use_lqr": False, "p1": -3.0}),
+    ("MaglevServoController", {"consistent_operating_point": False, "y_op": NAN}),
+    ("MaglevServoController", {"consistent_operating_point": False, "y_op": 0.0}),
+    ("MaglevServoController", {"Qz": -1e8}),
+]
+
+
+@pytest.mark.parametrize(("name", "params"), REFUSALS, ids=lambda p: str(p)[:40])
+def test_refusals_agree(libraries, name, params):
+    py, nat = pair(libraries, name, **params)
+    assert py.failure, "the Python edition accepts it"
+    assert nat.status == 3
+    assert nat.messages(ERROR) == [python_failure(py)]
+    for gain in GAINS.get(name, ()):  # a failed design: the calculated parameters read NaN
+        assert math.isnan(nat.get(gain)) and math.isnan(getattr(py, gain))
+
+
+@pytest.mark.parametrize(("name", "params"), [
+    ("MaglevStateFeedback", {"e_min": 1.0}),
+    ("MaglevLQR", {"e_min": -5.0, "e_max": 30.0}),
+    ("MaglevObserverController", {"y_hat_start": 0.07, "e_max": 12.0}),
+    ("MaglevObserverController", {"estimate_from_operating_point": False, "i_hat_start": 0.7}),
+    ("MaglevServoController", {"e_max": 20.0}),
+    ("MaglevServoController", {"limit_voltage": True, "e_max": 20.0}),
+])
+def test_warnings_agree(libraries, name, params):
+    py, nat = pair(libraries, name, **params)
+    assert nat.status == 0 and not py.failure
+    assert nat.messages(WARNING) == python_messages(py, "warning")
+
+
+@pytest.mark.parametrize(("name", "inputs"), [
+    ("MaglevPlant", {"f_d": NAN}), ("MaglevLinearPlant", {"e": -INF}),
+    ("MaglevStateFeedback", {"v": NAN}), ("MaglevLQR", {"i": INF}),
+    ("MaglevObserverController", {"y": NAN}), ("MaglevServoController", {"y_ref": NAN}),
+])
+def test_step_refusals_agree(libraries, name, inputs):
+    """A non-finite input at a step (the glue refuses to set one; the models check anyway)."""
+    py, nat = pair(libraries, name)
+    py.__dict__.update(inputs)
+    nat.set(**inputs)
+    assert py.do_step(0.0, 1e-3) is False
+    assert nat.step(0.0, 1e-3) == 3
+    assert nat.messages(ERROR) == [py.failure.split(" s: ", 1)[1]]

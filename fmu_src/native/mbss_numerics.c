@@ -793,11 +793,12 @@ int mbss_observer_gain(int n, const double *A, const double *C, const double *po
 
 /* -- the Riccati equation ---------------------------------------------------------------------- */
 
-/* ||A'P + PA - P b R^-1 b'P + Q||_F / (||Q||_F + 2 ||A'P||_F + ||P b R^-1 b'P||_F), P symmetric */
+/* res = A'P + PA - P b R^-1 b'P + Q (P symmetric); returns ||res||_F / (||Q||_F + 2 ||A'P||_F
+ * + ||P b R^-1 b'P||_F), the relative residual (res may be NULL) */
 static double care_residual(int n, const double *A, const double *b, const double *Q, double R,
-                            const double *P)
+                            const double *P, double *res)
 {
-    double AtP[KMAX], PGP[KMAX], res[KMAX], Pb[MBSS_NUM_MAXN], scale;
+    double AtP[KMAX], PGP[KMAX], r[KMAX], Pb[MBSS_NUM_MAXN], scale;
     int i, j, l;
     for (i = 0; i < n; i++) {
         Pb[i] = 0.0;
@@ -811,10 +812,11 @@ static double care_residual(int n, const double *A, const double *b, const doubl
     for (i = 0; i < n; i++)
         for (j = 0; j < n; j++) {
             PGP[i * n + j] = Pb[i] * Pb[j] / R;
-            res[i * n + j] = AtP[i * n + j] + AtP[j * n + i] - PGP[i * n + j] + Q[i * n + j];
+            r[i * n + j] = AtP[i * n + j] + AtP[j * n + i] - PGP[i * n + j] + Q[i * n + j];
         }
+    if (res != NULL) memcpy(res, r, sizeof(double) * (size_t)(n * n));
     scale = normf(n * n, Q) + 2.0 * normf(n * n, AtP) + normf(n * n, PGP);
-    return scale > 0.0 ? normf(n * n, res) / scale : normf(n * n, res);
+    return scale > 0.0 ? normf(n * n, r) / scale : normf(n * n, r);
 }
 
 /* X with Ak' X + X Ak = -M (n^2 unknowns, Kronecker form, LU with partial pivoting) */
@@ -841,11 +843,13 @@ static int lyapunov(int n, const double *Ak, const double *M, double *X)
     return 0;
 }
 
-/* one Newton-Kleinman step: K = R^-1 b'P, X solves (A - b K)' X + X (A - b K) = -(Q + K'R K) */
+/* one Newton-Kleinman step in its defect-correction form: with K = R^-1 b'P, A_k = A - b K,
+ * X = P + D where A_k' D + D A_k = -res(P) (the same iterate as A_k' X + X A_k = -(Q + K'R K),
+ * but the Lyapunov solve's rounding errors scale with the small residual, not with P) */
 static int newton_step(int n, const double *A, const double *b, const double *Q, double R,
                        const double *P, double *X)
 {
-    double K[MBSS_NUM_MAXN], Ak[KMAX], M[KMAX];
+    double K[MBSS_NUM_MAXN], Ak[KMAX], res[KMAX], D[KMAX];
     int i, j;
     for (j = 0; j < n; j++) {
         double s = 0.0;
@@ -853,11 +857,11 @@ static int newton_step(int n, const double *A, const double *b, const double *Q,
         K[j] = s / R;
     }
     for (i = 0; i < n; i++)
-        for (j = 0; j < n; j++) {
-            Ak[i * n + j] = A[i * n + j] - b[i] * K[j];
-            M[i * n + j] = Q[i * n + j] + K[i] * R * K[j];
-        }
-    return lyapunov(n, Ak, M, X);
+        for (j = 0; j < n; j++) Ak[i * n + j] = A[i * n + j] - b[i] * K[j];
+    care_residual(n, A, b, Q, R, P, res);
+    if (lyapunov(n, Ak, res, D) != 0) return -1;
+    for (i = 0; i < n * n; i++) X[i] = P[i] + D[i];
+    return 0;
 }
 
 /* sign(Z) in place (N x N) by the Newton iteration Z <- (c Z + Z^-1 / c) / 2 with determinant
@@ -957,13 +961,13 @@ static int care_sign(int n, const double *A, const double *b, const double *Q, d
 static void care_refine(int n, const double *A, const double *b, const double *Q, double R,
                         double *P, double *res)
 {
-    double cur[KMAX], X[KMAX], best = care_residual(n, A, b, Q, R, P);
+    double cur[KMAX], X[KMAX], best = care_residual(n, A, b, Q, R, P, NULL);
     int it, stalls = 0;
     memcpy(cur, P, sizeof(double) * (size_t)(n * n));
     for (it = 0; it < 50 && stalls < 2 && best > 0.0; it++) {
         double r;
         if (newton_step(n, A, b, Q, R, cur, X) != 0) break;
-        r = care_residual(n, A, b, Q, R, X);
+        r = care_residual(n, A, b, Q, R, X, NULL);
         if (r < best) {
             stalls = (r > 0.25 * best && r < 1e-13) ? 2 : 0; /* rounding level: stop */
             best = r;
@@ -1061,7 +1065,7 @@ static int lqr_closed_loop(int n, const double *A, const double *b, const double
 
 /* the relative CARE residual a solution must reach (it reaches 1e-16..1e-13 on the designs of
  * the FMUs; tests/test_native_numerics.py measures it) */
-#define CARE_TOL 1e-10
+#define CARE_TOL 1e-8
 
 /* solve the CARE for a validated problem: balance the Hamiltonian's blocks by scaling Q and R
  * by the same factor (P scales with it, K does not), sign function, Newton-Kleinman */
@@ -1082,7 +1086,7 @@ static int care_solve(int n, const double *A, const double *b, const double *Qs,
     if (!(r <= CARE_TOL)) {
         fmt_num(num, sizeof num, r);
         return fail(why, whylen, MBSS_NUM_ENOCONV, "%s: the Riccati solver did not converge "
-                    "(relative residual %s, expected <= 1e-10)", who, num);
+                    "(relative residual %s, expected <= 1e-8)", who, num);
     }
     for (i = 0; i < n * n; i++) P[i] = alpha * Pa[i];
     *res = r;

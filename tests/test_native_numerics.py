@@ -1,0 +1,540 @@
+"""The native numerics (fmu_src/native/mbss_numerics.c) against scipy and the Python designs.
+
+The library is compiled with the system ``cc`` into a temporary folder and called through ctypes
+(skipped, with the reason, when there is no compiler).  Its conventions are the textbooks'
+(``eig(A - B K)``, ``u = -K x``), minus those of :mod:`mbss_design` and :mod:`mbss_lqr`
+(``u = K x``).  Agreement reached, measured on this suite's cases (asserted with a margin):
+
+* expm vs ``mbss_design.expm`` (the same algorithm): <= 6e-14 relative to the largest entry;
+  vs ``scipy.linalg.expm``: <= 1e-11 (random, ||A||_1 up to 500), 2e-15 on the held-input
+  matrices of the FMUs;
+* Ackermann and the observer gain vs ``place_gain``/``observer_gain``: <= 4e-15;
+* LQR vs ``mbss_lqr.lqr_gain`` (scipy's ``solve_continuous_are``) on the shipped designs:
+  <= 4e-12 in K and P; over sweeps of M, K, y_op and the weights over six decades, scipy itself
+  leaves CARE residuals up to 1e-5, so there the reference is scipy's solution refined by one
+  Newton step with scipy's Bartels-Stewart Lyapunov solver: <= 1e-9 in K; the native relative
+  CARE residual stays <= 4e-16 there (<= 3e-11 on random systems up to n = 8).
+
+``MBSS_NATIVE_NUMERICS_LIB`` names a prebuilt library to test instead (the sanitizer test runs
+this file again in a subprocess on an ASan/UBSan build that way).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import itertools
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import mbss_design as d
+import mbss_lqr
+import numpy as np
+import pytest
+import scipy.linalg
+
+ROOT = Path(__file__).resolve().parents[1]
+NATIVE = ROOT / "fmu_src" / "native"
+CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic", "-Werror", "-shared", "-fPIC"]
+DP = ctypes.POINTER(ctypes.c_double)
+P0 = d.PhysicalParameters()
+PAPER_A, PAPER_B = np.array(d.PAPER_A), np.array(d.PAPER_B)
+C_OUT = np.array(d.C_OUT)
+SERVO_Q = (1e7, 1e5, 1e4, 1e8)  # MaglevServoController's default weights, Ru = 1
+
+
+def compile_library(dest: Path, extra=()) -> Path:
+    cc = shutil.which("cc")
+    if cc is None:
+        pytest.skip("no C compiler `cc` on PATH to build fmu_src/native/mbss_numerics.c")
+    out = dest / "libmbss_numerics.so"
+    subprocess.run([cc, *CFLAGS, *extra, str(NATIVE / "mbss_numerics.c"), "-o", str(out), "-lm"],
+                   check=True, capture_output=True, text=True)
+    return out
+
+
+class NativeError(Exception):
+    def __init__(self, code: int, message: str):
+        super().__init__(message)
+        self.code = code
+
+
+def _array(x, shape=None):
+    a = np.ascontiguousarray(x, dtype=float)
+    return a if shape is None else a.reshape(shape)
+
+
+class Native:
+    """The library's functions on numpy arrays; a non-zero code raises :class:`NativeError`."""
+
+    def __init__(self, path: Path):
+        self.lib = ctypes.CDLL(str(path))
+
+    def call(self, fn: str, *args, whylen: int = 512):
+        why = ctypes.create_string_buffer(max(whylen, 1))
+        ptrs = [a.ctypes.data_as(DP) if isinstance(a, np.ndarray) else a for a in args]
+        rc = getattr(self.lib, fn)(*ptrs, why, ctypes.c_size_t(whylen))
+        if rc:
+            raise NativeError(rc, why.value.decode())
+
+    def expm(self, A):
+        A = _array(A)
+        out = np.zeros_like(A)
+        self.call("mbss_expm", len(A), A, out)
+        return out
+
+    def zoh(self, A, B, h):
+        A = _array(A)
+        B = _array(B, (len(A), -1))
+        Ad, Bd = np.zeros_like(A), np.zeros_like(B)
+        self.call("mbss_zoh", len(A), B.shape[1], A, B, ctypes.c_double(h), Ad, Bd)
+        return Ad, Bd
+
+    def place(self, A, B, poles, names=None, fn="mbss_place"):
+        A = _array(A)
+        K = np.full(len(A), 12345.0)
+        self.call(fn, len(A), A, _array(B).ravel(), _array(poles),
+                  names.encode() if names else None, K)
+        return K
+
+    def observer(self, A, C, poles, names=None):
+        return self.place(A, C, poles, names, fn="mbss_observer_gain")
+
+    def lqr(self, A, B, Q, R, q_names=None, r_name=None):
+        A = _array(A)
+        n = len(A)
+        K, P, res = np.zeros(n), np.zeros((n, n)), ctypes.c_double()
+        self.call("mbss_lqr_care", n, A, _array(B).ravel(), _array(Q, (n, n)), ctypes.c_double(R),
+                  q_names.encode() if q_names else None, r_name.encode() if r_name else None,
+                  K, P, ctypes.byref(res))
+        return K, P, res.value
+
+    def eig(self, A):
+        A = _array(A)
+        re, im = np.zeros(len(A)), np.zeros(len(A))
+        self.call("mbss_eig", len(A), A, re, im)
+        return re + 1j * im
+
+    def sym_eig(self, S):
+        S = _array(S)
+        w = np.zeros(len(S))
+        self.call("mbss_sym_eig", len(S), S, w)
+        return w
+
+    def rank(self, M):
+        M = _array(M)
+        r = ctypes.c_int()
+        self.call("mbss_rank", M.shape[0], M.shape[1], M, ctypes.byref(r))
+        return r.value
+
+    def solve(self, A, B):
+        A, B = _array(A), _array(B)
+        X = np.zeros_like(B)
+        self.call("mbss_solve", len(A), B.shape[1], A, B, X)
+        return X
+
+
+@pytest.fixture(scope="module")
+def lib(tmp_path_factory) -> Native:
+    given = os.environ.get("MBSS_NATIVE_NUMERICS_LIB")
+    path = Path(given) if given else compile_library(tmp_path_factory.mktemp("numerics"))
+    return Native(path)
+
+
+def rel(x, ref) -> float:
+    return float(np.abs(np.asarray(x) - np.asarray(ref)).max() / np.abs(ref).max())
+
+
+def servo_system(y_ref=0.06, p=P0):
+    A, B = d.linearise(*d.consistent_operating_point(y_ref, p), p)
+    return d.augment_integrator(A, B)
+
+
+def analytic(y_op=0.06, M=0.2, K=0.01):
+    p = d.PhysicalParameters(M=M, K=K)
+    A, B = d.linearise(*d.consistent_operating_point(y_op, p), p)
+    return A, B.ravel()
+
+
+GRID = [analytic(y, M, K) for y, M, K in itertools.product((0.005, 0.06, 1.0), (0.002, 0.2, 20.0),
+                                                           (1e-4, 0.01, 1.0))]
+POLES = [(-5, -10, -20), (-3, -4, -30), (-50, -60, -70), (-1, -2, -3)]
+
+
+# -- the matrix exponential and the zero-order hold --------------------------------------------
+
+def held_input_matrices(paper: bool, h: float):
+    A, B, Cm = d.plant_matrices(paper_matrices=paper, y_op=0.06, i_op=0.8, e_op=8.0, p=P0)
+    G = d.observer_gain(A, Cm, (-5, -10, -20))
+    plant, observer = np.zeros((4, 4)), np.zeros((5, 5))
+    plant[:3, :3], plant[:3, 3] = A, B.ravel()
+    observer[:3, :3], observer[:3, 3], observer[:3, 4] = A + np.outer(G, Cm), B.ravel(), -G
+    return plant * h, observer * h
+
+
+@pytest.mark.parametrize("h", [1e-9, 1e-6, 1e-4, 1e-3, 5e-3, 2e-2, 0.1, 1.0])
+@pytest.mark.parametrize("paper", [True, False])
+def test_expm_of_the_held_input_matrices(lib, h, paper):
+    for aug in held_input_matrices(paper, h):
+        assert rel(lib.expm(aug), d.expm(aug)) <= 1e-13
+        assert rel(lib.expm(aug), scipy.linalg.expm(aug)) <= 1e-12
+
+
+def test_expm_of_random_matrices(lib):
+    rng = np.random.default_rng(1)
+    worst_design = worst_scipy = 0.0
+    for n, scale in itertools.product(range(1, 11), (1e-4, 1e-2, 1.0, 10.0, 50.0)):
+        for _ in range(4):
+            A = rng.standard_normal((n, n)) * scale
+            E = lib.expm(A)
+            worst_design = max(worst_design, rel(E, d.expm(A)))
+            worst_scipy = max(worst_scipy, rel(E, scipy.linalg.expm(A)))
+    assert worst_design <= 5e-13  # measured 5.5e-14
+    assert worst_scipy <= 1e-10  # measured 1.0e-11
+
+
+def test_expm_closed_forms(lib):
+    theta = 2.5
+    np.testing.assert_allclose(lib.expm([[0.0, -theta], [theta, 0.0]]),
+                               [[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]],
+                               atol=1e-14)
+    np.testing.assert_allclose(lib.expm(np.diag([-40.0, 3.0])), np.diag(np.exp([-40.0, 3.0])),
+                               rtol=1e-13)
+    assert np.array_equal(lib.expm(np.zeros((3, 3))), np.eye(3))
+    np.testing.assert_allclose(lib.expm([[0.0, 1.0], [0.0, 0.0]]), [[1.0, 1.0], [0.0, 1.0]],
+                               rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("h", [1e-6, 1e-3, 0.01, 0.5])
+@pytest.mark.parametrize("paper", [True, False])
+def test_zoh_is_held_input_zoh(lib, h, paper):
+    A, B, Cm = d.plant_matrices(paper_matrices=paper, y_op=0.06, i_op=0.8, e_op=8.0, p=P0)
+    G = d.observer_gain(A, Cm, (-5, -10, -20))
+    cases = [(A, B), (A, np.array([0.0, 1.0 / P0.M, 0.0])),  # the plant and its force input
+             (A + np.outer(G, Cm), np.column_stack([B.ravel(), -G]))]  # the observer
+    for a, b in cases:
+        ad, bd = d.HeldInputZOH(a, b).matrices(h)
+        Ad, Bd = lib.zoh(a, b, h)
+        assert rel(Ad, ad) <= 1e-13 and rel(Bd, bd) <= 1e-13  # measured 2.8e-14
+
+
+# -- pole placement and the observer gain ------------------------------------------------------
+
+@pytest.mark.parametrize("poles", POLES)
+def test_place_is_place_gain(lib, poles):
+    cases = [(PAPER_A, PAPER_B)] + GRID
+    for A, B in cases:
+        K = lib.place(A, B, poles)
+        assert rel(K, -d.place_gain(A, B, poles)) <= 1e-13  # measured 3.5e-15
+        eig = np.sort(np.linalg.eigvals(A - np.outer(B, K)).real)
+        np.testing.assert_allclose(eig, np.sort(poles), rtol=1e-6)
+
+
+@pytest.mark.parametrize("y_ref", [0.005, 0.02, 0.06, 0.2, 1.0])
+def test_place_of_the_servo(lib, y_ref):
+    Aa, Ba = servo_system(y_ref)
+    poles = (-5, -10, -20, -3)  # the servo's defaults with use_lqr = false
+    K = lib.place(Aa, Ba, poles, "p1,p2,p3,p4")
+    assert rel(K, -d.place_gain(Aa, Ba, poles, names=("p1", "p2", "p3", "p4"))) <= 1e-13
+
+
+@pytest.mark.parametrize("poles", POLES)
+def test_observer_gain_is_observer_gain(lib, poles):
+    for A, _ in [(PAPER_A, PAPER_B)] + GRID:
+        L = lib.observer(A, C_OUT, poles)
+        assert rel(L, -d.observer_gain(A, C_OUT, poles)) <= 1e-13
+        eig = np.sort(np.linalg.eigvals(A - np.outer(L, C_OUT)).real)
+        np.testing.assert_allclose(eig, np.sort(poles), rtol=1e-6)
+
+
+def test_default_gains_are_the_paper_recomputed(lib):
+    np.testing.assert_allclose(lib.place(PAPER_A, PAPER_B, (-5, -10, -20)),
+                               [-4268.07, -242.60, 281.67], atol=0.01)
+    np.testing.assert_allclose(lib.observer(PAPER_A, C_OUT, (-5, -10, -20)),
+                               [33.8, 605.73, -28.32], atol=0.01)
+    K, P, _ = lib.lqr(PAPER_A, PAPER_B, np.diag([9.0, 0, 0]), 1.0)
+    np.testing.assert_allclose(K, [-4095.9, -238.0, 286.9], atol=0.1)  # u = -K x
+    np.testing.assert_allclose(P[0, 0], 4.8731e5, rtol=1e-4)
+
+
+# -- LQR ---------------------------------------------------------------------------------------
+
+def polished_care(A, B, Q, R, steps=1):
+    """scipy's CARE solution refined by Newton steps in defect-correction form, P + D with
+    (A - B K)' D + D (A - B K) = -res(P), solved by scipy's Bartels-Stewart Lyapunov solver."""
+    B = B.reshape(len(A), 1)
+    P = scipy.linalg.solve_continuous_are(A, B, Q, np.array([[R]]))
+    for _ in range(steps):
+        K = B.T @ P / R
+        res = A.T @ P + P @ A - P @ B @ K + Q
+        P = P + scipy.linalg.solve_continuous_lyapunov((A - B @ K).T, -res)
+        P = (P + P.T) / 2
+    return (B.T @ P / R).ravel(), P
+
+
+@pytest.mark.parametrize("Q, R", [((9, 0, 0), 1.0), ((100, 1, 0.1), 0.5), ((1, 0, 0), 10.0),
+                                  ((0, 0, 0), 1.0)])
+@pytest.mark.parametrize("paper", [True, False])
+def test_lqr_is_lqr_gain(lib, Q, R, paper):
+    A, B, _ = d.plant_matrices(paper_matrices=paper, y_op=0.06, i_op=0.84, e_op=8.4, p=P0)
+    K, P, res = lib.lqr(A, B, np.diag(Q).astype(float), R)
+    K_py, S_py = mbss_lqr.lqr_gain(A, B, Q, R)
+    assert rel(K, -K_py) <= 1e-10 and rel(P, S_py) <= 1e-10  # measured 3.6e-12
+    assert res <= 1e-15
+    assert np.all(np.linalg.eigvals(A - np.outer(B, K)).real < 0)
+
+
+@pytest.mark.parametrize("y_ref", [0.005, 0.02, 0.06, 0.2, 1.0])
+@pytest.mark.parametrize("M, K", [(0.2, 0.01), (0.002, 1e-4), (20.0, 1.0), (20.0, 1e-4)])
+def test_lqr_of_the_servo_defaults(lib, y_ref, M, K):
+    p = d.PhysicalParameters(M=M, K=K)
+    Aa, Ba = servo_system(y_ref, p)
+    A, B = d.linearise(*d.consistent_operating_point(y_ref, p), p)
+    k, _, res = lib.lqr(Aa, Ba, np.diag(SERVO_Q), 1.0, "Q1,Q2,Q3,Qz")
+    k_py = mbss_lqr.servo_gain(A, B, use_lqr=True, weights=SERVO_Q, Ru=1.0)
+    assert rel(k, -k_py) <= 1e-10 and res <= 1e-15
+
+
+def test_lqr_over_the_sweep_ranges(lib):
+    """M, K, y_op, the weights' and Ru's scales over six decades, on both LQR designs."""
+    worst_k = worst_res = 0.0
+    for (A, B), w, R in itertools.product(GRID, (1e-3, 1.0, 1e3), (1e-3, 1.0, 1e3)):
+        Aa, Ba = d.augment_integrator(A, B.reshape(3, 1))
+        for a, b, Q in ((A, B, np.diag([9.0, 0, 0]) * w), (Aa, Ba, np.diag(SERVO_Q) * w)):
+            k, _, res = lib.lqr(a, b, Q, R)
+            worst_k = max(worst_k, rel(k, polished_care(a, b, Q, R, steps=2)[0]))
+            worst_res = max(worst_res, res)
+    assert worst_k <= 1e-11  # measured 5.9e-13 (scipy alone: 6.9e-6)
+    assert worst_res <= 1e-14  # measured 3.3e-16
+
+
+def test_lqr_of_random_systems(lib):
+    rng = np.random.default_rng(7)
+    worst_k = worst_res = 0.0
+    solved = 0
+    for n in range(1, 9):
+        for _ in range(25):
+            A = rng.standard_normal((n, n)) * 10 ** rng.uniform(-1, 1)
+            B = rng.standard_normal(n)
+            G = rng.standard_normal((n, n))
+            Q, R = G @ G.T * 10 ** rng.uniform(-3, 3), 10 ** rng.uniform(-3, 3)
+            if np.linalg.matrix_rank(d.ctrb(A, B)) < n:
+                with pytest.raises(NativeError, match=r"A, B: \(A, B\) is not controllable"):
+                    lib.lqr(A, B, Q, R)
+                continue
+            k, _, res = lib.lqr(A, B, Q, R)
+            worst_k = max(worst_k, rel(k, polished_care(A, B, Q, R, steps=2)[0]))
+            assert np.all(np.linalg.eigvals(A - np.outer(B, k)).real < 0)
+            worst_res, solved = max(worst_res, res), solved + 1
+    print(f"random LQR: {solved} solved, K within {worst_k:.1e}, residual <= {worst_res:.1e}")
+    assert solved >= 190 and worst_k <= 1e-9 and worst_res <= 1e-10  # 9.3e-11, 2.1e-11
+
+
+# -- the kernels -------------------------------------------------------------------------------
+
+def test_eig_sym_eig_rank_solve_match_numpy(lib):
+    rng = np.random.default_rng(3)
+    worst_eig = worst_sym = worst_solve = 0.0
+    for n in range(1, 17):
+        for _ in range(10):
+            A = rng.standard_normal((n, n)) * 10 ** rng.uniform(-3, 3)
+            ref = np.sort_complex(np.linalg.eigvals(A))
+            worst_eig = max(worst_eig, rel(np.sort_complex(lib.eig(A)), ref))
+            if n <= 8:
+                S = A + A.T
+                worst_sym = max(worst_sym, rel(lib.sym_eig(S), np.linalg.eigvalsh(S)))
+                X = rng.standard_normal((n, 2))
+                worst_solve = max(worst_solve, rel(lib.solve(A, A @ X), X))
+    assert worst_eig <= 1e-12 and worst_sym <= 1e-13 and worst_solve <= 1e-9
+    for rows, cols in itertools.product(range(1, 9), repeat=2):
+        for k in range(min(rows, cols) + 1):
+            M = rng.standard_normal((rows, k)) @ rng.standard_normal((k, cols))
+            assert lib.rank(M) == np.linalg.matrix_rank(M) == k
+    assert lib.rank(d.ctrb(*d.linearise(0.06, 0.0, 0.0, P0))) == 1  # no current: rank 1
+
+
+# -- refusals: the Python designs' messages, word for word where both refuse --------------------
+
+def python_message(fn, *args, **kwargs) -> str:
+    with pytest.raises(d.DesignError) as info:
+        fn(*args, **kwargs)
+    return str(info.value)
+
+
+A_NO_CURRENT, B_NO_CURRENT = d.linearise(0.06, 0.0, 0.0, P0)  # the magnet has no authority
+NAN, INF = float("nan"), float("inf")
+SAME_AS_PYTHON = [
+    ("place", (PAPER_A, PAPER_B, (NAN, -1, -2)), d.place_gain, ()),
+    ("place", (PAPER_A, PAPER_B, (-1, INF, -2)), d.place_gain, ()),
+    ("place", (PAPER_A, PAPER_B, (-1, -2, -INF)), d.place_gain, ()),
+    ("place", (A_NO_CURRENT, B_NO_CURRENT, (-5, -10, -20)), d.place_gain, ()),
+    ("place", (PAPER_A, PAPER_B, (-5, -5, -20)), d.place_gain, ()),
+    ("place", (PAPER_A, PAPER_B, (-20, -5, -5)), d.place_gain, ()),
+    ("observer", (PAPER_A, np.array([0.0, 0.0, 1.0]), (-5, -10, -20)), d.observer_gain, ()),
+    ("observer", (PAPER_A, C_OUT, (-5, NAN, -20)), d.observer_gain, ()),
+]
+
+
+@pytest.mark.parametrize("which, args, python, _", SAME_AS_PYTHON)
+def test_placement_refusals_are_the_python_messages(lib, which, args, python, _):
+    expected = python_message(python, *args)
+    with pytest.raises(NativeError) as info:
+        getattr(lib, which)(*args)
+    assert str(info.value) == expected
+
+
+@pytest.mark.parametrize("pole", [0.1, 1e-05, 1e16, 123456.0, 2.5e-300, -7.25, 1 / 3, -0.0,
+                                  1234567890123456.0, 5e-324])
+def test_numbers_in_messages_read_as_python_writes_them(lib, pole):
+    poles = (pole, pole, -3.0)
+    with pytest.raises(NativeError) as info:
+        lib.place(PAPER_A, PAPER_B, poles)
+    assert str(info.value) == python_message(d.place_gain, PAPER_A, PAPER_B, poles)
+
+
+@pytest.mark.parametrize("Q, R", [((9, 0, 0), 0.0), ((9, 0, 0), -1.0), ((9, 0, 0), NAN),
+                                  ((9, -1, 0), 1.0), ((-9, -1, 0), 1.0), ((9, 0, NAN), 1.0),
+                                  ((INF, 0, 0), 1.0)])
+def test_lqr_weight_refusals_are_the_python_messages(lib, Q, R):
+    expected = python_message(mbss_lqr.lqr_gain, PAPER_A, PAPER_B, Q, R)
+    with pytest.raises(NativeError) as info:
+        lib.lqr(PAPER_A, PAPER_B, np.diag(Q).astype(float), R)
+    assert str(info.value) == expected
+    if "eigenvalues" in expected:
+        assert info.value.code == 5
+
+
+def test_lqr_of_an_uncontrollable_pair_is_the_python_message(lib):
+    expected = python_message(mbss_lqr.lqr_gain, A_NO_CURRENT, B_NO_CURRENT, (9, 0, 0), 1.0)
+    with pytest.raises(NativeError, match=r"^A, B: \(A, B\) is not controllable \(rank 1 < 3\)"):
+        lib.lqr(A_NO_CURRENT, B_NO_CURRENT, np.diag([9.0, 0, 0]), 1.0)
+    assert expected.startswith("A, B: (A, B) is not controllable (rank 1 < 3)")
+
+
+@pytest.mark.parametrize("Q, match", [
+    (np.array([[9.0, 1.0, 0], [0, 0, 0], [0, 0, 0]]),
+     r"^Q must be symmetric, got Q\(1,2\) = 1.0 but Q\(2,1\) = 0.0$"),
+    (np.array([[1.0, 2.0, 0], [2.0, 1.0, 0], [0, 0, 0]]),
+     r"^Q: Q must be positive semi-definite, eigenvalues \[-0.99999999999999\d*, 0.0, 2.9999"),
+    (np.array([[9.0, NAN, 0], [NAN, 0, 0], [0, 0, 0]]),
+     r"^Q must be a finite real matrix, got nan in row 1, column 2$")])
+def test_lqr_refuses_full_weight_matrices(lib, Q, match):
+    with pytest.raises(NativeError, match=match):
+        lib.lqr(PAPER_A, PAPER_B, Q, 1.0, "Q1,Q2,Q3")
+
+
+@pytest.mark.parametrize("weights", [(0, 0, 0, 0), (9, 0, 0, 0), (1e7, 1e5, 1e4, 0), (0, 0, 1, 0)])
+def test_servo_without_an_integral_weight_has_no_stabilising_solution(lib, weights):
+    """Qz = 0 leaves the integrator unobservable in Q: its eigenvalue 0 stays in every closed
+    loop.  The Python edition refuses or, by rounding, returns a loop whose integrator pole
+    sits at |s| < 1e-12 (Kz ~ 1e-17), a gain that does nothing; the native one always refuses."""
+    Aa, Ba = servo_system()
+    with pytest.raises(NativeError, match=r"^Q1, Q2, Q3, Qz: the Riccati equation has no "
+                                          r"stabilising solution \(\(Q, A\) must be detect"):
+        lib.lqr(Aa, Ba, np.diag(weights).astype(float), 1.0, "Q1,Q2,Q3,Qz")
+    A, B = d.linearise(*d.consistent_operating_point(0.06, P0), P0)
+    try:
+        k = mbss_lqr.servo_gain(A, B, use_lqr=True, weights=weights, Ru=1.0)
+    except d.DesignError as exc:
+        assert "(Q, A) detectable" in str(exc) or "(Q, A) must be detectable" in str(exc)
+    else:
+        closed = np.linalg.eigvals(Aa + Ba @ k.reshape(1, 4))
+        assert np.abs(closed.real).min() < 1e-12
+
+
+def test_servo_with_tiny_or_huge_weights_is_designed(lib):
+    Aa, Ba = servo_system()
+    for weights, R in [((1, 0, 0, 1e-12), 1.0), ((1e12, 1e10, 1e8, 1e14), 1e-6),
+                       ((1e-300, 0, 0, 1e-300), 1.0), ((1e-6, 0, 0, 1e-6), 1e6)]:
+        k, _, res = lib.lqr(Aa, Ba, np.diag(weights).astype(float), R)
+        assert res <= 1e-15 and np.all(np.linalg.eigvals(Aa - np.outer(Ba, k)).real < 0)
+
+
+# -- arguments, messages and outputs on failure ------------------------------------------------
+
+@pytest.mark.parametrize("call, code, match", [
+    (lambda lib: lib.expm(np.array([[INF]])), 2, r"^A must be finite, got inf at entry 0"),
+    (lambda lib: lib.expm(np.diag([800.0])), 2, r"^expm: the exponential overflows"),
+    (lambda lib: lib.expm(np.zeros((11, 11))), 1, r"^mbss_expm: expected 1 <= n <= 10"),
+    (lambda lib: lib.zoh(PAPER_A, PAPER_B, NAN), 2, r"^h must be finite, got nan$"),
+    (lambda lib: lib.zoh(PAPER_A, np.zeros((3, 3)), 0.1), 1, r"1 <= m <= 2 .*m = 3"),
+    (lambda lib: lib.place(np.eye(9), np.ones(9), -np.arange(1.0, 10)), 1, r"1 <= n <= 8"),
+    (lambda lib: lib.place(PAPER_A, PAPER_B, (-1, -2, -3), "a,b"), 1,
+     r'^names: expected 3 comma-separated names, got 2 \("a,b"\)$'),
+    (lambda lib: lib.place(PAPER_A, PAPER_B, (-1, -2, -3), "a,,c"), 1, r"^names: expected 3"),
+    (lambda lib: lib.place(PAPER_A, PAPER_B, (-1, NAN, -3), " a , b,c "), 2,
+     r"^b must be finite, got nan$"),
+    (lambda lib: lib.place(PAPER_A, [0.0, NAN, 1.0], (-1, -2, -3)), 2, r"^B must be finite"),
+    (lambda lib: lib.lqr(PAPER_A, PAPER_B, np.eye(3), 1.0, None, "Ru,x"), 1, r"^names: "),
+    (lambda lib: lib.lqr(PAPER_A, PAPER_B, np.eye(3), 0.0, None, "Rw"), 5,
+     r"^Rw must be > 0 \(input weight\), got 0.0$"),
+    (lambda lib: lib.solve(np.zeros((2, 2)), np.ones((2, 1))), 7, r"^A is singular"),
+    (lambda lib: lib.eig(np.full((2, 2), NAN)), 2, r"^A must be finite")])
+def test_bad_arguments_are_named(lib, call, code, match):
+    with pytest.raises(NativeError, match=match) as info:
+        call(lib)
+    assert info.value.code == code
+
+
+def test_null_pointers_short_or_absent_message_buffers(lib):
+    f = lib.lib
+    K = np.full(3, 7.0)
+    args = (3, None, PAPER_B.ctypes.data_as(DP), np.array([-1.0, -2, -3]).ctypes.data_as(DP),
+            None, K.ctypes.data_as(DP))
+    assert f.mbss_place(*args, None, ctypes.c_size_t(0)) == 1  # no message buffer: a code only
+    why = ctypes.create_string_buffer(b"\xff" * 16)
+    assert f.mbss_place(*args, why, ctypes.c_size_t(8)) == 1
+    assert why.raw[:8] == b"mbss_pl\x00" and why.raw[8:16] == b"\xff" * 8  # truncated in bounds
+    assert np.array_equal(K, np.full(3, 7.0))
+
+
+def test_outputs_are_untouched_on_failure(lib):
+    K = np.full(3, 7.0)
+    poles = np.array([-5.0, -5.0, -20.0])
+    rc = lib.lib.mbss_place(3, PAPER_A.ctypes.data_as(DP), PAPER_B.ctypes.data_as(DP),
+                            poles.ctypes.data_as(DP), None, K.ctypes.data_as(DP), None,
+                            ctypes.c_size_t(0))
+    assert rc == 4 and np.array_equal(K, np.full(3, 7.0))
+
+
+def test_results_are_reproducible_bit_for_bit(lib):
+    Aa, Ba = servo_system()
+    first = lib.lqr(Aa, Ba, np.diag(SERVO_Q), 1.0)
+    again = lib.lqr(Aa, Ba, np.diag(SERVO_Q), 1.0)
+    assert all(np.array_equal(x, y) for x, y in zip(first, again))
+
+
+# -- the same cases on an AddressSanitizer + UndefinedBehaviorSanitizer build -------------------
+
+def sanitizer_runtime(cc: str) -> str | None:
+    found = subprocess.run([cc, "-print-file-name=libasan.so"], capture_output=True, text=True)
+    path = found.stdout.strip()
+    return path if path and os.path.isabs(path) and os.path.exists(path) else None
+
+
+def test_sanitizer_build_runs_every_case_cleanly(tmp_path):
+    """Compile with -fsanitize=address,undefined and run this file's other tests on that build
+    in a subprocess (the ASan runtime must be loaded first, hence LD_PRELOAD)."""
+    cc = shutil.which("cc")
+    if cc is None or sanitizer_runtime(cc) is None:
+        pytest.skip("no C compiler with an AddressSanitizer runtime")
+    try:
+        lib_path = compile_library(tmp_path, ["-g", "-O1", "-fno-omit-frame-pointer",
+                                              "-fsanitize=address,undefined",
+                                              "-fno-sanitize-recover=all"])
+    except subprocess.CalledProcessError as exc:
+        pytest.skip(f"cc cannot build with -fsanitize=address,undefined: {exc.stderr[-300:]}")
+    env = dict(os.environ, MBSS_NATIVE_NUMERICS_LIB=str(lib_path),
+               LD_PRELOAD=sanitizer_runtime(cc),
+               ASAN_OPTIONS=f"detect_leaks=0:log_path={tmp_path / 'asan'}",
+               UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1")
+    run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-x",
+                          __file__, "-k", "not sanitizer"], env=env, cwd=ROOT,
+                         capture_output=True, text=True, timeout=1800)
+    logs = "".join(p.read_text()[:3000] for p in tmp_path.glob("asan*"))
+    report = run.stdout[-3000:] + run.stderr[-3000:] + logs
+    assert run.returncode == 0, report
+    assert not logs and "runtime error" not in report, report
+    assert " passed" in run.stdout and " skipped" not in run.stdout.split("\n")[-2], report

@@ -1,23 +1,16 @@
 """The native numerics (fmu_src/native/mbss_numerics.c) against scipy and the Python designs.
 
-The library is compiled with the system ``cc`` into a temporary folder and called through ctypes
-(skipped, with the reason, when there is no compiler).  Its conventions are the textbooks'
-(``eig(A - B K)``, ``u = -K x``), minus those of :mod:`mbss_design` and :mod:`mbss_lqr`
-(``u = K x``).  Agreement reached, measured on this suite's cases (asserted with a margin):
-
-* expm vs ``mbss_design.expm`` (the same algorithm): <= 6e-14 relative to the largest entry;
-  vs ``scipy.linalg.expm``: <= 1e-11 (random, ||A||_1 up to 500), 2e-15 on the held-input
-  matrices of the FMUs;
-* Ackermann and the observer gain vs ``place_gain``/``observer_gain``: <= 4e-15;
-* LQR vs ``mbss_lqr.lqr_gain`` (scipy's ``solve_continuous_are``) on the shipped designs:
-  <= 4e-12 in K and P; over sweeps of M, K, y_op and the weights over six decades, scipy itself
-  leaves CARE residuals up to 1e-5, so there the reference is scipy's solution refined by one
-  Newton step with scipy's Bartels-Stewart Lyapunov solver: <= 1e-9 in K; the native relative
-  CARE residual stays <= 4e-16 there (<= 3e-11 on random systems up to n = 8).
-
-``MBSS_NATIVE_NUMERICS_LIB`` names a prebuilt library to test instead (the sanitizer test runs
-this file again in a subprocess on an ASan/UBSan build that way).
-"""
+Compiled with the system ``cc`` into a temporary folder (skipped, with the reason, without one)
+and called through ctypes; its conventions (``eig(A - B K)``, ``u = -K x``) are minus those of
+:mod:`mbss_design` and :mod:`mbss_lqr` (``u = K x``).  Agreement measured here (asserted with a
+margin), relative to the largest entry: expm vs ``mbss_design.expm`` (the same algorithm)
+5.5e-14, vs ``scipy.linalg.expm`` 1.0e-11 (random, ||A||_1 up to 500), the FMUs' ZOH 2.8e-14;
+Ackermann and the observer gain vs ``place_gain``/``observer_gain`` 3.5e-15; LQR vs ``mbss_lqr``
+(scipy's ``solve_continuous_are``) on the shipped designs 3.6e-12.  Over sweeps of M, K, y_op
+and the weights (six decades) scipy leaves CARE residuals up to 1e-5 (K off by 6.9e-6): there
+the reference is scipy's P refined by two Newton steps with scipy's Lyapunov solver, 5.9e-13;
+the native relative CARE residual is <= 3.3e-16 there, 2.1e-11 on random systems up to n = 8.
+``MBSS_NATIVE_NUMERICS_LIB``: a prebuilt library to test instead (how the sanitizer test works)."""
 
 from __future__ import annotations
 
@@ -73,66 +66,57 @@ class Native:
         self.lib = ctypes.CDLL(str(path))
 
     def call(self, fn: str, *args, whylen: int = 512):
-        why = ctypes.create_string_buffer(max(whylen, 1))
+        why = ctypes.create_string_buffer(whylen)
         ptrs = [a.ctypes.data_as(DP) if isinstance(a, np.ndarray) else a for a in args]
         rc = getattr(self.lib, fn)(*ptrs, why, ctypes.c_size_t(whylen))
         if rc:
             raise NativeError(rc, why.value.decode())
 
     def expm(self, A):
-        A = _array(A)
-        out = np.zeros_like(A)
-        self.call("mbss_expm", len(A), A, out)
+        self.call("mbss_expm", len(A := _array(A)), A, out := np.zeros_like(A))
         return out
 
     def zoh(self, A, B, h):
-        A = _array(A)
-        B = _array(B, (len(A), -1))
+        A, B = _array(A), _array(B, (len(A), -1))
         Ad, Bd = np.zeros_like(A), np.zeros_like(B)
         self.call("mbss_zoh", len(A), B.shape[1], A, B, ctypes.c_double(h), Ad, Bd)
         return Ad, Bd
 
     def place(self, A, B, poles, names=None, fn="mbss_place"):
-        A = _array(A)
-        K = np.full(len(A), 12345.0)
-        self.call(fn, len(A), A, _array(B).ravel(), _array(poles),
-                  names.encode() if names else None, K)
+        K = np.full(len(A := _array(A)), 12345.0)
+        self.call(fn, len(A), A, _array(B).ravel(), _array(poles), names and names.encode(), K)
         return K
 
     def observer(self, A, C, poles, names=None):
         return self.place(A, C, poles, names, fn="mbss_observer_gain")
 
     def lqr(self, A, B, Q, R, q_names=None, r_name=None):
-        A = _array(A)
-        n = len(A)
-        K, P, res = np.zeros(n), np.zeros((n, n)), ctypes.c_double()
-        self.call("mbss_lqr_care", n, A, _array(B).ravel(), _array(Q, (n, n)), ctypes.c_double(R),
-                  q_names.encode() if q_names else None, r_name.encode() if r_name else None,
-                  K, P, ctypes.byref(res))
+        """``(K, P, residual)`` of mbss_lqr_care, checked to be mbss_lqr's K bit for bit."""
+        n, A, B, Q, R = len(A), _array(A), _array(B).ravel(), _array(Q, (len(A), -1)), float(R)
+        K, P, res, K2 = np.zeros(n), np.zeros((n, n)), ctypes.c_double(), np.zeros(n)
+        args = (n, A, B, Q, ctypes.c_double(R), q_names and q_names.encode(),
+                r_name and r_name.encode())
+        self.call("mbss_lqr_care", *args, K, P, ctypes.byref(res))
+        self.call("mbss_lqr", *args, K2)
+        assert np.array_equal(K, K2)
         return K, P, res.value
 
     def eig(self, A):
-        A = _array(A)
-        re, im = np.zeros(len(A)), np.zeros(len(A))
+        re, im = np.zeros(len(A := _array(A))), np.zeros(len(A))
         self.call("mbss_eig", len(A), A, re, im)
         return re + 1j * im
 
     def sym_eig(self, S):
-        S = _array(S)
-        w = np.zeros(len(S))
-        self.call("mbss_sym_eig", len(S), S, w)
+        self.call("mbss_sym_eig", len(S := _array(S)), S, w := np.zeros(len(S)))
         return w
 
     def rank(self, M):
-        M = _array(M)
-        r = ctypes.c_int()
-        self.call("mbss_rank", M.shape[0], M.shape[1], M, ctypes.byref(r))
+        self.call("mbss_rank", *(M := _array(M)).shape, M, ctypes.byref(r := ctypes.c_int()))
         return r.value
 
     def solve(self, A, B):
         A, B = _array(A), _array(B)
-        X = np.zeros_like(B)
-        self.call("mbss_solve", len(A), B.shape[1], A, B, X)
+        self.call("mbss_solve", len(A), B.shape[1], A, B, X := np.zeros_like(B))
         return X
 
 
@@ -147,40 +131,22 @@ def rel(x, ref) -> float:
     return float(np.abs(np.asarray(x) - np.asarray(ref)).max() / np.abs(ref).max())
 
 
-def servo_system(y_ref=0.06, p=P0):
-    A, B = d.linearise(*d.consistent_operating_point(y_ref, p), p)
-    return d.augment_integrator(A, B)
-
-
-def analytic(y_op=0.06, M=0.2, K=0.01):
+def plant(y_op=0.06, M=0.2, K=0.01):
+    """``(A, B)`` linearised at the consistent equilibrium of the gap y_op."""
     p = d.PhysicalParameters(M=M, K=K)
-    A, B = d.linearise(*d.consistent_operating_point(y_op, p), p)
-    return A, B.ravel()
+    return d.linearise(*d.consistent_operating_point(y_op, p), p)
 
 
-GRID = [analytic(y, M, K) for y, M, K in itertools.product((0.005, 0.06, 1.0), (0.002, 0.2, 20.0),
-                                                           (1e-4, 0.01, 1.0))]
+def servo_system(y_ref=0.06, M=0.2, K=0.01):
+    return d.augment_integrator(*plant(y_ref, M, K))
+
+
+GRID = [(A, B.ravel()) for A, B in itertools.starmap(plant, itertools.product(
+    (0.005, 0.06, 1.0), (0.002, 0.2, 20.0), (1e-4, 0.01, 1.0)))]
 POLES = [(-5, -10, -20), (-3, -4, -30), (-50, -60, -70), (-1, -2, -3)]
 
 
 # -- the matrix exponential and the zero-order hold --------------------------------------------
-
-def held_input_matrices(paper: bool, h: float):
-    A, B, Cm = d.plant_matrices(paper_matrices=paper, y_op=0.06, i_op=0.8, e_op=8.0, p=P0)
-    G = d.observer_gain(A, Cm, (-5, -10, -20))
-    plant, observer = np.zeros((4, 4)), np.zeros((5, 5))
-    plant[:3, :3], plant[:3, 3] = A, B.ravel()
-    observer[:3, :3], observer[:3, 3], observer[:3, 4] = A + np.outer(G, Cm), B.ravel(), -G
-    return plant * h, observer * h
-
-
-@pytest.mark.parametrize("h", [1e-9, 1e-6, 1e-4, 1e-3, 5e-3, 2e-2, 0.1, 1.0])
-@pytest.mark.parametrize("paper", [True, False])
-def test_expm_of_the_held_input_matrices(lib, h, paper):
-    for aug in held_input_matrices(paper, h):
-        assert rel(lib.expm(aug), d.expm(aug)) <= 1e-13
-        assert rel(lib.expm(aug), scipy.linalg.expm(aug)) <= 1e-12
-
 
 def test_expm_of_random_matrices(lib):
     rng = np.random.default_rng(1)
@@ -196,57 +162,41 @@ def test_expm_of_random_matrices(lib):
 
 
 def test_expm_closed_forms(lib):
-    theta = 2.5
-    np.testing.assert_allclose(lib.expm([[0.0, -theta], [theta, 0.0]]),
-                               [[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]],
-                               atol=1e-14)
+    c, s = np.cos(2.5), np.sin(2.5)
+    np.testing.assert_allclose(lib.expm([[0.0, -2.5], [2.5, 0.0]]), [[c, -s], [s, c]], atol=1e-14)
     np.testing.assert_allclose(lib.expm(np.diag([-40.0, 3.0])), np.diag(np.exp([-40.0, 3.0])),
                                rtol=1e-13)
     assert np.array_equal(lib.expm(np.zeros((3, 3))), np.eye(3))
-    np.testing.assert_allclose(lib.expm([[0.0, 1.0], [0.0, 0.0]]), [[1.0, 1.0], [0.0, 1.0]],
-                               rtol=0, atol=1e-15)
+    assert np.abs(lib.expm([[0.0, 1.0], [0.0, 0.0]]) - [[1.0, 1.0], [0.0, 1.0]]).max() <= 1e-15
 
 
-@pytest.mark.parametrize("h", [1e-6, 1e-3, 0.01, 0.5])
+@pytest.mark.parametrize("h", [1e-9, 1e-6, 1e-4, 1e-3, 5e-3, 2e-2, 0.1, 0.5, 1.0])
 @pytest.mark.parametrize("paper", [True, False])
 def test_zoh_is_held_input_zoh(lib, h, paper):
+    """The FMUs' held-input matrices: the plant, its force input and the observer (m = 2)."""
     A, B, Cm = d.plant_matrices(paper_matrices=paper, y_op=0.06, i_op=0.8, e_op=8.0, p=P0)
     G = d.observer_gain(A, Cm, (-5, -10, -20))
-    cases = [(A, B), (A, np.array([0.0, 1.0 / P0.M, 0.0])),  # the plant and its force input
-             (A + np.outer(G, Cm), np.column_stack([B.ravel(), -G]))]  # the observer
-    for a, b in cases:
+    for a, b in [(A, B), (A, np.array([[0.0], [1.0 / P0.M], [0.0]])),
+                 (A + np.outer(G, Cm), np.column_stack([B.ravel(), -G]))]:
         ad, bd = d.HeldInputZOH(a, b).matrices(h)
         Ad, Bd = lib.zoh(a, b, h)
         assert rel(Ad, ad) <= 1e-13 and rel(Bd, bd) <= 1e-13  # measured 2.8e-14
+        aug = np.zeros((len(a) + b.shape[1],) * 2)
+        aug[:3, :3], aug[:3, 3:] = a * h, b * h
+        assert rel(np.hstack([Ad, Bd]), scipy.linalg.expm(aug)[:3]) <= 1e-12
 
 
 # -- pole placement and the observer gain ------------------------------------------------------
 
 @pytest.mark.parametrize("poles", POLES)
-def test_place_is_place_gain(lib, poles):
-    cases = [(PAPER_A, PAPER_B)] + GRID
-    for A, B in cases:
-        K = lib.place(A, B, poles)
+def test_place_and_observer_gain_are_the_python_designs(lib, poles):
+    for A, B in [(PAPER_A, PAPER_B)] + GRID:
+        K, L = lib.place(A, B, poles), lib.observer(A, C_OUT, poles)
         assert rel(K, -d.place_gain(A, B, poles)) <= 1e-13  # measured 3.5e-15
-        eig = np.sort(np.linalg.eigvals(A - np.outer(B, K)).real)
-        np.testing.assert_allclose(eig, np.sort(poles), rtol=1e-6)
-
-
-@pytest.mark.parametrize("y_ref", [0.005, 0.02, 0.06, 0.2, 1.0])
-def test_place_of_the_servo(lib, y_ref):
-    Aa, Ba = servo_system(y_ref)
-    poles = (-5, -10, -20, -3)  # the servo's defaults with use_lqr = false
-    K = lib.place(Aa, Ba, poles, "p1,p2,p3,p4")
-    assert rel(K, -d.place_gain(Aa, Ba, poles, names=("p1", "p2", "p3", "p4"))) <= 1e-13
-
-
-@pytest.mark.parametrize("poles", POLES)
-def test_observer_gain_is_observer_gain(lib, poles):
-    for A, _ in [(PAPER_A, PAPER_B)] + GRID:
-        L = lib.observer(A, C_OUT, poles)
         assert rel(L, -d.observer_gain(A, C_OUT, poles)) <= 1e-13
-        eig = np.sort(np.linalg.eigvals(A - np.outer(L, C_OUT)).real)
-        np.testing.assert_allclose(eig, np.sort(poles), rtol=1e-6)
+        for closed in (A - np.outer(B, K), A - np.outer(L, C_OUT)):
+            np.testing.assert_allclose(np.sort(np.linalg.eigvals(closed).real), np.sort(poles),
+                                       rtol=1e-6)
 
 
 def test_default_gains_are_the_paper_recomputed(lib):
@@ -288,13 +238,14 @@ def test_lqr_is_lqr_gain(lib, Q, R, paper):
 
 @pytest.mark.parametrize("y_ref", [0.005, 0.02, 0.06, 0.2, 1.0])
 @pytest.mark.parametrize("M, K", [(0.2, 0.01), (0.002, 1e-4), (20.0, 1.0), (20.0, 1e-4)])
-def test_lqr_of_the_servo_defaults(lib, y_ref, M, K):
-    p = d.PhysicalParameters(M=M, K=K)
-    Aa, Ba = servo_system(y_ref, p)
-    A, B = d.linearise(*d.consistent_operating_point(y_ref, p), p)
+def test_servo_designs_are_servo_gain(lib, y_ref, M, K):
+    (A, B), (Aa, Ba) = plant(y_ref, M, K), servo_system(y_ref, M, K)
     k, _, res = lib.lqr(Aa, Ba, np.diag(SERVO_Q), 1.0, "Q1,Q2,Q3,Qz")
     k_py = mbss_lqr.servo_gain(A, B, use_lqr=True, weights=SERVO_Q, Ru=1.0)
-    assert rel(k, -k_py) <= 1e-10 and res <= 1e-15
+    assert rel(k, -k_py) <= 1e-10 and res <= 1e-15  # measured 1.7e-14, 1e-16
+    poles = (-5, -10, -20, -3)  # the servo's defaults with use_lqr = false
+    k = lib.place(Aa, Ba, poles, "p1,p2,p3,p4")
+    assert rel(k, -mbss_lqr.servo_gain(A, B, use_lqr=False, poles=poles)) <= 1e-13
 
 
 def test_lqr_over_the_sweep_ranges(lib):
@@ -320,16 +271,12 @@ def test_lqr_of_random_systems(lib):
             B = rng.standard_normal(n)
             G = rng.standard_normal((n, n))
             Q, R = G @ G.T * 10 ** rng.uniform(-3, 3), 10 ** rng.uniform(-3, 3)
-            if np.linalg.matrix_rank(d.ctrb(A, B)) < n:
-                with pytest.raises(NativeError, match=r"A, B: \(A, B\) is not controllable"):
-                    lib.lqr(A, B, Q, R)
-                continue
             k, _, res = lib.lqr(A, B, Q, R)
             worst_k = max(worst_k, rel(k, polished_care(A, B, Q, R, steps=2)[0]))
             assert np.all(np.linalg.eigvals(A - np.outer(B, k)).real < 0)
             worst_res, solved = max(worst_res, res), solved + 1
     print(f"random LQR: {solved} solved, K within {worst_k:.1e}, residual <= {worst_res:.1e}")
-    assert solved >= 190 and worst_k <= 1e-9 and worst_res <= 1e-10  # 9.3e-11, 2.1e-11
+    assert solved == 200 and worst_k <= 1e-9 and worst_res <= 1e-10  # 9.3e-11, 2.1e-11
 
 
 # -- the kernels -------------------------------------------------------------------------------
@@ -365,52 +312,34 @@ def python_message(fn, *args, **kwargs) -> str:
 
 A_NO_CURRENT, B_NO_CURRENT = d.linearise(0.06, 0.0, 0.0, P0)  # the magnet has no authority
 NAN, INF = float("nan"), float("inf")
-SAME_AS_PYTHON = [
-    ("place", (PAPER_A, PAPER_B, (NAN, -1, -2)), d.place_gain, ()),
-    ("place", (PAPER_A, PAPER_B, (-1, INF, -2)), d.place_gain, ()),
-    ("place", (PAPER_A, PAPER_B, (-1, -2, -INF)), d.place_gain, ()),
-    ("place", (A_NO_CURRENT, B_NO_CURRENT, (-5, -10, -20)), d.place_gain, ()),
-    ("place", (PAPER_A, PAPER_B, (-5, -5, -20)), d.place_gain, ()),
-    ("place", (PAPER_A, PAPER_B, (-20, -5, -5)), d.place_gain, ()),
-    ("observer", (PAPER_A, np.array([0.0, 0.0, 1.0]), (-5, -10, -20)), d.observer_gain, ()),
-    ("observer", (PAPER_A, C_OUT, (-5, NAN, -20)), d.observer_gain, ()),
-]
 
 
-@pytest.mark.parametrize("which, args, python, _", SAME_AS_PYTHON)
-def test_placement_refusals_are_the_python_messages(lib, which, args, python, _):
+def lqr_diagonal(A, B, Q, R):
+    return mbss_lqr.lqr_gain(A, B, [float(q) for q in np.diag(Q)], R)  # floats, as the FMUs
+
+
+REPR_POLES = [0.1, 1e-05, 1e16, 123456.0, 2.5e-300, -7.25, 1 / 3, -0.0, 1234567890123456.0, 5e-324]
+SAME_AS_PYTHON = [  # (native method, Python design, arguments), numbers in messages as repr()
+    *(("place", d.place_gain, (PAPER_A, PAPER_B, poles)) for poles in
+      [(NAN, -1, -2), (-1, INF, -2), (-1, -2, -INF), (-5, -5, -20), (-20, -5, -5),
+       *((p, p, -3.0) for p in REPR_POLES)]),
+    ("place", d.place_gain, (A_NO_CURRENT, B_NO_CURRENT, (-5, -10, -20))),
+    ("observer", d.observer_gain, (PAPER_A, np.array([0.0, 0.0, 1.0]), (-5, -10, -20))),
+    ("observer", d.observer_gain, (PAPER_A, C_OUT, (-5, NAN, -20))),
+    *(("lqr", lqr_diagonal, (PAPER_A, PAPER_B, np.diag(Q), R)) for Q, R in
+      [((9, 0, 0), 0.0), ((9, 0, 0), -1.0), ((9, 0, 0), NAN), ((9, -1, 0), 1.0),
+       ((-9, -1, 0), 1.0), ((9, 0, NAN), 1.0), ((INF, 0, 0), 1.0)]),
+    ("lqr", lqr_diagonal, (A_NO_CURRENT, B_NO_CURRENT, np.diag([9.0, 0, 0]), 1.0))]
+
+
+@pytest.mark.parametrize("which, python, args", SAME_AS_PYTHON)
+def test_refusals_are_the_python_messages(lib, which, python, args):
     expected = python_message(python, *args)
     with pytest.raises(NativeError) as info:
         getattr(lib, which)(*args)
     assert str(info.value) == expected
-
-
-@pytest.mark.parametrize("pole", [0.1, 1e-05, 1e16, 123456.0, 2.5e-300, -7.25, 1 / 3, -0.0,
-                                  1234567890123456.0, 5e-324])
-def test_numbers_in_messages_read_as_python_writes_them(lib, pole):
-    poles = (pole, pole, -3.0)
-    with pytest.raises(NativeError) as info:
-        lib.place(PAPER_A, PAPER_B, poles)
-    assert str(info.value) == python_message(d.place_gain, PAPER_A, PAPER_B, poles)
-
-
-@pytest.mark.parametrize("Q, R", [((9, 0, 0), 0.0), ((9, 0, 0), -1.0), ((9, 0, 0), NAN),
-                                  ((9, -1, 0), 1.0), ((-9, -1, 0), 1.0), ((9, 0, NAN), 1.0),
-                                  ((INF, 0, 0), 1.0)])
-def test_lqr_weight_refusals_are_the_python_messages(lib, Q, R):
-    expected = python_message(mbss_lqr.lqr_gain, PAPER_A, PAPER_B, Q, R)
-    with pytest.raises(NativeError) as info:
-        lib.lqr(PAPER_A, PAPER_B, np.diag(Q).astype(float), R)
-    assert str(info.value) == expected
-    if "eigenvalues" in expected:
-        assert info.value.code == 5
-
-
-def test_lqr_of_an_uncontrollable_pair_is_the_python_message(lib):
-    expected = python_message(mbss_lqr.lqr_gain, A_NO_CURRENT, B_NO_CURRENT, (9, 0, 0), 1.0)
-    with pytest.raises(NativeError, match=r"^A, B: \(A, B\) is not controllable \(rank 1 < 3\)"):
-        lib.lqr(A_NO_CURRENT, B_NO_CURRENT, np.diag([9.0, 0, 0]), 1.0)
-    assert expected.startswith("A, B: (A, B) is not controllable (rank 1 < 3)")
+    assert info.value.code == (5 if "> 0" in expected or "semi-definite" in expected else
+                               3 if "not" in expected else 4 if "repeated" in expected else 2)
 
 
 @pytest.mark.parametrize("Q, match", [
@@ -427,16 +356,14 @@ def test_lqr_refuses_full_weight_matrices(lib, Q, match):
 
 @pytest.mark.parametrize("weights", [(0, 0, 0, 0), (9, 0, 0, 0), (1e7, 1e5, 1e4, 0), (0, 0, 1, 0)])
 def test_servo_without_an_integral_weight_has_no_stabilising_solution(lib, weights):
-    """Qz = 0 leaves the integrator unobservable in Q: its eigenvalue 0 stays in every closed
-    loop.  The Python edition refuses or, by rounding, returns a loop whose integrator pole
-    sits at |s| < 1e-12 (Kz ~ 1e-17), a gain that does nothing; the native one always refuses."""
+    """Qz = 0: the integrator's eigenvalue 0 is unobservable in Q and stays in every closed loop.
+    Python refuses too, or returns by rounding a loop with a pole at |s| < 1e-12 (Kz ~ 1e-17)."""
     Aa, Ba = servo_system()
     with pytest.raises(NativeError, match=r"^Q1, Q2, Q3, Qz: the Riccati equation has no "
                                           r"stabilising solution \(\(Q, A\) must be detect"):
         lib.lqr(Aa, Ba, np.diag(weights).astype(float), 1.0, "Q1,Q2,Q3,Qz")
-    A, B = d.linearise(*d.consistent_operating_point(0.06, P0), P0)
     try:
-        k = mbss_lqr.servo_gain(A, B, use_lqr=True, weights=weights, Ru=1.0)
+        k = mbss_lqr.servo_gain(*plant(), use_lqr=True, weights=weights, Ru=1.0)
     except d.DesignError as exc:
         assert "(Q, A) detectable" in str(exc) or "(Q, A) must be detectable" in str(exc)
     else:
@@ -448,8 +375,10 @@ def test_servo_with_tiny_or_huge_weights_is_designed(lib):
     Aa, Ba = servo_system()
     for weights, R in [((1, 0, 0, 1e-12), 1.0), ((1e12, 1e10, 1e8, 1e14), 1e-6),
                        ((1e-300, 0, 0, 1e-300), 1.0), ((1e-6, 0, 0, 1e-6), 1e6)]:
-        k, _, res = lib.lqr(Aa, Ba, np.diag(weights).astype(float), R)
+        k, P, res = lib.lqr(Aa, Ba, np.diag(weights).astype(float), R)
         assert res <= 1e-15 and np.all(np.linalg.eigvals(Aa - np.outer(Ba, k)).real < 0)
+        again = lib.lqr(Aa, Ba, np.diag(weights).astype(float), R)  # reproducible bit for bit
+        assert np.array_equal(k, again[0]) and np.array_equal(P, again[1])
 
 
 # -- arguments, messages and outputs on failure ------------------------------------------------
@@ -478,56 +407,36 @@ def test_bad_arguments_are_named(lib, call, code, match):
     assert info.value.code == code
 
 
-def test_null_pointers_short_or_absent_message_buffers(lib):
-    f = lib.lib
-    K = np.full(3, 7.0)
-    args = (3, None, PAPER_B.ctypes.data_as(DP), np.array([-1.0, -2, -3]).ctypes.data_as(DP),
-            None, K.ctypes.data_as(DP))
-    assert f.mbss_place(*args, None, ctypes.c_size_t(0)) == 1  # no message buffer: a code only
+def test_null_pointers_short_or_absent_message_buffers_and_untouched_outputs(lib):
+    K, poles = np.full(3, 7.0), np.array([-5.0, -5.0, -20.0])
+    ptr = [x.ctypes.data_as(DP) for x in (PAPER_A, PAPER_B, poles, K)]
+    assert lib.lib.mbss_place(3, None, *ptr[1:3], None, ptr[3], None, ctypes.c_size_t(0)) == 1
     why = ctypes.create_string_buffer(b"\xff" * 16)
-    assert f.mbss_place(*args, why, ctypes.c_size_t(8)) == 1
+    assert lib.lib.mbss_place(3, None, *ptr[1:3], None, ptr[3], why, ctypes.c_size_t(8)) == 1
     assert why.raw[:8] == b"mbss_pl\x00" and why.raw[8:16] == b"\xff" * 8  # truncated in bounds
+    assert lib.lib.mbss_place(3, *ptr[:3], None, ptr[3], None, ctypes.c_size_t(0)) == 4
     assert np.array_equal(K, np.full(3, 7.0))
-
-
-def test_outputs_are_untouched_on_failure(lib):
-    K = np.full(3, 7.0)
-    poles = np.array([-5.0, -5.0, -20.0])
-    rc = lib.lib.mbss_place(3, PAPER_A.ctypes.data_as(DP), PAPER_B.ctypes.data_as(DP),
-                            poles.ctypes.data_as(DP), None, K.ctypes.data_as(DP), None,
-                            ctypes.c_size_t(0))
-    assert rc == 4 and np.array_equal(K, np.full(3, 7.0))
-
-
-def test_results_are_reproducible_bit_for_bit(lib):
-    Aa, Ba = servo_system()
-    first = lib.lqr(Aa, Ba, np.diag(SERVO_Q), 1.0)
-    again = lib.lqr(Aa, Ba, np.diag(SERVO_Q), 1.0)
-    assert all(np.array_equal(x, y) for x, y in zip(first, again))
 
 
 # -- the same cases on an AddressSanitizer + UndefinedBehaviorSanitizer build -------------------
 
-def sanitizer_runtime(cc: str) -> str | None:
-    found = subprocess.run([cc, "-print-file-name=libasan.so"], capture_output=True, text=True)
-    path = found.stdout.strip()
-    return path if path and os.path.isabs(path) and os.path.exists(path) else None
+SANITIZE = ["-g", "-O1", "-fno-omit-frame-pointer", "-fsanitize=address,undefined",
+            "-fno-sanitize-recover=all"]
 
 
 def test_sanitizer_build_runs_every_case_cleanly(tmp_path):
     """Compile with -fsanitize=address,undefined and run this file's other tests on that build
     in a subprocess (the ASan runtime must be loaded first, hence LD_PRELOAD)."""
     cc = shutil.which("cc")
-    if cc is None or sanitizer_runtime(cc) is None:
-        pytest.skip("no C compiler with an AddressSanitizer runtime")
+    runtime = cc and subprocess.run([cc, "-print-file-name=libasan.so"], capture_output=True,
+                                    text=True).stdout.strip()
+    if not runtime or not os.path.isabs(runtime):
+        pytest.skip("no C compiler with an AddressSanitizer runtime (libasan.so)")
     try:
-        lib_path = compile_library(tmp_path, ["-g", "-O1", "-fno-omit-frame-pointer",
-                                              "-fsanitize=address,undefined",
-                                              "-fno-sanitize-recover=all"])
+        lib_path = compile_library(tmp_path, SANITIZE)
     except subprocess.CalledProcessError as exc:
         pytest.skip(f"cc cannot build with -fsanitize=address,undefined: {exc.stderr[-300:]}")
-    env = dict(os.environ, MBSS_NATIVE_NUMERICS_LIB=str(lib_path),
-               LD_PRELOAD=sanitizer_runtime(cc),
+    env = dict(os.environ, MBSS_NATIVE_NUMERICS_LIB=str(lib_path), LD_PRELOAD=runtime,
                ASAN_OPTIONS=f"detect_leaks=0:log_path={tmp_path / 'asan'}",
                UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1")
     run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-x",
@@ -537,4 +446,5 @@ def test_sanitizer_build_runs_every_case_cleanly(tmp_path):
     report = run.stdout[-3000:] + run.stderr[-3000:] + logs
     assert run.returncode == 0, report
     assert not logs and "runtime error" not in report, report
-    assert " passed" in run.stdout and " skipped" not in run.stdout.split("\n")[-2], report
+    summary = run.stdout.strip().splitlines()[-1]  # "122 passed, 1 deselected in ...", no skip
+    assert " passed" in summary and "skipped" not in summary and "failed" not in summary, report

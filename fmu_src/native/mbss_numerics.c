@@ -1,7 +1,7 @@
 /* mbss_numerics.c - the numerical core of the native mbss FMUs (see mbss_numerics.h).
  *
  * C99, libc and libm only; no allocation (every work array is on the stack, the largest the
- * 64 x 64 Kronecker matrix of a Lyapunov solve, 32 KiB); no state between calls.
+ * 64 x 64 matrices of mbss_solve, 64 KiB, and of a Lyapunov solve, 32 KiB); no state.
  * Methods: expm by scaling and squaring with the Pade approximants of mbss_design.expm
  * (Higham 2005), in its order of operations; Ackermann's formula with np.poly's coefficients
  * and Horner's scheme, as mbss_design.place_gain; numerical rank by a one-sided Jacobi SVD with
@@ -1063,8 +1063,9 @@ static int lqr_closed_loop(int n, const double *A, const double *b, const double
                 "(eigenvalues %s); expected (Q, A) detectable", who, list);
 }
 
-/* the relative CARE residual a solution must reach (it reaches 1e-16..1e-13 on the designs of
- * the FMUs; tests/test_native_numerics.py measures it) */
+/* the relative CARE residual a solution must reach: 3e-16 at most on the FMUs' designs over
+ * the sweep ranges, 2e-11 on random systems (tests/test_native_numerics.py); a solution left
+ * above 1e-8 is an ill-posed problem, refused rather than returned */
 #define CARE_TOL 1e-8
 
 /* solve the CARE for a validated problem: balance the Hamiltonian's blocks by scaling Q and R

@@ -13,8 +13,17 @@
  * Every function returns MBSS_NUM_OK or one of the non-zero codes below, and on failure writes
  * a one-line reason into why[whylen] (if why is not NULL and whylen > 0) that leads with the
  * parameter(s) at fault, e.g. "p1, p2, p3: (A, B) is not controllable (rank 2 < 3); check the
- * operating point and physical parameters".  Outputs are written only on success.  No function
- * allocates, keeps state or is unsafe to call from several threads at once.
+ * operating point and physical parameters" (the Python designs' words, numbers written as
+ * Python's repr writes them).  Outputs are written only on success.  No function allocates,
+ * keeps state or is unsafe to call from several threads at once; the stack use is at most
+ * 66 KiB (mbss_solve at n = nrhs = 64), 47 KiB for mbss_lqr, 13 KiB for the others.
+ * Where the native edition is stricter than the Python one, by design:
+ *   - an expm or ZOH whose result overflows is refused (numpy returns inf or nan);
+ *   - an LQR whose Hamiltonian has eigenvalues on the imaginary axis is refused, e.g. the servo's
+ *     Qz = 0 (the integrator's pole 0 is unobservable in Q); scipy may return, by rounding, a
+ *     gain whose closed loop keeps a pole at |s| < 1e-12 there, which the Python edition accepts.
+ * Arithmetic: results are reproducible bit for bit for one build; across compilers they agree to
+ * rounding (compile with -ffp-contract=off where the compiler would otherwise fuse a*b+c).
  */
 #ifndef MBSS_NUMERICS_H
 #define MBSS_NUMERICS_H
@@ -37,8 +46,8 @@ extern "C" {
 #define MBSS_NUM_ESINGULAR 7      /* a linear system that is singular to working precision */
 #define MBSS_NUM_ENOCONV 8        /* an iteration that did not converge */
 
-/* expA = exp(A), A n x n: scaling and squaring with a Pade approximant of degree 3..13 chosen by
- * ||A||_1 (Higham 2005), the arithmetic of mbss_design.expm. */
+/* expA = exp(A), A n x n (n <= MBSS_NUM_MAXN + 2): scaling and squaring with a Pade approximant
+ * of degree 3..13 chosen by ||A||_1 (Higham 2005), the arithmetic of mbss_design.expm */
 int mbss_expm(int n, const double *A, double *expA, char *why, size_t whylen);
 
 /* zero-order hold: [Ad Bd; 0 I] = expm([[A, B], [0, 0]] h), B is n x m (m <= 2) */
@@ -58,9 +67,14 @@ int mbss_observer_gain(int n, const double *A, const double *C, const double *po
                        const char *names, double *L, char *why, size_t whylen);
 
 /* continuous LQR, one input: K = R^-1 B' P with A'P + PA - PB R^-1 B'P + Q = 0 (u = -K x);
- * refusals as mbss_lqr.lqr_gain: Q non-finite, not symmetric, not PSD (with its eigenvalues),
- * R <= 0, (A, B) not controllable, no stabilising solution, closed loop not stable; q_names
- * e.g. "Q1,Q2,Q3" (NULL: "Q1,...,Qn"), r_name "Ru" (NULL: "Ru") */
+ * refusals as mbss_lqr.lqr_gain, in its order: Q non-finite, R non-finite or <= 0, Q not
+ * symmetric (numpy.allclose), not PSD (with its eigenvalues), (A, B) not controllable (as the
+ * Python edition: stricter than stabilisable), no stabilising solution, closed loop not stable;
+ * q_names e.g. "Q1,Q2,Q3" (NULL: "Q1,...,Qn"), r_name "Ru" (NULL: "Ru").  Method: the stable
+ * invariant subspace of the Hamiltonian by the matrix sign function (Q and R first scaled alike
+ * to balance its blocks), then Newton-Kleinman steps in defect-correction form (a Lyapunov
+ * solve each) while the residual falls; refused (MBSS_NUM_ENOCONV) if the relative CARE
+ * residual (see mbss_lqr_care) is then above 1e-8.  Q is used symmetrised, (Q + Q') / 2. */
 int mbss_lqr(int n, const double *A, const double *B, const double *Q, double R,
              const char *q_names, const char *r_name, double *K, char *why, size_t whylen);
 
@@ -81,11 +95,13 @@ int mbss_solve(int n, int nrhs, const double *A, const double *Bm, double *X,
  * of singular values above max(sv) * max(rows, cols) * eps (one-sided Jacobi SVD) */
 int mbss_rank(int rows, int cols, const double *M, int *rank, char *why, size_t whylen);
 
-/* eigenvalues of a symmetric S (n x n), ascending (cyclic Jacobi rotations) */
+/* eigenvalues of a symmetric S (n x n, n <= MBSS_NUM_MAXN; used as (S + S') / 2), ascending
+ * (cyclic Jacobi rotations) */
 int mbss_sym_eig(int n, const double *S, double *w, char *why, size_t whylen);
 
-/* eigenvalues re[k] + i im[k] of a general A (n x n): Hessenberg reduction and the Francis
- * double-shift QR; a complex pair is stored with the positive imaginary part first */
+/* eigenvalues re[k] + i im[k] of a general A (n x n, n <= 2 MBSS_NUM_MAXN): balancing,
+ * Hessenberg reduction and the Francis double-shift QR; a complex pair is stored with the
+ * positive imaginary part first */
 int mbss_eig(int n, const double *A, double *re, double *im, char *why, size_t whylen);
 
 #ifdef __cplusplus

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from harness.cli_args import edition_arg
 from harness.errors import UsageError
 from harness.fmus import FMU_DIR_HELP
 
@@ -79,6 +80,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="figures, headline numbers and verdicts of the shipped studies "
                              "from the results under -o ROOT (default: out/sweep)")
     parser.add_argument("--fmu-dir", metavar="DIR", help=FMU_DIR_HELP)
+    edition_arg(parser)
 
 
 def handle(args: argparse.Namespace) -> int:
@@ -103,12 +105,13 @@ def handle(args: argparse.Namespace) -> int:
 
     sets = parse_sets(args.set)  # syntax errors before anything is built
     spec = load_spec(args.spec)
-    folder = ensure_fmus(resolve_fmu_dir(args.fmu_dir),
+    folder = ensure_fmus(resolve_fmu_dir(args.fmu_dir), edition=args.edition or "python",
                          log=lambda m: print(m, file=sys.stderr))
     overrides = typed_overrides(sets, load_scenario(spec.scenario), fmu_dir=folder)
     out = args.output_dir or f"out/sweep/{spec.name}"
     options = SweepOptions(workers=args.workers, scheduler=args.scheduler,
-                           resume=args.resume, fmu_dir=folder, overrides=overrides)
+                           resume=args.resume, fmu_dir=folder, overrides=overrides,
+                           edition=args.edition)
     outcome = run_sweep(spec, out, options=options)
     if args.resume:
         print(f"resumed: {outcome.reused} of {outcome.n_points} points reused from {out}")

@@ -78,6 +78,7 @@ class SweepOptions:
     fmu_paths: Mapping[str, Path] | None = None
     progress: bool | None = None
     overrides: Mapping[str, Any] | None = None
+    edition: str | None = None  # the FMUs' edition ("python", "native"; None: the scenario's)
 
 
 @dataclass(frozen=True)
@@ -290,11 +291,14 @@ def run_sweep(spec: SweepSpec | str | Path, out_dir: str | Path, *,
     t0 = time.perf_counter()
     spec = spec if isinstance(spec, SweepSpec) else load_spec(spec)
     checked = check_sweep(spec, fmu_dir=options.fmu_dir, fmu_paths=options.fmu_paths,
-                          overrides=options.overrides)
+                          overrides=options.overrides, edition=options.edition)
     columns = ["point", *checked.spec.columns, *METRICS]
     store = ResultsStore(out_dir, columns, {"name": spec.name, "digest": checked.digest,
                                             "points": len(checked.points),
-                                            "overrides": dict(checked.overrides)})
+                                            "overrides": dict(checked.overrides),
+                                            # a native sweep is not resumed by a python one
+                                            **({"edition": "native"}
+                                               if options.edition == "native" else {})})
     reused = store.open(resume=options.resume)
     todo = [p for p in checked.points if p.index not in store.done]
     job = make_job(checked)

@@ -55,9 +55,11 @@ def run_settings(spec: SweepSpec, point: Point) -> dict[str, Any]:
 
 
 def check_sweep(spec: SweepSpec, *, fmu_dir=None, fmu_paths=None,
-                overrides: Mapping[str, Any] | None = None) -> CheckedSweep:
+                overrides: Mapping[str, Any] | None = None,
+                edition: str | None = None) -> CheckedSweep:
     """Check ``spec`` and the base ``overrides`` (``{"role.name": value}``) against its
-    scenarios and FMUs; returns the normalised sweep.
+    scenarios and FMUs (of ``edition``, default each scenario's: their files are what the
+    workers load); returns the normalised sweep.
 
     Raises
     ------
@@ -66,7 +68,7 @@ def check_sweep(spec: SweepSpec, *, fmu_dir=None, fmu_paths=None,
         The first problem found, naming the spec key and what was expected.
     """
     names = _scenario_names(spec)
-    scenarios = {n: load_scenario(n) for n in names}
+    scenarios = {n: load_scenario(n).with_overrides(edition=edition) for n in names}
     tables, paths = {}, {}
     for scenario in scenarios.values():
         for role in ("plant", "controller"):

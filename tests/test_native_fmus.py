@@ -287,3 +287,22 @@ def test_the_fmu_state_round_trips_serialised(folder, tmp_path, version):
     assert again == ahead and ahead[0] != ahead[-1]  # the same trace, bit for bit; it moves
     assert log.errors() == []
     slave.freeInstance()
+
+
+def test_a_native_run_records_its_edition(folder, tmp_path):
+    import json
+
+    from harness.commands import run_scenario
+
+    out = run_scenario("linear_observer", output_dir=tmp_path, stop_time=0.05, fmu_dir=folder,
+                       build=False, edition="native")
+    record = json.loads(out.json.read_text())
+    assert record["edition"] == "native" and out.result.ok
+    scenario_toml = tmp_path / "mine.toml"  # the scenario key does the same
+    from harness.scenario import SCENARIO_DIR
+
+    scenario_toml.write_text('edition = "native"\n'
+                             + (SCENARIO_DIR / "linear_observer.toml").read_text())
+    out = run_scenario(scenario_toml, output_dir=tmp_path, stop_time=0.05, fmu_dir=folder,
+                       build=False)
+    assert json.loads(out.json.read_text())["edition"] == "native"

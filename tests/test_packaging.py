@@ -95,6 +95,10 @@ def test_the_wheel_carries_the_fmu_sources_references_and_license(dists):
     sources = {p.relative_to(ROOT).as_posix() for top in ("harness", "reference", "fmu_src")
                for p in (ROOT / top).rglob("*.py")}
     assert sources - names == set()
+    # and the native editions' C sources, which mbss build compiles
+    native = {p.relative_to(ROOT).as_posix() for p in (ROOT / "fmu_src" / "native").rglob("*")
+              if p.suffix in (".c", ".h") or p.name == "LICENSE.txt"}
+    assert native and native - names == set()
 
 
 def test_the_installed_package_resolves_into_the_new_venv(venv, outside):

@@ -187,3 +187,28 @@ def test_no_compiler_is_one_line_and_the_python_editions(monkeypatch, tmp_path, 
     assert (tmp_path / "MaglevPlant.fmu").is_file() and not (tmp_path / "native").exists()
     assert main(["build", "--edition", "native", "--dest", str(tmp_path)]) == 2
     assert shutil.which("no-such-compiler-mbss") is None
+
+
+def test_a_native_sweep_gives_the_python_sweep_s_points(folder, tmp_path):
+    import csv
+
+    from harness.cli import main
+
+    spec = tmp_path / "gaps.toml"
+    spec.write_text('[sweep]\nscenario = "nonlinear_state_feedback_keep_gap"\nstop_time = 0.5\n'
+                    'y_max = 0.5\n[grid]\n"plant.y_start" = { start = 0.055, stop = 0.1, '
+                    'num = 10 }\n')
+    rows = {}
+    for edition in ("python", "native"):
+        out = tmp_path / edition
+        assert main(["sweep", str(spec), "-o", str(out), "--workers", "0", "--fmu-dir",
+                     str(folder), "--edition", edition]) == 0
+        rows[edition] = sorted(csv.DictReader((out / "results.csv").open()),
+                               key=lambda r: int(r["point"]))
+    assert [r["status"] for r in rows["python"]] == [r["status"] for r in rows["native"]]
+    assert len({r["final_y"] for r in rows["native"]}) == 10  # ten different runs
+    for a, b in zip(rows["python"], rows["native"]):
+        assert abs(float(a["final_y"]) - float(b["final_y"])) <= 1e-9 * 0.1
+    # a native results folder is not resumed by a python sweep
+    assert main(["sweep", str(spec), "-o", str(tmp_path / "native"), "--workers", "0",
+                 "--fmu-dir", str(folder), "--resume"]) == 2

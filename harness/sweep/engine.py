@@ -295,10 +295,7 @@ def run_sweep(spec: SweepSpec | str | Path, out_dir: str | Path, *,
     columns = ["point", *checked.spec.columns, *METRICS]
     store = ResultsStore(out_dir, columns, {"name": spec.name, "digest": checked.digest,
                                             "points": len(checked.points),
-                                            "overrides": dict(checked.overrides),
-                                            # a native sweep is not resumed by a python one
-                                            **({"edition": "native"}
-                                               if options.edition == "native" else {})})
+                                            "overrides": dict(checked.overrides)})
     reused = store.open(resume=options.resume)
     todo = [p for p in checked.points if p.index not in store.done]
     job = make_job(checked)

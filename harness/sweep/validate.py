@@ -193,4 +193,7 @@ def _digest(spec: SweepSpec, scenarios: Mapping[str, Scenario],
         h.update(name.encode() + b"\0" + (path.read_bytes() if path else b""))
     if overrides:  # a sweep without overrides keeps the digest it always had
         h.update(b"\0overrides\0" + overrides_text(overrides).encode())
+    editions = sorted({s.edition for s in scenarios.values()} - {"python"})
+    if editions:  # so does one of the pythonfmu editions; a native one is another sweep
+        h.update(b"\0edition\0" + ",".join(editions).encode())
     return h.hexdigest()

@@ -90,22 +90,37 @@ int drv_step(void *data, double t, double h) {
 """
 
 DRIVER_MAIN = r"""
-/* a standalone run for the sanitizer build: defaults, a few steps, a state copy */
-void *drv_new(void); void drv_free(void *); int drv_exit(void *); int drv_outputs(void *, int);
-int drv_step(void *, double, double); void drv_copy(void *, const void *);
-#include <stdlib.h>
+/* a standalone run for the sanitizer build: the defaults over 200 steps and a state copy, then
+   every parameter and input in turn set to NaN, inf, 0, -1e300 and 1e300 (refusals, designs
+   out of range, messages) with a step after initialisation */
+#include <math.h>
 int main(void) {
+    static const double odd[5] = {NAN, INFINITY, 0.0, -1e300, 1e300};
     void *a = drv_new(), *b = drv_new();
-    int k;
+    size_t k, j;
+    int n;
     drv_outputs(a, 1);
     if (drv_exit(a) != 0) return 1;
-    for (k = 0; k < 200; k++) {
+    for (n = 0; n < 200; n++) {
         drv_outputs(a, 0);
-        if (drv_step(a, k * 1e-3, 1e-3) != 0) return 2;
+        if (drv_step(a, n * 1e-3, 1e-3) != 0) return 2;
     }
     drv_copy(b, a);
     drv_step(b, 0.2, 0.5);
     drv_outputs(b, 0);
+    for (k = 0; k < MBSS_MODEL.n_variables; k++) {
+        MbssCausality c = MBSS_MODEL.variables[k].causality;
+        if (c != MBSS_PARAMETER && c != MBSS_INPUT) continue;
+        for (j = 0; j < 5; j++) {
+            drv_reset(b);
+            drv_set(b, k, odd[j]);
+            drv_outputs(b, 1);
+            drv_exit(b);
+            drv_outputs(b, 0);
+            drv_step(b, 0.0, 1e-2);
+            drv_outputs(b, 0);
+        }
+    }
     drv_free(a);
     drv_free(b);
     return 0;

@@ -16,6 +16,8 @@ model class. Agreement reached (and asserted):
 from __future__ import annotations
 
 import math
+import os
+import subprocess
 
 import pytest
 from native_model_driver import NativeModel, compile_model, compiler
@@ -340,3 +342,32 @@ def test_step_refusals_agree(libraries, name, inputs):
     assert py.do_step(0.0, 1e-3) is False
     assert nat.step(0.0, 1e-3) == 3
     assert nat.messages(ERROR) == [py.failure.split(" s: ", 1)[1]]
+
+
+# -- memory and undefined behaviour ----------------------------------------------------------
+
+SANITIZE = ("-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O1")
+
+
+def sanitizers_work(folder) -> bool:
+    probe = folder / "probe.c"
+    probe.write_text("int main(void) { return 0; }\n")
+    done = subprocess.run([compiler(), *SANITIZE, str(probe), "-o", str(folder / "probe")],
+                          capture_output=True, check=False)
+    return done.returncode == 0 and subprocess.run([str(folder / "probe")],
+                                                   check=False).returncode == 0
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_models_are_clean_under_address_and_undefined_sanitizers(tmp_path, name):
+    """The defaults, a state copy, and every parameter and input set to NaN, inf, 0, +-1e300
+    in turn (the refusals, their messages, designs far out of range, a step after each)."""
+    if not sanitizers_work(tmp_path):
+        pytest.skip("the C compiler cannot build with -fsanitize=address,undefined here")
+    exe = compile_model(name, FMU_SOURCES[name].model_class().VARIABLES, tmp_path / name,
+                        extra=SANITIZE, main=True)
+    done = subprocess.run([str(exe)], capture_output=True, text=True, check=False, timeout=300,
+                          env={**os.environ, "ASAN_OPTIONS": "detect_leaks=1",
+                               "UBSAN_OPTIONS": "print_stacktrace=1"})
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "runtime error" not in done.stderr and "Sanitizer" not in done.stderr, done.stderr

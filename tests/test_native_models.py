@@ -223,6 +223,27 @@ def test_designs_in_initialisation_mode_agree(libraries, name, params):
     assert rel(py.e, nat.get("e")) <= 1e-11
 
 
+@pytest.mark.parametrize(("name", "params"), [
+    ("MaglevServoController", {"y_ref": 0.04}),
+    ("MaglevServoController", {"y_ref": 0.05, "use_lqr": False, "y": 0.051}),
+    ("MaglevObserverController", {"q1": -30.0, "estimate_from_operating_point": False,
+                                  "y_hat_start": 0.061}),
+    ("MaglevLQR", {"Q1": 100.0, "y": 0.061}),
+])
+def test_values_in_initialisation_mode_are_those_after_it(libraries, name, params):
+    """What a master reads in initialisation mode (the gains and the outputs of the parameters
+    and inputs as set) is what it reads once initialisation ends. (The Python servo reads the
+    gains of the previous y_ref there: it redesigns only when a parameter changes, and y_ref
+    is an input.)"""
+    nat = NativeModel(libraries[name])
+    nat.get("e")  # the design of the defaults, as a master reading first would get it
+    nat.set(**params)
+    names = [*GAINS[name], "e"]
+    before = [nat.get(n) for n in names]
+    assert nat.exit_initialization() == 0
+    assert [nat.get(n) for n in names] == before
+
+
 def controller_inputs(name, plant):
     inputs = {"y": plant.y} if name == "MaglevObserverController" else {
         "y": plant.y, "v": plant.v, "i": plant.i}

@@ -4,8 +4,8 @@
 small C driver (below) into a shared library; :class:`NativeModel` drives it through ctypes
 over the MbssModel API (mbss_model.h): the start values from the table, ``reset``,
 ``exit_initialization``, ``calculate_outputs``, ``do_step``, the data copied as the FMU state.
-The variable table ``<Name>_vars.h`` is generated here from the Python registry's VARIABLES in
-the format mbss_model.h documents, so the names, value references and starts are the pythonfmu
+The variable table ``<Name>_vars.h`` is the build's (harness.native_sources), generated from
+the Python registry's VARIABLES, so the names, value references and starts are the pythonfmu
 editions'.
 """
 
@@ -16,12 +16,12 @@ import shutil
 import subprocess
 from pathlib import Path
 
+from harness.native_sources import model_files, variables_header
+from harness.registry import FMU_SOURCES
+
 ROOT = Path(__file__).resolve().parents[1]
 NATIVE = ROOT / "fmu_src" / "native"
 MODELS = NATIVE / "models"
-SHARED = ("mbss_models.c", "mbss_plants.c", "mbss_controllers.c")
-CAUSALITY = {"parameter": "MBSS_PARAMETER", "calculatedParameter": "MBSS_CALCULATED",
-             "input": "MBSS_INPUT", "output": "MBSS_OUTPUT"}
 CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-fPIC")
 
 DRIVER = r"""
@@ -132,37 +132,15 @@ def compiler() -> str | None:
     return shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
 
 
-def c_double(value) -> str:
-    if value is None:
-        return "0.0"
-    if isinstance(value, bool):
-        return "1.0" if value else "0.0"
-    return repr(float(value))
-
-
-def vars_header(name: str, variables) -> str:
-    """``<Name>_vars.h`` of the table ``variables`` (mbss_model.h's format)."""
-    lines = [f"/* {name}_vars.h: generated from the Python registry's VARIABLES */",
-             f"#define MBSS_N_VARIABLES {len(variables)}", "enum {"]
-    lines += [f"    MBSS_VR_{v.name} = {vr}," for vr, v in enumerate(variables)]
-    lines += ["};", "static const MbssVariable mbss_variables[MBSS_N_VARIABLES] = {"]
-    for vr, v in enumerate(variables):
-        kind = "MBSS_BOOLEAN" if v.kind == "Boolean" else "MBSS_REAL"
-        lines.append(f'    {{"{v.name}", {vr}, {kind}, {CAUSALITY[v.causality]}, '
-                     f"{c_double(v.start)}, offsetof(MBSS_DATA, {v.name})}},")
-    lines.append("};")
-    return "\n".join(lines) + "\n"
-
-
-def compile_model(name: str, variables, out: Path, *, extra=(), main=False) -> Path:
-    """Compile model ``name`` with the shared files, the numerics and the driver in ``out``;
-    returns the shared library (or the executable, ``main``). Raises on a compiler warning."""
+def compile_model(name: str, out: Path, *, extra=(), main=False) -> Path:
+    """Compile model ``name`` with the files the build ships with it (the shared model files,
+    the numerics, the generated ``<Name>_vars.h``) and the driver in ``out``; returns the
+    shared library (or the executable, ``main``). Raises on a compiler warning."""
     out.mkdir(parents=True, exist_ok=True)
-    (out / f"{name}_vars.h").write_text(vars_header(name, variables))
+    (out / f"{name}_vars.h").write_text(variables_header(FMU_SOURCES[name]))
     (out / "driver.c").write_text(DRIVER + (DRIVER_MAIN if main else ""))
     target = out / (name if main else f"lib{name}.so")
-    sources = [MODELS / f"{name}.c", *(MODELS / s for s in SHARED), NATIVE / "mbss_numerics.c",
-               out / "driver.c"]
+    sources = [*(p for p in model_files(name) if p.suffix == ".c"), out / "driver.c"]
     cmd = [compiler(), *CFLAGS, *extra, *([] if main else ["-shared"]), f"-I{out}",
            f"-I{NATIVE}", f"-I{MODELS}", *map(str, sources), "-o", str(target), "-lm"]
     done = subprocess.run(cmd, capture_output=True, text=True, check=False)

@@ -34,7 +34,7 @@ ERROR, WARNING = 3, 2 - 1
 @pytest.fixture(scope="session")
 def libraries(tmp_path_factory):
     root = tmp_path_factory.mktemp("native-models")
-    return {name: compile_model(name, FMU_SOURCES[name].model_class().VARIABLES, root / name)
+    return {name: compile_model(name, root / name)
             for name in NAMES}
 
 
@@ -385,8 +385,7 @@ def test_models_are_clean_under_address_and_undefined_sanitizers(tmp_path, name)
     in turn (the refusals, their messages, designs far out of range, a step after each)."""
     if not sanitizers_work(tmp_path):
         pytest.skip("the C compiler cannot build with -fsanitize=address,undefined here")
-    exe = compile_model(name, FMU_SOURCES[name].model_class().VARIABLES, tmp_path / name,
-                        extra=SANITIZE, main=True)
+    exe = compile_model(name, tmp_path / name, extra=SANITIZE, main=True)
     done = subprocess.run([str(exe)], capture_output=True, text=True, check=False, timeout=300,
                           env={**os.environ, "ASAN_OPTIONS": "detect_leaks=1",
                                "UBSAN_OPTIONS": "print_stacktrace=1"})

@@ -5,8 +5,10 @@ Each model file is compiled with the shared model files, the numerics and a smal
 model class. Agreement reached (and asserted):
 
 * MaglevPlant: bit for bit (the same Dormand-Prince arithmetic in the same order, the same
-  substeps), in free flight, with a disturbance force and through contact and release;
-* MaglevLinearPlant: <= 1e-13 relative (the ZOH matrices come from two expm implementations);
+  substeps), in free flight, with a disturbance force, through contact and release, and over
+  random parameters, step sizes and voltage sequences;
+* MaglevLinearPlant: <= 1e-13 relative in a closed loop, <= 1e-12 over the random runs
+  (measured: 4e-14; the ZOH matrices come from two expm implementations);
 * the designs (K, G, the servo's Kz): <= 1e-11 relative (measured: 4.3e-13 for the paper's
   LQR, below 2e-14 for the others); the outputs over a closed loop of 2 s with the Python
   nonlinear plant: <= 1e-12 of their range (measured: 8e-14, bit for bit for pole placement);
@@ -17,6 +19,7 @@ from __future__ import annotations
 
 import math
 import os
+import random
 import subprocess
 
 import pytest
@@ -138,6 +141,33 @@ def test_contact_and_release_agree(libraries, name):
     assert nat.messages(WARNING) == python_messages(py, "warning")
     assert any(m.startswith("contact: the ball reached the magnet face y_min = 0.015 m at t = ")
                for m in nat.messages(WARNING))
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_random_plant_runs_agree(libraries, seed):
+    """Random parameters, step sizes and voltage sequences (free flight, contact, release, a
+    ball falling away): the nonlinear plant bit for bit, the linear one to 1e-12 relative."""
+    rng = random.Random(seed)
+    name = "MaglevPlant" if seed % 3 else "MaglevLinearPlant"
+    params = {"M": rng.uniform(0.05, 1.0), "K": rng.uniform(0.002, 0.05),
+              "R": rng.uniform(2.0, 30.0), "L": rng.uniform(0.1, 2.0),
+              "y_min": rng.uniform(0.002, 0.02), "i_start": rng.uniform(0.0, 2.0),
+              "v_start": rng.uniform(-0.2, 0.2)}
+    params["y_start"] = params["y_min"] + rng.uniform(0.0, 0.05)
+    if name == "MaglevPlant":
+        params["rtol"] = 10.0 ** rng.uniform(-14, -4)
+    else:
+        params["paper_matrices"] = rng.random() < 0.5
+    h = rng.choice((1e-3, 4e-3, 2e-2, 0.1))
+    volts = [rng.uniform(-20.0, 60.0) for _ in range(150)]
+    forces = [rng.choice((0.0, rng.uniform(-1.0, 1.0))) for _ in range(150)]
+    py, nat = pair(libraries, name, **params)
+    assert nat.status == 0 and not py.failure
+    worst, contacts = run_plants(py, nat, 150, h, lambda t, x: volts[round(t / h)],
+                                 f_d=lambda t: forces[round(t / h)])
+    assert all(a == b for a, b in contacts)
+    assert worst <= (0.0 if name == "MaglevPlant" else 1e-12), worst
+    assert nat.messages(WARNING) == python_messages(py, "warning")
 
 
 @pytest.mark.parametrize("paper", [True, False])

@@ -7,6 +7,9 @@
  * same error control (rtol per substep, atol 1e-15, the same step-size logic), written term by
  * term in the same order, so the same substeps are taken and the arithmetic is the same. The
  * accepted substep size is part of the FMU state. Contact with the magnet face: mbss_plants.c.
+ * Bit for bit with the Python edition as long as the compiler does not fuse a * b + c into one
+ * rounding (an FMA): GCC does not in ISO C mode (-std=c99); clang needs -ffp-contract=off on
+ * hardware with FMA (aarch64, x86-64 built with -mfma); elsewhere the results differ by rounding.
  */
 #include <math.h>
 #include <stdio.h>

@@ -9,12 +9,14 @@ Ackermann and the observer gain vs ``place_gain``/``observer_gain`` 3.5e-15; LQR
 (scipy's ``solve_continuous_are``) on the shipped designs 3.6e-12.  Over sweeps of M, K, y_op
 and the weights (six decades) scipy leaves CARE residuals up to 1e-5 (K off by 6.9e-6): there
 the reference is scipy's P refined by two Newton steps with scipy's Lyapunov solver, 5.9e-13;
-the native relative CARE residual is <= 3.3e-16 there, 2.1e-11 on random systems up to n = 8.
+the native relative CARE residual is <= 3.3e-16 there, 2.1e-11 on random systems up to n = 8,
+and it designs the cases where scipy fails (a weak magnet, tiny weights).
 ``MBSS_NATIVE_NUMERICS_LIB``: a prebuilt library to test instead (how the sanitizer test works)."""
 
 from __future__ import annotations
 
 import ctypes
+import functools
 import itertools
 import os
 import shutil
@@ -36,6 +38,8 @@ P0 = d.PhysicalParameters()
 PAPER_A, PAPER_B = np.array(d.PAPER_A), np.array(d.PAPER_B)
 C_OUT = np.array(d.C_OUT)
 SERVO_Q = (1e7, 1e5, 1e4, 1e8)  # MaglevServoController's default weights, Ru = 1
+A_NO_CURRENT, B_NO_CURRENT = d.linearise(0.06, 0.0, 0.0, P0)  # the magnet has no authority
+NAN, INF = float("nan"), float("inf")
 
 
 def compile_library(dest: Path, extra=()) -> Path:
@@ -87,8 +91,7 @@ class Native:
         self.call(fn, len(A), A, _array(B).ravel(), _array(poles), names and names.encode(), K)
         return K
 
-    def observer(self, A, C, poles, names=None):
-        return self.place(A, C, poles, names, fn="mbss_observer_gain")
+    observer = functools.partialmethod(place, fn="mbss_observer_gain")  # (A, C, poles, names)
 
     def lqr(self, A, B, Q, R, q_names=None, r_name=None):
         """``(K, P, residual)`` of mbss_lqr_care, checked to be mbss_lqr's K bit for bit."""
@@ -123,8 +126,7 @@ class Native:
 @pytest.fixture(scope="module")
 def lib(tmp_path_factory) -> Native:
     given = os.environ.get("MBSS_NATIVE_NUMERICS_LIB")
-    path = Path(given) if given else compile_library(tmp_path_factory.mktemp("numerics"))
-    return Native(path)
+    return Native(Path(given) if given else compile_library(tmp_path_factory.mktemp("numerics")))
 
 
 def rel(x, ref) -> float:
@@ -148,7 +150,7 @@ POLES = [(-5, -10, -20), (-3, -4, -30), (-50, -60, -70), (-1, -2, -3)]
 
 # -- the matrix exponential and the zero-order hold --------------------------------------------
 
-def test_expm_of_random_matrices(lib):
+def test_expm_of_random_matrices_and_closed_forms(lib):
     rng = np.random.default_rng(1)
     worst_design = worst_scipy = 0.0
     for n, scale in itertools.product(range(1, 11), (1e-4, 1e-2, 1.0, 10.0, 50.0)):
@@ -157,12 +159,8 @@ def test_expm_of_random_matrices(lib):
             E = lib.expm(A)
             worst_design = max(worst_design, rel(E, d.expm(A)))
             worst_scipy = max(worst_scipy, rel(E, scipy.linalg.expm(A)))
-    assert worst_design <= 5e-13  # measured 5.5e-14
-    assert worst_scipy <= 1e-10  # measured 1.0e-11
-
-
-def test_expm_closed_forms(lib):
-    c, s = np.cos(2.5), np.sin(2.5)
+    assert worst_design <= 5e-13 and worst_scipy <= 1e-10  # measured 5.5e-14, 1.0e-11
+    c, s = np.cos(2.5), np.sin(2.5)  # closed forms
     np.testing.assert_allclose(lib.expm([[0.0, -2.5], [2.5, 0.0]]), [[c, -s], [s, c]], atol=1e-14)
     np.testing.assert_allclose(lib.expm(np.diag([-40.0, 3.0])), np.diag(np.exp([-40.0, 3.0])),
                                rtol=1e-13)
@@ -229,10 +227,8 @@ def polished_care(A, B, Q, R, steps=1):
 @pytest.mark.parametrize("paper", [True, False])
 def test_lqr_is_lqr_gain(lib, Q, R, paper):
     A, B, _ = d.plant_matrices(paper_matrices=paper, y_op=0.06, i_op=0.84, e_op=8.4, p=P0)
-    K, P, res = lib.lqr(A, B, np.diag(Q).astype(float), R)
-    K_py, S_py = mbss_lqr.lqr_gain(A, B, Q, R)
-    assert rel(K, -K_py) <= 1e-10 and rel(P, S_py) <= 1e-10  # measured 3.6e-12
-    assert res <= 1e-15
+    (K, P, res), (K_py, S_py) = lib.lqr(A, B, np.diag(Q), R), mbss_lqr.lqr_gain(A, B, Q, R)
+    assert rel(K, -K_py) <= 1e-10 and rel(P, S_py) <= 1e-10 and res <= 1e-15  # 3.6e-12, 2e-16
     assert np.all(np.linalg.eigvals(A - np.outer(B, K)).real < 0)
 
 
@@ -299,7 +295,7 @@ def test_eig_sym_eig_rank_solve_match_numpy(lib):
         for k in range(min(rows, cols) + 1):
             M = rng.standard_normal((rows, k)) @ rng.standard_normal((k, cols))
             assert lib.rank(M) == np.linalg.matrix_rank(M) == k
-    assert lib.rank(d.ctrb(*d.linearise(0.06, 0.0, 0.0, P0))) == 1  # no current: rank 1
+    assert lib.rank(d.ctrb(A_NO_CURRENT, B_NO_CURRENT)) == 1  # no current: rank 1
 
 
 # -- refusals: the Python designs' messages, word for word where both refuse --------------------
@@ -308,10 +304,6 @@ def python_message(fn, *args, **kwargs) -> str:
     with pytest.raises(d.DesignError) as info:
         fn(*args, **kwargs)
     return str(info.value)
-
-
-A_NO_CURRENT, B_NO_CURRENT = d.linearise(0.06, 0.0, 0.0, P0)  # the magnet has no authority
-NAN, INF = float("nan"), float("inf")
 
 
 def lqr_diagonal(A, B, Q, R):
@@ -342,18 +334,6 @@ def test_refusals_are_the_python_messages(lib, which, python, args):
                                3 if "not" in expected else 4 if "repeated" in expected else 2)
 
 
-@pytest.mark.parametrize("Q, match", [
-    (np.array([[9.0, 1.0, 0], [0, 0, 0], [0, 0, 0]]),
-     r"^Q must be symmetric, got Q\(1,2\) = 1.0 but Q\(2,1\) = 0.0$"),
-    (np.array([[1.0, 2.0, 0], [2.0, 1.0, 0], [0, 0, 0]]),
-     r"^Q: Q must be positive semi-definite, eigenvalues \[-0.99999999999999\d*, 0.0, 2.9999"),
-    (np.array([[9.0, NAN, 0], [NAN, 0, 0], [0, 0, 0]]),
-     r"^Q must be a finite real matrix, got nan in row 1, column 2$")])
-def test_lqr_refuses_full_weight_matrices(lib, Q, match):
-    with pytest.raises(NativeError, match=match):
-        lib.lqr(PAPER_A, PAPER_B, Q, 1.0, "Q1,Q2,Q3")
-
-
 @pytest.mark.parametrize("weights", [(0, 0, 0, 0), (9, 0, 0, 0), (1e7, 1e5, 1e4, 0), (0, 0, 1, 0)])
 def test_servo_without_an_integral_weight_has_no_stabilising_solution(lib, weights):
     """Qz = 0: the integrator's eigenvalue 0 is unobservable in Q and stays in every closed loop.
@@ -381,6 +361,20 @@ def test_servo_with_tiny_or_huge_weights_is_designed(lib):
         assert np.array_equal(k, again[0]) and np.array_equal(P, again[1])
 
 
+@pytest.mark.parametrize("y, M, K, w", [(1e-4, 1e3, 1e-6, 1e-6), (1e-4, 1e3, 1e-6, 1.0),
+                                        (10.0, 1e3, 1e-6, 1e-6), (1.0, 1e3, 1e-6, 1e-6)])
+def test_lqr_where_scipy_fails_is_the_cheap_state_limit(lib, y, M, K, w):
+    """Weak magnet, Q / Ru ~ 1e-11: scipy finds no solution (Python refuses); the native design
+    does, and its closed loop is the open loop reflected: the limit of LQR as Q / Ru -> 0."""
+    A, B = plant(y, M, K)
+    with pytest.raises(d.DesignError, match="no stabilising solution"):
+        lqr_diagonal(A, B, np.diag([9.0 * w, 0, 0]), 1e6)
+    k, _, res = lib.lqr(A, B, np.diag([9.0 * w, 0, 0]), 1e6)
+    closed = np.sort(np.linalg.eigvals(A - np.outer(B, k)).real)
+    assert res <= 1e-15
+    np.testing.assert_allclose(closed, np.sort(-np.abs(np.linalg.eigvals(A).real)), rtol=1e-5)
+
+
 # -- arguments, messages and outputs on failure ------------------------------------------------
 
 @pytest.mark.parametrize("call, code, match", [
@@ -400,7 +394,13 @@ def test_servo_with_tiny_or_huge_weights_is_designed(lib):
     (lambda lib: lib.lqr(PAPER_A, PAPER_B, np.eye(3), 0.0, None, "Rw"), 5,
      r"^Rw must be > 0 \(input weight\), got 0.0$"),
     (lambda lib: lib.solve(np.zeros((2, 2)), np.ones((2, 1))), 7, r"^A is singular"),
-    (lambda lib: lib.eig(np.full((2, 2), NAN)), 2, r"^A must be finite")])
+    (lambda lib: lib.eig(np.full((2, 2), NAN)), 2, r"^A must be finite"),
+    (lambda lib: lib.lqr(PAPER_A, PAPER_B, [[9, 1, 0], [0, 0, 0], [0, 0, 0]], 1), 5,
+     r"^Q must be symmetric, got Q\(1,2\) = 1.0 but Q\(2,1\) = 0.0$"),
+    (lambda lib: lib.lqr(PAPER_A, PAPER_B, [[1, 2, 0], [2, 1, 0], [0, 0, 0]], 1), 5,
+     r"^Q: Q must be positive semi-definite, eigenvalues \[-0.99999999999999\d*, 0.0, 2.9999"),
+    (lambda lib: lib.lqr(PAPER_A, PAPER_B, [[9, NAN, 0], [NAN, 0, 0], [0, 0, 0]], 1), 2,
+     r"^Q must be a finite real matrix, got nan in row 1, column 2$")])
 def test_bad_arguments_are_named(lib, call, code, match):
     with pytest.raises(NativeError, match=match) as info:
         call(lib)

@@ -8,8 +8,10 @@
  * numpy.linalg.matrix_rank's threshold; symmetric eigenvalues by cyclic Jacobi rotations;
  * general eigenvalues by balancing, Hessenberg reduction and the Francis double-shift QR; the
  * Riccati equation by the matrix sign function of the Hamiltonian (Byers 1987, determinant
- * scaling) followed by Newton-Kleinman steps (each a Lyapunov solve, Kronecker form, LU with
- * partial pivoting) until the residual stops falling. */
+ * scaling) followed by Newton-Kleinman steps in defect-correction form (each a Lyapunov solve,
+ * Kronecker form, LU with partial pivoting) until the residual stops falling, or by
+ * Newton-Kleinman from a stabilising Ackermann gain where the sign function's subspace is too
+ * ill-conditioned. */
 #include "mbss_numerics.h"
 
 #include <float.h>
@@ -687,18 +689,12 @@ static int require_controllable(int n, const double *A, const double *b, const c
     return MBSS_NUM_OK;
 }
 
-/* K = e_n' ctrb(A, b)^-1 phi(A), phi the monic polynomial with the roots poles (np.poly's
- * coefficients, Horner's scheme), as mbss_design._ackermann */
-static int ackermann(int n, const double *A, const double *b, const double *poles, double *K)
+/* K = e_n' ctrb(A, b)^-1 phi(A), phi(s) = s^n + coef[1] s^(n-1) + ... + coef[n] (coef[0] = 1)
+ * evaluated by Horner's scheme, as mbss_design._ackermann */
+static int ackermann_poly(int n, const double *A, const double *b, const double *coef, double *K)
 {
-    double coef[MBSS_NUM_MAXN + 1], phi[KMAX], tmp[KMAX], W[KMAX], Wt[KMAX], row[MBSS_NUM_MAXN];
-    double logdet;
+    double phi[KMAX], tmp[KMAX], W[KMAX], Wt[KMAX], row[MBSS_NUM_MAXN], logdet;
     int piv[MBSS_NUM_MAXN], i, j, k;
-    coef[0] = 1.0;
-    for (k = 0; k < n; k++) { /* np.poly: convolve with (1, -pole_k) */
-        coef[k + 1] = -poles[k] * coef[k];
-        for (j = k; j >= 1; j--) coef[j] = coef[j] + -poles[k] * coef[j - 1];
-    }
     memset(phi, 0, sizeof phi);
     for (k = 0; k <= n; k++) { /* phi = phi A + c_k I */
         matmul(n, n, n, phi, A, tmp);
@@ -717,6 +713,48 @@ static int ackermann(int n, const double *A, const double *b, const double *pole
         K[j] = s;
     }
     return 0;
+}
+
+/* Ackermann for real poles, the coefficients as np.poly's (convolve with (1, -pole_k)) */
+static int ackermann(int n, const double *A, const double *b, const double *poles, double *K)
+{
+    double coef[MBSS_NUM_MAXN + 1];
+    int j, k;
+    coef[0] = 1.0;
+    for (k = 0; k < n; k++) {
+        coef[k + 1] = -poles[k] * coef[k];
+        for (j = k; j >= 1; j--) coef[j] = coef[j] + -poles[k] * coef[j - 1];
+    }
+    return ackermann_poly(n, A, b, coef, K);
+}
+
+/* a stabilising gain of a controllable (A, b): the open-loop eigenvalues reflected into the
+ * left half-plane, at least delta from the imaginary axis (delta = 1e-3 max(1, |lambda|max)) */
+static int stabilising_gain(int n, const double *A, const double *b, double *K)
+{
+    double re[MBSS_NUM_MAXN], im[MBSS_NUM_MAXN], coef[MBSS_NUM_MAXN + 1], big = 1.0, delta;
+    int j, k, deg = 0;
+    if (eig_core(n, A, re, im) != 0) return -1;
+    for (k = 0; k < n; k++) big = hypot(re[k], im[k]) > big ? hypot(re[k], im[k]) : big;
+    delta = 1e-3 * big;
+    coef[0] = 1.0;
+    for (k = 0; k < n; k++) {
+        double p = -(fabs(re[k]) > delta ? fabs(re[k]) : delta);
+        if (im[k] < 0.0) continue; /* the pair is multiplied in once, at its + member */
+        if (im[k] == 0.0) { /* times (s - p) */
+            coef[deg + 1] = -p * coef[deg];
+            for (j = deg; j >= 1; j--) coef[j] -= p * coef[j - 1];
+            deg += 1;
+        } else { /* times (s^2 - 2 p s + p^2 + im^2) */
+            double c1 = -2.0 * p, c2 = p * p + im[k] * im[k];
+            coef[deg + 2] = c2 * coef[deg];
+            coef[deg + 1] = c1 * coef[deg] + (deg >= 1 ? c2 * coef[deg - 1] : 0.0);
+            for (j = deg; j >= 1; j--)
+                coef[j] += c1 * coef[j - 1] + (j >= 2 ? c2 * coef[j - 2] : 0.0);
+            deg += 2;
+        }
+    }
+    return deg == n ? ackermann_poly(n, A, b, coef, K) : -1;
 }
 
 /* the checks of mbss_design.place_gain in its order: finite poles, a controllable pair, no
@@ -957,14 +995,15 @@ static int care_sign(int n, const double *A, const double *b, const double *Q, d
     return 0;
 }
 
-/* Newton-Kleinman from P while the residual falls; P and *res: the best reached */
+/* Newton-Kleinman from P while the residual falls (from a far start, up to 60 steps until it
+ * is below 1e-6; then until it stalls twice or reaches rounding); P and *res: the best */
 static void care_refine(int n, const double *A, const double *b, const double *Q, double R,
                         double *P, double *res)
 {
     double cur[KMAX], X[KMAX], best = care_residual(n, A, b, Q, R, P, NULL);
     int it, stalls = 0;
     memcpy(cur, P, sizeof(double) * (size_t)(n * n));
-    for (it = 0; it < 50 && stalls < 2 && best > 0.0; it++) {
+    for (it = 0; it < 60 && stalls < 2 && best > 0.0; it++) {
         double r;
         if (newton_step(n, A, b, Q, R, cur, X) != 0) break;
         r = care_residual(n, A, b, Q, R, X, NULL);
@@ -972,12 +1011,46 @@ static void care_refine(int n, const double *A, const double *b, const double *Q
             stalls = (r > 0.25 * best && r < 1e-13) ? 2 : 0; /* rounding level: stop */
             best = r;
             memcpy(P, X, sizeof(double) * (size_t)(n * n));
-        } else {
+        } else if (best < 1e-6) {
             stalls++;
         }
         memcpy(cur, X, sizeof(double) * (size_t)(n * n));
     }
     *res = best;
+}
+
+/* 1 when A - b R^-1 b'P has every eigenvalue in the open left half-plane */
+static int stabilises(int n, const double *A, const double *b, double R, const double *P)
+{
+    double Acl[KMAX] = {0.0}, re[MBSS_NUM_MAXN], im[MBSS_NUM_MAXN];
+    int i, j, l, ok = 1;
+    for (j = 0; j < n; j++) {
+        double s = 0.0;
+        for (l = 0; l < n; l++) s += b[l] * P[l * n + j];
+        for (i = 0; i < n; i++) Acl[i * n + j] = A[i * n + j] - b[i] * s / R;
+    }
+    if (eig_core(n, Acl, re, im) != 0) return 0;
+    for (i = 0; i < n; i++) ok &= re[i] < 0.0;
+    return ok;
+}
+
+/* Newton-Kleinman from a stabilising gain K0 (Kleinman 1968: converges to the stabilising
+ * solution from any), for when the sign function's subspace is too ill-conditioned to give one
+ * (weights so small that the Hamiltonian is nearly block-triangular) */
+static int care_from_gain(int n, const double *A, const double *b, const double *Q, double R,
+                          double *P, double *res)
+{
+    double K0[MBSS_NUM_MAXN], Ak[KMAX], M[KMAX];
+    int i, j;
+    if (stabilising_gain(n, A, b, K0) != 0) return -1;
+    for (i = 0; i < n; i++)
+        for (j = 0; j < n; j++) {
+            Ak[i * n + j] = A[i * n + j] - b[i] * K0[j];
+            M[i * n + j] = Q[i * n + j] + K0[i] * R * K0[j];
+        }
+    if (lyapunov(n, Ak, M, P) != 0) return -1;
+    care_refine(n, A, b, Q, R, P, res);
+    return 0;
 }
 
 /* the refusals of mbss_lqr.lqr_gain on the weights, in its order; Qs: Q symmetrised */
@@ -1069,11 +1142,12 @@ static int lqr_closed_loop(int n, const double *A, const double *b, const double
 #define CARE_TOL 1e-8
 
 /* solve the CARE for a validated problem: balance the Hamiltonian's blocks by scaling Q and R
- * by the same factor (P scales with it, K does not), sign function, Newton-Kleinman */
+ * by the same factor (P scales with it, K does not); sign function and Newton-Kleinman, or
+ * Newton-Kleinman from a stabilising gain when that leaves a residual or a loop it must not */
 static int care_solve(int n, const double *A, const double *b, const double *Qs, double R,
                       const char *who, double *P, double *res, char *why, size_t whylen)
 {
-    double Qa[KMAX], Pa[KMAX], bb = 0.0, qn = normf(n * n, Qs), alpha = 1.0, r;
+    double Qa[KMAX], Pa[KMAX], bb = 0.0, qn = normf(n * n, Qs), alpha = 1.0, r = 0.0;
     char num[40];
     int i;
     for (i = 0; i < n; i++) bb += b[i] * b[i];
@@ -1084,6 +1158,12 @@ static int care_solve(int n, const double *A, const double *b, const double *Qs,
                     "stabilising solution ((Q, A) must be detectable): the Hamiltonian has "
                     "eigenvalues on or too close to the imaginary axis", who);
     care_refine(n, A, b, Qa, R / alpha, Pa, &r);
+    if (!(r <= CARE_TOL) || !stabilises(n, A, b, R / alpha, Pa)) {
+        double Pk[KMAX], rk = 0.0;
+        if (care_from_gain(n, A, b, Qa, R / alpha, Pk, &rk) == 0 && rk <= CARE_TOL &&
+            stabilises(n, A, b, R / alpha, Pk))
+            memcpy(Pa, Pk, sizeof Pk), r = rk;
+    }
     if (!(r <= CARE_TOL)) {
         fmt_num(num, sizeof num, r);
         return fail(why, whylen, MBSS_NUM_ENOCONV, "%s: the Riccati solver did not converge "

@@ -22,6 +22,8 @@
  *   - an LQR whose Hamiltonian has eigenvalues on the imaginary axis is refused, e.g. the servo's
  *     Qz = 0 (the integrator's pole 0 is unobservable in Q); scipy may return, by rounding, a
  *     gain whose closed loop keeps a pole at |s| < 1e-12 there, which the Python edition accepts.
+ * and more capable: an LQR that scipy's solver fails on numerically (a weak magnet with
+ * Q / R ~ 1e-11, where the Python edition refuses) is designed (residual 1e-16).
  * Arithmetic: results are reproducible bit for bit for one build; across compilers they agree to
  * rounding (compile with -ffp-contract=off where the compiler would otherwise fuse a*b+c).
  */
@@ -73,8 +75,10 @@ int mbss_observer_gain(int n, const double *A, const double *C, const double *po
  * q_names e.g. "Q1,Q2,Q3" (NULL: "Q1,...,Qn"), r_name "Ru" (NULL: "Ru").  Method: the stable
  * invariant subspace of the Hamiltonian by the matrix sign function (Q and R first scaled alike
  * to balance its blocks), then Newton-Kleinman steps in defect-correction form (a Lyapunov
- * solve each) while the residual falls; refused (MBSS_NUM_ENOCONV) if the relative CARE
- * residual (see mbss_lqr_care) is then above 1e-8.  Q is used symmetrised, (Q + Q') / 2. */
+ * solve each) while the residual falls; if that leaves a residual above 1e-8 or a loop that is
+ * not stable, Newton-Kleinman from a stabilising gain (Ackermann, the open-loop eigenvalues
+ * reflected into the left half-plane); refused (MBSS_NUM_ENOCONV) if the relative CARE
+ * residual (see mbss_lqr_care) is still above 1e-8.  Q is used symmetrised, (Q + Q') / 2. */
 int mbss_lqr(int n, const double *A, const double *B, const double *Q, double R,
              const char *q_names, const char *r_name, double *K, char *why, size_t whylen);
 

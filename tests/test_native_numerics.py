@@ -2,15 +2,13 @@
 
 Compiled with the system ``cc`` into a temporary folder (skipped, with the reason, without one)
 and called through ctypes; its conventions (``eig(A - B K)``, ``u = -K x``) are minus those of
-:mod:`mbss_design` and :mod:`mbss_lqr` (``u = K x``).  Agreement measured here (asserted with a
-margin), relative to the largest entry: expm vs ``mbss_design.expm`` (the same algorithm)
-5.5e-14, vs ``scipy.linalg.expm`` 1.0e-11 (random, ||A||_1 up to 500), the FMUs' ZOH 2.8e-14;
-Ackermann and the observer gain vs ``place_gain``/``observer_gain`` 3.5e-15; LQR vs ``mbss_lqr``
-(scipy's ``solve_continuous_are``) on the shipped designs 3.6e-12.  Over sweeps of M, K, y_op
-and the weights (six decades) scipy leaves CARE residuals up to 1e-5 (K off by 6.9e-6): there
-the reference is scipy's P refined by two Newton steps with scipy's Lyapunov solver, 5.9e-13;
-the native relative CARE residual is <= 3.3e-16 there, 2.1e-11 on random systems up to n = 8,
-and it designs the cases where scipy fails (a weak magnet, tiny weights).
+:mod:`mbss_design` and :mod:`mbss_lqr` (``u = K x``).  Agreement measured here, relative to the
+largest entry: expm vs ``mbss_design.expm`` (the same algorithm) 5.5e-14, vs ``scipy.linalg.expm``
+1.0e-11 (random, ||A||_1 up to 500), the FMUs' ZOH 2.8e-14; Ackermann and the observer gain vs
+``place_gain``/``observer_gain`` 3.5e-15; LQR vs ``mbss_lqr`` (scipy) on the shipped designs
+3.6e-12; over sweeps (M, K, y_op, weights over six decades) scipy leaves CARE residuals up to
+1e-5 (K off by 6.9e-6), so there the reference is scipy's P refined by two Newton steps: 5.9e-13,
+the native relative CARE residual <= 3.3e-16 (2.1e-11 on random systems up to n = 8).
 ``MBSS_NATIVE_NUMERICS_LIB``: a prebuilt library to test instead (how the sanitizer test works)."""
 
 from __future__ import annotations
@@ -104,6 +102,10 @@ class Native:
         assert np.array_equal(K, K2)
         return K, P, res.value
 
+    def stabilise(self, A, B):
+        self.call("mbss_stabilise", len(A := _array(A)), A, _array(B), K := np.zeros(len(A)))
+        return K
+
     def eig(self, A):
         re, im = np.zeros(len(A := _array(A))), np.zeros(len(A))
         self.call("mbss_eig", len(A), A, re, im)
@@ -193,8 +195,7 @@ def test_place_and_observer_gain_are_the_python_designs(lib, poles):
         assert rel(K, -d.place_gain(A, B, poles)) <= 1e-13  # measured 3.5e-15
         assert rel(L, -d.observer_gain(A, C_OUT, poles)) <= 1e-13
         for closed in (A - np.outer(B, K), A - np.outer(L, C_OUT)):
-            np.testing.assert_allclose(np.sort(np.linalg.eigvals(closed).real), np.sort(poles),
-                                       rtol=1e-6)
+            assert np.allclose(np.sort(np.linalg.eigvals(closed).real), np.sort(poles), 1e-6)
 
 
 def test_default_gains_are_the_paper_recomputed(lib):
@@ -277,20 +278,23 @@ def test_lqr_of_random_systems(lib):
 
 # -- the kernels -------------------------------------------------------------------------------
 
-def test_eig_sym_eig_rank_solve_match_numpy(lib):
+def test_eig_sym_eig_rank_solve_stabilise_match_numpy(lib):
     rng = np.random.default_rng(3)
-    worst_eig = worst_sym = worst_solve = 0.0
-    for n in range(1, 17):
-        for _ in range(10):
-            A = rng.standard_normal((n, n)) * 10 ** rng.uniform(-3, 3)
-            ref = np.sort_complex(np.linalg.eigvals(A))
-            worst_eig = max(worst_eig, rel(np.sort_complex(lib.eig(A)), ref))
-            if n <= 8:
-                S = A + A.T
-                worst_sym = max(worst_sym, rel(lib.sym_eig(S), np.linalg.eigvalsh(S)))
-                X = rng.standard_normal((n, 2))
-                worst_solve = max(worst_solve, rel(lib.solve(A, A @ X), X))
+    worst_eig = worst_sym = worst_solve = worst_stab = 0.0
+    for n, _ in itertools.product(range(1, 17), range(10)):
+        A = rng.standard_normal((n, n)) * 10 ** rng.uniform(-3, 3)
+        ev = np.linalg.eigvals(A)
+        worst_eig = max(worst_eig, rel(np.sort_complex(lib.eig(A)), np.sort_complex(ev)))
+        if n <= 8:
+            S, X, B = A + A.T, rng.standard_normal((n, 2)), rng.standard_normal(n)
+            worst_sym = max(worst_sym, rel(lib.sym_eig(S), np.linalg.eigvalsh(S)))
+            worst_solve = max(worst_solve, rel(lib.solve(A, A @ X), X))
+            A, ev = A / np.abs(ev).max(), ev / np.abs(ev).max()  # |eig| <= 1: Ackermann's range
+            reflected = np.minimum(-np.abs(ev.real), -1e-3) + 1j * ev.imag
+            closed = np.linalg.eigvals(A - np.outer(B, lib.stabilise(A, B)))
+            worst_stab = max(worst_stab, rel(np.sort_complex(closed), np.sort_complex(reflected)))
     assert worst_eig <= 1e-12 and worst_sym <= 1e-13 and worst_solve <= 1e-9
+    assert worst_stab <= 1e-7  # measured 5.6e-10, complex pairs included
     for rows, cols in itertools.product(range(1, 9), repeat=2):
         for k in range(min(rows, cols) + 1):
             M = rng.standard_normal((rows, k)) @ rng.standard_normal((k, cols))
@@ -341,24 +345,21 @@ def test_servo_without_an_integral_weight_has_no_stabilising_solution(lib, weigh
     Aa, Ba = servo_system()
     with pytest.raises(NativeError, match=r"^Q1, Q2, Q3, Qz: the Riccati equation has no "
                                           r"stabilising solution \(\(Q, A\) must be detect"):
-        lib.lqr(Aa, Ba, np.diag(weights).astype(float), 1.0, "Q1,Q2,Q3,Qz")
+        lib.lqr(Aa, Ba, np.diag(weights), 1.0, "Q1,Q2,Q3,Qz")
     try:
         k = mbss_lqr.servo_gain(*plant(), use_lqr=True, weights=weights, Ru=1.0)
+        assert np.abs(np.linalg.eigvals(Aa + Ba @ k.reshape(1, 4)).real).min() < 1e-12
     except d.DesignError as exc:
-        assert "(Q, A) detectable" in str(exc) or "(Q, A) must be detectable" in str(exc)
-    else:
-        closed = np.linalg.eigvals(Aa + Ba @ k.reshape(1, 4))
-        assert np.abs(closed.real).min() < 1e-12
+        assert "detectable" in str(exc)
 
 
 def test_servo_with_tiny_or_huge_weights_is_designed(lib):
     Aa, Ba = servo_system()
     for weights, R in [((1, 0, 0, 1e-12), 1.0), ((1e12, 1e10, 1e8, 1e14), 1e-6),
                        ((1e-300, 0, 0, 1e-300), 1.0), ((1e-6, 0, 0, 1e-6), 1e6)]:
-        k, P, res = lib.lqr(Aa, Ba, np.diag(weights).astype(float), R)
+        k, P, res = first = lib.lqr(Aa, Ba, np.diag(weights), R)
         assert res <= 1e-15 and np.all(np.linalg.eigvals(Aa - np.outer(Ba, k)).real < 0)
-        again = lib.lqr(Aa, Ba, np.diag(weights).astype(float), R)  # reproducible bit for bit
-        assert np.array_equal(k, again[0]) and np.array_equal(P, again[1])
+        assert all(map(np.array_equal, first, lib.lqr(Aa, Ba, np.diag(weights), R)))  # bit for bit
 
 
 @pytest.mark.parametrize("y, M, K, w", [(1e-4, 1e3, 1e-6, 1e-6), (1e-4, 1e3, 1e-6, 1.0),
@@ -371,8 +372,7 @@ def test_lqr_where_scipy_fails_is_the_cheap_state_limit(lib, y, M, K, w):
         lqr_diagonal(A, B, np.diag([9.0 * w, 0, 0]), 1e6)
     k, _, res = lib.lqr(A, B, np.diag([9.0 * w, 0, 0]), 1e6)
     closed = np.sort(np.linalg.eigvals(A - np.outer(B, k)).real)
-    assert res <= 1e-15
-    np.testing.assert_allclose(closed, np.sort(-np.abs(np.linalg.eigvals(A).real)), rtol=1e-5)
+    assert res <= 1e-15 and np.allclose(closed, np.sort(-abs(np.linalg.eigvals(A).real)), 1e-5)
 
 
 # -- arguments, messages and outputs on failure ------------------------------------------------

@@ -757,6 +757,24 @@ static int stabilising_gain(int n, const double *A, const double *b, double *K)
     return deg == n ? ackermann_poly(n, A, b, coef, K) : -1;
 }
 
+int mbss_stabilise(int n, const double *A, const double *B, double *K, char *why, size_t whylen)
+{
+    double out[MBSS_NUM_MAXN];
+    int rc;
+    if (n < 1 || n > MBSS_NUM_MAXN || !A || !B || !K)
+        return fail(why, whylen, MBSS_NUM_EARG, "mbss_stabilise: expected 1 <= n <= %d and "
+                    "non-NULL arrays, got n = %d", MBSS_NUM_MAXN, n);
+    if ((rc = require_finite(n * n, A, "A", why, whylen)) != MBSS_NUM_OK) return rc;
+    if ((rc = require_finite(n, B, "B", why, whylen)) != MBSS_NUM_OK) return rc;
+    rc = require_controllable(n, A, B, "A, B", "(A, B) is not controllable", why, whylen);
+    if (rc != MBSS_NUM_OK) return rc;
+    if (stabilising_gain(n, A, B, out) != 0)
+        return fail(why, whylen, MBSS_NUM_ENOCONV, "A: its eigenvalues did not converge");
+    if ((rc = require_finite(n, out, "the gain", why, whylen)) != MBSS_NUM_OK) return rc;
+    memcpy(K, out, sizeof(double) * (size_t)n);
+    return MBSS_NUM_OK;
+}
+
 /* the checks of mbss_design.place_gain in its order: finite poles, a controllable pair, no
  * pole repeated more often than rank(b) = 1; what: "(A, B) is not controllable" */
 static int place_checked(int n, const double *A, const double *b, const double *poles,

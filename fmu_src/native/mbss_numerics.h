@@ -89,6 +89,11 @@ int mbss_lqr_care(int n, const double *A, const double *B, const double *Q, doub
                   const char *q_names, const char *r_name, double *K, double *P, double *res,
                   char *why, size_t whylen);
 
+/* a stabilising gain K (1 x n) of a controllable single-input pair: eig(A - B K) are the
+ * eigenvalues of A reflected into the left half-plane, real parts at least 1e-3 max(1, |eig|max)
+ * from the imaginary axis (Ackermann); the start of the LQR's fallback Newton-Kleinman */
+int mbss_stabilise(int n, const double *A, const double *B, double *K, char *why, size_t whylen);
+
 /* -- kernels (exported for the models and the tests) ------------------------------------------ */
 
 /* X = A^-1 Bm, A n x n (n <= 64), Bm n x nrhs (nrhs <= 64): LU with partial pivoting */

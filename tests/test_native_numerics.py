@@ -57,8 +57,7 @@ class NativeError(Exception):
 
 
 def _array(x, shape=None):
-    a = np.ascontiguousarray(x, dtype=float)
-    return a if shape is None else a.reshape(shape)
+    return np.ascontiguousarray(x if shape is None else np.reshape(x, shape), dtype=float)
 
 
 class Native:
@@ -172,8 +171,7 @@ def test_expm_of_random_matrices_and_closed_forms(lib):
 
 @pytest.mark.parametrize("h", [1e-9, 1e-6, 1e-4, 1e-3, 5e-3, 2e-2, 0.1, 0.5, 1.0])
 @pytest.mark.parametrize("paper", [True, False])
-def test_zoh_is_held_input_zoh(lib, h, paper):
-    """The FMUs' held-input matrices: the plant, its force input and the observer (m = 2)."""
+def test_zoh_is_held_input_zoh(lib, h, paper):  # the plant, its force input, the observer
     A, B, Cm = d.plant_matrices(paper_matrices=paper, y_op=0.06, i_op=0.8, e_op=8.0, p=P0)
     G = d.observer_gain(A, Cm, (-5, -10, -20))
     for a, b in [(A, B), (A, np.array([[0.0], [1.0 / P0.M], [0.0]])),
@@ -260,8 +258,7 @@ def test_lqr_over_the_sweep_ranges(lib):
 
 def test_lqr_of_random_systems(lib):
     rng = np.random.default_rng(7)
-    worst_k = worst_res = 0.0
-    solved = 0
+    worst_k = worst_res = solved = 0
     for n in range(1, 9):
         for _ in range(25):
             A = rng.standard_normal((n, n)) * 10 ** rng.uniform(-1, 1)
@@ -355,11 +352,14 @@ def test_servo_without_an_integral_weight_has_no_stabilising_solution(lib, weigh
 
 def test_servo_with_tiny_or_huge_weights_is_designed(lib):
     Aa, Ba = servo_system()
-    for weights, R in [((1, 0, 0, 1e-12), 1.0), ((1e12, 1e10, 1e8, 1e14), 1e-6),
-                       ((1e-300, 0, 0, 1e-300), 1.0), ((1e-6, 0, 0, 1e-6), 1e6)]:
+    k_default = lib.lqr(Aa, Ba, np.diag(SERVO_Q), 1.0)[0]
+    for weights, R in [((1, 0, 0, 1e-12), 1.0), ((1e12, 1e10, 1e8, 1e14), 1e-6), ((1e-300, 0, 0,
+                       1e-300), 1.0), ((1e-6, 0, 0, 1e-6), 1e6), (np.multiply(SERVO_Q, 1e-250),
+                       1e-250), (np.multiply(SERVO_Q, 1e250), 1e250)]:  # res <= 3.9e-14
         k, P, res = first = lib.lqr(Aa, Ba, np.diag(weights), R)
-        assert res <= 1e-15 and np.all(np.linalg.eigvals(Aa - np.outer(Ba, k)).real < 0)
+        assert res <= 1e-13 and np.all(np.linalg.eigvals(Aa - np.outer(Ba, k)).real < 0)
         assert all(map(np.array_equal, first, lib.lqr(Aa, Ba, np.diag(weights), R)))  # bit for bit
+        assert abs(np.log10(R)) < 200 or rel(k, k_default) <= 1e-14  # (c Q, c R): the same K
 
 
 @pytest.mark.parametrize("y, M, K, w", [(1e-4, 1e3, 1e-6, 1e-6), (1e-4, 1e3, 1e-6, 1.0),

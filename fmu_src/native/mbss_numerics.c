@@ -179,12 +179,14 @@ static double norm1(int n, const double *a) /* the largest column sum of |a| */
     return best;
 }
 
-static double normf(int count, const double *a)
+static double normf(int count, const double *a) /* the 2-norm, scaled: no overflow */
 {
-    double s = 0.0;
+    double big = 0.0, s = 0.0;
     int k;
-    for (k = 0; k < count; k++) s += a[k] * a[k];
-    return sqrt(s);
+    for (k = 0; k < count; k++) big = fabs(a[k]) > big ? fabs(a[k]) : big;
+    if (big == 0.0 || !isfinite(big)) return big;
+    for (k = 0; k < count; k++) s += (a[k] / big) * (a[k] / big);
+    return big * sqrt(s);
 }
 
 /* LU with partial pivoting in place; 0 on success, -1 if a pivot is exactly zero (LAPACK's
@@ -1169,7 +1171,7 @@ static int care_solve(int n, const double *A, const double *b, const double *Qs,
     char num[40];
     int i;
     for (i = 0; i < n; i++) bb += b[i] * b[i];
-    if (qn > 0.0) alpha = sqrt(qn * R / bb);
+    if (qn > 0.0) alpha = sqrt(qn) * sqrt(R) / sqrt(bb); /* no underflow of qn R */
     for (i = 0; i < n * n; i++) Qa[i] = Qs[i] / alpha;
     if (care_sign(n, A, b, Qa, R / alpha, Pa) != 0)
         return fail(why, whylen, MBSS_NUM_ENOSOLUTION, "%s: the Riccati equation has no "

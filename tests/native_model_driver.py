@@ -4,8 +4,8 @@
 small C driver (below) into a shared library; :class:`NativeModel` drives it through ctypes
 over the MbssModel API (mbss_model.h): the start values from the table, ``reset``,
 ``exit_initialization``, ``calculate_outputs``, ``do_step``, the data copied as the FMU state.
-The variable table ``<Name>_vars.h`` is generated here from the Python registry's VARIABLES in
-the format mbss_model.h documents, so the names, value references and starts are the pythonfmu
+The variable table ``<Name>_vars.h`` is the build's (harness.native_sources), generated from
+the Python registry's VARIABLES, so the names, value references and starts are the pythonfmu
 editions'.
 """
 
@@ -16,12 +16,12 @@ import shutil
 import subprocess
 from pathlib import Path
 
+from harness.native_sources import model_files, variables_header
+from harness.registry import FMU_SOURCES
+
 ROOT = Path(__file__).resolve().parents[1]
 NATIVE = ROOT / "fmu_src" / "native"
 MODELS = NATIVE / "models"
-SHARED = ("mbss_models.c", "mbss_plants.c", "mbss_controllers.c")
-CAUSALITY = {"parameter": "MBSS_PARAMETER", "calculatedParameter": "MBSS_CALCULATED",
-             "input": "MBSS_INPUT", "output": "MBSS_OUTPUT"}
 CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-fPIC")
 
 DRIVER = r"""
@@ -90,22 +90,37 @@ int drv_step(void *data, double t, double h) {
 """
 
 DRIVER_MAIN = r"""
-/* a standalone run for the sanitizer build: defaults, a few steps, a state copy */
-void *drv_new(void); void drv_free(void *); int drv_exit(void *); int drv_outputs(void *, int);
-int drv_step(void *, double, double); void drv_copy(void *, const void *);
-#include <stdlib.h>
+/* a standalone run for the sanitizer build: the defaults over 200 steps and a state copy, then
+   every parameter and input in turn set to NaN, inf, 0, -1e300 and 1e300 (refusals, designs
+   out of range, messages) with a step after initialisation */
+#include <math.h>
 int main(void) {
+    static const double odd[5] = {NAN, INFINITY, 0.0, -1e300, 1e300};
     void *a = drv_new(), *b = drv_new();
-    int k;
+    size_t k, j;
+    int n;
     drv_outputs(a, 1);
     if (drv_exit(a) != 0) return 1;
-    for (k = 0; k < 200; k++) {
+    for (n = 0; n < 200; n++) {
         drv_outputs(a, 0);
-        if (drv_step(a, k * 1e-3, 1e-3) != 0) return 2;
+        if (drv_step(a, n * 1e-3, 1e-3) != 0) return 2;
     }
     drv_copy(b, a);
     drv_step(b, 0.2, 0.5);
     drv_outputs(b, 0);
+    for (k = 0; k < MBSS_MODEL.n_variables; k++) {
+        MbssCausality c = MBSS_MODEL.variables[k].causality;
+        if (c != MBSS_PARAMETER && c != MBSS_INPUT) continue;
+        for (j = 0; j < 5; j++) {
+            drv_reset(b);
+            drv_set(b, k, odd[j]);
+            drv_outputs(b, 1);
+            drv_exit(b);
+            drv_outputs(b, 0);
+            drv_step(b, 0.0, 1e-2);
+            drv_outputs(b, 0);
+        }
+    }
     drv_free(a);
     drv_free(b);
     return 0;
@@ -117,37 +132,15 @@ def compiler() -> str | None:
     return shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
 
 
-def c_double(value) -> str:
-    if value is None:
-        return "0.0"
-    if isinstance(value, bool):
-        return "1.0" if value else "0.0"
-    return repr(float(value))
-
-
-def vars_header(name: str, variables) -> str:
-    """``<Name>_vars.h`` of the table ``variables`` (mbss_model.h's format)."""
-    lines = [f"/* {name}_vars.h: generated from the Python registry's VARIABLES */",
-             f"#define MBSS_N_VARIABLES {len(variables)}", "enum {"]
-    lines += [f"    MBSS_VR_{v.name} = {vr}," for vr, v in enumerate(variables)]
-    lines += ["};", "static const MbssVariable mbss_variables[MBSS_N_VARIABLES] = {"]
-    for vr, v in enumerate(variables):
-        kind = "MBSS_BOOLEAN" if v.kind == "Boolean" else "MBSS_REAL"
-        lines.append(f'    {{"{v.name}", {vr}, {kind}, {CAUSALITY[v.causality]}, '
-                     f"{c_double(v.start)}, offsetof(MBSS_DATA, {v.name})}},")
-    lines.append("};")
-    return "\n".join(lines) + "\n"
-
-
-def compile_model(name: str, variables, out: Path, *, extra=(), main=False) -> Path:
-    """Compile model ``name`` with the shared files, the numerics and the driver in ``out``;
-    returns the shared library (or the executable, ``main``). Raises on a compiler warning."""
+def compile_model(name: str, out: Path, *, extra=(), main=False) -> Path:
+    """Compile model ``name`` with the files the build ships with it (the shared model files,
+    the numerics, the generated ``<Name>_vars.h``) and the driver in ``out``; returns the
+    shared library (or the executable, ``main``). Raises on a compiler warning."""
     out.mkdir(parents=True, exist_ok=True)
-    (out / f"{name}_vars.h").write_text(vars_header(name, variables))
+    (out / f"{name}_vars.h").write_text(variables_header(FMU_SOURCES[name]))
     (out / "driver.c").write_text(DRIVER + (DRIVER_MAIN if main else ""))
     target = out / (name if main else f"lib{name}.so")
-    sources = [MODELS / f"{name}.c", *(MODELS / s for s in SHARED), NATIVE / "mbss_numerics.c",
-               out / "driver.c"]
+    sources = [*(p for p in model_files(name) if p.suffix == ".c"), out / "driver.c"]
     cmd = [compiler(), *CFLAGS, *extra, *([] if main else ["-shared"]), f"-I{out}",
            f"-I{NATIVE}", f"-I{MODELS}", *map(str, sources), "-o", str(target), "-lm"]
     done = subprocess.run(cmd, capture_output=True, text=True, check=False)

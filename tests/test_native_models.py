@@ -5,8 +5,10 @@ Each model file is compiled with the shared model files, the numerics and a smal
 model class. Agreement reached (and asserted):
 
 * MaglevPlant: bit for bit (the same Dormand-Prince arithmetic in the same order, the same
-  substeps), in free flight, with a disturbance force and through contact and release;
-* MaglevLinearPlant: <= 1e-13 relative (the ZOH matrices come from two expm implementations);
+  substeps), in free flight, with a disturbance force, through contact and release, and over
+  random parameters, step sizes and voltage sequences;
+* MaglevLinearPlant: <= 1e-13 relative in a closed loop, <= 1e-12 over the random runs
+  (measured: 4e-14; the ZOH matrices come from two expm implementations);
 * the designs (K, G, the servo's Kz): <= 1e-11 relative (measured: 4.3e-13 for the paper's
   LQR, below 2e-14 for the others); the outputs over a closed loop of 2 s with the Python
   nonlinear plant: <= 1e-12 of their range (measured: 8e-14, bit for bit for pole placement);
@@ -16,6 +18,9 @@ model class. Agreement reached (and asserted):
 from __future__ import annotations
 
 import math
+import os
+import random
+import subprocess
 
 import pytest
 from native_model_driver import NativeModel, compile_model, compiler
@@ -32,7 +37,7 @@ ERROR, WARNING = 3, 2 - 1
 @pytest.fixture(scope="session")
 def libraries(tmp_path_factory):
     root = tmp_path_factory.mktemp("native-models")
-    return {name: compile_model(name, FMU_SOURCES[name].model_class().VARIABLES, root / name)
+    return {name: compile_model(name, root / name)
             for name in NAMES}
 
 
@@ -138,6 +143,33 @@ def test_contact_and_release_agree(libraries, name):
                for m in nat.messages(WARNING))
 
 
+@pytest.mark.parametrize("seed", range(12))
+def test_random_plant_runs_agree(libraries, seed):
+    """Random parameters, step sizes and voltage sequences (free flight, contact, release, a
+    ball falling away): the nonlinear plant bit for bit, the linear one to 1e-12 relative."""
+    rng = random.Random(seed)
+    name = "MaglevPlant" if seed % 3 else "MaglevLinearPlant"
+    params = {"M": rng.uniform(0.05, 1.0), "K": rng.uniform(0.002, 0.05),
+              "R": rng.uniform(2.0, 30.0), "L": rng.uniform(0.1, 2.0),
+              "y_min": rng.uniform(0.002, 0.02), "i_start": rng.uniform(0.0, 2.0),
+              "v_start": rng.uniform(-0.2, 0.2)}
+    params["y_start"] = params["y_min"] + rng.uniform(0.0, 0.05)
+    if name == "MaglevPlant":
+        params["rtol"] = 10.0 ** rng.uniform(-14, -4)
+    else:
+        params["paper_matrices"] = rng.random() < 0.5
+    h = rng.choice((1e-3, 4e-3, 2e-2, 0.1))
+    volts = [rng.uniform(-20.0, 60.0) for _ in range(150)]
+    forces = [rng.choice((0.0, rng.uniform(-1.0, 1.0))) for _ in range(150)]
+    py, nat = pair(libraries, name, **params)
+    assert nat.status == 0 and not py.failure
+    worst, contacts = run_plants(py, nat, 150, h, lambda t, x: volts[round(t / h)],
+                                 f_d=lambda t: forces[round(t / h)])
+    assert all(a == b for a, b in contacts)
+    assert worst <= (0.0 if name == "MaglevPlant" else 1e-12), worst
+    assert nat.messages(WARNING) == python_messages(py, "warning")
+
+
 @pytest.mark.parametrize("paper", [True, False])
 def test_linear_plant_agrees_near_rounding(libraries, paper):
     py, nat = pair(libraries, "MaglevLinearPlant", y_start=0.061, paper_matrices=paper)
@@ -219,6 +251,27 @@ def test_designs_in_initialisation_mode_agree(libraries, name, params):
         nat.set(**{key: value})
     assert max(rel(getattr(py, g), nat.get(g)) for g in GAINS[name]) <= 1e-11
     assert rel(py.e, nat.get("e")) <= 1e-11
+
+
+@pytest.mark.parametrize(("name", "params"), [
+    ("MaglevServoController", {"y_ref": 0.04}),
+    ("MaglevServoController", {"y_ref": 0.05, "use_lqr": False, "y": 0.051}),
+    ("MaglevObserverController", {"q1": -30.0, "estimate_from_operating_point": False,
+                                  "y_hat_start": 0.061}),
+    ("MaglevLQR", {"Q1": 100.0, "y": 0.061}),
+])
+def test_values_in_initialisation_mode_are_those_after_it(libraries, name, params):
+    """What a master reads in initialisation mode (the gains and the outputs of the parameters
+    and inputs as set) is what it reads once initialisation ends. (The Python servo reads the
+    gains of the previous y_ref there: it redesigns only when a parameter changes, and y_ref
+    is an input.)"""
+    nat = NativeModel(libraries[name])
+    nat.get("e")  # the design of the defaults, as a master reading first would get it
+    nat.set(**params)
+    names = [*GAINS[name], "e"]
+    before = [nat.get(n) for n in names]
+    assert nat.exit_initialization() == 0
+    assert [nat.get(n) for n in names] == before
 
 
 def controller_inputs(name, plant):
@@ -340,3 +393,31 @@ def test_step_refusals_agree(libraries, name, inputs):
     assert py.do_step(0.0, 1e-3) is False
     assert nat.step(0.0, 1e-3) == 3
     assert nat.messages(ERROR) == [py.failure.split(" s: ", 1)[1]]
+
+
+# -- memory and undefined behaviour ----------------------------------------------------------
+
+SANITIZE = ("-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O1")
+
+
+def sanitizers_work(folder) -> bool:
+    probe = folder / "probe.c"
+    probe.write_text("int main(void) { return 0; }\n")
+    done = subprocess.run([compiler(), *SANITIZE, str(probe), "-o", str(folder / "probe")],
+                          capture_output=True, check=False)
+    return done.returncode == 0 and subprocess.run([str(folder / "probe")],
+                                                   check=False).returncode == 0
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_models_are_clean_under_address_and_undefined_sanitizers(tmp_path, name):
+    """The defaults, a state copy, and every parameter and input set to NaN, inf, 0, +-1e300
+    in turn (the refusals, their messages, designs far out of range, a step after each)."""
+    if not sanitizers_work(tmp_path):
+        pytest.skip("the C compiler cannot build with -fsanitize=address,undefined here")
+    exe = compile_model(name, tmp_path / name, extra=SANITIZE, main=True)
+    done = subprocess.run([str(exe)], capture_output=True, text=True, check=False, timeout=300,
+                          env={**os.environ, "ASAN_OPTIONS": "detect_leaks=1",
+                               "UBSAN_OPTIONS": "print_stacktrace=1"})
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "runtime error" not in done.stderr and "Sanitizer" not in done.stderr, done.stderr

@@ -2,19 +2,19 @@
 
 Compiled with the system ``cc`` into a temporary folder (skipped, with the reason, without one)
 and called through ctypes; its conventions (``eig(A - B K)``, ``u = -K x``) are minus those of
-:mod:`mbss_design` and :mod:`mbss_lqr` (``u = K x``).  Agreement measured here (asserted with a
-margin), relative to the largest entry: expm vs ``mbss_design.expm`` (the same algorithm)
-5.5e-14, vs ``scipy.linalg.expm`` 1.0e-11 (random, ||A||_1 up to 500), the FMUs' ZOH 2.8e-14;
-Ackermann and the observer gain vs ``place_gain``/``observer_gain`` 3.5e-15; LQR vs ``mbss_lqr``
-(scipy's ``solve_continuous_are``) on the shipped designs 3.6e-12.  Over sweeps of M, K, y_op
-and the weights (six decades) scipy leaves CARE residuals up to 1e-5 (K off by 6.9e-6): there
-the reference is scipy's P refined by two Newton steps with scipy's Lyapunov solver, 5.9e-13;
-the native relative CARE residual is <= 3.3e-16 there, 2.1e-11 on random systems up to n = 8.
+:mod:`mbss_design` and :mod:`mbss_lqr` (``u = K x``).  Agreement measured here, relative to the
+largest entry: expm vs ``mbss_design.expm`` (the same algorithm) 5.5e-14, vs ``scipy.linalg.expm``
+1.0e-11 (random, ||A||_1 up to 500), the FMUs' ZOH 2.8e-14; Ackermann and the observer gain vs
+``place_gain``/``observer_gain`` 3.5e-15; LQR vs ``mbss_lqr`` (scipy) on the shipped designs
+3.6e-12; over sweeps (M, K, y_op, weights over six decades) scipy leaves CARE residuals up to
+1e-5 (K off by 6.9e-6), so there the reference is scipy's P refined by two Newton steps: 5.9e-13,
+the native relative CARE residual <= 3.3e-16 (2.1e-11 on random systems up to n = 8).
 ``MBSS_NATIVE_NUMERICS_LIB``: a prebuilt library to test instead (how the sanitizer test works)."""
 
 from __future__ import annotations
 
 import ctypes
+import functools
 import itertools
 import os
 import shutil
@@ -36,6 +36,8 @@ P0 = d.PhysicalParameters()
 PAPER_A, PAPER_B = np.array(d.PAPER_A), np.array(d.PAPER_B)
 C_OUT = np.array(d.C_OUT)
 SERVO_Q = (1e7, 1e5, 1e4, 1e8)  # MaglevServoController's default weights, Ru = 1
+A_NO_CURRENT, B_NO_CURRENT = d.linearise(0.06, 0.0, 0.0, P0)  # the magnet has no authority
+NAN, INF = float("nan"), float("inf")
 
 
 def compile_library(dest: Path, extra=()) -> Path:
@@ -55,8 +57,7 @@ class NativeError(Exception):
 
 
 def _array(x, shape=None):
-    a = np.ascontiguousarray(x, dtype=float)
-    return a if shape is None else a.reshape(shape)
+    return np.ascontiguousarray(x if shape is None else np.reshape(x, shape), dtype=float)
 
 
 class Native:
@@ -87,8 +88,7 @@ class Native:
         self.call(fn, len(A), A, _array(B).ravel(), _array(poles), names and names.encode(), K)
         return K
 
-    def observer(self, A, C, poles, names=None):
-        return self.place(A, C, poles, names, fn="mbss_observer_gain")
+    observer = functools.partialmethod(place, fn="mbss_observer_gain")  # (A, C, poles, names)
 
     def lqr(self, A, B, Q, R, q_names=None, r_name=None):
         """``(K, P, residual)`` of mbss_lqr_care, checked to be mbss_lqr's K bit for bit."""
@@ -100,6 +100,10 @@ class Native:
         self.call("mbss_lqr", *args, K2)
         assert np.array_equal(K, K2)
         return K, P, res.value
+
+    def stabilise(self, A, B):
+        self.call("mbss_stabilise", len(A := _array(A)), A, _array(B), K := np.zeros(len(A)))
+        return K
 
     def eig(self, A):
         re, im = np.zeros(len(A := _array(A))), np.zeros(len(A))
@@ -123,8 +127,7 @@ class Native:
 @pytest.fixture(scope="module")
 def lib(tmp_path_factory) -> Native:
     given = os.environ.get("MBSS_NATIVE_NUMERICS_LIB")
-    path = Path(given) if given else compile_library(tmp_path_factory.mktemp("numerics"))
-    return Native(path)
+    return Native(Path(given) if given else compile_library(tmp_path_factory.mktemp("numerics")))
 
 
 def rel(x, ref) -> float:
@@ -148,7 +151,7 @@ POLES = [(-5, -10, -20), (-3, -4, -30), (-50, -60, -70), (-1, -2, -3)]
 
 # -- the matrix exponential and the zero-order hold --------------------------------------------
 
-def test_expm_of_random_matrices(lib):
+def test_expm_of_random_matrices_and_closed_forms(lib):
     rng = np.random.default_rng(1)
     worst_design = worst_scipy = 0.0
     for n, scale in itertools.product(range(1, 11), (1e-4, 1e-2, 1.0, 10.0, 50.0)):
@@ -157,12 +160,8 @@ def test_expm_of_random_matrices(lib):
             E = lib.expm(A)
             worst_design = max(worst_design, rel(E, d.expm(A)))
             worst_scipy = max(worst_scipy, rel(E, scipy.linalg.expm(A)))
-    assert worst_design <= 5e-13  # measured 5.5e-14
-    assert worst_scipy <= 1e-10  # measured 1.0e-11
-
-
-def test_expm_closed_forms(lib):
-    c, s = np.cos(2.5), np.sin(2.5)
+    assert worst_design <= 5e-13 and worst_scipy <= 1e-10  # measured 5.5e-14, 1.0e-11
+    c, s = np.cos(2.5), np.sin(2.5)  # closed forms
     np.testing.assert_allclose(lib.expm([[0.0, -2.5], [2.5, 0.0]]), [[c, -s], [s, c]], atol=1e-14)
     np.testing.assert_allclose(lib.expm(np.diag([-40.0, 3.0])), np.diag(np.exp([-40.0, 3.0])),
                                rtol=1e-13)
@@ -172,8 +171,7 @@ def test_expm_closed_forms(lib):
 
 @pytest.mark.parametrize("h", [1e-9, 1e-6, 1e-4, 1e-3, 5e-3, 2e-2, 0.1, 0.5, 1.0])
 @pytest.mark.parametrize("paper", [True, False])
-def test_zoh_is_held_input_zoh(lib, h, paper):
-    """The FMUs' held-input matrices: the plant, its force input and the observer (m = 2)."""
+def test_zoh_is_held_input_zoh(lib, h, paper):  # the plant, its force input, the observer
     A, B, Cm = d.plant_matrices(paper_matrices=paper, y_op=0.06, i_op=0.8, e_op=8.0, p=P0)
     G = d.observer_gain(A, Cm, (-5, -10, -20))
     for a, b in [(A, B), (A, np.array([[0.0], [1.0 / P0.M], [0.0]])),
@@ -195,8 +193,7 @@ def test_place_and_observer_gain_are_the_python_designs(lib, poles):
         assert rel(K, -d.place_gain(A, B, poles)) <= 1e-13  # measured 3.5e-15
         assert rel(L, -d.observer_gain(A, C_OUT, poles)) <= 1e-13
         for closed in (A - np.outer(B, K), A - np.outer(L, C_OUT)):
-            np.testing.assert_allclose(np.sort(np.linalg.eigvals(closed).real), np.sort(poles),
-                                       rtol=1e-6)
+            assert np.allclose(np.sort(np.linalg.eigvals(closed).real), np.sort(poles), 1e-6)
 
 
 def test_default_gains_are_the_paper_recomputed(lib):
@@ -229,10 +226,8 @@ def polished_care(A, B, Q, R, steps=1):
 @pytest.mark.parametrize("paper", [True, False])
 def test_lqr_is_lqr_gain(lib, Q, R, paper):
     A, B, _ = d.plant_matrices(paper_matrices=paper, y_op=0.06, i_op=0.84, e_op=8.4, p=P0)
-    K, P, res = lib.lqr(A, B, np.diag(Q).astype(float), R)
-    K_py, S_py = mbss_lqr.lqr_gain(A, B, Q, R)
-    assert rel(K, -K_py) <= 1e-10 and rel(P, S_py) <= 1e-10  # measured 3.6e-12
-    assert res <= 1e-15
+    (K, P, res), (K_py, S_py) = lib.lqr(A, B, np.diag(Q), R), mbss_lqr.lqr_gain(A, B, Q, R)
+    assert rel(K, -K_py) <= 1e-10 and rel(P, S_py) <= 1e-10 and res <= 1e-15  # 3.6e-12, 2e-16
     assert np.all(np.linalg.eigvals(A - np.outer(B, K)).real < 0)
 
 
@@ -263,8 +258,7 @@ def test_lqr_over_the_sweep_ranges(lib):
 
 def test_lqr_of_random_systems(lib):
     rng = np.random.default_rng(7)
-    worst_k = worst_res = 0.0
-    solved = 0
+    worst_k = worst_res = solved = 0
     for n in range(1, 9):
         for _ in range(25):
             A = rng.standard_normal((n, n)) * 10 ** rng.uniform(-1, 1)
@@ -281,25 +275,28 @@ def test_lqr_of_random_systems(lib):
 
 # -- the kernels -------------------------------------------------------------------------------
 
-def test_eig_sym_eig_rank_solve_match_numpy(lib):
+def test_eig_sym_eig_rank_solve_stabilise_match_numpy(lib):
     rng = np.random.default_rng(3)
-    worst_eig = worst_sym = worst_solve = 0.0
-    for n in range(1, 17):
-        for _ in range(10):
-            A = rng.standard_normal((n, n)) * 10 ** rng.uniform(-3, 3)
-            ref = np.sort_complex(np.linalg.eigvals(A))
-            worst_eig = max(worst_eig, rel(np.sort_complex(lib.eig(A)), ref))
-            if n <= 8:
-                S = A + A.T
-                worst_sym = max(worst_sym, rel(lib.sym_eig(S), np.linalg.eigvalsh(S)))
-                X = rng.standard_normal((n, 2))
-                worst_solve = max(worst_solve, rel(lib.solve(A, A @ X), X))
+    worst_eig = worst_sym = worst_solve = worst_stab = 0.0
+    for n, _ in itertools.product(range(1, 17), range(10)):
+        A = rng.standard_normal((n, n)) * 10 ** rng.uniform(-3, 3)
+        ev = np.linalg.eigvals(A)
+        worst_eig = max(worst_eig, rel(np.sort_complex(lib.eig(A)), np.sort_complex(ev)))
+        if n <= 8:
+            S, X, B = A + A.T, rng.standard_normal((n, 2)), rng.standard_normal(n)
+            worst_sym = max(worst_sym, rel(lib.sym_eig(S), np.linalg.eigvalsh(S)))
+            worst_solve = max(worst_solve, rel(lib.solve(A, A @ X), X))
+            A, ev = A / np.abs(ev).max(), ev / np.abs(ev).max()  # |eig| <= 1: Ackermann's range
+            reflected = np.minimum(-np.abs(ev.real), -1e-3) + 1j * ev.imag
+            closed = np.linalg.eigvals(A - np.outer(B, lib.stabilise(A, B)))
+            worst_stab = max(worst_stab, rel(np.sort_complex(closed), np.sort_complex(reflected)))
     assert worst_eig <= 1e-12 and worst_sym <= 1e-13 and worst_solve <= 1e-9
+    assert worst_stab <= 1e-7  # measured 5.6e-10, complex pairs included
     for rows, cols in itertools.product(range(1, 9), repeat=2):
         for k in range(min(rows, cols) + 1):
             M = rng.standard_normal((rows, k)) @ rng.standard_normal((k, cols))
             assert lib.rank(M) == np.linalg.matrix_rank(M) == k
-    assert lib.rank(d.ctrb(*d.linearise(0.06, 0.0, 0.0, P0))) == 1  # no current: rank 1
+    assert lib.rank(d.ctrb(A_NO_CURRENT, B_NO_CURRENT)) == 1  # no current: rank 1
 
 
 # -- refusals: the Python designs' messages, word for word where both refuse --------------------
@@ -308,10 +305,6 @@ def python_message(fn, *args, **kwargs) -> str:
     with pytest.raises(d.DesignError) as info:
         fn(*args, **kwargs)
     return str(info.value)
-
-
-A_NO_CURRENT, B_NO_CURRENT = d.linearise(0.06, 0.0, 0.0, P0)  # the magnet has no authority
-NAN, INF = float("nan"), float("inf")
 
 
 def lqr_diagonal(A, B, Q, R):
@@ -342,18 +335,6 @@ def test_refusals_are_the_python_messages(lib, which, python, args):
                                3 if "not" in expected else 4 if "repeated" in expected else 2)
 
 
-@pytest.mark.parametrize("Q, match", [
-    (np.array([[9.0, 1.0, 0], [0, 0, 0], [0, 0, 0]]),
-     r"^Q must be symmetric, got Q\(1,2\) = 1.0 but Q\(2,1\) = 0.0$"),
-    (np.array([[1.0, 2.0, 0], [2.0, 1.0, 0], [0, 0, 0]]),
-     r"^Q: Q must be positive semi-definite, eigenvalues \[-0.99999999999999\d*, 0.0, 2.9999"),
-    (np.array([[9.0, NAN, 0], [NAN, 0, 0], [0, 0, 0]]),
-     r"^Q must be a finite real matrix, got nan in row 1, column 2$")])
-def test_lqr_refuses_full_weight_matrices(lib, Q, match):
-    with pytest.raises(NativeError, match=match):
-        lib.lqr(PAPER_A, PAPER_B, Q, 1.0, "Q1,Q2,Q3")
-
-
 @pytest.mark.parametrize("weights", [(0, 0, 0, 0), (9, 0, 0, 0), (1e7, 1e5, 1e4, 0), (0, 0, 1, 0)])
 def test_servo_without_an_integral_weight_has_no_stabilising_solution(lib, weights):
     """Qz = 0: the integrator's eigenvalue 0 is unobservable in Q and stays in every closed loop.
@@ -361,24 +342,37 @@ def test_servo_without_an_integral_weight_has_no_stabilising_solution(lib, weigh
     Aa, Ba = servo_system()
     with pytest.raises(NativeError, match=r"^Q1, Q2, Q3, Qz: the Riccati equation has no "
                                           r"stabilising solution \(\(Q, A\) must be detect"):
-        lib.lqr(Aa, Ba, np.diag(weights).astype(float), 1.0, "Q1,Q2,Q3,Qz")
+        lib.lqr(Aa, Ba, np.diag(weights), 1.0, "Q1,Q2,Q3,Qz")
     try:
         k = mbss_lqr.servo_gain(*plant(), use_lqr=True, weights=weights, Ru=1.0)
+        assert np.abs(np.linalg.eigvals(Aa + Ba @ k.reshape(1, 4)).real).min() < 1e-12
     except d.DesignError as exc:
-        assert "(Q, A) detectable" in str(exc) or "(Q, A) must be detectable" in str(exc)
-    else:
-        closed = np.linalg.eigvals(Aa + Ba @ k.reshape(1, 4))
-        assert np.abs(closed.real).min() < 1e-12
+        assert "detectable" in str(exc)
 
 
 def test_servo_with_tiny_or_huge_weights_is_designed(lib):
     Aa, Ba = servo_system()
-    for weights, R in [((1, 0, 0, 1e-12), 1.0), ((1e12, 1e10, 1e8, 1e14), 1e-6),
-                       ((1e-300, 0, 0, 1e-300), 1.0), ((1e-6, 0, 0, 1e-6), 1e6)]:
-        k, P, res = lib.lqr(Aa, Ba, np.diag(weights).astype(float), R)
-        assert res <= 1e-15 and np.all(np.linalg.eigvals(Aa - np.outer(Ba, k)).real < 0)
-        again = lib.lqr(Aa, Ba, np.diag(weights).astype(float), R)  # reproducible bit for bit
-        assert np.array_equal(k, again[0]) and np.array_equal(P, again[1])
+    k_default = lib.lqr(Aa, Ba, np.diag(SERVO_Q), 1.0)[0]
+    for weights, R in [((1, 0, 0, 1e-12), 1.0), ((1e12, 1e10, 1e8, 1e14), 1e-6), ((1e-300, 0, 0,
+                       1e-300), 1.0), ((1e-6, 0, 0, 1e-6), 1e6), (np.multiply(SERVO_Q, 1e-250),
+                       1e-250), (np.multiply(SERVO_Q, 1e250), 1e250)]:  # res <= 3.9e-14
+        k, P, res = first = lib.lqr(Aa, Ba, np.diag(weights), R)
+        assert res <= 1e-13 and np.all(np.linalg.eigvals(Aa - np.outer(Ba, k)).real < 0)
+        assert all(map(np.array_equal, first, lib.lqr(Aa, Ba, np.diag(weights), R)))  # bit for bit
+        assert abs(np.log10(R)) < 200 or rel(k, k_default) <= 1e-14  # (c Q, c R): the same K
+
+
+@pytest.mark.parametrize("y, M, K, w", [(1e-4, 1e3, 1e-6, 1e-6), (1e-4, 1e3, 1e-6, 1.0),
+                                        (10.0, 1e3, 1e-6, 1e-6), (1.0, 1e3, 1e-6, 1e-6)])
+def test_lqr_where_scipy_fails_is_the_cheap_state_limit(lib, y, M, K, w):
+    """Weak magnet, Q / Ru ~ 1e-11: scipy finds no solution (Python refuses); the native design
+    does, and its closed loop is the open loop reflected: the limit of LQR as Q / Ru -> 0."""
+    A, B = plant(y, M, K)
+    with pytest.raises(d.DesignError, match="no stabilising solution"):
+        lqr_diagonal(A, B, np.diag([9.0 * w, 0, 0]), 1e6)
+    k, _, res = lib.lqr(A, B, np.diag([9.0 * w, 0, 0]), 1e6)
+    closed = np.sort(np.linalg.eigvals(A - np.outer(B, k)).real)
+    assert res <= 1e-15 and np.allclose(closed, np.sort(-abs(np.linalg.eigvals(A).real)), 1e-5)
 
 
 # -- arguments, messages and outputs on failure ------------------------------------------------
@@ -400,7 +394,13 @@ def test_servo_with_tiny_or_huge_weights_is_designed(lib):
     (lambda lib: lib.lqr(PAPER_A, PAPER_B, np.eye(3), 0.0, None, "Rw"), 5,
      r"^Rw must be > 0 \(input weight\), got 0.0$"),
     (lambda lib: lib.solve(np.zeros((2, 2)), np.ones((2, 1))), 7, r"^A is singular"),
-    (lambda lib: lib.eig(np.full((2, 2), NAN)), 2, r"^A must be finite")])
+    (lambda lib: lib.eig(np.full((2, 2), NAN)), 2, r"^A must be finite"),
+    (lambda lib: lib.lqr(PAPER_A, PAPER_B, [[9, 1, 0], [0, 0, 0], [0, 0, 0]], 1), 5,
+     r"^Q must be symmetric, got Q\(1,2\) = 1.0 but Q\(2,1\) = 0.0$"),
+    (lambda lib: lib.lqr(PAPER_A, PAPER_B, [[1, 2, 0], [2, 1, 0], [0, 0, 0]], 1), 5,
+     r"^Q: Q must be positive semi-definite, eigenvalues \[-0.99999999999999\d*, 0.0, 2.9999"),
+    (lambda lib: lib.lqr(PAPER_A, PAPER_B, [[9, NAN, 0], [NAN, 0, 0], [0, 0, 0]], 1), 2,
+     r"^Q must be a finite real matrix, got nan in row 1, column 2$")])
 def test_bad_arguments_are_named(lib, call, code, match):
     with pytest.raises(NativeError, match=match) as info:
         call(lib)

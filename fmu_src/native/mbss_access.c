@@ -55,13 +55,17 @@ static int *boolean_field(MbssInstance *inst, const MbssVariable *v) {
     return (int *)(void *)((char *)inst->data + v->offset);
 }
 
-/* bring the outputs up to date before reading an output or a calculated parameter */
-static MbssStatus fresh_outputs(MbssInstance *inst, const MbssVariable *v) {
+/* bring the outputs up to date before reading an output or a calculated parameter; a model
+   that cannot (MBSS_ERROR, its reason logged) puts the instance in the error state */
+static MbssStatus fresh_outputs(MbssInstance *inst, const char *call, const MbssVariable *v) {
     MbssStatus status;
     if (!inst->g.outputs_stale || v->causality == MBSS_PARAMETER || v->causality == MBSS_INPUT)
         return MBSS_OK;
     inst->g.outputs_stale = 0;
     status = inst->model->calculate_outputs(inst->data, !inst->g.initialised, &inst->log);
+    if (status == MBSS_ERROR && !inst->g.failure[0])
+        snprintf(inst->g.failure, sizeof inst->g.failure, "%s: the outputs could not be "
+                 "computed (the message before says why)", call);
     return status;
 }
 
@@ -96,7 +100,7 @@ MbssStatus mbss_get_real(MbssInstance *inst, const char *call, const unsigned in
         }
         v = variable(inst, call, vr[k], MBSS_REAL);
         if (!v) { value[k] = NAN; status = MBSS_ERROR; continue; }
-        status = worst(status, fresh_outputs(inst, v));
+        status = worst(status, fresh_outputs(inst, call, v));
         value[k] = *real_field(inst, v);
         status = worst(status, finite_output(inst, v, &value[k]));
     }
@@ -110,7 +114,7 @@ MbssStatus mbss_get_boolean(MbssInstance *inst, const char *call, const unsigned
     for (k = 0; k < n; k++) {
         const MbssVariable *v = variable(inst, call, vr[k], MBSS_BOOLEAN);
         if (!v) { value[k] = 0; status = MBSS_ERROR; continue; }
-        status = worst(status, fresh_outputs(inst, v));
+        status = worst(status, fresh_outputs(inst, call, v));
         value[k] = *boolean_field(inst, v) != 0;
     }
     return status;

@@ -31,7 +31,7 @@ NATIVE_DIR = SOURCE_DIR / "native"
 GENERATION_TOOL = "mbss native edition (C99, FMI glue of fmu_src/native)"
 #: The glue every native FMU compiles (in this order), then its numerics and models.
 _GLUE = ("mbss_glue.c", "mbss_access.c")
-_FRONT = {2: "fmi2_glue.c", 3: "fmi3_glue.c"}
+_FRONT = {2: ("fmi2_glue.c",), 3: ("fmi3_glue.c", "fmi3_refusals.c")}
 _HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
             3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
 #: FMI version -> the native capability flags of ``<CoSimulation>`` (the pythonfmu editions'
@@ -76,7 +76,7 @@ def source_files(name: str, version: int) -> dict[str, Path | None]:
     :func:`generated_sources`); every file flat in ``sources/`` so that a host compiling it
     needs only ``-I sources`` (what fmpy's ``compile_platform_binary`` gives)."""
     files: dict[str, Path | None] = {}
-    for stem in (_FRONT[version], *_GLUE, "mbss_glue.h", "mbss_model.h"):
+    for stem in (*_FRONT[version], *_GLUE, "mbss_glue.h", "mbss_model.h"):
         files[stem] = NATIVE_DIR / stem
     for header in _HEADERS[version]:
         files[header] = NATIVE_DIR / "include" / header

@@ -3,12 +3,12 @@
 Compiled with the system ``cc`` into a temporary folder (skipped, with the reason, without one)
 and called through ctypes; its conventions (``eig(A - B K)``, ``u = -K x``) are minus those of
 :mod:`mbss_design` and :mod:`mbss_lqr` (``u = K x``).  Agreement measured here, relative to the
-largest entry: expm vs ``mbss_design.expm`` (the same algorithm) 5.5e-14, vs ``scipy.linalg.expm``
-1.0e-11 (random, ||A||_1 up to 500), the FMUs' ZOH 2.8e-14; Ackermann and the observer gain vs
-``place_gain``/``observer_gain`` 3.5e-15; LQR vs ``mbss_lqr`` (scipy) on the shipped designs
-3.6e-12; over sweeps (M, K, y_op, weights over six decades) scipy leaves CARE residuals up to
-1e-5 (K off by 6.9e-6), so there the reference is scipy's P refined by two Newton steps: 5.9e-13,
-the native relative CARE residual <= 3.3e-16 (2.1e-11 on random systems up to n = 8).
+largest entry: expm vs ``mbss_design.expm`` (the same algorithm) 3.9e-14, vs ``scipy.linalg.expm``
+2.4e-12 (random, ||A||_1 up to 500), the FMUs' ZOH 2.8e-14; Ackermann and the observer gain vs
+``place_gain``/``observer_gain`` 1.9e-16; LQR vs ``mbss_lqr`` (scipy) on the shipped designs
+3.9e-12 (the servo's at M = 20, K = 1e-4: 3.4e-11, scipy's error); over sweeps of M, K, y_op and
+the weights (six decades) scipy's CARE residuals reach 1e-5 (K off by 6.9e-6), so the reference
+is scipy's P refined by two Newton steps: 8.8e-13; native relative CARE residual <= 5.5e-16.
 ``MBSS_NATIVE_NUMERICS_LIB``: a prebuilt library to test instead (how the sanitizer test works)."""
 
 from __future__ import annotations
@@ -160,7 +160,7 @@ def test_expm_of_random_matrices_and_closed_forms(lib):
             E = lib.expm(A)
             worst_design = max(worst_design, rel(E, d.expm(A)))
             worst_scipy = max(worst_scipy, rel(E, scipy.linalg.expm(A)))
-    assert worst_design <= 5e-13 and worst_scipy <= 1e-10  # measured 5.5e-14, 1.0e-11
+    assert worst_design <= 5e-13 and worst_scipy <= 1e-10  # measured 3.9e-14, 2.4e-12
     c, s = np.cos(2.5), np.sin(2.5)  # closed forms
     np.testing.assert_allclose(lib.expm([[0.0, -2.5], [2.5, 0.0]]), [[c, -s], [s, c]], atol=1e-14)
     np.testing.assert_allclose(lib.expm(np.diag([-40.0, 3.0])), np.diag(np.exp([-40.0, 3.0])),
@@ -190,7 +190,7 @@ def test_zoh_is_held_input_zoh(lib, h, paper):  # the plant, its force input, th
 def test_place_and_observer_gain_are_the_python_designs(lib, poles):
     for A, B in [(PAPER_A, PAPER_B)] + GRID:
         K, L = lib.place(A, B, poles), lib.observer(A, C_OUT, poles)
-        assert rel(K, -d.place_gain(A, B, poles)) <= 1e-13  # measured 3.5e-15
+        assert rel(K, -d.place_gain(A, B, poles)) <= 1e-13  # measured 1.3e-16
         assert rel(L, -d.observer_gain(A, C_OUT, poles)) <= 1e-13
         for closed in (A - np.outer(B, K), A - np.outer(L, C_OUT)):
             assert np.allclose(np.sort(np.linalg.eigvals(closed).real), np.sort(poles), 1e-6)
@@ -227,7 +227,7 @@ def polished_care(A, B, Q, R, steps=1):
 def test_lqr_is_lqr_gain(lib, Q, R, paper):
     A, B, _ = d.plant_matrices(paper_matrices=paper, y_op=0.06, i_op=0.84, e_op=8.4, p=P0)
     (K, P, res), (K_py, S_py) = lib.lqr(A, B, np.diag(Q), R), mbss_lqr.lqr_gain(A, B, Q, R)
-    assert rel(K, -K_py) <= 1e-10 and rel(P, S_py) <= 1e-10 and res <= 1e-15  # 3.6e-12, 2e-16
+    assert rel(K, -K_py) <= 1e-10 and rel(P, S_py) <= 1e-10 and res <= 1e-15  # 3.9e-12, 2e-16
     assert np.all(np.linalg.eigvals(A - np.outer(B, K)).real < 0)
 
 
@@ -237,7 +237,7 @@ def test_servo_designs_are_servo_gain(lib, y_ref, M, K):
     (A, B), (Aa, Ba) = plant(y_ref, M, K), servo_system(y_ref, M, K)
     k, _, res = lib.lqr(Aa, Ba, np.diag(SERVO_Q), 1.0, "Q1,Q2,Q3,Qz")
     k_py = mbss_lqr.servo_gain(A, B, use_lqr=True, weights=SERVO_Q, Ru=1.0)
-    assert rel(k, -k_py) <= 1e-10 and res <= 1e-15  # measured 1.7e-14, 1e-16
+    assert rel(k, -k_py) <= 1e-10 and res <= 1e-15  # measured 3.4e-11 (scipy's error), 1.6e-16
     poles = (-5, -10, -20, -3)  # the servo's defaults with use_lqr = false
     k = lib.place(Aa, Ba, poles, "p1,p2,p3,p4")
     assert rel(k, -mbss_lqr.servo_gain(A, B, use_lqr=False, poles=poles)) <= 1e-13
@@ -252,8 +252,8 @@ def test_lqr_over_the_sweep_ranges(lib):
             k, _, res = lib.lqr(a, b, Q, R)
             worst_k = max(worst_k, rel(k, polished_care(a, b, Q, R, steps=2)[0]))
             worst_res = max(worst_res, res)
-    assert worst_k <= 1e-11  # measured 5.9e-13 (scipy alone: 6.9e-6)
-    assert worst_res <= 1e-14  # measured 3.3e-16
+    assert worst_k <= 1e-11  # measured 8.8e-13 (scipy alone: 6.9e-6)
+    assert worst_res <= 1e-14  # measured 5.5e-16
 
 
 def test_lqr_of_random_systems(lib):

@@ -1156,7 +1156,7 @@ static int lqr_closed_loop(int n, const double *A, const double *b, const double
                 "(eigenvalues %s); expected (Q, A) detectable", who, list);
 }
 
-/* the relative CARE residual a solution must reach: 3e-16 at most on the FMUs' designs over
+/* the relative CARE residual a solution must reach: 6e-16 at most on the FMUs' designs over
  * the sweep ranges, 2e-11 on random systems (tests/test_native_numerics.py); a solution left
  * above 1e-8 is an ill-posed problem, refused rather than returned */
 #define CARE_TOL 1e-8

@@ -84,6 +84,7 @@ class SweepOptions:
     dashboard: bool = False
     scheduler_timeout: float | None = None
     max_points: int | None = None
+    edition: str | None = None  # the FMUs' edition ("python", "native"; None: the scenario's)
 
 
 @dataclass(frozen=True)
@@ -311,7 +312,8 @@ def run_sweep(spec: SweepSpec | str | Path, out_dir: str | Path, *,
     t0 = time.perf_counter()
     spec = spec if isinstance(spec, SweepSpec) else load_spec(spec)
     checked = check_sweep(spec, fmu_dir=options.fmu_dir, fmu_paths=options.fmu_paths,
-                          overrides=options.overrides, max_points=options.max_points)
+                          overrides=options.overrides, max_points=options.max_points,
+                          edition=options.edition)
     if options.scheduler:  # refused before the results folder is touched
         from harness.sweep.cluster import probe_scheduler
 

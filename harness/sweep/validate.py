@@ -58,9 +58,11 @@ def run_settings(spec: SweepSpec, point: Point) -> dict[str, Any]:
 
 def check_sweep(spec: SweepSpec, *, fmu_dir=None, fmu_paths=None,
                 overrides: Mapping[str, Any] | None = None,
-                max_points: int | None = None) -> CheckedSweep:
+                max_points: int | None = None,
+                edition: str | None = None) -> CheckedSweep:
     """Check ``spec`` and the base ``overrides`` (``{"role.name": value}``) against its
-    scenarios and FMUs; returns the normalised sweep. ``max_points``: the most points allowed
+    scenarios and FMUs (of ``edition``, default each scenario's: their files are what the
+    workers load); returns the normalised sweep. ``max_points``: the most points allowed
     (default :func:`harness.limits.check_points`'s), checked before any point is made.
 
     Raises
@@ -74,13 +76,14 @@ def check_sweep(spec: SweepSpec, *, fmu_dir=None, fmu_paths=None,
     check_points(f"sweep {spec.name!r}", spec.n_points,
                  n_columns=1 + len(spec.columns) + len(METRICS), most=max_points)
     names = _scenario_names(spec)
-    scenarios = {n: load_scenario(n) for n in names}
+    scenarios = {n: load_scenario(n).with_overrides(edition=edition) for n in names}
     tables, paths = {}, {}
     for scenario in scenarios.values():
         for role in ("plant", "controller"):
             fmu = getattr(scenario, role).fmu
             path = fmu_path(fmu, fmu_dir=fmu_dir, fmu_paths=fmu_paths,
-                            fmi_version=scenario.fmi_version)  # FMI 3: <dir>/fmi3/
+                            fmi_version=scenario.fmi_version,  # FMI 3: <dir>/fmi3/
+                            edition=scenario.edition)  # native: <dir>/native/
             paths[fmu] = str(path.resolve())
             if fmu not in tables:
                 tables[fmu] = _parameters(path)
@@ -198,4 +201,7 @@ def _digest(spec: SweepSpec, scenarios: Mapping[str, Scenario],
         h.update(name.encode() + b"\0" + (path.read_bytes() if path else b""))
     if overrides:  # a sweep without overrides keeps the digest it always had
         h.update(b"\0overrides\0" + overrides_text(overrides).encode())
+    editions = sorted({s.edition for s in scenarios.values()} - {"python"})
+    if editions:  # so does one of the pythonfmu editions; a native one is another sweep
+        h.update(b"\0edition\0" + ",".join(editions).encode())
     return h.hexdigest()

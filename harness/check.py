@@ -5,8 +5,13 @@ Every signal of the reference is compared two ways, at the reference's stored po
 * **tight**: ``max |trace - reference| <= atol + rtol * range`` with the scenario's ``[check]``
   tolerances (defaults by plant FMU in the scenario schema: 1e-9 of the range for the linear
   plant, 1e-7 for the nonlinear one), which the ``<scenario>_ref.opt`` sidecar repeats;
-* **band**: the FMI Cross-Check band method of ``fmpy.util`` (``validate_signal``, the method
-  behind ``validate_result``): zero outliers.
+* **band**: a tube around the reference, the FMI Cross-Check band method of ``fmpy.util``
+  (``validate_signal``) taken over the reference's own rows and split at every discontinuity
+  of the reference or of its inputs (:mod:`harness.band`): zero outliers.
+
+A failed signal names the time of its first and of its worst outlier, the trace's and the
+reference's values there and what the check allowed (:attr:`SignalCheck.failures`).
+docs/checking.md says what each check allows and what it lets through.
 
 A missing signal, a trace that ends before the reference (or after it), a time grid that does not
 match the reference's, a different end status, or a stale reference (the scenario file or its
@@ -24,8 +29,19 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.band import Outlier, band, breakpoints, first_and_worst
+from harness.check_plot import plot_overlay
+from harness.check_text import (
+    OVERRIDES_DIR,
+    check_command,
+    format_table,
+    generate_command,
+    pair_of_commands,
+    regenerate,
+    scenario_argument,
+)
 from harness.errors import ReferenceFormatError, ReferenceNotFoundError
-from harness.result import SIGNAL_UNITS, SimulationResult
+from harness.result import SimulationResult
 from harness.scenario import Scenario
 from reference.opt import format_overrides
 
@@ -48,6 +64,25 @@ class SignalCheck:
     tol: float
     band_outliers: int
     passed: bool
+    #: rows over the tight tolerance, and the first and the worst of them (None: none)
+    tight_outliers: int = 0
+    tight_first: Outlier | None = None
+    tight_worst: Outlier | None = None
+    band_first: Outlier | None = None
+    band_worst: Outlier | None = None
+
+    @property
+    def failures(self) -> list[str]:
+        """One line per check the signal failed: where, the values, and what was allowed."""
+        lines = []
+        for what, count, first, worst in (
+                (f"tight (tolerance {self.tol:.3g})", self.tight_outliers, self.tight_first,
+                 self.tight_worst),
+                ("band", self.band_outliers, self.band_first, self.band_worst)):
+            if count:
+                lines.append(f"{self.signal}: {what}: {count} row(s) outside, first at "
+                             f"{first.describe()}; worst at {worst.describe()}")
+        return lines
 
 
 @dataclass
@@ -81,7 +116,8 @@ def reference_paths(scenario: str, ref_dir: Path | None = None) -> dict[str, Pat
             "opt": ref_dir / f"{scenario}_ref.opt"}
 
 
-def read_reference(name: str, kind: str, ref_dir: Path | None = None):
+def read_reference(name: str, kind: str, ref_dir: Path | None = None, *,
+                   source: Path | str | None = None):
     """The stored reference ``kind`` ("ref" or "ct") of a scenario, or None if there is none.
 
     Raises
@@ -98,11 +134,13 @@ def read_reference(name: str, kind: str, ref_dir: Path | None = None):
         return read_csv(str(path))
     except (OSError, ValueError, IndexError) as exc:  # IndexError: fewer than two lines
         raise ReferenceFormatError(f"{path}: not a reference CSV ({exc}); run "
-                                   f"python -m reference.generate {name}") from None
+                                   f"{regenerate(name, ref_dir, source)}") from None
 
 
-def load_reference(name: str, ref_dir: Path | None = None) -> StoredReference:
-    """Read a scenario's ``_ref.opt`` and ``_ref.csv`` and check that they match each other.
+def load_reference(name: str, ref_dir: Path | None = None, *,
+                   source: Path | str | None = None) -> StoredReference:
+    """Read a scenario's ``_ref.opt`` and ``_ref.csv`` and check that they match each other
+    (``source``: the scenario's file, named by the hints of the errors).
 
     Raises
     ------
@@ -118,18 +156,18 @@ def load_reference(name: str, ref_dir: Path | None = None) -> StoredReference:
     missing = [p for p in (paths["ref"], paths["opt"]) if not p.is_file()]
     if missing:
         raise ReferenceNotFoundError(f"{name}: no reference file {missing[0]}; run "
-                                     f"python -m reference.generate {name}")
+                                     f"{regenerate(name, ref_dir, source)}")
     try:
         opt = read_opt(paths["opt"])
     except SidecarError as exc:
-        raise ReferenceFormatError(str(exc)) from None
-    ref = read_reference(name, "ref", ref_dir)
+        raise ReferenceFormatError(f"{exc}; run {regenerate(name, ref_dir, source)}") from None
+    ref = read_reference(name, "ref", ref_dir, source=source)
     columns = ("time", *opt["Signals"])
     if ref.dtype.names != columns or len(ref) != opt["Rows"]:
         raise ReferenceFormatError(
             f"{paths['ref']}: expected the columns {', '.join(columns)} and {opt['Rows']} rows "
             f"of its sidecar, got {', '.join(ref.dtype.names)} and {len(ref)} rows; run "
-            f"python -m reference.generate {name}")
+            f"{regenerate(name, ref_dir, source)}")
     return StoredReference(name, opt, ref)
 
 
@@ -162,21 +200,41 @@ def check_result(result: SimulationResult, *, scenario: Scenario | None = None,
     """
     stored = load_reference(result.scenario, ref_dir) if stored is None else stored
     opt, check = stored.opt, ScenarioCheck(result.scenario)
-    _check_provenance(check, opt, result, scenario)
-    _check_overrides(check, opt, overrides or {})
+    _check_provenance(check, opt, result, scenario, ref_dir, overrides or {})
+    _check_overrides(check, opt, overrides or {},
+                     scenario_argument(result.scenario, scenario and scenario.path))
     rows = _matching_rows(check, result, stored.ref, opt)
     if rows is None:
         return check
     rows, shared = rows
     ref = stored.ref[shared]
+    present = [name for name in opt["Signals"] if name in result.names]
     for name in opt["Signals"]:
-        if name not in result.names:
+        if name not in present:
             check.problems.append(f"{name}: signal missing from the trace "
                                   f"(trace has {', '.join(result.names)})")
-            continue
+    breaks = breakpoints(ref["time"], ref, opt["Signals"],
+                         inputs=None if scenario is None else scenario.inputs,
+                         limits=_voltage_limits(scenario, overrides or {}))
+    for name in present:
         tol = _tolerance(name, opt["signals"][name], scenario, rtol)
-        check.signals.append(_compare_signal(name, result.array[rows], ref, tol))
+        check.signals.append(_compare_signal(name, result.array[rows], ref, tol, breaks,
+                                             opt["StepSize"]))
     return check
+
+
+def _voltage_limits(scenario: Scenario | None,
+                    overrides: Mapping[str, object]) -> tuple[float, float] | None:
+    """The controller's supply limits (e_min, e_max) when it limits its voltage, else None
+    (the FMUs' defaults: no limit; 0 and 24 V when limited)."""
+    if scenario is None:
+        return None
+    params = dict(scenario.controller.parameters)
+    params.update({k.partition(".")[2]: v for k, v in overrides.items()
+                   if k.startswith("controller.")})
+    if not params.get("limit_voltage", False):
+        return None
+    return float(params.get("e_min", 0.0)), float(params.get("e_max", 24.0))
 
 
 def _tolerance(name: str, stored: dict, scenario: Scenario | None, rtol: float | None) -> dict:
@@ -187,37 +245,36 @@ def _tolerance(name: str, stored: dict, scenario: Scenario | None, rtol: float |
     return {"range": stored["range"], "tol": s_atol + s_rtol * stored["range"]}
 
 
-def _check_provenance(check, opt, result, scenario) -> None:
+def _check_provenance(check, opt, result, scenario, ref_dir, overrides) -> None:
     if opt["Algorithm"] != result.algorithm:
         check.problems.append(f"algorithm: trace ran {result.algorithm}, the reference is "
                               f"{opt['Algorithm']}")
     if scenario is not None:
-        _check_scenario_file(check, opt, scenario)
+        _check_scenario_file(check, opt, scenario, ref_dir, overrides)
     if result.status != opt["Status"]:
         check.problems.append(f"status: trace ended '{result.status}' ({result.message}), the "
                               f"reference ended '{opt['Status']}'")
 
 
-def _check_overrides(check, opt, overrides: Mapping[str, object]) -> None:
+def _check_overrides(check, opt, overrides: Mapping[str, object], target: str) -> None:
     """The run and the reference must set the same parameters over the scenario file."""
     run, ref = format_overrides(overrides), opt.get("Overrides", "")
     if run != ref:
-        sets = "".join(f" --set {item}" for item in run.split())
         check.problems.append(
             f"overrides: the run set {run or 'none'}, the reference was generated with "
-            f"{ref or 'none'}; generate a matching one with python -m reference.generate "
-            f"{check.scenario}{sets} --out DIR and check with --references DIR")
+            f"{ref or 'none'}; make a matching one and check against it: "
+            f"{pair_of_commands(target, out=OVERRIDES_DIR, overrides=overrides)}")
 
 
-def _check_scenario_file(check, opt, scenario: Scenario) -> None:
+def _check_scenario_file(check, opt, scenario: Scenario, ref_dir, overrides) -> None:
     """The reference must come from this very file, and know every ``[check.<signal>]``."""
     name = check.scenario
     if scenario.path is not None and Path(scenario.path).is_file():
         digest = hashlib.sha256(Path(scenario.path).read_bytes()).hexdigest()
         if digest != opt["ScenarioSha256"]:
             check.problems.append(f"{name}: the reference is stale (the scenario file changed "
-                                  f"since it was generated); run python -m reference.generate "
-                                  f"{name}")
+                                  f"since it was generated); run "
+                                  f"{regenerate(name, ref_dir, scenario.path, overrides)}")
     for signal in sorted(set(scenario.check.signals) - set(opt["Signals"])):
         check.problems.append(f"check.{signal}: the reference has no signal {signal!r} "
                               f"(it has {', '.join(opt['Signals'])})")
@@ -255,20 +312,22 @@ def _matching_rows(check, result, ref, opt):
     return k, shared
 
 
-def _compare_signal(name, trace, ref, tol) -> SignalCheck:
-    from fmpy.util import validate_signal
-
+def _compare_signal(name, trace, ref, tol, breaks, h) -> SignalCheck:
+    """The tight check and the band check of one signal (:mod:`harness.band`)."""
+    t = np.asarray(ref["time"], float)
     y, y_ref = np.asarray(trace[name], float), np.asarray(ref[name], float)
-    err = np.abs(y - y_ref)
+    with np.errstate(invalid="ignore"):
+        err = np.abs(y - y_ref)
     max_abs = float(np.max(err)) if len(err) else float("nan")
     rng = tol["range"]
     max_rel = max_abs / rng if rng > 0 else (0.0 if max_abs == 0 else float("inf"))
-    t = np.asarray(trace["time"], float)
-    _, _, _, outliers = validate_signal(t=t.copy(), y=y, t_ref=t.copy(), y_ref=y_ref)
-    n_out = int(np.sum(outliers))
-    finite = bool(np.all(np.isfinite(y)))
-    return SignalCheck(name, max_abs, max_rel, tol["tol"], n_out,
-                       finite and max_abs <= tol["tol"] and n_out == 0)
+    # the tight check: |y - y_ref| <= tol at every row (a non-finite value never is)
+    n_tight, tight_first, tight_worst = first_and_worst(
+        t, y, y_ref, y_ref - tol["tol"], y_ref + tol["tol"], beyond=err - tol["tol"])
+    tube = band(t, y_ref, breaks, h)
+    n_band, band_first, band_worst = first_and_worst(t, y, y_ref, tube.low, tube.high)
+    return SignalCheck(name, max_abs, max_rel, tol["tol"], n_band, n_tight == 0 and n_band == 0,
+                       n_tight, tight_first, tight_worst, band_first, band_worst)
 
 
 @dataclass(frozen=True)
@@ -312,7 +371,7 @@ def check_one(task: CheckTask) -> tuple[SimulationResult, ScenarioCheck]:
     scenario = load_scenario(task.scenario).with_overrides(fmi_version=task.fmi_version)
     result = run_session(scenario, task.overrides, fmu_dir=task.fmu_dir,
                          fmu_paths=task.fmu_paths)
-    check = check_result(result, scenario=scenario, stored=task.stored,
+    check = check_result(result, scenario=scenario, stored=task.stored, ref_dir=task.ref_dir,
                          overrides=task.overrides)
     if task.figures_dir is not None:
         plot_overlay(result, Path(task.figures_dir) / f"{scenario.name}_check.png",
@@ -333,19 +392,20 @@ def check_tasks(names, *, ref_dir: Path | None = None, **options) -> list[CheckT
 
 
 def _stored(scenario: Scenario, ref_dir: Path) -> StoredReference:
-    """The scenario's reference; for a file of one's own, the error says how to make one."""
-    from harness.scenario import SCENARIO_DIR
-
+    """The scenario's reference; for a file of one's own, the error says how to make one (in
+    the folder given, else in a new one, DIR)."""
+    name = scenario.name
+    target = scenario_argument(name, scenario.path)
     try:
-        return load_reference(scenario.name, ref_dir)
+        return load_reference(name, ref_dir, source=scenario.path)
     except ReferenceNotFoundError:
-        path, name = scenario.path, scenario.name
-        if path is None or Path(path).resolve().parent == SCENARIO_DIR.resolve():
+        if target == name:
             raise
+        out = "DIR" if ref_dir.resolve() == REFERENCE_DIR.resolve() else ref_dir
         raise ReferenceNotFoundError(
             f"{name}: no reference in {ref_dir} (expected {name}_ref.csv and {name}_ref.opt); "
-            f"make one with python -m reference.generate {path} --out DIR and check with "
-            f"mbss check {path} --references DIR") from None
+            f"make one with {generate_command(target, out=out)} and check with "
+            f"{check_command(target, references=out)}") from None
 
 
 def run_and_check(names, *, fmu_dir=None, fmu_paths=None, figures_dir=None, ref_dir=None,
@@ -387,54 +447,3 @@ def progress_line(done: int, total: int, result: SimulationResult, check: Scenar
     return (f"[{done:>{width}}/{total}] {result.scenario}: {result.status} at "
             f"t = {result.end_time:g} s, check {'PASS' if check.passed else 'FAIL'} "
             f"({result.wall_time:.1f} s)")
-
-
-def plot_overlay(result: SimulationResult, path: Path, *,
-                 ref_dir: Path | None = None) -> Path | None:
-    """Trace, reference and their difference for every signal of the reference."""
-    from harness.plot import png_figure, trace
-
-    ref = read_reference(result.scenario, "ref", ref_dir)
-    if ref is None:
-        return None
-    signals = [n for n in ref.dtype.names[1:] if n in result.names]
-    t0, h = result.start_time, result.step
-    k = np.rint((ref["time"] - t0) / h).astype(int)
-    keep = k < len(result.array)
-    with png_figure(path, figsize=(10, 1.9 * len(signals)), dpi=80, layout="tight") as fig:
-        axes = fig.subplots(len(signals), 2, squeeze=False)
-        for row, name in enumerate(signals):
-            values = result[name][k[keep]]
-            left, right = axes[row]
-            trace(left, ref["time"][keep], values, label="trace")
-            trace(left, ref["time"], ref[name], "--", lw=1, label="reference")
-            left.set_ylabel(f"{name} [{SIGNAL_UNITS.get(name, '')}]")
-            trace(right, ref["time"][keep], values - ref[name][keep], lw=0.8)
-            right.set_ylabel(f"error [{SIGNAL_UNITS.get(name, '')}]")
-            for ax in (left, right):
-                ax.grid(True, alpha=0.3)
-        axes[0][0].legend(fontsize=7)
-        axes[0][0].set_title(f"{result.scenario}: trace vs reference")
-        axes[0][1].set_title("trace - reference")
-        for ax in axes[-1]:
-            ax.set_xlabel("time [s]")
-    return path
-
-
-def format_table(checks: list[ScenarioCheck]) -> str:
-    """A plain-text table: scenario, signal, max abs error, max rel error, outliers, verdict."""
-    w = max([len("scenario")] + [len(c.scenario) for c in checks])
-    head = (f"{'scenario':<{w}} {'signal':<7} {'max abs err':>12} {'max rel err':>12} "
-            f"{'tol (abs)':>10} {'outliers':>8}  result")
-    lines = [head, "-" * len(head)]
-    for c in checks:
-        for s in c.signals:
-            lines.append(f"{c.scenario:<{w}} {s.signal:<7} {s.max_abs:>12.3e} {s.max_rel:>12.3e} "
-                         f"{s.tol:>10.2e} {s.band_outliers:>8d}  "
-                         f"{'PASS' if s.passed else 'FAIL'}")
-        for p in c.problems:
-            lines.append(f"{c.scenario:<{w}} {'-':<7} {'':>12} {'':>12} {'':>10} {'':>8}  "
-                         f"FAIL: {p}")
-    n_pass = sum(c.passed for c in checks)
-    lines.append(f"{n_pass} passed, {len(checks) - n_pass} failed")
-    return "\n".join(lines)

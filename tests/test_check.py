@@ -88,7 +88,8 @@ def test_missing_signal_short_trace_and_grid_mismatch_are_named_failures(runs):
 
 def test_missing_reference_is_a_typed_error(runs, tmp_path):
     with pytest.raises(ReferenceNotFoundError, match=r"^linear_lqr: no reference file .*"
-                       r"linear_lqr_ref\.csv; run python -m reference\.generate linear_lqr"):
+                       r"linear_lqr_ref\.csv; run `python -m reference\.generate linear_lqr --out "
+                       r"\S+`$"):
         check_result(runs("linear_lqr"), ref_dir=tmp_path)
 
 

@@ -68,9 +68,10 @@ def test_no_reference_in_the_folder_is_exit_2_and_says_how_to_make_one(fmus_env,
                                                                        tmp_path, capsys):
     assert main(["check", str(mine), "--references", str(tmp_path / "none")]) == 2
     err = capsys.readouterr().err
-    assert re.match(r"mbss: error: my: no reference in .*none \(expected my_ref\.csv and "
-                    r"my_ref\.opt\); make one with python -m reference\.generate .*my\.toml "
-                    r"--out DIR and check with mbss check .*my\.toml --references DIR$", err)
+    assert re.match(r"mbss: error: my: no reference in (\S+)none \(expected my_ref\.csv and "
+                    r"my_ref\.opt\); make one with python -m reference\.generate \S+my\.toml "
+                    r"--out \1none and check with mbss check \S+my\.toml --references \1none$",
+                    err)
     assert main(["check", str(mine)]) == 2  # the package's folder has none for a file of one's own
     assert "python -m reference.generate" in capsys.readouterr().err
 

@@ -2,7 +2,8 @@
 
 The tube is the FMI Cross-Check band of ``fmpy.util.validate_signal`` (the method behind
 ``fmpy.util.validate_result``) with its parameters: ``dx`` = 20 of ``num`` = 1000 samples of the
-run wide (a window of +-1 % of the run's duration about each instant) and ``dy`` = 10 % of the
+run wide (a window of +-0.95 % of the run's duration about each instant, centred where fmpy's
+is one sample off centre) and ``dy`` = 10 % of the
 signal's range high above and below the reference's extremes in that window.  Two things are
 done differently, and both only narrow the tube where fmpy's was wrong:
 
@@ -95,11 +96,12 @@ def breakpoints(t: np.ndarray, ref: np.ndarray, signals: Iterable[str], *,
     """Every instant the tube is split at: the step times of ``inputs`` (the scenario's
     ``[inputs]``, ``{"role.input": ((t, value), ...)}``) inside the run, the edges of the
     voltage's saturation (``limits``: the controller's (e_min, e_max) when it limits), and
-    the steps of the reference's ``signals`` (:func:`reference_steps`)."""
+    the steps of the reference's ``signals`` (:func:`reference_steps`).  A step time outside
+    the run splits nothing (every row is on one side of it)."""
     signals = list(signals)
     found = set(reference_steps(t, (ref[s] for s in signals)))
     for steps in (inputs or {}).values():
-        found.update(float(ts) for ts, _ in steps if t[0] < ts <= t[-1])
+        found.update(float(ts) for ts, _ in steps)
     if limits is not None and "e" in signals:
         found.update(saturation_edges(t, np.asarray(ref["e"], float), limits))
     return sorted(found)
@@ -111,7 +113,8 @@ def band(t: np.ndarray, y_ref: np.ndarray, breaks: Iterable[float], h: float) ->
     """
     t, y_ref = np.asarray(t, float), np.asarray(y_ref, float)
     n = len(t)
-    half = 0.5 * BAND_DX * (t[-1] - t[0]) / (BAND_NUM - 1) if n > 1 else 0.0
+    # fmpy's window of dx samples spans dx - 1 steps of its resampled grid (i - 10 .. i + 9)
+    half = 0.5 * (BAND_DX - 1) * (t[-1] - t[0]) / (BAND_NUM - 1) if n > 1 else 0.0
     segment = np.searchsorted(np.asarray(sorted(breaks), float), t + GRID_SLACK * h,
                               side="right")
     seg_start = np.searchsorted(segment, segment, side="left")
@@ -150,7 +153,7 @@ def first_and_worst(t, y, y_ref, low, high, beyond=None):
     if beyond is None:
         with np.errstate(invalid="ignore"):
             beyond = np.maximum(low - y, y - high)
-    beyond = np.where(np.isfinite(y) & np.isfinite(beyond), beyond, np.inf)
+    beyond = np.where(np.isfinite(y) & ~np.isnan(beyond), beyond, np.inf)
     out = np.flatnonzero(beyond > 0)
     if len(out) == 0:
         return 0, None, None

@@ -160,7 +160,7 @@ def load_reference(name: str, ref_dir: Path | None = None, *,
     try:
         opt = read_opt(paths["opt"])
     except SidecarError as exc:
-        raise ReferenceFormatError(f"{exc}; run {regenerate(name, ref_dir, source)}") from None
+        raise ReferenceFormatError(str(exc)) from None  # the sidecar's own words
     ref = read_reference(name, "ref", ref_dir, source=source)
     columns = ("time", *opt["Signals"])
     if ref.dtype.names != columns or len(ref) != opt["Rows"]:

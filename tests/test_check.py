@@ -155,3 +155,30 @@ def test_table_lists_every_signal_and_the_verdict(runs):
         assert "linear_lqr" in table and s.signal in table
     assert table.splitlines()[-1] == "1 passed, 0 failed"
     assert np.isfinite([s.max_abs for s in check.signals]).all()
+
+
+def test_a_fail_names_the_first_and_the_worst_outlier_with_values_and_limits(runs):
+    result = runs("linear_lqr")
+    stored = load_reference("linear_lqr")
+    tol = stored.opt["signals"]["y"]["tol"]
+    rng = stored.opt["signals"]["y"]["range"]
+    array = result.array.copy()
+    array["y"][1000] += 3 * tol  # t = 1 s: over the tolerance, inside the band
+    array["y"][2000] += 0.5 * rng  # t = 2 s: the worst, outside the band too
+    check = check_result(dataclasses.replace(result, array=array))
+    y = {s.signal: s for s in check.signals}["y"]
+    assert not y.passed and (y.tight_outliers, y.band_outliers) == (2, 1)
+    assert (y.tight_first.time, y.tight_worst.time, y.band_first.time) == (1.0, 2.0, 2.0)
+    first = y.tight_first
+    assert (first.value, first.ref) == (array["y"][1000],
+                                        stored.ref["y"][stored.ref["time"] == 1.0][0])
+    assert (first.low, first.high) == (first.ref - tol, first.ref + tol)
+    assert y.band_first.low < y.band_first.ref < y.band_first.high < y.band_first.value
+    table = format_table([check]).splitlines()
+    lines = [line.strip() for line in table if line.startswith("    y: ")]
+    assert lines == y.failures and len(lines) == 2
+    assert lines[0].startswith(f"y: tight (tolerance {tol:.3g}): 2 row(s) outside, first at "
+                               "t = 1 s: trace ")
+    assert "; worst at t = 2 s: trace " in lines[0] and "allowed [" in lines[0]
+    assert lines[1].startswith("y: band: 1 row(s) outside, first at t = 2 s: trace ")
+    assert [s.signal for s in check.signals if not s.passed] == ["y"]

@@ -19,7 +19,7 @@ from reference.generate import main as generate
 @pytest.fixture
 def here(tmp_path, monkeypatch, fmu_dir):
     """A folder holding 'my rig/my.toml' (the linear state feedback for 1 s), made the cwd."""
-    monkeypatch.setenv("MBSS_FMU_DIR", str(fmu_dir))
+    monkeypatch.setenv("MBSS_FMU_DIR", str(fmu_dir.resolve()))  # before the cwd moves
     monkeypatch.chdir(tmp_path)
     text = load_scenario("linear_state_feedback").path.read_text()
     (tmp_path / "my rig").mkdir()

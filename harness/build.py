@@ -33,8 +33,8 @@ from harness.errors import FMUBuildError
 from harness.registry import FMI_VERSIONS, FMU_SOURCES, FMUSource
 from harness.xsd import xs_double
 
-__all__ = ["EDITIONS", "UNITS", "Edition", "build_all", "build_editions", "build_one",
-           "complete_model_description", "edition_script", "markdown_tables"]
+__all__ = ["EDITIONS", "UNITS", "Edition", "build_all", "build_compiled_loop", "build_editions",
+           "build_one", "complete_model_description", "edition_script", "markdown_tables"]
 
 #: SI base-unit exponents of every unit used by the variable tables.
 UNITS = {
@@ -187,7 +187,16 @@ def build_editions(
                 _validate(name, path)
             if log is not None:
                 log(f"{name}: {path}" + (" (validate_fmu: no problems)" if validate else ""))
+    build_compiled_loop(Path(dest), log)
     return built
+
+
+def build_compiled_loop(dest: Path, log: Callable[[str], None] | None = None) -> None:
+    """The compiled stepping loop (:mod:`harness.cloop`) into ``dest/native/``, beside the
+    FMUs; where no C compiler is found, one line says so and the harness runs its Python loop."""
+    from harness.cloop import build_loop
+
+    build_loop(dest, log=log or (lambda line: None))
 
 
 def _checked(only, fmi_versions) -> tuple[list[str], list[int]]:

@@ -349,8 +349,11 @@ def end_conditions(lp: Loop) -> Callable[[int, float], tuple | None]:
     return ended
 
 
-def run_loop(lp: Loop, *, jacobi: bool) -> tuple[int, str, str]:
+def run_loop(lp: Loop, *, jacobi: bool, library=None) -> tuple[int, str, str]:
     """Step from t_0 to t_N; returns (n_rows, status, message), raises FMUFailureError.
+
+    ``library``: a :class:`harness.cloop.LoopLibrary` runs the compiled loop instead (the
+    same calls in the same order, the same result: :mod:`harness.cloop`); None: this one.
 
     Gauss-Seidel: read the plant, set the controller inputs, read the controller, set the
     plant inputs, step both (u_k = f(x_k)). Jacobi: read both, set both, step both (a
@@ -358,6 +361,10 @@ def run_loop(lp: Loop, *, jacobi: bool) -> tuple[int, str, str]:
     buffers still hold what was read at t_k when the inputs are set).
     The sides must be bound (:func:`bind`) and the initial exchange done.
     """
+    if library is not None:  # the engine hook: the compiled loop
+        from harness.cloop import run_compiled
+
+        return run_compiled(lp, jacobi=jacobi, library=library)
     # [inputs]: without any, the exchange is the same calls as ever
     feeds = _feed_calls(lp) if lp.feeds else {}
     exchange = _exchange(lp, jacobi=jacobi, feeds=feeds)

@@ -123,7 +123,7 @@ def run_record(scenario: Scenario, result: SimulationResult, *,
                         "file": str(fmus[role].path)} for role in ROLES},
         "result": {"status": result.status, "message": result.message,
                    "end_time": result.end_time, "rows": len(result.array),
-                   "wall_time": result.wall_time},
+                   "wall_time": result.wall_time, "engine": result.engine},
         "files": {kind: Path(path).name for kind, path in files.items()},
     })
 

@@ -58,6 +58,9 @@ class SimulationResult:
         Messages the FMUs logged, as ``"[STATUS] <FMU>: message"``.
     wall_time : float
         Seconds spent in instantiation, initialisation and the stepping loop.
+    engine : str
+        The stepping loop that ran: ``"python"`` (:mod:`harness.loop`) or ``"compiled"``
+        (:mod:`harness.cloop`); the same trace either way.
     """
 
     array: np.ndarray
@@ -71,6 +74,7 @@ class SimulationResult:
     parameters: Mapping[str, float] = field(default_factory=dict)
     log: tuple[str, ...] = ()
     wall_time: float = 0.0
+    engine: str = "python"
 
     @property
     def ok(self) -> bool:

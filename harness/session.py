@@ -20,6 +20,11 @@ Lifecycle::
 * A run's result holds only that run's log messages and errors; a failed run (an FMU error,
   a discard, a non-finite value) is a result with status ``"error"``, and the next run of the
   same session starts clean.
+* The stepping loop is the compiled one (:mod:`harness.cloop`) or the Python one
+  (:mod:`harness.loop`), the same trace bit for bit: ``engine`` (``"auto"``, the default, or
+  ``$MBSS_ENGINE``: compiled where neither FMU runs Python itself; ``"compiled"``;
+  ``"python"``), chosen when the session opens, per run by ``run(engine=...)``; the result
+  says which ran (``SimulationResult.engine``).
 * ``close()`` terminates and frees both instances; it is idempotent, and the context manager
   calls it on every exit, also on an exception.
 """
@@ -41,7 +46,8 @@ from harness.errors import (
     UnknownVariableError,
     nearest,
 )
-from harness.fmus import fmu_path
+from harness.cloop import ErrorList, resolve_engine
+from harness.fmus import fmu_path, resolve_fmu_dir
 from harness.inputs import plan_inputs
 from harness.instance import FMUFailureError, Instance, call, instance_class
 from harness.loop import Loop, bind, initial_exchange, initialise, make_sides, run_loop
@@ -67,6 +73,9 @@ class Session:
     fmu_paths : mapping, optional
         ``{model identifier: path}``, taking precedence over ``fmu_dir`` (the files must be of
         the scenario's FMI version).
+    engine : str, optional
+        The stepping loop: ``"auto"`` (default, or ``$MBSS_ENGINE``), ``"compiled"`` or
+        ``"python"`` (see :func:`harness.cloop.resolve_engine`).
 
     Raises
     ------
@@ -91,9 +100,11 @@ class Session:
         *,
         fmu_dir: str | Path | None = None,
         fmu_paths: Mapping[str, Path] | None = None,
+        engine: str | None = None,
     ) -> None:
         self._scenario = scenario
-        self._errors: list = []  # error-status messages of the current run, both FMUs
+        # error-status messages of the current run, both FMUs (and a flag for the C loop)
+        self._errors: list = ErrorList()
         self._insts: dict[str, Instance] = {}
         self._closed = True  # until loaded: close() then has nothing to free
         version = scenario.fmi_version  # FMI 3: <fmu_dir>/fmi3/<Name>.fmu, fmpy's FMU3Slave
@@ -120,6 +131,8 @@ class Session:
         )
         self._conns, self._interfaces = conns, {r: i.interface for r, i in insts.items()}
         self._feeds(scenario)  # [inputs] checked before anything is loaded
+        self._fmu_dir = None if fmu_dir is None else resolve_fmu_dir(fmu_dir)
+        self._engine = resolve_engine(engine, insts.values(), self._fmu_dir)
         self._insts, self._closed, self._used = insts, False, False
         try:
             for inst in insts.values():
@@ -134,6 +147,16 @@ class Session:
         return self._scenario
 
     @property
+    def engine(self) -> str:
+        """The stepping loop of a run without ``engine=``: ``"compiled"`` or ``"python"``."""
+        return self._engine[0]
+
+    @property
+    def library(self):
+        """The compiled loop's :class:`harness.cloop.LoopLibrary` the runs use, or None."""
+        return self._engine[1]
+
+    @property
     def closed(self) -> bool:
         """True once :meth:`close` was called (or loading failed)."""
         return self._closed
@@ -146,6 +169,7 @@ class Session:
         stop_time: float | None = None,
         step: float | None = None,
         algorithm: str | None = None,
+        engine: str | None = None,
     ) -> SimulationResult:
         """One co-simulation run of the scenario, with parameters and settings changed.
 
@@ -157,6 +181,8 @@ class Session:
             [s] replace the scenario's (the grid must still end on ``stop_time``).
         algorithm : str, optional
             ``"gauss-seidel"`` or ``"jacobi"``.
+        engine : str, optional
+            ``"auto"``, ``"compiled"`` or ``"python"`` for this run (default: the session's).
 
         Returns
         -------
@@ -174,17 +200,20 @@ class Session:
         """
         scenario = self._configured(overrides or {}, start_time=start_time,
                                     stop_time=stop_time, step=step, algorithm=algorithm)
+        used, library = self._engine if engine is None else resolve_engine(
+            engine, self._insts.values(), self._fmu_dir)
         t_start, lp, parameters = time.perf_counter(), self._new_loop(scenario), {}
         try:
             self._begin(scenario, lp, parameters)
-            n_rows, status, message = run_loop(lp, jacobi=scenario.algorithm == "jacobi")
+            n_rows, status, message = run_loop(lp, jacobi=scenario.algorithm == "jacobi",
+                                               library=library)
         except FMUFailureError as failure:
             n_rows, status, message = lp.rows, "error", failure.message()
         return SimulationResult(
             array=self._to_array(lp, n_rows), status=status, message=message,
             scenario=scenario.name, parameters=parameters,
             log=tuple(line for inst in self._insts.values() for line in inst.formatted_log()),
-            wall_time=time.perf_counter() - t_start,
+            wall_time=time.perf_counter() - t_start, engine=used,
             **{key: getattr(scenario, key) for key in ("algorithm", *_SETTINGS)},
         )
 

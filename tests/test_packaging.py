@@ -88,7 +88,7 @@ def test_the_wheel_carries_the_fmu_sources_references_and_license(dists):
     names = set(zipfile.ZipFile(dists[1]).namelist())
     assert {"fmu_src/MaglevPlant.py", "fmu_src/mbss_fmu_base.py", "harness/CONTRACT.md",
             f"reference/{SCENARIO}_ref.csv", f"reference/{SCENARIO}_ref.opt",
-            f"harness/scenarios/{SCENARIO}.toml"} <= names
+            f"harness/scenarios/{SCENARIO}.toml", "harness/cloop/mbss_loop.c"} <= names
     assert any(n.endswith("licenses/LICENSE") for n in names)
     assert "build_fmu.py" not in names
     # every module of the source tree's packages, so that no subcommand is lost in an install

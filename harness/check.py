@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -297,6 +297,7 @@ class CheckTask:
     ref_dir: Path | None = None
     overrides: Mapping[str, object] | None = None
     fmi_version: int | None = None
+    engine: str | None = None  # the stepping loop (harness.cloop.ENGINES; None: the default)
 
     def cost(self) -> float:
         """Rough run time: communication steps, the nonlinear plant's about twice as dear."""
@@ -311,7 +312,7 @@ def check_one(task: CheckTask) -> tuple[SimulationResult, ScenarioCheck]:
 
     scenario = load_scenario(task.scenario).with_overrides(fmi_version=task.fmi_version)
     result = run_session(scenario, task.overrides, fmu_dir=task.fmu_dir,
-                         fmu_paths=task.fmu_paths)
+                         fmu_paths=task.fmu_paths, engine=task.engine)
     check = check_result(result, scenario=scenario, stored=task.stored,
                          overrides=task.overrides)
     if task.figures_dir is not None:
@@ -351,7 +352,7 @@ def _stored(scenario: Scenario, ref_dir: Path) -> StoredReference:
 def run_and_check(names, *, fmu_dir=None, fmu_paths=None, figures_dir=None, ref_dir=None,
                   overrides=None, workers: int | None = 1,
                   progress: Callable[[str], None] | None = None,
-                  fmi_version: int | None = None) -> list[CheckedRun]:
+                  fmi_version: int | None = None, engine: str | None = None) -> list[CheckedRun]:
     """Simulate each scenario, check it, and (with ``figures_dir``) write
     ``<figures_dir>/<name>_check.png`` overlays; returns the :class:`CheckedRun` list.
 
@@ -368,6 +369,7 @@ def run_and_check(names, *, fmu_dir=None, fmu_paths=None, figures_dir=None, ref_
 
     tasks = check_tasks(names, ref_dir=ref_dir, fmu_dir=fmu_dir, fmu_paths=fmu_paths,
                         figures_dir=figures_dir, overrides=overrides, fmi_version=fmi_version)
+    tasks = [replace(task, engine=engine) for task in tasks]  # --engine
     done = []
 
     def tell(index: int, outcome) -> None:

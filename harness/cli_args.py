@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 
-__all__ = ["fmi_version_arg", "positive_float", "positive_int"]
+__all__ = ["engine_arg", "fmi_version_arg", "loop_args", "positive_float", "positive_int"]
 
 
 def fmi_version_arg(parser: argparse.ArgumentParser) -> None:
@@ -17,6 +17,21 @@ def fmi_version_arg(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fmi-version", type=int, metavar="N",
                         help="run the FMUs' FMI 2.0 (2) or FMI 3.0 (3: FMU folder/fmi3/) "
                              "editions (default: the scenario's fmi_version, else 2)")
+
+
+def engine_arg(parser: argparse.ArgumentParser) -> None:
+    """``--engine compiled|python|auto``: the stepping loop (None when not given: auto, or
+    ``$MBSS_ENGINE``; see harness.cloop)."""
+    parser.add_argument("--engine", choices=("compiled", "python", "auto"),
+                        help="the stepping loop: compiled (C) or python, the same trace bit "
+                             "for bit (default: auto, compiled where neither FMU runs Python; "
+                             "or $MBSS_ENGINE)")
+
+
+def loop_args(parser: argparse.ArgumentParser) -> None:
+    """``--fmi-version`` and ``--engine`` (mbss run, mbss check)."""
+    fmi_version_arg(parser)
+    engine_arg(parser)
 
 
 def positive_float(text: str) -> float:

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from harness import container_cli
-from harness.cli_args import fmi_version_arg, positive_float, positive_int
+from harness.cli_args import loop_args, positive_float, positive_int
 from harness.errors import UsageError
 from harness.fmus import FMU_DIR_HELP, FMU_DIR_LOOKUP, ensure_fmus, resolve_fmu_dir
 from harness.result import SimulationResult, write_csv
@@ -86,6 +86,7 @@ def run_scenario(
     build: bool = True,
     log: Callable[[str], None] | None = None,
     fmi_version: int | None = None,
+    engine: str | None = None,
 ) -> RunOutput:
     """Load a scenario, run it with ``overrides``, write its CSV and JSON sidecar, summarise it.
 
@@ -113,7 +114,7 @@ def run_scenario(
                              log=log, fmi_version=scenario.fmi_version)
     overrides = dict(overrides or {})
     result = run_session(scenario, overrides, fmu_dir=folder, algorithm=algorithm, step=step,
-                         stop_time=stop_time)
+                         stop_time=stop_time, engine=engine)
     fmus = describe_roles(scenario, fmu_dir=folder)
     summary = summarize(result, scenario, calculated=_calculated(result, fmus),
                         overrides=overrides)
@@ -206,7 +207,7 @@ def _run_args(parser: argparse.ArgumentParser) -> None:
                         help="override the stop time [s]")  # fmt: skip
     parser.add_argument("--plot", action="store_true",
                         help="also draw STEM.png (output, input and states)")
-    fmi_version_arg(parser)
+    loop_args(parser)
     _fmu_dir_arg(parser)
 
 
@@ -215,7 +216,7 @@ def _run(args: argparse.Namespace) -> int:
     out = run_scenario(args.scenario, output_dir=args.output_dir, overrides=overrides,
                        algorithm=args.algorithm, step=args.step, stop_time=args.stop,
                        name=args.name, plot=args.plot, fmu_dir=folder, build=False,
-                       fmi_version=args.fmi_version)
+                       fmi_version=args.fmi_version, engine=args.engine)
     print(format_summary(out.summary))
     if out.csv is not None:
         written = [p for p in (out.csv, out.json, out.png) if p is not None]
@@ -259,7 +260,7 @@ def _check_args(parser):
     _set_arg(parser)
     parser.add_argument("-o", "--output-dir", metavar="DIR",
                         help="also draw an overlay figure per scenario into DIR")
-    fmi_version_arg(parser)
+    loop_args(parser)
     _fmu_dir_arg(parser)
 
 
@@ -276,7 +277,7 @@ def _check(args) -> int:
     overrides = _prepared(names[0], args)[1] if args.set else None
     runs = run_and_check(names, fmu_dir=folder, figures_dir=args.output_dir,
                          ref_dir=args.references, overrides=overrides, workers=None,
-                         progress=_stderr, fmi_version=args.fmi_version)
+                         progress=_stderr, fmi_version=args.fmi_version, engine=args.engine)
     checks = [run.check for run in runs]
     print(format_table(checks))
     if args.output_dir:

@@ -39,6 +39,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from harness.cloop import ErrorList, resolve_engine
 from harness.errors import (
     ScenarioTypeError,
     SessionClosedError,
@@ -46,7 +47,6 @@ from harness.errors import (
     UnknownVariableError,
     nearest,
 )
-from harness.cloop import ErrorList, resolve_engine
 from harness.fmus import fmu_path, resolve_fmu_dir
 from harness.inputs import plan_inputs
 from harness.instance import FMUFailureError, Instance, call, instance_class

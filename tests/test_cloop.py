@@ -11,11 +11,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cloop_native import build_native_pair
 
 from harness.scenario import FMUSpec, load_scenario, scenario_names
 from harness.session import Session
-
-from cloop_native import build_native_pair
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 

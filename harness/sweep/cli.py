@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from harness.cli_args import engine_arg
 from harness.errors import UsageError
 from harness.fmus import FMU_DIR_HELP
 
@@ -79,6 +80,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="figures, headline numbers and verdicts of the shipped studies "
                              "from the results under -o ROOT (default: out/sweep)")
     parser.add_argument("--fmu-dir", metavar="DIR", help=FMU_DIR_HELP)
+    engine_arg(parser)
 
 
 def handle(args: argparse.Namespace) -> int:
@@ -108,7 +110,8 @@ def handle(args: argparse.Namespace) -> int:
     overrides = typed_overrides(sets, load_scenario(spec.scenario), fmu_dir=folder)
     out = args.output_dir or f"out/sweep/{spec.name}"
     options = SweepOptions(workers=args.workers, scheduler=args.scheduler,
-                           resume=args.resume, fmu_dir=folder, overrides=overrides)
+                           resume=args.resume, fmu_dir=folder, overrides=overrides,
+                           engine=args.engine)
     outcome = run_sweep(spec, out, options=options)
     if args.resume:
         print(f"resumed: {outcome.reused} of {outcome.n_points} points reused from {out}")

@@ -60,6 +60,7 @@ class SweepJob:
     settings: tuple[tuple[str, Any], ...]
     fmu_paths: tuple[tuple[str, str], ...]
     overrides: tuple[tuple[str, Any], ...] = ()
+    engine: str | None = None  # the stepping loop of every point (harness.cloop.ENGINES)
 
 
 @dataclass(frozen=True)
@@ -78,6 +79,7 @@ class SweepOptions:
     fmu_paths: Mapping[str, Path] | None = None
     progress: bool | None = None
     overrides: Mapping[str, Any] | None = None
+    engine: str | None = None  # "compiled", "python", "auto" (None: auto or $MBSS_ENGINE)
 
 
 @dataclass(frozen=True)
@@ -138,7 +140,7 @@ def _simulate_point(job: SweepJob, settings: Mapping[str, Any], overrides: Mappi
     source = dict(job.sources)[settings["scenario"]]
     session = _session(job, source, settings.get("y_max"))
     return session.run(overrides, stop_time=settings.get("stop_time"), step=settings.get("step"),
-                       algorithm=settings.get("algorithm"))
+                       algorithm=settings.get("algorithm"), engine=job.engine)
 
 
 def close_sessions() -> None:
@@ -297,7 +299,7 @@ def run_sweep(spec: SweepSpec | str | Path, out_dir: str | Path, *,
                                             "overrides": dict(checked.overrides)})
     reused = store.open(resume=options.resume)
     todo = [p for p in checked.points if p.index not in store.done]
-    job = make_job(checked)
+    job = dataclasses.replace(make_job(checked), engine=options.engine)
     with _progress(len(checked.points), reused, options.progress) as progress:
         try:
             if not todo:

@@ -47,6 +47,23 @@ def _row(r: Row, width: int) -> str:
             f"{worst:<14} {r.compared_with}{unit}")
 
 
+#: (faster, slower) contenders whose ratio the report states in words, when both ran.
+SPEEDUPS = (("mbss compiled loop, gauss-seidel", "mbss gauss-seidel"),
+            ("mbss compiled loop, gauss-seidel on native FMUs",
+             "mbss python loop, gauss-seidel on native FMUs"),
+            ("mbss compiled loop, gauss-seidel on native FMUs",
+             "libcosim (libcosimpy) on native FMUs"),
+            ("mbss compiled loop, gauss-seidel on native FMUs",
+             "Ecos (ecospy), trace by get_real on native FMUs"))
+
+
+def _speedups(rows: list[Row]) -> list[str]:
+    """``"  <a>: 12.3x faster than <b>"`` for the pairs of :data:`SPEEDUPS` measured here."""
+    wall = {r.contender: r.wall_us for r in rows if r.wall_us}
+    return [f"  {a}: {wall[b] / wall[a]:.1f}x faster than {b} (wall time, measured in turns)"
+            for a, b in SPEEDUPS if a in wall and b in wall]
+
+
 def format_report(report: BenchReport) -> str:
     """The report as text: one table per scenario, then the sweep point and the start-up."""
     width = max(len(r.contender) for rows in report.cases.values() for r in rows)
@@ -55,7 +72,7 @@ def format_report(report: BenchReport) -> str:
              f"machine: {report.machine}; {report.date}"]
     for name, rows in report.cases.items():
         lines += ["", f"{name:<{width + 2}}  us/step   CPU us  / mbss  worst |diff|/range  "
-                  "compared with", *(_row(r, width) for r in rows)]
+                  "compared with", *(_row(r, width) for r in rows), *_speedups(rows)]
     sp, st = report.sweep_point, report.startup
     lines += ["", f"sweep point ({sp['scenario']}, {sp['steps']} steps, CPU ms per point): "
               f"Session.run {sp['run_ms']:.1f} (of which the loop {sp['loop_ms']:.1f}), "

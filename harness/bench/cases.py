@@ -1,7 +1,9 @@
 """What ``mbss bench`` runs on: a scenario cut to N communication steps, its FMUs, its references.
 
 A :class:`Case` holds one open :class:`~harness.session.Session` (the FMUs loaded once, reset
-between runs) and the three references a trace is judged against (:class:`Reference`):
+between runs), the same case on the native edition of the FMUs when it is built
+(``<FMU folder>/native/<Name>.fmu``: :attr:`Case.native`, else None), and the three
+references a trace is judged against (:class:`Reference`):
 
 * ``"gauss-seidel"`` -- the scenario's stored reference, ``reference/<name>_ref.csv`` (the exact
   sampled-data loop, Gauss-Seidel: the shipped scenarios' algorithm);
@@ -69,6 +71,8 @@ class Case:
     session: Session
     references: dict  # "gauss-seidel" / "jacobi" / "continuous" -> Reference
     stack: contextlib.ExitStack = field(default_factory=contextlib.ExitStack)
+    native: Case | None = None  # the same case on the native FMUs (None: not built)
+    missing: str = ""  # why there is no native case
 
     @property
     def n(self) -> int:
@@ -103,6 +107,16 @@ def open_case(name: str, *, steps: int, fmu_dir: Path) -> Case:
     case = Case(name, scenario, Path(fmu_dir), paths, Session(scenario, fmu_paths=_by_model(
         scenario, paths)), references)
     case.stack.callback(case.session.close)
+    native = {role: Path(fmu_dir) / "native" / f"{getattr(scenario, role).fmu}.fmu"
+              for role in paths}
+    absent = [str(p) for p in native.values() if not p.is_file()]
+    if absent:
+        case.missing = (f"skipped: no native FMU {', '.join(absent)} (mbss build --edition "
+                        "native)")
+        return case
+    case.native = Case(name, scenario, Path(fmu_dir) / "native", native, Session(
+        scenario, fmu_paths=_by_model(scenario, native)), references)
+    case.stack.callback(case.native.close)
     return case
 
 

@@ -17,6 +17,7 @@ calls as the harness's loop. The other engines and the FMU-free loops: :mod:`.ex
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -26,7 +27,7 @@ from fmpy.fmi2 import fmi2Real, fmi2ValueReference
 from harness.bench.cases import SIGNALS, Case
 from harness.loop import c_library
 
-__all__ = ["Contender", "Job", "naive_loop", "harness_contenders"]
+__all__ = ["Contender", "Job", "harness_contenders", "naive_loop", "native_contenders"]
 
 
 @dataclass
@@ -65,23 +66,25 @@ class Contender:
     prepare: Callable[[Case], Job]
     requires: tuple[str, ...] = ()
     unit: str = "step"
+    native: bool = False  # runs on the native FMUs (Case.native)
 
 
 def _columns(rows: np.ndarray, names) -> dict:
     return {name: rows[:, j] for j, name in enumerate(names) if name in SIGNALS}
 
 
-def _mbss(algorithm: str) -> Callable[[Case], Job]:
+def _mbss(algorithm: str, engine: str = "python") -> Callable[[Case], Job]:
     def prepare(case: Case) -> Job:
         out = {}
 
         def run() -> None:
-            out["result"] = case.session.run(algorithm=algorithm)
+            out["result"] = case.session.run(algorithm=algorithm, engine=engine)
 
         def trace() -> dict:
             result = out["result"]
-            if not result.ok:
-                raise RuntimeError(f"mbss {algorithm} on {case.name}: {result.message}")
+            if not result.ok or result.engine != engine:
+                raise RuntimeError(f"mbss {algorithm} on {case.name} ({result.engine} loop, "
+                                   f"{engine} asked): {result.message}")
             return {s: result[s] for s in SIGNALS}
 
         return Job(run, trace, case.n)
@@ -173,7 +176,22 @@ def harness_contenders() -> list[Contender]:
     return [
         Contender("mbss gauss-seidel", "gauss-seidel", _mbss("gauss-seidel")),
         Contender("mbss jacobi", "jacobi", _mbss("jacobi")),
+        Contender("mbss compiled loop, gauss-seidel", "gauss-seidel",
+                  _mbss("gauss-seidel", "compiled")),
         Contender("naive fmpy loop (per-variable get/set)", "gauss-seidel", _naive),
         Contender("floor: fmi2DoStep of both FMUs only", None, _do_step_only),
         Contender("floor: one empty fmi2GetReal/SetReal", None, _empty_get_set, unit="call"),
+    ]
+
+
+def native_contenders(engines: list[Contender]) -> list[Contender]:
+    """The contenders on the native FMUs: the compiled and the Python loop of mbss, and the
+    engines among ``engines`` (libcosim, Ecos) on the same native FMU files."""
+    on = " on native FMUs"
+    return [
+        Contender("mbss compiled loop, gauss-seidel" + on, "gauss-seidel",
+                  _mbss("gauss-seidel", "compiled"), native=True),
+        Contender("mbss python loop, gauss-seidel" + on, "gauss-seidel", _mbss("gauss-seidel"),
+                  native=True),
+        *(dataclasses.replace(c, name=c.name + on, native=True) for c in engines),
     ]

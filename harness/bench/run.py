@@ -25,7 +25,7 @@ from datetime import date
 from pathlib import Path
 
 from harness.bench.cases import BENCH_SCENARIOS, Case, open_case, worst_difference
-from harness.bench.contenders import Contender, harness_contenders
+from harness.bench.contenders import Contender, harness_contenders, native_contenders
 from harness.bench.external import external_contenders
 
 __all__ = ["BenchReport", "Row", "contenders", "machine", "measure_session", "measure_startup",
@@ -67,7 +67,9 @@ class BenchReport:
 
 def contenders() -> list[Contender]:
     """Every contender, in the order of the report."""
-    return harness_contenders() + external_contenders()
+    external = external_contenders()
+    engines = [c for c in external if c.name.startswith(("libcosim", "Ecos"))]
+    return harness_contenders() + external + native_contenders(engines)
 
 
 def machine() -> str:
@@ -94,7 +96,7 @@ def skip_reason(contender: Contender) -> str:
 
 def _timed(contender: Contender, case: Case) -> tuple[float, float, dict | None]:
     """One repeat: (wall s, CPU s, trace) of the job's run (prepare and trace untimed)."""
-    job = contender.prepare(case)
+    job = contender.prepare(case.native if contender.native else case)
     try:
         gc.collect()
         gc.disable()  # as timeit does: a collection would land on whoever runs then
@@ -111,7 +113,8 @@ def _timed(contender: Contender, case: Case) -> tuple[float, float, dict | None]
 
 def _measure(case: Case, todo: list[Contender], repeat: int) -> list[Row]:
     """Every contender of ``todo`` ``repeat`` times in turn; the rows, ratio not yet set."""
-    rows = {c.name: Row(c.name, c.unit, skipped=skip_reason(c)) for c in todo}
+    rows = {c.name: Row(c.name, c.unit, skipped=skip_reason(c) or (
+        case.missing if c.native and case.native is None else "")) for c in todo}
     times = {c.name: [] for c in todo}
     for _ in range(repeat):
         for c in todo:

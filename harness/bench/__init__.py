@@ -10,13 +10,17 @@ harness (Gauss-Seidel) and the worst difference of its trace from a reference, r
 signal's range:
 
 * the mbss harness, Gauss-Seidel (against the stored reference) and Jacobi (against the Jacobi
-  loop computed by the independent reference generator);
+  loop computed by the independent reference generator), its Python loop; the compiled loop
+  (:mod:`harness.cloop`), Gauss-Seidel, on the same pythonfmu FMUs;
 * libcosim and Ecos on the same FMU files (Jacobi engines: the Jacobi reference);
 * a naive fmpy loop (per-variable ``getReal``/``setReal``; the stored reference);
 * python-control's ``input_output_response`` and scipy's ``solve_ivp`` of the continuous loop
   (no FMUs; the stored continuous reference);
 * the floors: both FMUs' ``fmi2DoStep`` alone, and one empty ``fmi2GetReal``/``fmi2SetReal``
-  (per call): what the FMUs cost before the harness does anything.
+  (per call): what the FMUs cost before the harness does anything;
+* on the native edition of the same FMUs (``<FMU folder>/native/``, when built; else each row
+  says it is skipped and why): the compiled loop, the Python loop, libcosim and Ecos, so that
+  every ratio comes from one run; the report states the compiled loop's speed-ups in words.
 
 Then what one point of a sweep costs in an open session (instances reused,
 :func:`measure_session`) and the start-up of ``mbss run`` as a new process

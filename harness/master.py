@@ -25,6 +25,7 @@ def simulate(
     *,
     fmu_dir: str | Path | None = None,
     fmu_paths: Mapping[str, Path] | None = None,
+    engine: str | None = None,
 ) -> SimulationResult:
     """Co-simulate the scenario's plant and controller FMUs on the fixed communication grid.
 
@@ -36,6 +37,9 @@ def simulate(
         Folder with ``<Name>.fmu`` (default ``$MBSS_FMU_DIR`` or ``<repo>/dist``).
     fmu_paths : mapping, optional
         ``{model identifier: path}``, taking precedence over ``fmu_dir``.
+    engine : str, optional
+        The stepping loop, ``"auto"`` (default, or ``$MBSS_ENGINE``), ``"compiled"`` or
+        ``"python"``: the same trace bit for bit (:mod:`harness.cloop`).
 
     Returns
     -------
@@ -51,6 +55,6 @@ def simulate(
         or a value of the wrong type; nothing is instantiated then.
     """
     t_start = time.perf_counter()
-    with Session(scenario, fmu_dir=fmu_dir, fmu_paths=fmu_paths) as session:
+    with Session(scenario, fmu_dir=fmu_dir, fmu_paths=fmu_paths, engine=engine) as session:
         result = session.run()
     return dataclasses.replace(result, wall_time=time.perf_counter() - t_start)

@@ -131,7 +131,7 @@ class Session:
         )
         self._conns, self._interfaces = conns, {r: i.interface for r, i in insts.items()}
         self._feeds(scenario)  # [inputs] checked before anything is loaded
-        self._fmu_dir = None if fmu_dir is None else resolve_fmu_dir(fmu_dir)
+        self._fmu_dir = resolve_fmu_dir(fmu_dir)  # where the build put the compiled loop
         self._engine = resolve_engine(engine, insts.values(), self._fmu_dir)
         self._insts, self._closed, self._used = insts, False, False
         try:

@@ -365,6 +365,11 @@ def run_loop(lp: Loop, *, jacobi: bool, library=None) -> tuple[int, str, str]:
         from harness.cloop import run_compiled
 
         return run_compiled(lp, jacobi=jacobi, library=library)
+    return _python_loop(lp, jacobi=jacobi)
+
+
+def _python_loop(lp: Loop, *, jacobi: bool) -> tuple[int, str, str]:
+    """The loop of :func:`run_loop`, in Python."""
     # [inputs]: without any, the exchange is the same calls as ever
     feeds = _feed_calls(lp) if lp.feeds else {}
     exchange = _exchange(lp, jacobi=jacobi, feeds=feeds)

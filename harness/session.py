@@ -205,15 +205,20 @@ class Session:
         t_start, lp, parameters = time.perf_counter(), self._new_loop(scenario), {}
         try:
             self._begin(scenario, lp, parameters)
-            n_rows, status, message = run_loop(lp, jacobi=scenario.algorithm == "jacobi",
-                                               library=library)
+            end = run_loop(lp, jacobi=scenario.algorithm == "jacobi", library=library)
         except FMUFailureError as failure:
-            n_rows, status, message = lp.rows, "error", failure.message()
+            end = lp.rows, "error", failure.message()
+        return self._result(scenario, lp, end, parameters, t_start=t_start, engine=used)
+
+    def _result(self, scenario: Scenario, lp: Loop, end: tuple, parameters: dict, *,
+                t_start: float, engine: str) -> SimulationResult:
+        """The result of a run that ended with ``end`` = (n_rows, status, message)."""
+        n_rows, status, message = end
         return SimulationResult(
             array=self._to_array(lp, n_rows), status=status, message=message,
             scenario=scenario.name, parameters=parameters,
             log=tuple(line for inst in self._insts.values() for line in inst.formatted_log()),
-            wall_time=time.perf_counter() - t_start, engine=used,
+            wall_time=time.perf_counter() - t_start, engine=engine,
             **{key: getattr(scenario, key) for key in ("algorithm", *_SETTINGS)},
         )
 

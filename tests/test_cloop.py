@@ -7,12 +7,14 @@ them: the GIL released) with every end condition.
 from __future__ import annotations
 
 import dataclasses
+import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 from cloop_native import build_native_pair
 
+from harness.cloop.library import compiler
 from harness.scenario import FMUSpec, load_scenario, scenario_names
 from harness.session import Session
 
@@ -39,8 +41,13 @@ def both(session: Session, overrides=None, **settings):
             session.run(overrides, engine="compiled", **settings))
 
 
+needs_cc = pytest.mark.skipif(compiler() is None, reason="no C compiler ($CC, cc, gcc, clang) here")
+
+
 @pytest.fixture(scope="module")
 def native(tmp_path_factory) -> dict[str, Path]:
+    if shutil.which("cc") is None:
+        pytest.skip("no C compiler (cc) here to build the tiny native FMUs")
     return build_native_pair(tmp_path_factory.mktemp("native"))
 
 
@@ -56,6 +63,7 @@ def native_scenario(stop_time: float = 2.0, **changes):
 @pytest.mark.slow
 @pytest.mark.parametrize("fmi_version", (2, 3))
 @pytest.mark.parametrize("name", scenario_names())
+@needs_cc
 def test_every_shipped_scenario_is_bit_for_bit_the_python_loop(name, fmi_version, fmu_dir):
     scenario = load_scenario(name).with_overrides(fmi_version=fmi_version)
     with Session(scenario, fmu_dir=fmu_dir, engine="compiled") as session:
@@ -64,6 +72,7 @@ def test_every_shipped_scenario_is_bit_for_bit_the_python_loop(name, fmi_version
             assert_same(*both(session, algorithm=algorithm))
 
 
+@needs_cc
 @pytest.mark.parametrize("fmi_version", (2, 3))
 def test_every_shipped_scenario_over_its_first_steps(fmi_version, fmu_dir):
     """A quick run of the same comparison: 150 steps of each scenario, both algorithms."""
@@ -75,6 +84,7 @@ def test_every_shipped_scenario_over_its_first_steps(fmi_version, fmu_dir):
                 assert_same(*both(session, algorithm=algorithm, stop_time=stop))
 
 
+@needs_cc
 def test_an_early_end_and_a_rewiring_on_pythonfmu(fmu_dir):
     """A bound crossed and a contact, run to their end (a few seconds); a wiring that is not
     one contiguous block of the outputs (the inputs gathered)."""
@@ -167,6 +177,7 @@ def test_without_a_compiler_the_python_loop_runs_with_one_notice(native, monkeyp
                      "expected one on PATH; the Python loop is used"]
 
 
+@needs_cc
 def test_the_build_step_writes_the_library_a_stale_one_is_ignored(monkeypatch, tmp_path):
     from harness.cloop import library
 

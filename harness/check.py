@@ -3,28 +3,22 @@
 Every signal of the reference is compared two ways, at the reference's stored points:
 
 * **tight**: ``max |trace - reference| <= atol + rtol * range`` with the scenario's ``[check]``
-  tolerances (defaults by plant FMU in the scenario schema: 1e-9 of the range for the linear
-  plant, 1e-7 for the nonlinear one), which the ``<scenario>_ref.opt`` sidecar repeats;
-* **band**: a tube around the reference, the FMI Cross-Check band method of ``fmpy.util``
-  (``validate_signal``) taken over the reference's own rows and split at every discontinuity
-  of the reference or of its inputs (:mod:`harness.band`): zero outliers.
+  tolerances, which the ``<scenario>_ref.opt`` sidecar repeats;
+* **band**: the FMI Cross-Check band method over the reference's own rows, split at every
+  discontinuity of the reference or of its inputs (:mod:`harness.band`): zero outliers.
 
-A failed signal names the time of its first and of its worst outlier, the trace's and the
-reference's values there and what the check allowed (:attr:`SignalCheck.failures`).
-docs/checking.md says what each check allows and what it lets through.
-
-A missing signal, a trace that ends before the reference (or after it), a time grid that does not
-match the reference's, a different end status, or a stale reference (the scenario file or its
-tolerances changed since it was generated) is a named failure, never skipped. A reference that is
-missing or does not read is an error (:class:`~harness.errors.ReferenceNotFoundError`,
-:class:`~harness.errors.ReferenceFormatError`), raised before anything is simulated.
+docs/checking.md says what each check allows and lets through, and how a FAIL is worded. A
+missing signal, a trace shorter or longer than the reference, another time grid or end status,
+or a stale reference is a named failure, never skipped; a missing or unreadable reference is an
+error (:class:`~harness.errors.ReferenceNotFoundError`, ``ReferenceFormatError``), raised before
+anything is simulated.
 """
 
 from __future__ import annotations
 
 import hashlib
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -358,6 +352,7 @@ class CheckTask:
     overrides: Mapping[str, object] | None = None
     fmi_version: int | None = None
     edition: str | None = None
+    engine: str | None = None  # the stepping loop (harness.cloop.ENGINES; None: the default)
 
     def cost(self) -> float:
         """Rough run time: communication steps, the nonlinear plant's about twice as dear."""
@@ -373,7 +368,7 @@ def check_one(task: CheckTask) -> tuple[SimulationResult, ScenarioCheck]:
     scenario = load_scenario(task.scenario).with_overrides(fmi_version=task.fmi_version,
                                                            edition=task.edition)
     result = run_session(scenario, task.overrides, fmu_dir=task.fmu_dir,
-                         fmu_paths=task.fmu_paths)
+                         fmu_paths=task.fmu_paths, engine=task.engine)
     check = check_result(result, scenario=scenario, stored=task.stored, ref_dir=task.ref_dir,
                          overrides=task.overrides)
     if task.figures_dir is not None:
@@ -414,8 +409,8 @@ def _stored(scenario: Scenario, ref_dir: Path) -> StoredReference:
 def run_and_check(names, *, fmu_dir=None, fmu_paths=None, figures_dir=None, ref_dir=None,
                   overrides=None, workers: int | None = 1,
                   progress: Callable[[str], None] | None = None,
-                  fmi_version: int | None = None,
-                  edition: str | None = None) -> list[CheckedRun]:
+                  fmi_version: int | None = None, edition: str | None = None,
+                  engine: str | None = None) -> list[CheckedRun]:
     """Simulate each scenario, check it, and (with ``figures_dir``) write
     ``<figures_dir>/<name>_check.png`` overlays; returns the :class:`CheckedRun` list.
 
@@ -433,6 +428,7 @@ def run_and_check(names, *, fmu_dir=None, fmu_paths=None, figures_dir=None, ref_
     tasks = check_tasks(names, ref_dir=ref_dir, fmu_dir=fmu_dir, fmu_paths=fmu_paths,
                         figures_dir=figures_dir, overrides=overrides, fmi_version=fmi_version,
                         edition=edition)
+    tasks = [replace(task, engine=engine) for task in tasks]  # --engine
     done = []
 
     def tell(index: int, outcome) -> None:

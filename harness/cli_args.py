@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import argparse
 
-__all__ = ["edition_arg", "fmi_version_arg", "positive_float", "positive_int"]
+__all__ = ["edition_arg", "engine_arg", "fmi_version_arg", "loop_args", "positive_float",
+           "positive_int"]
 
 
 def fmi_version_arg(parser: argparse.ArgumentParser) -> None:
@@ -27,6 +28,21 @@ def edition_arg(parser: argparse.ArgumentParser) -> None:
                         help="run the pythonfmu editions (python) or the native C ones "
                              "(native: FMU folder/native/) (default: the scenario's edition, "
                              "else python)")
+
+
+def engine_arg(parser: argparse.ArgumentParser) -> None:
+    """``--engine compiled|python|auto``: the stepping loop (None when not given: auto, or
+    ``$MBSS_ENGINE``; see harness.cloop)."""
+    parser.add_argument("--engine", choices=("compiled", "python", "auto"),
+                        help="the stepping loop: compiled (C) or python, the same trace bit "
+                             "for bit (default: auto, compiled where neither FMU runs Python; "
+                             "or $MBSS_ENGINE)")
+
+
+def loop_args(parser: argparse.ArgumentParser) -> None:
+    """``--fmi-version`` and ``--engine`` (mbss run, mbss check)."""
+    fmi_version_arg(parser)
+    engine_arg(parser)
 
 
 def positive_float(text: str) -> float:

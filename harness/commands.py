@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from harness import build_cli, container_cli
-from harness.cli_args import fmi_version_arg, positive_float, positive_int
+from harness.cli_args import loop_args, positive_float, positive_int
 from harness.errors import UsageError
 from harness.fmus import FMU_DIR_HELP, ensure_fmus, resolve_fmu_dir
 from harness.interrupt import exit_code, interrupted, stop_on_signals
@@ -84,6 +84,7 @@ def run_scenario(
     log: Callable[[str], None] | None = None,
     fmi_version: int | None = None,
     edition: str | None = None,
+    engine: str | None = None,
 ) -> RunOutput:
     """Load a scenario, run it with ``overrides``, write its CSV and JSON sidecar, summarise it.
 
@@ -112,7 +113,7 @@ def run_scenario(
                              log=log, fmi_version=scenario.fmi_version, edition=scenario.edition)
     overrides = dict(overrides or {})
     result = run_session(scenario, overrides, fmu_dir=folder, algorithm=algorithm, step=step,
-                         stop_time=stop_time)
+                         stop_time=stop_time, engine=engine)
     fmus = describe_roles(scenario, fmu_dir=folder)
     summary = summarize(result, scenario, calculated=_calculated(result, fmus),
                         overrides=overrides)
@@ -207,7 +208,7 @@ def _run_args(parser: argparse.ArgumentParser) -> None:
                         help="override the stop time [s]")  # fmt: skip
     parser.add_argument("--plot", action="store_true",
                         help="also draw STEM.png (output, input and states)")
-    fmi_version_arg(parser)
+    loop_args(parser)
     _fmu_dir_arg(parser)
 
 
@@ -217,7 +218,8 @@ def _run(args: argparse.Namespace) -> int:
         out = run_scenario(args.scenario, output_dir=args.output_dir, overrides=overrides,
                            algorithm=args.algorithm, step=args.step, stop_time=args.stop,
                            name=args.name, plot=args.plot, fmu_dir=folder, build=False,
-                           fmi_version=args.fmi_version, edition=args.edition)
+                           fmi_version=args.fmi_version, edition=args.edition,
+                           engine=args.engine)
     print(format_summary(out.summary))
     if out.csv is not None:
         written = [p for p in (out.csv, out.json, out.png) if p is not None]
@@ -270,7 +272,7 @@ def _check_args(parser):
     _set_arg(parser)
     parser.add_argument("-o", "--output-dir", metavar="DIR",
                         help="also draw an overlay figure per scenario into DIR")
-    fmi_version_arg(parser)
+    loop_args(parser)
     _fmu_dir_arg(parser)
 
 
@@ -287,7 +289,8 @@ def _check(args) -> int:
     overrides = _prepared(names[0], args)[1] if args.set else None
     runs = run_and_check(names, fmu_dir=folder, figures_dir=args.output_dir,
                          ref_dir=args.references, overrides=overrides, workers=None,
-                         progress=_stderr, fmi_version=args.fmi_version, edition=args.edition)
+                         progress=_stderr, fmi_version=args.fmi_version, edition=args.edition,
+                         engine=args.engine)
     checks = [run.check for run in runs]
     print(format_table(checks))
     if args.output_dir:

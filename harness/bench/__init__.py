@@ -10,13 +10,17 @@ harness (Gauss-Seidel) and the worst difference of its trace from a reference, r
 signal's range:
 
 * the mbss harness, Gauss-Seidel (against the stored reference) and Jacobi (against the Jacobi
-  loop computed by the independent reference generator);
+  loop computed by the independent reference generator), its Python loop; the compiled loop
+  (:mod:`harness.cloop`), Gauss-Seidel, on the same pythonfmu FMUs;
 * libcosim and Ecos on the same FMU files (Jacobi engines: the Jacobi reference);
 * a naive fmpy loop (per-variable ``getReal``/``setReal``; the stored reference);
 * python-control's ``input_output_response`` and scipy's ``solve_ivp`` of the continuous loop
   (no FMUs; the stored continuous reference);
 * the floors: both FMUs' ``fmi2DoStep`` alone, and one empty ``fmi2GetReal``/``fmi2SetReal``
-  (per call): what the FMUs cost before the harness does anything.
+  (per call): what the FMUs cost before the harness does anything;
+* on the native edition of the same FMUs (``<FMU folder>/native/``, when built; else each row
+  says it is skipped and why): the compiled loop, the Python loop, libcosim and Ecos, so that
+  every ratio comes from one run; the report states the compiled loop's speed-ups in words.
 
 Then what one point of a sweep costs in an open session (instances reused,
 :func:`measure_session`) and the start-up of ``mbss run`` as a new process
@@ -47,6 +51,23 @@ def _row(r: Row, width: int) -> str:
             f"{worst:<14} {r.compared_with}{unit}")
 
 
+#: (faster, slower) contenders whose ratio the report states in words, when both ran.
+SPEEDUPS = (("mbss compiled loop, gauss-seidel", "mbss gauss-seidel"),
+            ("mbss compiled loop, gauss-seidel on native FMUs",
+             "mbss python loop, gauss-seidel on native FMUs"),
+            ("mbss compiled loop, gauss-seidel on native FMUs",
+             "libcosim (libcosimpy) on native FMUs"),
+            ("mbss compiled loop, gauss-seidel on native FMUs",
+             "Ecos (ecospy), trace by get_real on native FMUs"))
+
+
+def _speedups(rows: list[Row]) -> list[str]:
+    """``"  <a>: 12.3x faster than <b>"`` for the pairs of :data:`SPEEDUPS` measured here."""
+    wall = {r.contender: r.wall_us for r in rows if r.wall_us}
+    return [f"  {a}: {wall[b] / wall[a]:.1f}x faster than {b} (wall time, measured in turns)"
+            for a, b in SPEEDUPS if a in wall and b in wall]
+
+
 def format_report(report: BenchReport) -> str:
     """The report as text: one table per scenario, then the sweep point and the start-up."""
     width = max(len(r.contender) for rows in report.cases.values() for r in rows)
@@ -55,7 +76,7 @@ def format_report(report: BenchReport) -> str:
              f"machine: {report.machine}; {report.date}"]
     for name, rows in report.cases.items():
         lines += ["", f"{name:<{width + 2}}  us/step   CPU us  / mbss  worst |diff|/range  "
-                  "compared with", *(_row(r, width) for r in rows)]
+                  "compared with", *(_row(r, width) for r in rows), *_speedups(rows)]
     sp, st = report.sweep_point, report.startup
     lines += ["", f"sweep point ({sp['scenario']}, {sp['steps']} steps, CPU ms per point): "
               f"Session.run {sp['run_ms']:.1f} (of which the loop {sp['loop_ms']:.1f}), "

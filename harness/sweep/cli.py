@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from harness.cli_args import edition_arg
+from harness.cli_args import edition_arg, engine_arg
 from harness.errors import UsageError
 from harness.fmus import FMU_DIR_HELP
 
@@ -107,6 +107,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "from the results under -o ROOT (default: out/sweep)")
     parser.add_argument("--fmu-dir", metavar="DIR", help=FMU_DIR_HELP)
     edition_arg(parser)
+    engine_arg(parser)
 
 
 def handle(args: argparse.Namespace) -> int:
@@ -141,7 +142,8 @@ def handle(args: argparse.Namespace) -> int:
     options = SweepOptions(workers=args.workers, scheduler=args.scheduler,
                            resume=args.resume, fmu_dir=folder, overrides=overrides,
                            dashboard=args.dashboard, scheduler_timeout=args.scheduler_timeout,
-                           max_points=args.max_points, edition=args.edition)
+                           max_points=args.max_points, edition=args.edition,
+                           engine=args.engine)
     outcome = run_sweep(spec, out, options=options)
     if args.resume:
         dropped = (f"; {len(outcome.dropped)} row(s) of it dropped and run again:"

@@ -60,6 +60,7 @@ class SweepJob:
     settings: tuple[tuple[str, Any], ...]
     fmu_paths: tuple[tuple[str, str], ...]
     overrides: tuple[tuple[str, Any], ...] = ()
+    engine: str | None = None  # the stepping loop of every point (harness.cloop.ENGINES)
 
 
 @dataclass(frozen=True)
@@ -85,6 +86,7 @@ class SweepOptions:
     scheduler_timeout: float | None = None
     max_points: int | None = None
     edition: str | None = None  # the FMUs' edition ("python", "native"; None: the scenario's)
+    engine: str | None = None  # "compiled", "python", "auto" (None: auto or $MBSS_ENGINE)
 
 
 @dataclass(frozen=True)
@@ -146,7 +148,7 @@ def _simulate_point(job: SweepJob, settings: Mapping[str, Any], overrides: Mappi
     source = dict(job.sources)[settings["scenario"]]
     session = _session(job, source, settings.get("y_max"))
     return session.run(overrides, stop_time=settings.get("stop_time"), step=settings.get("step"),
-                       algorithm=settings.get("algorithm"))
+                       algorithm=settings.get("algorithm"), engine=job.engine)
 
 
 def close_sessions() -> None:
@@ -325,7 +327,8 @@ def run_sweep(spec: SweepSpec | str | Path, out_dir: str | Path, *,
     with hold(out_dir, f"mbss sweep {spec.name}"):
         reused = store.open(resume=options.resume, points=checked.points)
         todo = [p for p in checked.points if p.index not in store.done]
-        lost, where = _run_points(make_job(checked), todo, store, options, task,
+        job = dataclasses.replace(make_job(checked), engine=options.engine)
+        lost, where = _run_points(job, todo, store, options, task,
                                   total=len(checked.points), reused=reused)
         files = store.finish()
     statuses = Counter(store.done[p.index][columns.index("status")] for p in todo)

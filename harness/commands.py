@@ -21,13 +21,13 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness import container_cli
+from harness import cli_args, container_cli
 from harness.cli_args import fmi_version_arg, positive_float, positive_int
 from harness.errors import UsageError
 from harness.fmus import FMU_DIR_HELP, FMU_DIR_LOOKUP, ensure_fmus, resolve_fmu_dir
 from harness.result import SimulationResult, write_csv
 from harness.scenario import ALGORITHMS, list_scenarios, load_scenario
-from harness.summary import Summary, format_summary, summarize
+from harness.summary import RUN_EPILOG, Summary, format_summary, summarize
 from harness.sweep import cli as sweep_cli
 
 __all__ = ["COMMANDS", "EXIT_FAILED", "EXIT_OK", "EXIT_USAGE", "RunOutput", "Subcommand",
@@ -86,6 +86,7 @@ def run_scenario(
     build: bool = True,
     log: Callable[[str], None] | None = None,
     fmi_version: int | None = None,
+    expect: bool = True,
 ) -> RunOutput:
     """Load a scenario, run it with ``overrides``, write its CSV and JSON sidecar, summarise it.
 
@@ -95,8 +96,9 @@ def run_scenario(
     so runs with different overrides or settings keep their own files. ``overrides`` are
     ``{"controller.p1": -3.0, ...}``, checked by :meth:`harness.session.Session.run`. FMUs are
     taken from ``fmu_dir`` (default: the lookup order of :mod:`harness.fmus`) and built there
-    first if missing (``build=True``; ``log`` is told), in ``fmi_version`` (2, 3) if given. A
-    failed run (status ``error``) writes nothing: a trace that ends early is never a result.
+    first if missing (``build=True``; ``log`` is told), in ``fmi_version`` (2, 3) if given; with
+    ``expect=False`` the ``[expect]`` verdict is reported, not failed on. A failed run (status
+    ``error``) writes nothing: a trace that ends early is never a result.
 
     Raises
     ------
@@ -116,7 +118,7 @@ def run_scenario(
                          stop_time=stop_time)
     fmus = describe_roles(scenario, fmu_dir=folder)
     summary = summarize(result, scenario, calculated=_calculated(result, fmus),
-                        overrides=overrides)
+                        overrides=overrides, fmus=fmus, expect=expect)
     if not result.ok:
         return RunOutput(result=result, summary=summary, csv=None, png=None)
     return _written(RunOutput(result=result, summary=summary, csv=None, png=None), scenario,
@@ -173,17 +175,6 @@ def _list(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-#: What ``mbss run --help`` says about the summary's numbers.
-_RUN_EPILOG = (
-    "The summary gives the final state, the offset from the set point (y_op, or the last "
-    "y_ref a scenario's [inputs] applied), the 2 % settling "
-    "time of the gap y (the first time from which y stays within 2 % of its total change "
-    "|y(t0) - y(end)| around its final value y(end)), the peak |e| and |i|, the gains the "
-    "controller designed (read back from the FMU), the status and whether the scenario's "
-    "expectation was met. NAME.json beside NAME.csv records what ran."
-)
-
-
 def _set_arg(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", action="append", default=[], metavar="ROLE.NAME=VALUE",
                         help="override a parameter for this run, e.g. --set controller.p1=-3 "
@@ -191,7 +182,7 @@ def _set_arg(parser: argparse.ArgumentParser) -> None:
 
 
 def _run_args(parser: argparse.ArgumentParser) -> None:
-    parser.epilog = _RUN_EPILOG
+    parser.epilog = RUN_EPILOG
     parser.add_argument("scenario", metavar="NAME|FILE", help="scenario name or .toml file")
     parser.add_argument("-o", "--output-dir", default="out", metavar="DIR",
                         help="folder for the outputs (default: out)")
@@ -206,6 +197,8 @@ def _run_args(parser: argparse.ArgumentParser) -> None:
                         help="override the stop time [s]")  # fmt: skip
     parser.add_argument("--plot", action="store_true",
                         help="also draw STEM.png (output, input and states)")
+    cli_args.design_arg(parser)
+    cli_args.no_expect_arg(parser)
     fmi_version_arg(parser)
     _fmu_dir_arg(parser)
 
@@ -215,7 +208,7 @@ def _run(args: argparse.Namespace) -> int:
     out = run_scenario(args.scenario, output_dir=args.output_dir, overrides=overrides,
                        algorithm=args.algorithm, step=args.step, stop_time=args.stop,
                        name=args.name, plot=args.plot, fmu_dir=folder, build=False,
-                       fmi_version=args.fmi_version)
+                       fmi_version=args.fmi_version, expect=not args.no_expect)
     print(format_summary(out.summary))
     if out.csv is not None:
         written = [p for p in (out.csv, out.json, out.png) if p is not None]
@@ -234,7 +227,10 @@ def _prepared(scenario: str, args: argparse.Namespace) -> tuple[Path, dict[str, 
     loaded = load_scenario(scenario).with_overrides(fmi_version=version)
     folder = ensure_fmus(resolve_fmu_dir(args.fmu_dir), fmi_version=loaded.fmi_version,
                          names=(loaded.plant.fmu, loaded.controller.fmu), log=_stderr)
-    return folder, typed_overrides(sets, loaded, fmu_dir=folder)
+    from harness.design_point import with_design  # --design (mbss ssp has none)
+
+    overrides = typed_overrides(sets, loaded, fmu_dir=folder)
+    return folder, with_design(loaded, getattr(args, "design", None), overrides, fmu_dir=folder)
 
 
 def _ensure_fmus_for(names, fmu_dir, fmi_version: int | None = None) -> Path:
@@ -259,29 +255,33 @@ def _check_args(parser):
     _set_arg(parser)
     parser.add_argument("-o", "--output-dir", metavar="DIR",
                         help="also draw an overlay figure per scenario into DIR")
+    cli_args.design_arg(parser)
+    cli_args.no_expect_arg(parser)
     fmi_version_arg(parser)
     _fmu_dir_arg(parser)
 
 
 def _check(args) -> int:
     from harness.check import format_table, run_and_check
+    from harness.expect import expectation_lines
     from harness.scenario import scenario_names
 
     if args.all == bool(args.scenarios):
         raise UsageError("mbss check: name scenarios or give --all (not both)")
     names = scenario_names() if args.all else args.scenarios
-    if args.set and len(names) > 1:
-        raise UsageError("mbss check: --set applies to one scenario; name exactly one")
+    if (args.set or args.design) and len(names) > 1:
+        raise UsageError("mbss check: --set and --design apply to one scenario; name exactly one")
     folder = _ensure_fmus_for(names, args.fmu_dir, args.fmi_version)
-    overrides = _prepared(names[0], args)[1] if args.set else None
+    overrides = _prepared(names[0], args)[1] if args.set or args.design else None
     runs = run_and_check(names, fmu_dir=folder, figures_dir=args.output_dir,
                          ref_dir=args.references, overrides=overrides, workers=None,
                          progress=_stderr, fmi_version=args.fmi_version)
     checks = [run.check for run in runs]
-    print(format_table(checks))
+    lines, unmet = expectation_lines(runs, applied=not args.no_expect)
+    print("\n".join([format_table(checks), *lines]))
     if args.output_dir:
         print(f"overlay figures: {args.output_dir}/<scenario>_check.png")
-    return EXIT_OK if all(c.passed for c in checks) else EXIT_FAILED
+    return EXIT_OK if all(c.passed for c in checks) and not unmet else EXIT_FAILED
 
 
 def _paper_args(parser):

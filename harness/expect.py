@@ -12,7 +12,7 @@ from harness.result import SimulationResult
 from harness.scenario import Expectation
 from reference.schema import OUTCOME_STATUS
 
-__all__ = ["check_expectation"]
+__all__ = ["check_expectation", "expectation_lines"]
 
 #: The status each ending outcome requires (the scenario schema's ``[outcome_status]``):
 #: ``bound`` (y > y_max) or ``contact`` (the ball at the magnet face).
@@ -73,3 +73,24 @@ def _ends(result: SimulationResult, expect: Expectation) -> list[str]:
             f"t = {result.end_time:g} s ({result.message})"
         ]
     return []
+
+
+def expectation_lines(runs, *, applied: bool = True) -> tuple[list[str], bool]:
+    """The ``[expect]`` verdict of each checked run that declares one, as lines, and whether
+    one is unmet and ``applied`` (``mbss check --no-expect``: reported, not failed on).
+
+    ``runs`` are :class:`harness.check.CheckedRun` (``scenario``, ``result``).
+    """
+    lines, unmet = [], False
+    for run in runs:
+        if run.scenario.expect is None:
+            continue
+        problems = check_expectation(run.result, run.scenario.expect)
+        verdict = "met" if not problems else "NOT met: " + "; ".join(problems)
+        if applied:
+            lines.append(f"expectation {run.result.scenario}: {verdict}")
+        else:
+            lines.append(f"expectation {run.result.scenario}: not applied (--no-expect); it "
+                         f"would be {verdict}")
+        unmet |= bool(problems) and applied
+    return lines, unmet

@@ -39,8 +39,10 @@ __all__ = [
     "SCENARIO_DIR",
     "Bounds",
     "Check",
+    "Design",
     "Expectation",
     "FMUSpec",
+    "Sanity",
     "Scenario",
     "accepts",
     "list_scenarios",
@@ -83,6 +85,34 @@ class Bounds:
     """Physical bounds; crossing one ends the run (status "bound"). y_max in m, None = none."""
 
     y_max: float | None = None
+
+
+@dataclass(frozen=True)
+class Design:
+    """``[design]``: design the controller on the plant's model at a consistent operating point
+    (:mod:`harness.design_point` turns it into plain parameters of both FMUs).
+
+    ``operating_point``: ``"keep_gap"`` (the gap ``y_op`` [m] is kept: this table's, else the
+    controller's) or ``"keep_voltage"`` (the voltage ``e_op`` [V] is kept: this table's, else
+    the controller's); ``source`` names where it came from in messages.
+    """
+
+    operating_point: str
+    model: str = schema.default("design.model")
+    y_op: float | None = None
+    e_op: float | None = None
+    source: str = "[design]"
+
+
+@dataclass(frozen=True)
+class Sanity:
+    """``[sanity]``: what the run summary warns about (never ends a run): |e| above
+    ``e_abs_max`` [V], |i| above ``i_abs_max`` [A], y above ``y_max`` [m] (and below the
+    plant's ``y_min``, the magnet face, always)."""
+
+    e_abs_max: float = schema.default("sanity.e_abs_max")
+    i_abs_max: float = schema.default("sanity.i_abs_max")
+    y_max: float = schema.default("sanity.y_max")
 
 
 @dataclass(frozen=True)
@@ -137,6 +167,9 @@ class Scenario:
     inputs: Mapping[str, tuple[tuple[float, float], ...]] = field(default_factory=dict)
     #: the FMI version of the FMUs run: 2 (``<dir>/<Name>.fmu``) or 3 (``<dir>/fmi3/<Name>.fmu``)
     fmi_version: int = schema.default("fmi_version")
+    #: ``[design]``: the controller designed on the plant's model (None: as its parameters say)
+    design: Design | None = None
+    sanity: Sanity = field(default_factory=Sanity)
 
     @property
     def title(self) -> str:
@@ -280,7 +313,17 @@ def _build(data: dict, path: Path) -> Scenario:
             for key, table in data.get("inputs", {}).items()
         }),
         fmi_version=data.get("fmi_version", schema.default("fmi_version")),
+        design=_design(data.get("design")),
+        sanity=Sanity(**{k: float(v) for k, v in data.get("sanity", {}).items()}),
     )
+
+
+def _design(table: dict | None) -> Design | None:
+    if table is None:
+        return None
+    return Design(operating_point=table["operating_point"],
+                  model=table.get("model", schema.default("design.model")),
+                  y_op=_float(table.get("y_op")), e_op=_float(table.get("e_op")))
 
 
 def _float(value: float | int | None) -> float | None:

@@ -34,6 +34,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from harness.design_point import defaults_of, designed_parameters
 from harness.errors import (
     ScenarioTypeError,
     SessionClosedError,
@@ -121,6 +122,7 @@ class Session:
         self._conns, self._interfaces = conns, {r: i.interface for r, i in insts.items()}
         self._feeds(scenario)  # [inputs] checked before anything is loaded
         self._insts, self._closed, self._used = insts, False, False
+        self._defaults = {role: defaults_of(inst.vars) for role, inst in insts.items()}
         try:
             for inst in insts.values():
                 inst.load()
@@ -243,6 +245,7 @@ class Session:
         for key, value in overrides.items():
             role, name = self._parameter(key, value)
             params[role][name] = _plain(value)
+        params = designed_parameters(base, params, self._defaults)  # [design], if any
         specs = {
             role: FMUSpec(getattr(base, role).fmu, MappingProxyType(params[role]))
             for role in ROLES

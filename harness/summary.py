@@ -7,6 +7,7 @@ total change, ``0.02 |y(t0) - y(end)|``, around its final value (:func:`settling
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -17,7 +18,21 @@ from harness.expect import check_expectation
 from harness.result import SIGNAL_UNITS, SimulationResult
 from harness.scenario import Scenario
 
-__all__ = ["Summary", "format_summary", "set_point", "settling_time", "summarize"]
+__all__ = ["RUN_EPILOG", "Summary", "format_summary", "set_point", "settling_time", "summarize"]
+
+#: What ``mbss run --help`` says about the summary's numbers.
+RUN_EPILOG = (
+    "The summary gives the final state, the offset from the set point (y_op, or the last "
+    "y_ref a scenario's [inputs] applied), the 2 % settling "
+    "time of the gap y (the first time from which y stays within 2 % of its total change "
+    "|y(t0) - y(end)| around its final value y(end)), the peak |e| and |i|, the gains the "
+    "controller designed (read back from the FMU), what the design was made on (the "
+    "controller's model and operating point), one warning line each for a model that differs "
+    "from the plant's, an operating point that is not an equilibrium, parameters without "
+    "effect and values beyond physical sanity ([sanity]), the status and whether the "
+    "scenario's expectation was met (with --no-expect: would have been). NAME.json beside "
+    "NAME.csv records what ran."
+)
 
 #: Signals reported in the final state, in this order, when the result has them.
 STATE_SIGNALS = ("y", "v", "i", "y_hat", "v_hat", "i_hat", "e")
@@ -52,6 +67,11 @@ class Summary:
     calculated: Mapping[str, tuple[float, str]] = field(default_factory=dict)
     overrides: Mapping[str, object] = field(default_factory=dict)
     set_point_name: str = "y_op"  # or y_ref: the last value a scenario's [inputs] applied
+    #: what the design was made on (:mod:`harness.run_notes`), and one line per warning
+    design: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    #: False with ``--no-expect``: the expectation is judged and reported, not failed on
+    expect_applied: bool = True
 
     @property
     def expectation_met(self) -> bool | None:
@@ -59,8 +79,9 @@ class Summary:
 
     @property
     def success(self) -> bool:
-        """The run did not fail and met its expectation (if it declares one)."""
-        return self.status != "error" and not self.problems
+        """The run did not fail and met its expectation (if it declares one and it is
+        applied)."""
+        return self.status != "error" and not (self.problems and self.expect_applied)
 
 
 def settling_time(t: np.ndarray, y: np.ndarray, *, fraction: float = 0.02) -> float:
@@ -102,11 +123,14 @@ def set_point(result: SimulationResult) -> float | None:
 
 def summarize(result: SimulationResult, scenario: Scenario | None = None, *,
               calculated: Mapping[str, tuple[float, str]] | None = None,
-              overrides: Mapping[str, object] | None = None) -> Summary:
-    """Summarise ``result``; with ``scenario``, also judge its ``[expect]`` section.
+              overrides: Mapping[str, object] | None = None, fmus: Mapping | None = None,
+              expect: bool = True) -> Summary:
+    """Summarise ``result``; with ``scenario``, also judge its ``[expect]`` section (and fail
+    on it unless ``expect=False``).
 
     ``calculated`` (``{name: (value, unit)}``, read back from the FMUs) and ``overrides`` are
-    carried into the summary as given (see :class:`Summary`).
+    carried into the summary as given (see :class:`Summary`); with ``scenario`` and ``fmus``
+    (``{role: FMUDescription}``) the design lines and warnings of :mod:`harness.run_notes`.
     """
     arr = result.array
     names = result.names
@@ -119,7 +143,8 @@ def summarize(result: SimulationResult, scenario: Scenario | None = None, *,
     def peak(name: str) -> float:
         return float(np.max(np.abs(arr[name]))) if name in names and len(arr) else math.nan
 
-    expect = scenario.expect if scenario is not None else None
+    expectation = scenario.expect if scenario is not None else None
+    notes = _notes(result, scenario, overrides or {}, fmus)
     return Summary(
         scenario=result.scenario,
         status=result.status,
@@ -132,12 +157,26 @@ def summarize(result: SimulationResult, scenario: Scenario | None = None, *,
         peak_abs_e=peak("e"),
         peak_abs_i=peak("i"),
         wall_time=result.wall_time,
-        has_expectation=expect is not None,
-        problems=check_expectation(result, expect),
+        has_expectation=expectation is not None,
+        problems=check_expectation(result, expectation),
         calculated=dict(calculated or {}),
         overrides=dict(overrides or {}),
         set_point_name="y_ref" if "y_ref" in names else "y_op",
+        design=notes.design,
+        warnings=notes.warnings,
+        expect_applied=expect,
     )
+
+
+def _notes(result, scenario, overrides, fmus):
+    from harness.run_notes import RunNotes, run_notes
+
+    if scenario is None or not fmus or not result.parameters:
+        return RunNotes()
+    from harness.design_point import defaults_of
+
+    defaults = {role: defaults_of(fmu.variables) for role, fmu in fmus.items()}
+    return run_notes(result, scenario, overrides, defaults)
 
 
 def format_summary(s: Summary) -> str:
@@ -151,6 +190,7 @@ def format_summary(s: Summary) -> str:
         lines.append("overrides:      " + ", ".join(f"{k} = {v!r}" for k, v in s.overrides.items()))
     lines.append(f"status:         {s.status}" + (f" ({s.message})" if s.message else ""))
     lines += _calculated_lines(s.calculated)
+    lines += [f"{'design:' if k == 0 else '':<16}{line}" for k, line in enumerate(s.design)]
     state = ", ".join(f"{n} = {v:.6g} {SIGNAL_UNITS.get(n, '')}".rstrip()
                       for n, v in s.final.items() if math.isfinite(v))
     if state:
@@ -168,6 +208,7 @@ def format_summary(s: Summary) -> str:
         if math.isfinite(value)]
     lines.append(f"wall time:      {s.wall_time:.2f} s")
     lines.append(_expectation_line(s))
+    lines += [f"warning:        {line}" for line in s.warnings]
     return "\n".join(lines)
 
 
@@ -180,6 +221,10 @@ def _calculated_lines(calculated: Mapping[str, tuple[float, str]]) -> list[str]:
 
 
 def _expectation_line(s: Summary) -> str:
+    if not s.expect_applied and s.expectation_met is not None:
+        verdict = _expectation_line(dataclasses.replace(s, expect_applied=True))
+        return ("expectation:    not applied (--no-expect); it would be "
+                + verdict.split(":", 1)[1].strip())
     if s.expectation_met is None:
         return "expectation:    none declared"
     if s.expectation_met:

@@ -269,10 +269,13 @@ def parse_scenario(data: dict, *, name: str, sha256: str = "", source: str = "")
     ctrl_fmu, ctrl_params = _component(data, "controller", CONTROLLER_FMUS, who)
     inputs = _connections(data.get("connections", {}), ctrl_fmu, who)
     driven = _inputs(data.get("inputs", {}), ctrl_fmu, who)
+    y_ref = driven.get("controller.y_ref")  # the servo design's set point: the value at t0
+    y_ref0 = Y_REF_START if y_ref is None else _first_value(y_ref, t0, h)
+    if "design" in data:
+        _apply_design(data, {"plant": plant_params, "controller": ctrl_params},
+                      (plant_fmu, ctrl_fmu), y_ref0, who)
     plant = Plant(plant_fmu, plant_params, h)
     if ctrl_fmu == SERVO_FMU:
-        y_ref = driven.get("controller.y_ref")  # the design's set point: the value at t0
-        y_ref0 = Y_REF_START if y_ref is None else _first_value(y_ref, t0, h)
         controller = ServoController(ctrl_fmu, ctrl_params, h, inputs, y_ref0)
     else:
         controller = Controller(ctrl_fmu, ctrl_params, h, inputs)
@@ -287,6 +290,62 @@ def parse_scenario(data: dict, *, name: str, sha256: str = "", source: str = "")
         expect=_expect(data.get("expect", {}), signals, who), inputs=driven,
         fmi_version=data.get("fmi_version", schema.default("fmi_version")),
     )
+
+
+def _design_point(mode: str, p: dict, kept: float, who: str) -> tuple[float, float, float]:
+    """(y_op, i_op, e_op) of eq. 9 at rest: keep_gap keeps y_op = ``kept``, keep_voltage
+    keeps e_op = ``kept``."""
+    for name in ("M", "K", "R", "g"):
+        if not p[name] > 0:
+            raise ScenarioError(f"{who}: [design] needs a positive plant {name}, got {p[name]!r}")
+    if not kept > 0:
+        what = "y_op" if mode == "keep_gap" else "e_op"
+        raise ScenarioError(f"{who}: [design] {mode} needs a positive {what}, got {kept!r}")
+    if mode == "keep_gap":
+        current = kept * math.sqrt(p["M"] * p["g"] / p["K"])
+        return kept, current, p["R"] * current
+    current = kept / p["R"]
+    return current * math.sqrt(p["K"] / (p["g"] * p["M"])), current, kept
+
+
+def _apply_design(data: dict, params: dict, fmus: tuple[str, str], y_ref0: float,
+                  who: str) -> None:
+    """Write the parameters of ``[design]`` into ``params`` (by role; see the schema's notes):
+    the controller's M, K, R, L, g from the plant, paper_matrices = false and a consistent
+    operating point (a linear plant's follows); the servo with consistent_operating_point
+    gets the model only. A value the file gives otherwise is an error."""
+    table, (plant_fmu, ctrl_fmu) = data["design"], fmus
+    mode, plant, ctrl = table["operating_point"], params["plant"], params["controller"]
+    wrong = "e_op" if mode == "keep_gap" else "y_op"
+    if wrong in table:
+        raise ScenarioError(f"{who}: [design] {wrong} is computed with {mode}; give "
+                            f"{'y_op' if wrong == 'e_op' else 'e_op'} instead")
+    new = {("controller", n): plant[n] for n in ("M", "K", "R", "L", "g")}
+    if ctrl_fmu == SERVO_FMU and ctrl["consistent_operating_point"]:
+        if mode != "keep_gap" or "y_op" in table:
+            raise ScenarioError(f"{who}: [design] {SERVO_FMU} designs at the equilibrium of its "
+                                "y_ref; expected operating_point = keep_gap without y_op")
+        point = _design_point("keep_gap", plant, y_ref0, who)
+    else:
+        kept = "y_op" if mode == "keep_gap" else "e_op"
+        point = _design_point(mode, plant, float(table.get(kept, ctrl[kept])), who)
+        new.update({("controller", n): v for n, v in zip(("y_op", "i_op", "e_op"), point)})
+        if ctrl_fmu != SERVO_FMU:
+            new["controller", "paper_matrices"] = False
+    if plant_fmu == "MaglevLinearPlant":
+        new.update({("plant", n): v for n, v in zip(("y_op", "i_op", "e_op"), point)})
+    for (role, name), value in new.items():
+        given = data[role].get("parameters", {}).get(name)
+        if given is not None and not _agrees(given, value):
+            raise ScenarioError(f"{who}: [{role}.parameters] {name} = {given!r}, but [design] "
+                                f"sets it to {value!r}; remove one of them")
+        params[role][name] = value
+
+
+def _agrees(given, value) -> bool:
+    if isinstance(value, bool) or isinstance(given, bool):
+        return given is value
+    return abs(given - value) <= 1e-9 * abs(value)
 
 
 def _inputs(table: dict, ctrl_fmu: str, who: str) -> dict:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from harness.cli_args import design_arg
 from harness.errors import UsageError
 from harness.fmus import FMU_DIR_HELP
 
@@ -74,6 +75,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="override a parameter of the sweep's base scenario for every "
                              "point, e.g. --set plant.M=0.22 (typed by the FMU's variable; a "
                              "point's own values win; repeatable)")
+    design_arg(parser)  # made once, on the base plant with --set; points then test that design
     parser.add_argument("--list", action="store_true", help="list the shipped sweeps")
     parser.add_argument("--studies", action="store_true",
                         help="figures, headline numbers and verdicts of the shipped studies "
@@ -95,6 +97,7 @@ def handle(args: argparse.Namespace) -> int:
         raise UsageError("mbss sweep: name a sweep or a SPEC.toml (or give --list)")
     if args.scheduler and args.workers is not None:
         raise UsageError("mbss sweep: --workers is for a local cluster; not with --scheduler")
+    from harness.design_point import with_design
     from harness.fmus import ensure_fmus, resolve_fmu_dir
     from harness.overrides import parse_sets, typed_overrides
     from harness.scenario import load_scenario
@@ -105,7 +108,9 @@ def handle(args: argparse.Namespace) -> int:
     spec = load_spec(args.spec)
     folder = ensure_fmus(resolve_fmu_dir(args.fmu_dir),
                          log=lambda m: print(m, file=sys.stderr))
-    overrides = typed_overrides(sets, load_scenario(spec.scenario), fmu_dir=folder)
+    base = load_scenario(spec.scenario)
+    overrides = with_design(base, args.design, typed_overrides(sets, base, fmu_dir=folder),
+                            fmu_dir=folder)
     out = args.output_dir or f"out/sweep/{spec.name}"
     options = SweepOptions(workers=args.workers, scheduler=args.scheduler,
                            resume=args.resume, fmu_dir=folder, overrides=overrides)

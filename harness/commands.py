@@ -137,10 +137,10 @@ def _written(out: RunOutput, scenario, overrides, fmus, folder: Path, *, name: s
     stem = output_stem(scenario.name, changes, name=name)  # may hold dots: "--name run.v2"
     files = {"csv": write_csv(result, folder / f"{stem}.csv")}
     if plot:
-        from harness.plot import plot_result, run_title
+        from harness.plot import plot_result
 
-        files["png"] = plot_result(result, folder / f"{stem}.png",
-                                   title=run_title(result, overrides=overrides))
+        files["png"] = plot_result(result, folder / f"{stem}.png", overrides=overrides,
+                                   switches=out.summary.switches)
     record = {**run_record(scenario, result, overrides=overrides, fmus=fmus, files=files),
               "fmi_version": scenario.fmi_version}
     return dataclasses.replace(out, csv=files["csv"], png=files.get("png"),

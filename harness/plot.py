@@ -24,8 +24,11 @@ import numpy as np
 
 from harness.result import SimulationResult, atomic_output
 
-__all__ = ["column_index", "decimate", "parameter_text", "png_figure", "plot_result", "run_title",
-           "trace"]
+__all__ = ["column_index", "decimate", "design_text", "parameter_text", "png_figure", "plot_result",
+           "run_title", "trace"]
+
+#: The run figure's size in inches (11 in wide: traces are decimated to its 1100 px columns).
+FIGSIZE = (11, 9.5)
 
 #: Parameter groups shown in a run's title, in this order: (label, names, unit). A group is
 #: shown when the FMU has all of its names (read back after initialisation).
@@ -151,62 +154,57 @@ def parameter_text(result: SimulationResult, *, labels: tuple[str, ...] | None =
     return ", ".join(parts)
 
 
-def run_title(result: SimulationResult, *, overrides: Mapping[str, object] | None = None) -> str:
-    """A run's title from the parameters in force (read back from the FMUs, by
-    :func:`parameter_text`), not from the scenario's description, plus the ``--set``
-    overrides on a second line."""
-    text = parameter_text(result)
+def design_text(result: SimulationResult, switches: Mapping[str, Mapping] | None = None) -> str:
+    """The design actually used, from the values read back: LQR weights (and Kz for the
+    servo) for an LQR design, poles only where poles were placed, then the gains.
+
+    ``switches`` (``{role: {name: bool}}``, the Booleans in force) tell the servo's LQR from
+    its pole placement (default: LQR, the FMU's default)."""
+    c = result.parameters.get("controller", {})
+    use_lqr = bool((switches or {}).get("controller", {}).get("use_lqr", True))
+    fmt = ", ".join
+    if "Qz" in c:  # the servo: LQR on the augmented model, or four placed poles
+        gains = f"K = ({fmt(f'{c[n]:.6g}' for n in ('K1', 'K2', 'K3'))}), Kz = {c['Kz']:.6g}"
+        if use_lqr:
+            q = fmt(f"{c[n]:.3g}" for n in ("Q1", "Q2", "Q3", "Qz"))
+            return f"servo LQR Q = diag({q}), Ru = {c['Ru']:.3g}: {gains}"
+        poles = fmt(f"{c[n]:g}" for n in ("p1", "p2", "p3", "p4"))
+        return f"servo poles p = ({poles}) 1/s: {gains}"
+    labels = ("Q", "Ru", "K") if "Q1" in c else ("p", "q", "K", "G")
+    kind = "LQR" if "Q1" in c else ("observer" if "q1" in c else "state feedback")
+    text = parameter_text(result, labels=labels)
+    return f"{kind}: {text}" if text else ""
+
+
+def run_title(result: SimulationResult, *, overrides: Mapping[str, object] | None = None,
+              switches: Mapping[str, Mapping] | None = None) -> str:
+    """A run's title from the design in force (read back from the FMUs, by
+    :func:`design_text`), not from the scenario's description, plus the ``--set``
+    overrides on a further line."""
+    text = design_text(result, switches)
     title = f"{result.scenario}: {text}" if text else result.scenario
     if overrides:
         title += "\nset: " + ", ".join(f"{k} = {v!r}" for k, v in overrides.items())
     return title
 
 
-def plot_result(result: SimulationResult, path: str | Path, *, title: str | None = None) -> Path:
+def plot_result(result: SimulationResult, path: str | Path, *, title: str | None = None,
+                overrides: Mapping[str, object] | None = None,
+                switches: Mapping[str, Mapping] | None = None) -> Path:
     """Draw ``result`` and save it as PNG at ``path`` (atomically); returns the path.
 
-    The title defaults to :func:`run_title` (the parameters the run used).
+    The title defaults to :func:`run_title` (the design the run used; ``overrides`` and
+    ``switches`` as there). The layout is :mod:`harness.run_figure`'s.
     """
-    with png_figure(path, figsize=(11, 7.5), dpi=100) as fig:
-        _draw_result(fig, result, title or run_title(result))
+    with png_figure(path, figsize=FIGSIZE, dpi=100) as fig:
+        _draw_result(fig, result, title or run_title(result, overrides=overrides,
+                                                     switches=switches), switches=switches)
     return Path(path)
 
 
-def _draw_result(fig, result: SimulationResult, title: str | None) -> None:
-    """The output, input and state panels of ``result`` on ``fig``."""
-    arr, names = result.array, result.names
-    t = arr["time"]
-    grid = fig.add_gridspec(3, 2)
-    ax_out = fig.add_subplot(grid[0:2, 0])
-    ax_e = fig.add_subplot(grid[2, 0], sharex=ax_out)
-    state_axes = [fig.add_subplot(grid[k, 1], sharex=ax_out) for k in range(3)]
+def _draw_result(fig, result: SimulationResult, title: str | None, *,
+                 switches: Mapping[str, Mapping] | None = None) -> None:
+    """The run's panels on ``fig`` (:func:`harness.run_figure.draw_run`)."""
+    from harness.run_figure import draw_run
 
-    trace(ax_out, t, arr["y"], label="y")
-    set_point = result.parameters.get("controller", {}).get("y_op")
-    if "y_ref" in names:  # a set point the scenario moves: the one applied at each step
-        trace(ax_out, t, arr["y_ref"], color="k", linestyle=":", label="set point y_ref")
-    elif set_point is not None:
-        ax_out.axhline(set_point, color="k", linestyle=":", linewidth=1, label="set point y_op")
-    ax_out.set(title="Output response", ylabel="gap y [m]")
-    ax_out.legend(loc="best")
-    if "e" in names:
-        trace(ax_e, t, arr["e"], color="tab:red")
-    ax_e.set(title="Control input", xlabel="time [s]", ylabel="coil voltage e [V]")
-
-    for ax, (sig, est, label) in zip(state_axes, STATES, strict=True):
-        if sig in names:
-            trace(ax, t, arr[sig], label=sig)
-        if est in names:
-            trace(ax, t, arr[est], linestyle="--", label=est)
-        ax.set(ylabel=label)
-        if est in names:
-            ax.legend(loc="best")
-    state_axes[0].set_title("State response")
-    state_axes[-1].set_xlabel("time [s]")
-    for ax in [ax_out, ax_e, *state_axes]:
-        ax.grid(True, alpha=0.3)
-
-    heading = title
-    if result.status != "ok":
-        heading += f"  [{result.status} at t = {result.end_time:g} s]"
-    fig.suptitle(heading)
+    draw_run(fig, result, title, switches=switches)

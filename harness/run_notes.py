@@ -55,10 +55,12 @@ NO_EFFECT = (
 
 @dataclass(frozen=True)
 class RunNotes:
-    """``design``: lines saying what the design was made on; ``warnings``: one line each."""
+    """``design``: lines saying what the design was made on; ``warnings``: one line each;
+    ``switches``: the Booleans in force, by role (``{"controller": {"use_lqr": True}}``)."""
 
     design: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    switches: dict = field(default_factory=dict)
 
 
 def in_force(scenario: Scenario, overrides: Mapping[str, object],
@@ -87,8 +89,10 @@ def run_notes(result: SimulationResult, scenario: Scenario, overrides: Mapping[s
     warnings = [*_model_warning(scenario, force), *_equilibrium_warning(plant_model, point),
                 *_no_effect(scenario, given, force, defaults), *_sanity(result, scenario,
                                                                       force["plant"])]
+    switches = {role: {n: v for n, v in values.items() if isinstance(v, bool)}
+                for role, values in force.items()}
     return RunNotes(design=_design_lines(ctrl_fmu, force["controller"], point, scenario),
-                    warnings=warnings)
+                    warnings=warnings, switches=switches)
 
 
 def _controller_model(fmu: str, ctrl: Mapping) -> dict[str, float]:

@@ -70,6 +70,8 @@ class Summary:
     #: what the design was made on (:mod:`harness.run_notes`), and one line per warning
     design: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    #: the Booleans in force by role (the figure tells LQR from placed poles by them)
+    switches: Mapping[str, Mapping[str, bool]] = field(default_factory=dict)
     #: False with ``--no-expect``: the expectation is judged and reported, not failed on
     expect_applied: bool = True
 
@@ -164,6 +166,7 @@ def summarize(result: SimulationResult, scenario: Scenario | None = None, *,
         set_point_name="y_ref" if "y_ref" in names else "y_op",
         design=notes.design,
         warnings=notes.warnings,
+        switches=notes.switches,
         expect_applied=expect,
     )
 

@@ -19,7 +19,6 @@ import numpy as np
 
 from harness.plot import trace
 from harness.result import SimulationResult
-from harness.summary import settling_time
 
 __all__ = ["ROWS", "draw_run", "transient_window", "wrap_title"]
 
@@ -36,11 +35,13 @@ TITLE_PT, CHAR_EM = 10.0, 0.6
 
 
 def transient_window(result: SimulationResult) -> tuple[tuple[float, float], str]:
-    """``((t_a, t_b), what)``: the zoom's time window [s] and its name.
+    """``((t_a, t_b), what)``: the zoom's time window [s] and what it shows.
 
-    A run that reached its stop time: from the start to 1.5 times the 2 % settling time of y
-    within the first segment (up to the first change of a driven input, y_ref or f_d), at least
-    2 % of the run and 10 steps. A run that ended early (bound, contact): its last quarter.
+    A run that reached its stop time is cut into segments at the changes of its driven inputs
+    (y_ref, f_d); the zoom shows the segment where y moves farthest from the value it settles
+    at, from a little before its start to 1.5 times the time it takes to stay within 2 % of
+    that excursion (at least 2 % of the run and 10 steps). A run that ended early (bound,
+    contact): its last quarter.
     """
     t, y = result.array["time"], result.array["y"]
     t0, t_end, h = float(t[0]), float(t[-1]), result.step
@@ -49,14 +50,25 @@ def transient_window(result: SimulationResult) -> tuple[tuple[float, float], str
         return (t0, t0 + h), "start"
     if result.status != "ok":
         return (max(t0, t_end - max(0.25 * span, 10 * h)), t_end), "end"
-    changes = [t[1:][np.diff(result.array[n]) != 0] for n in ("y_ref", "f_d")
-               if n in result.names]
-    firsts = [float(c[0]) for c in changes if len(c)]
-    seg_end = min(firsts, default=t_end)
-    inside = t <= seg_end
-    settle = settling_time(t[inside], y[inside]) - t0
+    starts = sorted({0, *(int(k) + 1 for n in ("y_ref", "f_d") if n in result.names
+                          for k in np.flatnonzero(np.diff(result.array[n]) != 0))})
+    bounds = [*starts, len(t)]
+    segments = [(a, b) for a, b in zip(bounds, bounds[1:]) if b - a >= 2]
+    a, b = max(segments, key=lambda s: float(np.max(np.abs(y[s[0]:s[1]] - y[s[1] - 1]))))
+    settle = _settle(t[a:b], y[a:b]) - t[a]
     length = max(1.5 * settle, 0.02 * span, 10 * h)
-    return (t0, min(t0 + length, seg_end if seg_end > t0 else t_end)), "first transient"
+    lead = 0.0 if a == 0 else 0.05 * length
+    window = (max(t0, float(t[a]) - lead), min(float(t[a]) + length, float(t[b - 1])))
+    what = "first transient" if a == 0 else f"transient after t = {t[a]:g} s"
+    return window, what
+
+
+def _settle(t, y) -> float:
+    """When y stays within 2 % of its largest excursion from its final value (a step of the
+    force leaves y where it was: the excursion, not the net change, is the transient's size)."""
+    deviation = np.abs(y - y[-1])
+    outside = np.flatnonzero(deviation > 0.02 * deviation.max())
+    return float(t[min(outside[-1] + 1, len(t) - 1)]) if outside.size else float(t[0])
 
 
 def wrap_title(title: str, fig) -> str:
@@ -83,6 +95,7 @@ def draw_run(fig, result: SimulationResult, title: str | None, *,
         for ax in (full, zoom):
             ax.set_ylabel(label, fontsize=8)
             ax.tick_params(labelsize=7)
+            ax.ticklabel_format(axis="y", useOffset=False)
             ax.grid(True, alpha=0.3)
             if k < len(rows) - 1:
                 ax.tick_params(labelbottom=False)

@@ -278,7 +278,7 @@ def _check(args) -> int:
                          progress=_stderr, fmi_version=args.fmi_version)
     checks = [run.check for run in runs]
     lines, unmet = expectation_lines(runs, applied=not args.no_expect)
-    print("\n".join([format_table(checks), *lines]))
+    print("\n".join([*lines, format_table(checks)]))  # the verdict line stays last
     if args.output_dir:
         print(f"overlay figures: {args.output_dir}/<scenario>_check.png")
     return EXIT_OK if all(c.passed for c in checks) and not unmet else EXIT_FAILED

@@ -356,7 +356,7 @@ def _ssp(args) -> int:
             raise UsageError(f"mbss ssp: -o {args.output}: expected a file name ending in .ssp")
         overrides = _prepared(args.scenarios[0], args)[1]
         # write_ssp checks every parameter value against the FMUs (harness.wiring)
-        scenario = apply_overrides(load_scenario(args.scenarios[0]), overrides)
+        scenario = apply_overrides(load_scenario(args.scenarios[0]), overrides, fmu_dir=folder)
         written = [write_ssp(scenario, args.output, fmu_dir=folder)]
     for path in written:
         print(f"wrote {path}")

@@ -108,8 +108,11 @@ def changed_overrides(scenario: Scenario, overrides: Mapping[str, object]) -> di
     return changed
 
 
-def apply_overrides(scenario: Scenario, overrides: Mapping[str, object]) -> Scenario:
-    """The scenario with the overrides written into its FMUs' parameter tables.
+def apply_overrides(scenario: Scenario, overrides: Mapping[str, object], *,
+                    fmu_dir: str | Path | None = None) -> Scenario:
+    """The scenario with the overrides written into its FMUs' parameter tables, and its
+    ``[design]`` made into the plain parameters it sets (:mod:`harness.design_point`; the FMUs'
+    defaults read from ``fmu_dir``, default the usual lookup), so the copy has no ``[design]``.
 
     For writers that take a scenario and check its parameters themselves (the SSP export, with
     :func:`harness.wiring.check_parameters`); a run passes the overrides to
@@ -121,9 +124,13 @@ def apply_overrides(scenario: Scenario, overrides: Mapping[str, object]) -> Scen
         if role not in params or not name:
             raise UsageError(f"{key}: expected 'plant.<parameter>' or 'controller.<parameter>'")
         params[role][name] = value
+    if scenario.design is not None:
+        from harness.design_point import designed_parameters, fmu_defaults
+
+        params = designed_parameters(scenario, params, fmu_defaults(scenario, fmu_dir=fmu_dir))
     specs = {role: FMUSpec(getattr(scenario, role).fmu, MappingProxyType(params[role]))
              for role in ROLES}
-    return dataclasses.replace(scenario, **specs)
+    return dataclasses.replace(scenario, **specs, design=None)
 
 
 def overrides_text(overrides: Mapping[str, object]) -> str:

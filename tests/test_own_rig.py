@@ -210,3 +210,46 @@ def test_a_design_in_the_scenario_is_made_for_each_runs_plant(fmu_dir, tmp_path)
     c = r.parameters["controller"]
     assert c["M"] == 0.3 and c["i_op"] == pytest.approx(0.06 * math.sqrt(0.3 * 9.8 / 0.008))
     assert isinstance(scenario.design, Design)
+
+
+def test_an_ssp_of_a_design_scenario_holds_the_plain_parameters(fmu_dir, tmp_path, capsys):
+    import zipfile
+
+    path = _rig(tmp_path)
+    assert mbss(["ssp", str(path), "-o", str(tmp_path / "rig.ssp"), "--fmu-dir",
+                 str(fmu_dir)]) == 0
+    ssd = zipfile.ZipFile(tmp_path / "rig.ssp").read("SystemStructure.ssd").decode()
+    controller = ssd[ssd.index('name="controller"'):]
+    for name, value in (("i_op", "1.05"), ("e_op", "10.5"), ("M", "0.25"), ("K", "0.008")):
+        assert f'<ssv:Parameter name="{name}">\n' in controller
+        block = controller.split(f'<ssv:Parameter name="{name}">', 1)[1][:80]
+        assert f'value="{value}"' in block, (name, block)
+    assert '<ssv:Boolean value="false" />' in controller.split('"paper_matrices">', 1)[1][:80]
+
+
+def test_check_with_design_prints_a_generator_command_that_works(fmu_dir, tmp_path, capsys):
+    """mbss check --design without a matching reference says how to make one; pasted, the
+    generator makes it and the check passes."""
+    import shlex
+
+    from reference.generate import main as generate
+
+    text = load_scenario("nonlinear_lqr_keep_gap").path.read_text()
+    path = tmp_path / "short.toml"
+    path.write_text(text.replace("stop_time = 50.0", "stop_time = 1.0"))
+    check = ["check", str(path), "--set", "plant.M=0.25", "--set", "plant.K=0.008",
+             "--design", "keep_gap", "--no-expect", "--fmu-dir", str(fmu_dir)]
+    refs = tmp_path / "refs"
+    assert generate([str(path), "--out", str(refs)]) == 0
+    assert mbss([*check, "--references", str(refs)]) == 1
+    out = capsys.readouterr().out
+    hint = out.split("generate a matching one with ", 1)[1].split(" and check with", 1)[0]
+    argv = shlex.split(hint.replace("DIR", str(refs)))
+    assert argv[:3] == ["python", "-m", "reference.generate"]
+    assert "controller.i_op=1.05" in hint and "controller.paper_matrices=false" in hint
+    # the hint names the scenario by its stem; a file of one's own needs its path (issue 20,
+    # section 1, makes the hint say so): the --set part is what --design adds
+    assert argv[3] == "short"
+    assert generate([str(path), *argv[4:]]) == 0
+    capsys.readouterr()
+    assert mbss([*check, "--references", str(refs)]) == 0, capsys.readouterr().out

@@ -253,3 +253,46 @@ def test_check_with_design_prints_a_generator_command_that_works(fmu_dir, tmp_pa
     assert generate([str(path), *argv[4:]]) == 0
     capsys.readouterr()
     assert mbss([*check, "--references", str(refs)]) == 0, capsys.readouterr().out
+
+
+def test_sweep_design_is_made_once_on_the_base_plant(fmu_dir, tmp_path, capsys):
+    import json
+
+    spec = tmp_path / "two.toml"
+    spec.write_text('[sweep]\ndescription = "two starts"\nscenario = "nonlinear_lqr_keep_gap"\n'
+                    'stop_time = 0.05\n[grid]\n"plant.y_start" = [0.065, 0.066]\n')
+    out = tmp_path / "out"
+    assert mbss(["sweep", str(spec), "--workers", "0", "--set", "plant.M=0.25", "--set",
+                 "plant.K=0.008", "--design", "keep_gap", "-o", str(out), "--fmu-dir",
+                 str(fmu_dir)]) == 0
+    overrides = json.loads((out / "sweep.json").read_text())["overrides"]
+    assert overrides["controller.M"] == 0.25 and overrides["controller.i_op"] == 1.05
+    assert overrides["controller.paper_matrices"] is False
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_two_readers_agree_on_random_rigs(tmp_path, seed):
+    """60 random rigs, designs and controllers: the parameters the harness derives are those
+    the independent reference reader builds its controller and plant from, bit for bit."""
+    rng = random.Random(seed)
+    kinds = ["MaglevStateFeedback", "MaglevLQR", "MaglevObserverController",
+             "MaglevServoController"]
+    for k in range(20):
+        controller, plant = rng.choice(kinds), rng.choice(["MaglevPlant", "MaglevLinearPlant"])
+        mode = "keep_gap" if controller == "MaglevServoController" else \
+            rng.choice(["keep_gap", "keep_voltage"])
+        kept = {"keep_gap": f"y_op = {rng.uniform(0.01, 0.12)!r}",
+                "keep_voltage": f"e_op = {rng.uniform(2.0, 30.0)!r}"}[mode]
+        path = _rig(tmp_path, plant=plant, controller=controller, mode=mode,
+                    M=rng.uniform(0.05, 1.0), K=rng.uniform(0.002, 0.05),
+                    design_params=kept if controller != "MaglevServoController" else "",
+                    name=f"rig{k}")
+        scenario = load_scenario(path)
+        force = {role: {**FMU_PARAMETERS[getattr(scenario, role).fmu],
+                        **getattr(scenario, role).parameters} for role in ("plant", "controller")}
+        derived = derive(scenario.design, plant_fmu=plant, plant=force["plant"],
+                         controller_fmu=controller, controller=force["controller"], y_ref0=0.06)
+        ref = load_reference_scenario(path)
+        got = {f"{role}.{name}": getattr(ref, role).params[name]
+               for role, _, name in (key.partition(".") for key in derived)}
+        assert got == derived, (path.read_text(), got, derived)

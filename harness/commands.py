@@ -140,7 +140,7 @@ def _written(out: RunOutput, scenario, overrides, fmus, folder: Path, *, name: s
         from harness.plot import plot_result
 
         files["png"] = plot_result(result, folder / f"{stem}.png", overrides=overrides,
-                                   switches=out.summary.switches)
+                                   summary=out.summary)
     record = {**run_record(scenario, result, overrides=overrides, fmus=fmus, files=files),
               "fmi_version": scenario.fmi_version}
     return dataclasses.replace(out, csv=files["csv"], png=files.get("png"),

@@ -189,22 +189,27 @@ def run_title(result: SimulationResult, *, overrides: Mapping[str, object] | Non
 
 
 def plot_result(result: SimulationResult, path: str | Path, *, title: str | None = None,
-                overrides: Mapping[str, object] | None = None,
-                switches: Mapping[str, Mapping] | None = None) -> Path:
+                overrides: Mapping[str, object] | None = None, summary=None) -> Path:
     """Draw ``result`` and save it as PNG at ``path`` (atomically); returns the path.
 
-    The title defaults to :func:`run_title` (the design the run used; ``overrides`` and
-    ``switches`` as there). The layout is :mod:`harness.run_figure`'s.
+    The title defaults to :func:`run_title` (the design the run used; ``overrides`` as there).
+    ``summary`` (:class:`harness.summary.Summary`) gives the Booleans in force (LQR or placed
+    poles, whether the voltage is limited) and the set point. The layout is
+    :mod:`harness.run_figure`'s.
     """
+    switches = summary.switches if summary is not None else None
     with png_figure(path, figsize=FIGSIZE, dpi=100) as fig:
         _draw_result(fig, result, title or run_title(result, overrides=overrides,
-                                                     switches=switches), switches=switches)
+                                                     switches=switches), summary=summary)
     return Path(path)
 
 
-def _draw_result(fig, result: SimulationResult, title: str | None, *,
-                 switches: Mapping[str, Mapping] | None = None) -> None:
+def _draw_result(fig, result: SimulationResult, title: str | None, *, summary=None) -> None:
     """The run's panels on ``fig`` (:func:`harness.run_figure.draw_run`)."""
     from harness.run_figure import draw_run
 
-    draw_run(fig, result, title, switches=switches)
+    set_point = None
+    if summary is not None and summary.set_point is not None and "y_ref" not in result.names:
+        set_point = (summary.set_point_name, summary.set_point)
+    draw_run(fig, result, title, switches=summary.switches if summary is not None else None,
+             set_point=set_point)

@@ -79,9 +79,11 @@ def wrap_title(title: str, fig) -> str:
 
 
 def draw_run(fig, result: SimulationResult, title: str | None, *,
-             switches: Mapping[str, Mapping] | None = None) -> None:
+             switches: Mapping[str, Mapping] | None = None,
+             set_point: tuple[str, float] | None = None) -> None:
     """Draw ``result`` on ``fig`` (see the module notes); ``switches`` are the Booleans in force
-    by role (``limit_voltage`` decides whether the supply limits are drawn)."""
+    by role (``limit_voltage`` decides whether the supply limits are drawn); ``set_point``
+    ``(name, value [m])`` a constant set point (default: a y_ref column, else y_op)."""
     names = result.names
     rows = [row for row in ROWS if row[0] in names]
     window, what = transient_window(result)
@@ -89,8 +91,8 @@ def draw_run(fig, result: SimulationResult, title: str | None, *,
     limits = _supply_limits(result, switches)
     for k, (sig, est, label) in enumerate(rows):
         full, zoom = axes[k]
-        _draw_signal(full, result, sig, None, est=None, limits=limits)
-        _draw_signal(zoom, result, sig, window, est=est, limits=limits)
+        _draw_signal(full, result, sig, None, est=None, limits=limits, set_point=set_point)
+        _draw_signal(zoom, result, sig, window, est=est, limits=limits, set_point=set_point)
         zoom.set_xlim(*window)
         for ax in (full, zoom):
             ax.set_ylabel(label, fontsize=8)
@@ -124,7 +126,8 @@ def _supply_limits(result: SimulationResult, switches) -> tuple[float, float] | 
     return float(c["e_min"]), float(c["e_max"])
 
 
-def _draw_signal(ax, result: SimulationResult, sig: str, window, *, est, limits) -> None:
+def _draw_signal(ax, result: SimulationResult, sig: str, window, *, est, limits,
+                 set_point=None) -> None:
     arr, names = result.array, result.names
     t = arr["time"]
     style = {"drawstyle": "steps-post"} if sig == "f_d" else {}
@@ -135,6 +138,9 @@ def _draw_signal(ax, result: SimulationResult, sig: str, window, *, est, limits)
         if "y_ref" in names:  # a set point the scenario moves: the one applied at each step
             trace(ax, t, arr["y_ref"], color="k", linestyle=":", window=window,
                   label="set point y_ref")
+        elif set_point is not None:  # e.g. the servo's y_ref at its start value
+            ax.axhline(set_point[1], color="k", linestyle=":", linewidth=1,
+                       label=f"set point {set_point[0]}")
         elif "y_op" in result.parameters.get("controller", {}):
             ax.axhline(result.parameters["controller"]["y_op"], color="k", linestyle=":",
                        linewidth=1, label="set point y_op")

@@ -56,11 +56,14 @@ NO_EFFECT = (
 @dataclass(frozen=True)
 class RunNotes:
     """``design``: lines saying what the design was made on; ``warnings``: one line each;
-    ``switches``: the Booleans in force, by role (``{"controller": {"use_lqr": True}}``)."""
+    ``switches``: the Booleans in force, by role (``{"controller": {"use_lqr": True}}``);
+    ``set_point``: the servo's y_ref [m] when no [inputs] drive it (its start value, which the
+    servo regulates to; y_op has no effect there), else None."""
 
     design: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     switches: dict = field(default_factory=dict)
+    set_point: float | None = None
 
 
 def in_force(scenario: Scenario, overrides: Mapping[str, object],
@@ -91,8 +94,11 @@ def run_notes(result: SimulationResult, scenario: Scenario, overrides: Mapping[s
                                                                       force["plant"])]
     switches = {role: {n: v for n, v in values.items() if isinstance(v, bool)}
                 for role, values in force.items()}
+    servo_ref = ctrl_fmu == SERVO and "controller.y_ref" not in scenario.inputs
     return RunNotes(design=_design_lines(ctrl_fmu, force["controller"], point, scenario),
-                    warnings=warnings, switches=switches)
+                    warnings=warnings, switches=switches,
+                    set_point=float(defaults["controller"].get("y_ref", 0.06)) if servo_ref
+                    else None)
 
 
 def _controller_model(fmu: str, ctrl: Mapping) -> dict[str, float]:

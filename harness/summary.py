@@ -137,7 +137,8 @@ def summarize(result: SimulationResult, scenario: Scenario | None = None, *,
     arr = result.array
     names = result.names
     final = {n: result.final(n) for n in STATE_SIGNALS if n in names and len(arr)}
-    target = set_point(result)
+    notes = _notes(result, scenario, overrides or {}, fmus)
+    target = set_point(result) if notes.set_point is None else notes.set_point
     y_final = final.get("y")
     offset = y_final - target if (target is not None and y_final is not None) else None
     settle = settling_time(arr["time"], arr["y"]) if result.complete and "y" in names else None
@@ -146,7 +147,6 @@ def summarize(result: SimulationResult, scenario: Scenario | None = None, *,
         return float(np.max(np.abs(arr[name]))) if name in names and len(arr) else math.nan
 
     expectation = scenario.expect if scenario is not None else None
-    notes = _notes(result, scenario, overrides or {}, fmus)
     return Summary(
         scenario=result.scenario,
         status=result.status,
@@ -163,7 +163,7 @@ def summarize(result: SimulationResult, scenario: Scenario | None = None, *,
         problems=check_expectation(result, expectation),
         calculated=dict(calculated or {}),
         overrides=dict(overrides or {}),
-        set_point_name="y_ref" if "y_ref" in names else "y_op",
+        set_point_name="y_ref" if "y_ref" in names or notes.set_point is not None else "y_op",
         design=notes.design,
         warnings=notes.warnings,
         switches=notes.switches,

@@ -71,9 +71,9 @@ def drawn(fmu_dir, tmp_path_factory):
         assert run.png is not None and run.png.stat().st_size > 10_000
         holder = []
         with png_figure(folder / f"{name}_again.png", figsize=FIGSIZE, dpi=100) as fig:
-            switches = run.summary.switches
             _draw_result(fig, run.result, run_title(run.result, overrides=sets,
-                                                    switches=switches), switches=switches)
+                                                    switches=run.summary.switches),
+                         summary=run.summary)
             holder.append(fig)
         out[name] = run, holder[0]
     return out
@@ -152,3 +152,13 @@ def test_the_zoom_shows_the_transient(drawn):
     observer = drawn["nonlinear_observer_keep_gap"][1]
     assert observer.axes[1].get_title().startswith("zoom on the end")
     assert "y_hat" in [line.get_label() for line in observer.axes[1].get_lines()]
+
+
+def test_the_servo_s_set_point_is_its_y_ref(drawn):
+    """The servo regulates to y_ref (its start value without [inputs]); its y_op is unused."""
+    run, fig = drawn["servo_keep_gap"]
+    labels = [line.get_label() for line in fig.axes[0].get_lines()]
+    assert labels == ["y", "set point y_ref"]
+    assert run.summary.set_point_name == "y_ref" and run.summary.set_point == 0.06
+    lqr = [line.get_label() for line in drawn["linear_lqr"][1].axes[0].get_lines()]
+    assert lqr == ["y", "set point y_op"]

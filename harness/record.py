@@ -90,14 +90,18 @@ def effective_parameters(scenario: Scenario, result: SimulationResult,
     """``{role: {name: value}}`` of every parameter of both FMUs in force during the run.
 
     Real values as read back from the FMU; the others (Booleans such as ``paper_matrices``)
-    as set by the overrides, else the scenario, else the FMU's default.
+    as set by the overrides or the scenario's ``[design]``, else the scenario, else the FMU's
+    default.
     """
+    from harness.design_point import defaults_of, designed_parameters
+
+    sets = {role: {**getattr(scenario, role).parameters,
+                   **{k.partition(".")[2]: v for k, v in overrides.items()
+                      if k.partition(".")[0] == role}} for role in ROLES}
+    sets = designed_parameters(scenario, sets, {r: defaults_of(fmus[r].variables) for r in ROLES})
     params = {}
     for role in ROLES:
-        read = result.parameters.get(role, {})
-        given = {**getattr(scenario, role).parameters,
-                 **{k.partition(".")[2]: v for k, v in overrides.items()
-                    if k.partition(".")[0] == role}}
+        read, given = result.parameters.get(role, {}), sets[role]
         params[role] = {
             v.name: read.get(v.name, given.get(v.name, _start(v.type, v.start)))
             for v in fmus[role].by_causality("parameter")

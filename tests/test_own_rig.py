@@ -296,3 +296,13 @@ def test_the_two_readers_agree_on_random_rigs(tmp_path, seed):
         got = {f"{role}.{name}": getattr(ref, role).params[name]
                for role, _, name in (key.partition(".") for key in derived)}
         assert got == derived, (path.read_text(), got, derived)
+
+
+def test_the_run_record_holds_the_parameters_the_design_set(fmu_dir, tmp_path):
+    from harness.commands import run_scenario
+
+    out = run_scenario(_rig(tmp_path), output_dir=tmp_path, stop_time=0.05, fmu_dir=fmu_dir,
+                       expect=False)
+    controller = out.record["parameters"]["controller"]
+    assert controller["paper_matrices"] is False  # a Boolean: not read back, set by [design]
+    assert (controller["M"], controller["i_op"], controller["e_op"]) == (0.25, 1.05, 10.5)

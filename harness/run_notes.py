@@ -169,12 +169,15 @@ def _equilibrium_warning(plant: Mapping, point) -> list[str]:
         return [f"the operating point y = {y:.6g} m is not a gap (expected y > 0)"]
     accel = p["g"] - p["K"] * i ** 2 / (p["M"] * y ** 2)
     volts = e - p["R"] * i
-    if abs(accel) <= RESIDUAL_ACCELERATION * p["g"] and \
-            abs(volts) <= RESIDUAL_VOLTAGE * max(abs(e), 1.0):
+    parts = []
+    if abs(accel) > RESIDUAL_ACCELERATION * p["g"]:
+        parts.append(f"residual acceleration g - K i^2/(M y^2) = {accel:.4g} m/s^2")
+    if abs(volts) > RESIDUAL_VOLTAGE * max(abs(e), 1.0):
+        parts.append(f"residual voltage e - R i = {volts:.4g} V")
+    if not parts:
         return []
     return [f"the operating point (y = {y:.6g} m, i = {i:.6g} A, e = {e:.6g} V) is not an "
-            f"equilibrium of the plant: residual acceleration g - K i^2/(M y^2) = {accel:.4g} "
-            f"m/s^2, residual voltage e - R i = {volts:.4g} V"]
+            f"equilibrium of the plant: {', '.join(parts)}"]
 
 
 def _no_effect(scenario: Scenario, given: Mapping, force: Mapping, defaults) -> list[str]:

@@ -306,3 +306,16 @@ def test_the_run_record_holds_the_parameters_the_design_set(fmu_dir, tmp_path):
     controller = out.record["parameters"]["controller"]
     assert controller["paper_matrices"] is False  # a Boolean: not read back, set by [design]
     assert (controller["M"], controller["i_op"], controller["e_op"]) == (0.25, 1.05, 10.5)
+
+
+def test_both_readers_reject_a_bad_design_table_with_the_same_message(tmp_path):
+    from harness.errors import ScenarioValueError
+
+    path = _rig(tmp_path, mode="keep_current")
+    with pytest.raises(ScenarioValueError) as harness_error:
+        load_scenario(path)
+    with pytest.raises(ScenarioError) as reference_error:
+        load_reference_scenario(path)
+    message = str(harness_error.value)
+    assert message.startswith("design.operating_point: expected one of keep_gap, keep_voltage")
+    assert message in str(reference_error.value)

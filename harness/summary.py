@@ -22,8 +22,8 @@ __all__ = ["RUN_EPILOG", "Summary", "format_summary", "set_point", "settling_tim
 
 #: What ``mbss run --help`` says about the summary's numbers.
 RUN_EPILOG = (
-    "The summary gives the final state, the offset from the set point (y_op, or the last "
-    "y_ref a scenario's [inputs] applied), the 2 % settling "
+    "The summary gives the final state, the offset from the set point (y_op; the servo's "
+    "y_ref, the last value a scenario's [inputs] applied), the 2 % settling "
     "time of the gap y (the first time from which y stays within 2 % of its total change "
     "|y(t0) - y(end)| around its final value y(end)), the peak |e| and |i|, the gains the "
     "controller designed (read back from the FMU), what the design was made on (the "
@@ -48,7 +48,8 @@ class Summary:
     parts of the scenario's expectation (``expectation_met`` is None without one).
     ``calculated`` holds the calculated parameters read back from the FMUs (the designed gains)
     as ``{name: (value, unit)}``; ``overrides`` the run's ``--set`` values;
-    ``set_point_name`` says which set point ``set_point`` is (``y_op`` or ``y_ref``).
+    ``set_point_name`` says which set point ``set_point`` is (``y_op`` or ``y_ref``: the
+    servo's, its start value when no ``[inputs]`` drive it).
     """
 
     scenario: str

@@ -8,9 +8,9 @@ Traces are drawn decimated to what a screen shows (:func:`decimate`, through :fu
 per pixel column only the smallest and the largest sample, in time order, so a 50,000-point run
 costs a few thousand points and shows the same envelope (every column's min and max are kept).
 
-:func:`plot_result` draws a run in the manner of the paper's figures. Left column: the output
-response y(t) with the set point, and the coil voltage e(t). Right column: the states y, v, i,
-each with the observer's estimate dashed when there is one.
+:func:`plot_result` draws a run (:mod:`harness.run_figure`): one row per signal (y with the set
+point, e with the supply limits, v, i, f_d when driven), the full run beside a zoom on its
+transient, under a title naming the design used (:func:`run_title`).
 """
 
 from __future__ import annotations
@@ -41,13 +41,6 @@ TITLE_GROUPS = (
     ("controller", "G", ("G1", "G2", "G3"), ""),
     ("plant", "y(0)", ("y_start",), "m"),
     ("controller", "y_op", ("y_op",), "m"),
-)
-
-#: (signal, estimate, axis label) of the state panels.
-STATES = (
-    ("y", "y_hat", "gap y [m]"),
-    ("v", "v_hat", "velocity v [m/s]"),
-    ("i", "i_hat", "current i [A]"),
 )
 
 

@@ -107,12 +107,11 @@ def extracted(path: Path) -> str:
 
     The archive is checked first (:mod:`harness.fmu_archive`: no extraction of a truncated or
     non-zip file, of members outside the folder, of links) and goes to a private temporary
-    folder removed at exit; a folder removed before that (a temporary-file cleaner on a
-    long-lived process) is extracted again.
+    folder removed at exit.
     """
     st = path.stat()
     key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
-    if key not in _EXTRACTED or not Path(_EXTRACTED[key], "modelDescription.xml").is_file():
+    if key not in _EXTRACTED:
         _EXTRACTED[key] = extract_fmu(path)
     return _EXTRACTED[key]
 

@@ -320,19 +320,3 @@ def test_both_readers_reject_a_bad_design_table_with_the_same_message(tmp_path):
     assert message.startswith("design.operating_point: expected one of keep_gap, keep_voltage")
     assert message in str(reference_error.value)
 
-
-def test_an_extraction_folder_removed_under_a_long_process_is_made_again(fmu_dir, tmp_path):
-    """Seen while these tests ran beside others: a cleaner removed /tmp/mbss-fmu-* under a
-    live pytest session, and the next Session found no library there."""
-    import shutil
-    from pathlib import Path
-
-    from harness.instance import extracted
-
-    fmu = tmp_path / "MaglevPlant.fmu"  # a copy: its folder is this test's alone
-    shutil.copy(fmu_dir / "MaglevPlant.fmu", fmu)
-    first = extracted(fmu)
-    assert extracted(fmu) == first  # once per process and file version
-    shutil.rmtree(first)
-    again = extracted(fmu)
-    assert again != first and (Path(again) / "modelDescription.xml").is_file()

@@ -31,7 +31,7 @@ def test_the_page_has_its_commands_and_the_rig_file():
 
 
 def test_every_command_of_the_page_runs(fmu_dir, tmp_path, monkeypatch, capsys):
-    monkeypatch.setenv("MBSS_FMU_DIR", str(fmu_dir))
+    monkeypatch.setenv("MBSS_FMU_DIR", str(Path(fmu_dir).resolve()))  # it may be relative
     monkeypatch.chdir(tmp_path)
     (tmp_path / "my_rig.toml").write_text(_blocks("toml")[0])
     outputs = []

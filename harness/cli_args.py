@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import argparse
 
-__all__ = ["edition_arg", "engine_arg", "fmi_version_arg", "loop_args", "positive_float",
-           "positive_int"]
+__all__ = ["design_arg", "edition_arg", "engine_arg", "fmi_version_arg", "loop_args",
+           "no_expect_arg", "positive_float", "positive_int"]
 
 
 def fmi_version_arg(parser: argparse.ArgumentParser) -> None:
@@ -43,6 +43,21 @@ def loop_args(parser: argparse.ArgumentParser) -> None:
     """``--fmi-version`` and ``--engine`` (mbss run, mbss check)."""
     fmi_version_arg(parser)
     engine_arg(parser)
+
+
+def design_arg(parser: argparse.ArgumentParser) -> None:
+    """``--design keep_gap|keep_voltage``: design on the plant (:mod:`harness.design_point`)."""
+    parser.add_argument("--design", choices=("keep_gap", "keep_voltage"),
+                        help="design the controller on the plant's model (with --set) at a "
+                             "consistent operating point: keep the controller's y_op (keep_gap) "
+                             "or its e_op (keep_voltage); both FMUs get plain parameters")
+
+
+def no_expect_arg(parser: argparse.ArgumentParser) -> None:
+    """``--no-expect``: an unmet [expect] does not fail the command (it is still reported)."""
+    parser.add_argument("--no-expect", action="store_true",
+                        help="do not fail on the scenario's [expect]; the summary still says "
+                             "whether it would have been met")
 
 
 def positive_float(text: str) -> float:

@@ -18,14 +18,14 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness import build_cli, container_cli
+from harness import build_cli, cli_args, container_cli
 from harness.cli_args import loop_args, positive_float, positive_int
 from harness.errors import UsageError
 from harness.fmus import FMU_DIR_HELP, ensure_fmus, resolve_fmu_dir
 from harness.interrupt import exit_code, interrupted, stop_on_signals
 from harness.result import SimulationResult, write_csv
 from harness.scenario import ALGORITHMS, list_scenarios, load_scenario
-from harness.summary import Summary, format_summary, summarize
+from harness.summary import RUN_EPILOG, Summary, format_summary, summarize
 from harness.sweep import cli as sweep_cli
 
 __all__ = ["COMMANDS", "EXIT_FAILED", "EXIT_OK", "EXIT_USAGE", "RunOutput", "Subcommand",
@@ -85,6 +85,7 @@ def run_scenario(
     fmi_version: int | None = None,
     edition: str | None = None,
     engine: str | None = None,
+    expect: bool = True,
 ) -> RunOutput:
     """Load a scenario, run it with ``overrides``, write its CSV and JSON sidecar, summarise it.
 
@@ -95,8 +96,9 @@ def run_scenario(
     ``{"controller.p1": -3.0, ...}``, checked by :meth:`harness.session.Session.run`. FMUs are
     taken from ``fmu_dir`` (default: the lookup order of :mod:`harness.fmus`) and built there
     first if missing (``build=True``; ``log`` is told), in ``fmi_version`` (2, 3) and
-    ``edition`` ("python", "native") if given. A
-    failed run (status ``error``) writes nothing: a trace that ends early is never a result.
+    ``edition`` ("python", "native") if given; with ``expect=False`` the ``[expect]`` verdict is
+    reported, not failed on. A failed run (status ``error``) writes nothing: a trace that ends
+    early is never a result.
 
     Raises
     ------
@@ -116,7 +118,7 @@ def run_scenario(
                          stop_time=stop_time, engine=engine)
     fmus = describe_roles(scenario, fmu_dir=folder)
     summary = summarize(result, scenario, calculated=_calculated(result, fmus),
-                        overrides=overrides)
+                        overrides=overrides, fmus=fmus, expect=expect)
     if not result.ok:
         return RunOutput(result=result, summary=summary, csv=None, png=None)
     return _written(RunOutput(result=result, summary=summary, csv=None, png=None), scenario,
@@ -137,10 +139,10 @@ def _written(out: RunOutput, scenario, overrides, fmus, folder: Path, *, name: s
     stem = output_stem(scenario.name, changes, name=name)  # may hold dots: "--name run.v2"
     files = {"csv": write_csv(result, folder / f"{stem}.csv")}
     if plot:
-        from harness.plot import plot_result, run_title
+        from harness.plot import plot_result
 
-        files["png"] = plot_result(result, folder / f"{stem}.png",
-                                   title=run_title(result, overrides=overrides))
+        files["png"] = plot_result(result, folder / f"{stem}.png", overrides=overrides,
+                                   summary=out.summary)
     record = {**run_record(scenario, result, overrides=overrides, fmus=fmus, files=files),
               "fmi_version": scenario.fmi_version, "edition": scenario.edition}
     return dataclasses.replace(out, csv=files["csv"], png=files.get("png"),
@@ -175,17 +177,6 @@ def _list(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-#: What ``mbss run --help`` says about the summary's numbers.
-_RUN_EPILOG = (
-    "The summary gives the final state, the offset from the set point (y_op, or the last "
-    "y_ref a scenario's [inputs] applied), the 2 % settling "
-    "time of the gap y (the first time from which y stays within 2 % of its total change "
-    "|y(t0) - y(end)| around its final value y(end)), the peak |e| and |i|, the gains the "
-    "controller designed (read back from the FMU), the status and whether the scenario's "
-    "expectation was met. NAME.json beside NAME.csv records what ran."
-)
-
-
 def _set_arg(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", action="append", default=[], metavar="ROLE.NAME=VALUE",
                         help="override a parameter for this run, e.g. --set controller.p1=-3 "
@@ -193,7 +184,7 @@ def _set_arg(parser: argparse.ArgumentParser) -> None:
 
 
 def _run_args(parser: argparse.ArgumentParser) -> None:
-    parser.epilog = _RUN_EPILOG
+    parser.epilog = RUN_EPILOG
     parser.add_argument("scenario", metavar="NAME|FILE", help="scenario name or .toml file")
     parser.add_argument("-o", "--output-dir", default="out", metavar="DIR",
                         help="folder for the outputs (default: out)")
@@ -208,6 +199,8 @@ def _run_args(parser: argparse.ArgumentParser) -> None:
                         help="override the stop time [s]")  # fmt: skip
     parser.add_argument("--plot", action="store_true",
                         help="also draw STEM.png (output, input and states)")
+    cli_args.design_arg(parser)
+    cli_args.no_expect_arg(parser)
     loop_args(parser)
     _fmu_dir_arg(parser)
 
@@ -219,7 +212,7 @@ def _run(args: argparse.Namespace) -> int:
                            algorithm=args.algorithm, step=args.step, stop_time=args.stop,
                            name=args.name, plot=args.plot, fmu_dir=folder, build=False,
                            fmi_version=args.fmi_version, edition=args.edition,
-                           engine=args.engine)
+                           engine=args.engine, expect=not args.no_expect)
     print(format_summary(out.summary))
     if out.csv is not None:
         written = [p for p in (out.csv, out.json, out.png) if p is not None]
@@ -243,7 +236,10 @@ def _prepared(scenario: str, args: argparse.Namespace) -> tuple[Path, dict[str, 
     folder = ensure_fmus(resolve_fmu_dir(args.fmu_dir), fmi_version=loaded.fmi_version,
                          names=(loaded.plant.fmu, loaded.controller.fmu), log=_stderr,
                          edition=loaded.edition)
-    return folder, typed_overrides(sets, loaded, fmu_dir=folder)
+    from harness.design_point import with_design  # --design (mbss ssp has none)
+
+    overrides = typed_overrides(sets, loaded, fmu_dir=folder)
+    return folder, with_design(loaded, getattr(args, "design", None), overrides, fmu_dir=folder)
 
 
 def _ensure_fmus_for(names, fmu_dir, fmi_version: int | None = None,
@@ -272,30 +268,34 @@ def _check_args(parser):
     _set_arg(parser)
     parser.add_argument("-o", "--output-dir", metavar="DIR",
                         help="also draw an overlay figure per scenario into DIR")
+    cli_args.design_arg(parser)
+    cli_args.no_expect_arg(parser)
     loop_args(parser)
     _fmu_dir_arg(parser)
 
 
 def _check(args) -> int:
     from harness.check import format_table, run_and_check
+    from harness.expect import expectation_lines
     from harness.scenario import scenario_names
 
     if args.all == bool(args.scenarios):
         raise UsageError("mbss check: name scenarios or give --all (not both)")
     names = scenario_names() if args.all else args.scenarios
-    if args.set and len(names) > 1:
-        raise UsageError("mbss check: --set applies to one scenario; name exactly one")
+    if (args.set or args.design) and len(names) > 1:
+        raise UsageError("mbss check: --set and --design apply to one scenario; name exactly one")
     folder = _ensure_fmus_for(names, args.fmu_dir, args.fmi_version, args.edition)
-    overrides = _prepared(names[0], args)[1] if args.set else None
+    overrides = _prepared(names[0], args)[1] if args.set or args.design else None
     runs = run_and_check(names, fmu_dir=folder, figures_dir=args.output_dir,
                          ref_dir=args.references, overrides=overrides, workers=None,
                          progress=_stderr, fmi_version=args.fmi_version, edition=args.edition,
                          engine=args.engine)
     checks = [run.check for run in runs]
-    print(format_table(checks))
+    lines, unmet = expectation_lines(runs, applied=not args.no_expect)
+    print("\n".join([*lines, format_table(checks)]))  # the verdict line stays last
     if args.output_dir:
         print(f"overlay figures: {args.output_dir}/<scenario>_check.png")
-    return EXIT_OK if all(c.passed for c in checks) else EXIT_FAILED
+    return EXIT_OK if all(c.passed for c in checks) and not unmet else EXIT_FAILED
 
 
 def _paper_args(parser):
@@ -370,7 +370,7 @@ def _ssp(args) -> int:
             raise UsageError(f"mbss ssp: -o {args.output}: expected a file name ending in .ssp")
         overrides = _prepared(args.scenarios[0], args)[1]
         # write_ssp checks every parameter value against the FMUs (harness.wiring)
-        scenario = apply_overrides(load_scenario(args.scenarios[0]), overrides)
+        scenario = apply_overrides(load_scenario(args.scenarios[0]), overrides, fmu_dir=folder)
         written = [write_ssp(scenario, args.output, fmu_dir=folder)]
     for path in written:
         print(f"wrote {path}")

@@ -40,6 +40,7 @@ from types import MappingProxyType
 import numpy as np
 
 from harness.cloop import ErrorList, resolve_engine
+from harness.design_point import defaults_of, designed_parameters
 from harness.errors import (
     ScenarioTypeError,
     SessionClosedError,
@@ -135,6 +136,7 @@ class Session:
         self._fmu_dir = resolve_fmu_dir(fmu_dir)  # where the build put the compiled loop
         self._engine = resolve_engine(engine, insts.values(), self._fmu_dir)
         self._insts, self._closed, self._used = insts, False, False
+        self._defaults = {role: defaults_of(inst.vars) for role, inst in insts.items()}
         try:
             for inst in insts.values():
                 inst.load()
@@ -278,6 +280,7 @@ class Session:
         for key, value in overrides.items():
             role, name = self._parameter(key, value)
             params[role][name] = _plain(value)
+        params = designed_parameters(base, params, self._defaults)  # [design], if any
         specs = {
             role: FMUSpec(getattr(base, role).fmu, MappingProxyType(params[role]))
             for role in ROLES

@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from harness.cli_args import edition_arg, engine_arg
+from harness.cli_args import design_arg, edition_arg, engine_arg
 from harness.errors import UsageError
 from harness.fmus import FMU_DIR_HELP
 
@@ -101,6 +101,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="override a parameter of the sweep's base scenario for every "
                              "point, e.g. --set plant.M=0.22 (typed by the FMU's variable; a "
                              "point's own values win; repeatable)")
+    design_arg(parser)  # made once, on the base plant with --set; points then test that design
     parser.add_argument("--list", action="store_true", help="list the shipped sweeps")
     parser.add_argument("--studies", action="store_true",
                         help="figures, headline numbers and verdicts of the shipped studies "
@@ -127,6 +128,7 @@ def handle(args: argparse.Namespace) -> int:
     if args.scheduler and args.dashboard:
         raise UsageError("mbss sweep: --dashboard is for a local cluster; a --scheduler "
                          "cluster serves its own")
+    from harness.design_point import with_design
     from harness.fmus import ensure_fmus, resolve_fmu_dir
     from harness.overrides import parse_sets, typed_overrides
     from harness.scenario import load_scenario
@@ -137,7 +139,9 @@ def handle(args: argparse.Namespace) -> int:
     spec = load_spec(args.spec, max_points=args.max_points)
     folder = ensure_fmus(resolve_fmu_dir(args.fmu_dir), edition=args.edition or "python",
                          log=lambda m: print(m, file=sys.stderr))
-    overrides = typed_overrides(sets, load_scenario(spec.scenario), fmu_dir=folder)
+    base = load_scenario(spec.scenario)
+    overrides = with_design(base, args.design, typed_overrides(sets, base, fmu_dir=folder),
+                            fmu_dir=folder)
     out = args.output_dir or f"out/sweep/{spec.name}"
     options = SweepOptions(workers=args.workers, scheduler=args.scheduler,
                            resume=args.resume, fmu_dir=folder, overrides=overrides,

@@ -90,15 +90,12 @@ def run_scenario(
     """Load a scenario, run it with ``overrides``, write its CSV and JSON sidecar, summarise it.
 
     The outputs are ``<output_dir>/<stem>.csv`` and ``<stem>.json`` (and ``<stem>.png`` with
-    ``plot=True``), where the stem is ``name`` if given, else the scenario's name, with a short
-    hash of what the run changed when it changed anything (:func:`harness.record.output_stem`),
-    so runs with different overrides or settings keep their own files. ``overrides`` are
-    ``{"controller.p1": -3.0, ...}``, checked by :meth:`harness.session.Session.run`. FMUs are
-    taken from ``fmu_dir`` (default: the lookup order of :mod:`harness.fmus`) and built there
-    first if missing (``build=True``; ``log`` is told), in ``fmi_version`` (2, 3) and
-    ``edition`` ("python", "native") if given; with ``expect=False`` the ``[expect]`` verdict is
-    reported, not failed on. A failed run (status ``error``) writes nothing: a trace that ends
-    early is never a result.
+    ``plot=True``); the stem is ``name`` or the scenario's name, with a short hash of what the
+    run changed, if anything (:func:`harness.record.output_stem`). ``overrides`` are
+    ``{"controller.p1": -3.0, ...}``. FMUs are taken from ``fmu_dir`` (:mod:`harness.fmus`'s
+    lookup) and built there if missing (``build=True``; ``log`` is told), in ``fmi_version``
+    and ``edition`` if given; ``expect=False`` reports the ``[expect]`` verdict without failing
+    on it. A failed run (status ``error``) writes nothing: a trace cut short is no result.
 
     Raises
     ------

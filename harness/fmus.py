@@ -194,11 +194,9 @@ def ensure_fmus(
         The FMUs needed; only names of the registry (:data:`FMU_NAMES`) trigger a build.
     log : callable, optional
         ``log(message)`` told about a build in one line (the CLI passes a printer to stderr).
-    fmi_version : int
-        The edition needed: 2 or 3 (``<dir>/fmi3/``); the build makes what it makes.
-    edition : str
-        "python" (pythonfmu, both FMI versions built) or "native" (the C editions, both FMI
-        versions built).
+    fmi_version, edition : int, str
+        What is needed: FMI 2 or 3 (``<dir>/fmi3/``), "python" (pythonfmu) or "native" (the C
+        editions, ``<dir>/native/``); a build makes both FMI versions of that edition.
 
     Returns
     -------

@@ -22,6 +22,7 @@ def here(tmp_path, monkeypatch, fmu_dir):
     monkeypatch.setenv("MBSS_FMU_DIR", str(fmu_dir.resolve()))  # before the cwd moves
     monkeypatch.chdir(tmp_path)
     text = load_scenario("linear_state_feedback").path.read_text()
+    text = re.sub(r"(?ms)^\[expect\]\n.*?(?=^\[|\Z)", "", text)  # its 50 s expectation
     (tmp_path / "my rig").mkdir()
     (tmp_path / "my rig" / "my.toml").write_text(text.replace("stop_time = 50.0",
                                                               "stop_time = 1.0"))

@@ -80,7 +80,7 @@ from pathlib import Path
 import control
 import numpy as np
 import scipy
-from fmpy.util import read_csv, write_csv
+from fmpy.util import write_csv
 
 try:
     import tomllib
@@ -88,12 +88,13 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 from reference.atomic import atomic_output
-from reference.errors import ReferenceGeneratorError, SidecarError
+from reference.errors import ReferenceGeneratorError
 from reference.loops import CT_RTOL, simulate_continuous, simulate_sampled
 from reference.models import INTERVAL_RTOL
-from reference.opt import format_opt, format_overrides, read_opt
+from reference.opt import format_opt, format_overrides
 from reference.scenario import Scenario, load_scenario, parse_scenario
 from reference.schema import OUTCOME_STATUS
+from reference.stale import check_files, last_bits_measured
 
 __all__ = [
     "GENERATOR_VERSION",
@@ -111,9 +112,6 @@ GENERATOR_VERSION = "mbss-reference 1.1"
 SIZE_LIMIT = 1_000_000  # bytes, per file
 SIZE_BUDGET = 500_000  # bytes; the stride is chosen so that each CSV stays below this
 STRIDES = (1, 2, 4, 5, 10, 20, 25, 50, 100, 200, 250, 500, 1000)
-# --check-only: a recomputed value may differ from the stored one (other BLAS / CPU) by at most
-# this fraction of the signal's check tolerance and still count as up to date.
-CHECK_FRACTION = 1e-3
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIO_DIR = REPO / "harness" / "scenarios"
@@ -233,48 +231,6 @@ def write_files(files: dict[str, bytes], out_dir: Path) -> None:
             staged.enter_context(atomic_output(out_dir / fname, mode=0o644)).write_bytes(content)
 
 
-def check_files(files: dict[str, bytes], out_dir: Path, reference: Reference) -> list[str]:
-    """Problems (empty list: up to date) comparing freshly rendered files with the stored ones."""
-    problems = []
-    for fname, content in files.items():
-        path = out_dir / fname
-        if not path.exists():
-            problems.append(f"{fname}: missing")
-        elif path.read_bytes() != content:
-            problems += _compare(fname, path, content, reference)
-    return problems
-
-
-def _compare(fname: str, path: Path, content: bytes, reference: Reference) -> list[str]:
-    """Tolerant comparison for files that are not byte-identical (another platform's rounding)."""
-    fresh = reference.opt_fields()
-    if fname.endswith(".opt"):
-        try:
-            stored = read_opt(path)
-        except SidecarError as exc:
-            return [f"{fname}: {exc}"]
-        keys = [k for k in fresh if k not in ("Libraries", "signals")]
-        diff = [k for k in keys if stored.get(k) != fresh[k]]
-        return [f"{fname}: {k} is {stored.get(k)!r}, expected {fresh[k]!r}" for k in diff]
-    new = reference.ref if fname.endswith("_ref.csv") else reference.ct
-    try:
-        old = read_csv(path)
-    except (ValueError, IndexError) as exc:  # IndexError: fewer than two lines
-        return [f"{fname}: does not read as a CSV ({exc})"]
-    if old.dtype.names != new.dtype.names or len(old) != len(new):
-        return [f"{fname}: columns/rows {old.dtype.names}/{len(old)}, expected "
-                f"{new.dtype.names}/{len(new)}"]
-    if not np.array_equal(old["time"], new["time"]):
-        return [f"{fname}: time column differs"]
-    problems = []
-    for name in new.dtype.names[1:]:
-        dev = float(np.max(np.abs(old[name] - new[name])))
-        allowed = CHECK_FRACTION * fresh["signals"][name]["tol"]
-        if not dev <= allowed:
-            problems.append(f"{fname}: {name} deviates by {dev:.3g} > {allowed:.3g}")
-    return problems
-
-
 def evaluate_expect(reference: Reference) -> list[str]:
     """Problems of the scenario's [expect] table measured on the reference (empty: as expected)."""
     exp, ref = reference.scenario.expect, reference.ref
@@ -360,7 +316,9 @@ def _run_one(path: Path, out_dir: Path, check_only: bool,
         problems = check_files(files, out_dir, reference)
         for problem in problems:
             print(f"  STALE {problem}")
-        print(f"  {path.stem}: {'STALE' if problems else 'up to date'}")
+        measured = last_bits_measured(files, out_dir, reference)
+        print(f"  {path.stem}: {'STALE' if problems else 'up to date'} (last bits, worst ULPs of "
+              f"a signal's range / allowed: {measured})")
         return not problems
     write_files(files, out_dir)
     return True

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import scipy.integrate
-from fmpy.util import read_csv
+from fmpy.util import read_csv, write_csv
 
 from reference import models, read_opt
 from reference.errors import ScenarioError
@@ -29,6 +29,7 @@ from reference.generate import (
 from reference.loops import simulate_continuous, simulate_sampled
 from reference.opt import format_opt
 from reference.scenario import load_scenario, parse_scenario
+from reference.tolerance import LAST_BITS_ULPS, file_kind, last_bit_problems
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO_DIR = ROOT / "harness" / "scenarios"
@@ -210,28 +211,30 @@ def test_stored_reference_meets_the_scenario_expectation(name):
 @pytest.mark.parametrize("name, rows", [("linear_state_feedback", 300), ("linear_observer", 300),
                                         ("nonlinear_state_feedback", 200),
                                         ("nonlinear_observer_nominal_08", 30)])
-def test_rerun_on_a_shorter_horizon_reproduces_the_stored_rows_exactly(name, rows):
+def test_rerun_on_a_shorter_horizon_reproduces_the_stored_rows(name, rows):
+    """Within the last bits of reference.tolerance: the files were written on another machine
+    (tests/test_last_bits.py: nudged files still pass, a 1e-12 edit does not)."""
     opt = read_opt(REFERENCE_DIR / f"{name}_ref.opt")
     stored = read_csv(REFERENCE_DIR / f"{name}_ref.csv")
     rows = min(rows, len(stored))
     sc = load_scenario(SCENARIO_DIR / f"{name}.toml")
     stop = float(stored["time"][rows - 1])
-    run = simulate_sampled(with_horizon(sc, stop)).data[:: opt["Stride"]]
-    for col in stored.dtype.names:
-        np.testing.assert_array_equal(run[col][:rows], stored[col][:rows], err_msg=col)
+    run = simulate_sampled(with_horizon(sc, stop)).data[:: opt["Stride"]][:rows]
+    np.testing.assert_array_equal(run["time"], stored["time"][:rows])  # t0 + k h: exact
+    assert last_bit_problems(stored[:rows], run, file_kind(opt["Plant"], "_ref.csv")) == []
 
 
 def test_check_only_reports_up_to_date_and_stale(tmp_path, capsys):
     name = "nonlinear_observer_nominal_08"  # 29 steps: the quickest scenario
     assert main(["--check-only", name]) == 0
+    assert f"{name}: up to date (last bits" in capsys.readouterr().out
     for fname in (f"{name}_ref.csv", f"{name}_ct.csv", f"{name}_ref.opt"):
         shutil.copy(REFERENCE_DIR / fname, tmp_path / fname)
     csv = tmp_path / f"{name}_ref.csv"
-    lines = csv.read_text().splitlines(keepends=True)
-    cells = lines[5].split(",")
-    cells[1] = repr(float(cells[1]) * (1 + 1e-9))
-    lines[5] = ",".join(cells)
-    csv.write_text("".join(lines))
+    data = read_csv(csv)
+    # twice the allowance of a solve_ivp reference (a 1e-12 edit: tests/test_last_bits.py)
+    data["y"][5] += 2 * LAST_BITS_ULPS["stepwise"] * np.spacing(np.ptp(data["y"]))
+    write_csv(csv, data)
     assert main(["--check-only", "--out-dir", str(tmp_path), name]) == 1
     assert f"STALE {name}_ref.csv: y deviates" in capsys.readouterr().out
 

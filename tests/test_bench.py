@@ -16,6 +16,8 @@ from harness.bench.contenders import Contender
 from harness.bench.run import contenders, skip_reason
 from harness.cli import main
 
+pytestmark = pytest.mark.slow  # benchmarks of every contender: .ci/run runs them
+
 # Sampled-data contenders reproduce their reference to rounding; the continuous ones (RK45 at
 # rtol 1e-8) to about that rtol.
 AGREEMENT = {"gauss-seidel": 1e-11, "jacobi": 1e-11, "continuous": 1e-6}

@@ -77,6 +77,7 @@ def test_ssp_bad_usage(fmus_env, capsys, argv, match):
     assert match in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_report_command_writes_the_page_and_exits_on_its_checks(fmus_env, tmp_path, capsys):
     assert main(["report", "-o", str(tmp_path)]) == 0
     assert f"wrote {tmp_path / 'index.html'}" in capsys.readouterr().out

@@ -27,6 +27,8 @@ from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
 from harness.registry import FMU_NAMES
 
+pytestmark = pytest.mark.slow  # hypothesis call sequences against every FMU: .ci/run runs them
+
 hypothesis = pytest.importorskip("hypothesis")
 st = hypothesis.strategies
 stateful = pytest.importorskip("hypothesis.stateful")

@@ -28,6 +28,8 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
+pytestmark = pytest.mark.slow  # a C host compiled and run against every FMU: .ci/run runs them
+
 HOST_SOURCE = Path(__file__).resolve().parent / "c_host" / "fmi2_host.c"
 H = 1e-3  # s
 

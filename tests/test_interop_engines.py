@@ -65,6 +65,8 @@ from harness.master import simulate
 from harness.scenario import load_scenario
 from harness.ssp import PAPER_SCENARIOS, write_ssp
 
+pytestmark = pytest.mark.slow  # external co-simulation engines (libcosim, Ecos): .ci/run runs them
+
 STOP_TIME = 5.0  # s: see the module docstring
 RTOL = 1e-9  # of each signal's range
 ENGINES = ("libcosim-ssp", "libcosim-api", "ecos-api", "ecos-ssp")

@@ -228,6 +228,7 @@ def test_the_subprocess_runs_without_the_dispatched_kernels():
 
 
 @pytest.mark.skipif(bool(os.environ.get(SUBPROCESS)), reason="this is the subprocess")
+@pytest.mark.slow
 def test_numpy_dispatch_does_not_change_the_verdicts():
     groups = cpu_dispatch_groups()
     if not groups:

@@ -193,6 +193,7 @@ def test_png_figure_writes_nothing_when_the_drawing_fails(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_every_figure_of_the_report_and_the_check_is_made_by_png_figure(monkeypatch, harness_run,
                                                                          tmp_path):
     import harness.plot

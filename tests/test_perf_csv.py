@@ -86,6 +86,7 @@ def test_both_writers_give_the_same_bytes_for_scenarios(name, harness_run):
 @hypothesis.given(values=st.lists(st.floats(allow_subnormal=True) | st.sampled_from(EDGES),
                                   min_size=1, max_size=40), data=st.data())
 @SETTINGS
+@pytest.mark.slow
 def test_random_doubles_read_back_exactly_and_both_writers_agree(values, data, tmp_path_factory):
     other = data.draw(st.lists(st.floats(), min_size=len(values), max_size=len(values)))
     result = _trace(values, other)

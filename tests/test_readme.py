@@ -8,14 +8,15 @@ from harness.build import markdown_tables
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
-TEST_COMMAND = ("python3 -m venv .venv && .venv/bin/pip install -e '.[test]' "
-                "&& .venv/bin/python -m pytest")
+SETUP = ("python3 -m venv .venv && .venv/bin/pip install --require-hashes -r requirements-test.txt "
+         "&& .venv/bin/pip install --no-deps --no-build-isolation -e .")
+TEST_COMMAND = f"{SETUP} && .venv/bin/python -m pytest"
 
 
 def test_readme_opens_with_the_two_commands():
     commands = [line.strip() for line in README.splitlines()[:12] if line.startswith("    ")]
     assert len(commands) == 2
-    assert commands[0].startswith("python3 -m venv .venv && .venv/bin/pip install -e '.[test]'")
+    assert commands[0].startswith(f"{SETUP} && ")
     assert commands[1] == TEST_COMMAND
 
 

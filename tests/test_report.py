@@ -41,6 +41,8 @@ from harness.check import REFERENCE_DIR, run_and_check  # noqa: E402
 from harness.scenario import load_scenario  # noqa: E402
 from reference.opt import read_opt  # noqa: E402
 
+pytestmark = pytest.mark.slow  # report pages (full runs) and a screenshot: .ci/run runs them
+
 ROOT = Path(__file__).resolve().parents[1]
 #: The folders the package ships (pyproject's packages); the page may name files in them only.
 SHIPPED = ("harness", "reference", "fmu_src")

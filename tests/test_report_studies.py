@@ -19,6 +19,8 @@ from harness.sweep.engine import SweepOptions, run_sweep
 from harness.sweep.spec import load_spec
 from harness.sweep.studies import coarse_spec
 
+pytestmark = pytest.mark.slow  # report with coarse studies, a screenshot: .ci/run runs them
+
 VERDICTS = ("supported", "partly supported", "not supported", "not evaluated")
 
 

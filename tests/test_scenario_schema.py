@@ -213,6 +213,7 @@ def test_reference_imports_nothing_from_harness_or_fmu_src(path):
     assert not any(n.startswith("..") for n in names), names  # nothing above reference/
 
 
+@pytest.mark.slow
 def test_reference_loads_without_harness_or_fmu_src():
     code = ("import sys, reference.generate, reference.schema, reference.atomic; "
             "bad = sorted(m for m in sys.modules if m.split('.')[0] in "

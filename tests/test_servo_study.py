@@ -38,6 +38,7 @@ CASES = ("nominal", "M -5 %", "M +5 %", "M -20 %", "M +20 %", "K -5 %", "K +5 %"
 # The offset with a moving set point
 
 
+@pytest.mark.slow
 def test_offset_is_against_the_last_y_ref_applied(fmu_dir):
     """servo_setpoint_steps ends at y_ref = 0.055 m while the controller's y_op stays 0.06 m:
     the offset is taken from the former (against y_op it would read -5 mm)."""
@@ -63,6 +64,7 @@ def test_without_a_y_ref_signal_the_offset_is_against_y_op(fmu_dir):
     assert "offset:         y - y_op = " in format_summary(summarize(result))
 
 
+@pytest.mark.slow
 def test_a_sweep_of_set_point_steps_reports_no_offset(tmp_path, fmu_dir):
     spec = parse_spec({"sweep": {"scenario": "servo_setpoint_steps"},
                        "grid": {"controller.Qz": [1e8, 3e8]}}, name="servo_steps")
@@ -157,6 +159,7 @@ def test_meaning_counts_the_cases():
 # Runs
 
 
+@pytest.mark.slow
 def test_the_papers_designs_keep_an_offset_where_the_servo_keeps_none(tmp_path, fmu_dir):
     """The full parameter-error study (30 runs of 50 s)."""
     run_sweep(load_spec(servo_compare.ERRORS), tmp_path,
@@ -209,6 +212,7 @@ def _servo_part(tmp_path, built_fmus, sweep_dir) -> tuple[str, object]:
     return page.split('id="study-servo"')[1].split("<h3 ")[0], report
 
 
+@pytest.mark.slow
 def test_the_report_runs_the_servo_study_coarse_and_says_so(tmp_path, built_fmus):
     part, report = _servo_part(tmp_path, built_fmus, tmp_path / "empty")
     assert "<b>Coarse run</b> made by this report (at most about 2 points per spec)" in part
@@ -226,6 +230,7 @@ def test_the_report_runs_the_servo_study_coarse_and_says_so(tmp_path, built_fmus
     assert {r.key: r for r in report.studies}["servo"].coarse
 
 
+@pytest.mark.slow
 def test_the_report_reads_the_servo_study_from_the_sweep_folder(tmp_path, built_fmus):
     sweep_dir = tmp_path / "sweep"
     tiny = coarse_of(servo_compare.MONTE_CARLO, max_points=2)
@@ -249,6 +254,7 @@ def test_the_built_fmu_declares_feedthrough_from_all_four_inputs(built_fmus):
     assert set(e.dependenciesKind) == {"dependent"}
 
 
+@pytest.mark.slow
 def test_sweep_studies_prints_the_offsets_table(tmp_path, fmu_dir):
     from harness.sweep.cli import studies_lines
 

@@ -73,6 +73,7 @@ def local_sweep(tmp_path_factory, fmu_dir):
     return outcome, out
 
 
+@pytest.mark.slow
 def test_local_cluster_gives_the_numbers_of_single_runs(local_sweep, fmu_dir):
     outcome, out = local_sweep
     rows = cells(out)
@@ -92,6 +93,7 @@ def test_local_cluster_gives_the_numbers_of_single_runs(local_sweep, fmu_dir):
     assert statuses.count("ok") == 6  # and the rest completed
 
 
+@pytest.mark.slow
 def test_results_parquet_and_read_back_exactly(local_sweep):
     pytest.importorskip("pyarrow")
     import pandas as pd
@@ -106,6 +108,7 @@ def test_results_parquet_and_read_back_exactly(local_sweep):
     assert set(METRICS) <= set(frame.columns)
 
 
+@pytest.mark.slow
 def test_sampled_sweep_reproducible(tmp_path, fmu_dir, local_sweep):
     _, first = local_sweep
     again = tmp_path / "again"
@@ -143,6 +146,7 @@ def _group_alive(pgid: int) -> list[int]:
     return alive
 
 
+@pytest.mark.slow
 def test_separate_scheduler_and_worker_same_results(tmp_path, fmu_dir, local_sweep):
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
@@ -188,6 +192,7 @@ def _toml_resumable(path: Path) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_resume_after_sigkill_recomputes_nothing_finished(tmp_path, fmu_dir):
     spec_file = _toml_resumable(tmp_path / "resumable.toml")
     out = tmp_path / "out"
@@ -257,6 +262,7 @@ def test_cli_summary_line_and_resume_count(tmp_path, fmu_dir, capsys):
     assert "resumed: 2 of 2 points reused" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_worker_that_dies_is_retried_once_then_reported(tmp_path, fmu_dir):
     def dying(job, batch):  # pickled by value: a local function
         import os

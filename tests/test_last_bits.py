@@ -147,7 +147,7 @@ def test_check_only_says_up_to_date_for_nudged_references(tmp_path, capsys, name
 
 
 @pytest.mark.parametrize("name", SCENARIOS)
-def test_expectations_hold_on_nudged_references(tmp_path, name):
+def test_expectations_and_sidecar_tolerances_hold_on_nudged_references(tmp_path, name):
     from reference.generate import Reference
 
     nudged_copy(name, tmp_path)
@@ -156,6 +156,8 @@ def test_expectations_hold_on_nudged_references(tmp_path, name):
     sc = load_scenario(SCENARIO_DIR / f"{name}.toml")
     reference = Reference(sc, ref, ref, opt["Status"], opt["Steps"], opt["Stride"])
     assert evaluate_expect(reference) == []
+    for tol in opt["signals"].values():  # as tests/test_check.py reads the stored sidecar
+        assert tol["tol"] == pytest.approx(tol["atol"] + tol["rtol"] * tol["range"])
 
 
 @pytest.mark.fmus
@@ -214,7 +216,7 @@ def cpu_dispatch_groups() -> list[str]:
         from numpy._core import _multiarray_umath as umath
     except ImportError:  # numpy < 2
         from numpy.core import _multiarray_umath as umath
-    return [f for f in umath.__cpu_dispatch__ if umath.__cpu_features__.get(f)]
+    return [f for f in getattr(umath, "__cpu_dispatch__", ()) if umath.__cpu_features__.get(f)]
 
 
 @pytest.mark.skipif(not os.environ.get(SUBPROCESS), reason="runs in the dispatch subprocess")

@@ -6,6 +6,8 @@ Usage (one command, deterministic; run from the repository root)::
     python -m reference.generate NAME [NAME ...]   # scenario stems (or paths to .toml files)
     python -m reference.generate --all --check-only   # recompute, compare, write nothing;
                                                       # exit status 1 if anything is stale
+                                  # (beyond another machine's last bits: reference.tolerance;
+                                  # each file's worst deviation is printed in ULPs of a range)
     python -m reference.generate my.toml --out DIR    # a scenario of one's own, into DIR
     python -m reference.generate NAME --set controller.p1=-3 --out DIR
                                    # parameters set over the file's (recorded as Overrides;

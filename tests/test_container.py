@@ -206,6 +206,7 @@ def test_missing_extra_is_a_typed_error(monkeypatch, tmp_path, capsys):
     assert "pip install 'mbss[container]'" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_readme_example_runs(monkeypatch, fmu_dir, tmp_path, capsys):
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     body = readme.split("\n## Closed-loop FMU\n", 1)[1].split("\n## ", 1)[0]

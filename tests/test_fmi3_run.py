@@ -91,6 +91,7 @@ def same_run(a, b) -> None:
 
 
 @pytest.mark.parametrize("name", scenario_names())
+@pytest.mark.slow
 def test_every_scenario_gives_the_fmi2_trace_under_fmi3(name, harness_run, fmi3_run):
     fmi2, fmi3 = harness_run(name), fmi3_run(name)
     diff = compare_results(fmi2, fmi3)
@@ -123,6 +124,7 @@ def test_the_comparison_sees_a_difference(harness_run):
     assert compare_results(fmi2, fmi2).identical
 
 
+@pytest.mark.slow
 def test_mbss_check_fmi_version_3_passes(fmi3_dir, capsys):
     code = main(["check", "--fmi-version", "3", "linear_lqr", "servo_setpoint_steps",
                  "--fmu-dir", str(fmi3_dir)])

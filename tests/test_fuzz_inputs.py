@@ -127,6 +127,7 @@ SCENARIO_TABLES = ["", "plant", "controller", "plant.parameters", "controller.pa
 
 @hypothesis.given(text=mutated(SCENARIO, SCENARIO_TABLES, _scenario_mutations()))
 @SETTINGS
+@pytest.mark.slow
 def test_bad_scenario_files_are_typed_errors(text, fmu_dir, tmp_path_factory, capsys):
     folder = tmp_path_factory.mktemp("scenario")
     path = folder / "generated.toml"

@@ -6,6 +6,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import pytest
+
 from harness.master import simulate
 from harness.scenario import FMUSpec, load_scenario
 from harness.sweep.engine import SweepOptions, run_sweep
@@ -17,6 +19,7 @@ SPEC = {"sweep": {"scenario": SCENARIO, "stop_time": 3.0},
         "grid": {"plant.M": [0.2, 0.22], "step": [0.001, 0.002]}}
 
 
+@pytest.mark.slow
 def test_a_sweep_of_a_scenario_with_inputs_gives_the_single_runs(tmp_path, fmu_dir):
     outcome = run_sweep(parse_spec(SPEC, name="servo_inputs"), tmp_path,
                         options=SweepOptions(workers=1, fmu_dir=fmu_dir, progress=False))

@@ -102,6 +102,7 @@ def test_every_scenario_gives_the_fmi2_trace_under_fmi3(name, harness_run, fmi3_
 
 
 @pytest.mark.parametrize("name", scenario_names())
+@pytest.mark.slow
 def test_every_fmi3_trace_passes_the_reference_check(name, fmi3_run):
     scenario = load_scenario(name).with_overrides(fmi_version=3)
     check = check_result(fmi3_run(name), scenario=scenario)

@@ -171,6 +171,7 @@ def test_bad_sweep_specs_are_typed_errors(text, fmu_dir, tmp_path_factory, capsy
     COUNTS["sweep"] += 1
 
 
+@pytest.mark.slow
 def test_generated_counts(capsys):
     with capsys.disabled():
         print(f"\n[reliability] harness inputs: {COUNTS['scenario']} generated bad scenario "

@@ -161,6 +161,7 @@ SWEEP_VALUES = [("sweep", "stop_time", "-1.0"), ("sweep", "stop_time", '"long"')
 
 @hypothesis.given(text=mutated(SWEEP, ["sweep", "grid"], SWEEP_VALUES))
 @SETTINGS
+@pytest.mark.slow
 def test_bad_sweep_specs_are_typed_errors(text, fmu_dir, tmp_path_factory, capsys):
     folder = tmp_path_factory.mktemp("sweep")
     path = folder / "generated.toml"

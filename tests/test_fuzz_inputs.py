@@ -128,6 +128,7 @@ SCENARIO_TABLES = ["", "plant", "controller", "plant.parameters", "controller.pa
 
 @hypothesis.given(text=mutated(SCENARIO, SCENARIO_TABLES, _scenario_mutations()))
 @SETTINGS
+@pytest.mark.slow
 def test_bad_scenario_files_are_typed_errors(text, fmu_dir, tmp_path_factory, capsys):
     folder = tmp_path_factory.mktemp("scenario")
     path = folder / "generated.toml"
@@ -161,6 +162,7 @@ SWEEP_VALUES = [("sweep", "stop_time", "-1.0"), ("sweep", "stop_time", '"long"')
 
 @hypothesis.given(text=mutated(SWEEP, ["sweep", "grid"], SWEEP_VALUES))
 @SETTINGS
+@pytest.mark.slow
 def test_bad_sweep_specs_are_typed_errors(text, fmu_dir, tmp_path_factory, capsys):
     folder = tmp_path_factory.mktemp("sweep")
     path = folder / "generated.toml"
@@ -171,6 +173,7 @@ def test_bad_sweep_specs_are_typed_errors(text, fmu_dir, tmp_path_factory, capsy
     COUNTS["sweep"] += 1
 
 
+@pytest.mark.slow
 def test_generated_counts(capsys):
     with capsys.disabled():
         print(f"\n[reliability] harness inputs: {COUNTS['scenario']} generated bad scenario "

@@ -22,7 +22,7 @@ from harness import build_cli, cli_args, container_cli
 from harness.cli_args import loop_args, positive_float, positive_int
 from harness.errors import UsageError
 from harness.fmus import FMU_DIR_HELP, ensure_fmus, resolve_fmu_dir
-from harness.interrupt import exit_code, interrupted, stop_on_signals
+from harness.interrupt import exit_code, interrupted, signal_name, stop_on_signals
 from harness.result import SimulationResult, write_csv
 from harness.scenario import ALGORITHMS, list_scenarios, load_scenario
 from harness.summary import RUN_EPILOG, Summary, format_summary, summarize
@@ -216,9 +216,11 @@ def _run(args: argparse.Namespace) -> int:
         print(f"wrote:          {', '.join(str(p) for p in written)}")
     else:
         _stderr(f"mbss: {out.result.scenario}: simulation failed, no output written")
-    if out.result.status == "interrupted":
-        _stderr(f"mbss: {out.result.scenario}: {out.result.message}; the trace so far written")
-        return exit_code(interrupted())
+    if signum := interrupted():  # a compiled run ends before it sees one: it ran to its end
+        done = ("the trace so far written" if out.result.status == "interrupted" else
+                f"{signal_name(signum)} came when the run had ended; its trace written")
+        _stderr(f"mbss: {out.result.scenario}: {out.result.message or 'stopped'}; {done}")
+        return exit_code(signum)
     return EXIT_OK if out.summary.success else EXIT_FAILED
 
 

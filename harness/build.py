@@ -187,7 +187,6 @@ def build_editions(
                 _validate(name, path)
             if log is not None:
                 log(f"{name}: {path}" + (" (validate_fmu: no problems)" if validate else ""))
-    build_compiled_loop(Path(dest), log)
     return built
 
 

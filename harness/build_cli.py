@@ -2,9 +2,10 @@
 (:mod:`harness.native_build`) of the registry's FMUs, into the FMU folder.
 
 ``--edition all`` (the default, also ``python build_fmu.py``) builds the pythonfmu editions and,
-when a C compiler is found, the native ones; without a compiler it says so in one line and
-builds the pythonfmu editions as before. ``--edition native`` needs the compiler (a usage error
-without one); ``--edition python`` builds what the build always built.
+when a C compiler is found, the native ones and the compiled loop (:mod:`harness.cloop`);
+without a compiler it says so in one line and builds the pythonfmu editions as before.
+``--edition native`` needs the compiler (a usage error without one); ``--edition python``
+builds what the build always built.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ def build_requested(dest, only=None, *, fmi_versions=(2, 3), edition: str = "all
 
     Raises FMUBuildError for a failed build, UsageError for ``native`` without a compiler.
     """
-    from harness.build import build_editions
+    from harness.build import build_compiled_loop, build_editions
     from harness.errors import UsageError
     from harness.native_build import build_native, find_compiler, no_compiler_line
 
@@ -54,6 +55,7 @@ def build_requested(dest, only=None, *, fmi_versions=(2, 3), edition: str = "all
             log(no_compiler_line())
         else:
             built["native"] = build_native(dest, only, fmi_versions=fmi_versions, log=log)
+            build_compiled_loop(dest, log)  # the loop that runs native pairs, beside them
     return built
 
 

@@ -25,12 +25,14 @@ install_exit_guard()
 
 @pytest.fixture(scope="session")
 def built_fmus(tmp_path_factory) -> dict[str, Path]:
-    """``{model identifier: path}`` of every FMU of the registry, built once per test session.
+    """``{model identifier: path}`` of every FMU of the registry (FMI 2.0, pythonfmu), built
+    once per test session with the other editions beside them.
 
     With ``MBSS_FMU_DIR`` set, the FMUs already in that folder are used instead.
     """
-    from harness.build import build_all
+    from harness.build_cli import build_requested
     from harness.registry import FMU_NAMES
+    from tests import native_support
 
     given = os.environ.get("MBSS_FMU_DIR")
     if given:
@@ -39,7 +41,12 @@ def built_fmus(tmp_path_factory) -> dict[str, Path]:
         if missing:
             pytest.fail(f"MBSS_FMU_DIR={given} lacks {missing}; run mbss build --dest {given}")
         return paths
-    return build_all(tmp_path_factory.mktemp("fmus"))
+    folder = tmp_path_factory.mktemp("fmus")
+    # every edition: the pythonfmu ones, and the native ones and the compiled loop where a C
+    # compiler is found (their tests skip, saying why, where none is)
+    built = build_requested(folder, edition="all", log=lambda _line: None)
+    native_support.remember(folder)
+    return built["python"][2]
 
 
 @pytest.fixture(scope="session")

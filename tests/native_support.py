@@ -37,6 +37,12 @@ def _complete(folder: Path) -> bool:
         (folder / f).is_file() for n in FMU_NAMES for f in (f"{n}.fmu", f"fmi3/{n}.fmu"))
 
 
+def remember(folder: Path) -> None:
+    """The session's FMU folder (tests/conftest.py): used here when it holds every edition."""
+    if find_compiler() is not None and _complete(folder):
+        _BUILT["dir"] = folder
+
+
 def native_fmu_dir(tmp_path_factory) -> Path:
     """The FMU folder with both editions of every FMU in both FMI versions (see the module)."""
     require_compiler()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import random
+from pathlib import Path
 
 import pytest
 
@@ -227,32 +228,34 @@ def test_an_ssp_of_a_design_scenario_holds_the_plain_parameters(fmu_dir, tmp_pat
     assert '<ssv:Boolean value="false" />' in controller.split('"paper_matrices">', 1)[1][:80]
 
 
-def test_check_with_design_prints_a_generator_command_that_works(fmu_dir, tmp_path, capsys):
+def test_check_with_design_prints_a_generator_command_that_works(fmu_dir, tmp_path, capsys,
+                                                                 monkeypatch):
     """mbss check --design without a matching reference says how to make one; pasted, the
-    generator makes it and the check passes."""
+    generator makes it and the check against it passes."""
+    import re
     import shlex
 
     from reference.generate import main as generate
 
+    fmu_dir = Path(fmu_dir).resolve()
+    monkeypatch.chdir(tmp_path)  # the hint's folders are relative to where the check ran
     text = load_scenario("nonlinear_lqr_keep_gap").path.read_text()
-    path = tmp_path / "short.toml"
-    path.write_text(text.replace("stop_time = 50.0", "stop_time = 1.0"))
-    check = ["check", str(path), "--set", "plant.M=0.25", "--set", "plant.K=0.008",
+    Path("short.toml").write_text(text.replace("stop_time = 50.0", "stop_time = 1.0"))
+    check = ["check", "short.toml", "--set", "plant.M=0.25", "--set", "plant.K=0.008",
              "--design", "keep_gap", "--no-expect", "--fmu-dir", str(fmu_dir)]
-    refs = tmp_path / "refs"
-    assert generate([str(path), "--out", str(refs)]) == 0
-    assert mbss([*check, "--references", str(refs)]) == 1
-    out = capsys.readouterr().out
-    hint = out.split("generate a matching one with ", 1)[1].split(" and check with", 1)[0]
-    argv = shlex.split(hint.replace("DIR", str(refs)))
-    assert argv[:3] == ["python", "-m", "reference.generate"]
-    assert "controller.i_op=1.05" in hint and "controller.paper_matrices=false" in hint
-    # the hint names the scenario by its stem; a file of one's own needs its path (issue 20,
-    # section 1, makes the hint say so): the --set part is what --design adds
-    assert argv[3] == "short"
-    assert generate([str(path), *argv[4:]]) == 0
+    assert generate(["short.toml", "--out", "refs"]) == 0
+    assert mbss([*check, "--references", "refs"]) == 1
+    line = next(p for p in capsys.readouterr().out.splitlines() if "overrides:" in p)
+    make, again = re.findall(r"`([^`]+)`", line)
+    argv = shlex.split(make)
+    assert argv[:4] == ["python", "-m", "reference.generate", "short.toml"]
+    assert "controller.i_op=1.05" in make and "controller.paper_matrices=false" in make
+    assert generate(argv[3:]) == 0  # as pasted (the module's own main)
     capsys.readouterr()
-    assert mbss([*check, "--references", str(refs)]) == 0, capsys.readouterr().out
+    out = shlex.split(again)
+    assert out[:2] == ["mbss", "check"]
+    code = mbss(["check", *out[2:], "--no-expect", "--fmu-dir", str(fmu_dir)])
+    assert code == 0, capsys.readouterr().out  # the expectation is about 50 s, not 1 s
 
 
 def test_sweep_design_is_made_once_on_the_base_plant(fmu_dir, tmp_path, capsys):

@@ -79,6 +79,7 @@ def count_steps(scenario, h: float) -> None:
             COUNTS["at grid points" if on_grid else "between"] += 1
 
 
+@pytest.mark.slow  # hypothesis: 24 scenarios with their references
 @settings(derandomize=True, max_examples=CASES, deadline=None, database=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(text=scenarios(), data=st.data())

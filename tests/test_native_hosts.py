@@ -113,6 +113,7 @@ def _rebuilt(path: Path, tmp: Path, *, extra=()) -> Path:
     return out
 
 
+@pytest.mark.slow  # compiles the FMUs again (ASan/UBSan, or from sources/)
 @pytest.mark.parametrize("scenario", ["nonlinear_observer", "servo_setpoint_steps"])
 def test_compiled_from_sources_alone_gives_the_same_trace(folder, tmp_path, scenario):
     from harness.master import simulate
@@ -145,6 +146,7 @@ for name in sys.argv[2:]:
 """
 
 
+@pytest.mark.slow  # compiles the FMUs again (ASan/UBSan, or from sources/)
 def test_sanitized_build_runs_scenarios_cleanly(tmp_path):
     cc = require_compiler()
     runtime = subprocess.run([cc, "-print-file-name=libasan.so"], capture_output=True,

@@ -109,6 +109,7 @@ def run_plants(py, nat, steps, h, voltage, f_d=lambda t: 0.0):
     return worst, contacts
 
 
+@pytest.mark.slow  # sanitizer builds / closed loops of many steps
 @pytest.mark.parametrize("h", [1e-3, 1e-2, 0.05])
 def test_nonlinear_plant_closed_loop_is_bit_for_bit(libraries, h):
     py, nat = pair(libraries, "MaglevPlant", y_start=0.065, i_start=0.84)
@@ -409,6 +410,7 @@ def sanitizers_work(folder) -> bool:
                                                    check=False).returncode == 0
 
 
+@pytest.mark.slow  # sanitizer builds / closed loops of many steps
 @pytest.mark.parametrize("name", NAMES)
 def test_models_are_clean_under_address_and_undefined_sanitizers(tmp_path, name):
     """The defaults, a state copy, and every parameter and input set to NaN, inf, 0, +-1e300

@@ -424,6 +424,7 @@ SANITIZE = ["-g", "-O1", "-fno-omit-frame-pointer", "-fsanitize=address,undefine
             "-fno-sanitize-recover=all"]
 
 
+@pytest.mark.slow  # a sanitizer build of the whole library
 def test_sanitizer_build_runs_every_case_cleanly(tmp_path):
     """Compile with -fsanitize=address,undefined and run this file's other tests on that build
     in a subprocess (the ASan runtime must be loaded first, hence LD_PRELOAD)."""

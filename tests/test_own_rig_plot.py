@@ -9,6 +9,7 @@ import pytest
 from harness.commands import run_scenario
 from harness.plot import FIGSIZE, _draw_result, png_figure, run_title
 
+pytestmark = pytest.mark.slow  # many run figures drawn and measured
 
 def _texts(fig):
     """Every visible, non-empty text of ``fig`` with its window extent (after a draw): the

@@ -16,6 +16,8 @@ from harness.sweep.claims import UNDECIDED
 from harness.sweep.spec import load_spec
 from harness.sweep.studies import STUDIES
 
+pytestmark = pytest.mark.slow  # a whole coarse report
+
 NAMES = ["linear_lqr", "nonlinear_observer", "nonlinear_lqr_keep_gap", "servo_keep_gap"]
 NOT_A_NUMBER = re.compile(r"(?<![\w.])(nan|inf|n/a)(?![\w])", re.IGNORECASE)
 

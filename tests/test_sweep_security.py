@@ -42,6 +42,7 @@ def _tree() -> set[int]:
     return {me.pid, *(p.pid for p in me.children(recursive=True))}
 
 
+@pytest.mark.slow  # a local Dask cluster watched while it runs
 @pytest.mark.parametrize("dashboard", [False, True])
 def test_a_local_sweep_listens_on_loopback_only(tmp_path, fmu_dir, dashboard, capsys):
     def slow(job, batch):  # pickled by value: keeps the cluster up while it is looked at

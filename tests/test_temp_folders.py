@@ -16,6 +16,7 @@ SWEEP = ('[sweep]\nscenario = "linear_state_feedback"\nstop_time = 0.05\n'
          '[grid]\n"plant.y_start" = [0.058, 0.06, 0.062]\n')
 
 
+@pytest.mark.slow  # whole commands in fresh processes
 @pytest.mark.parametrize("command", [
     ["run", "linear_state_feedback", "--stop", "0.1"],
     ["check", "linear_state_feedback", "linear_observer", "linear_lqr"],  # a worker pool

@@ -12,6 +12,7 @@ from reference.generate import main as generate
 
 pytestmark = pytest.mark.slow  # every command of the page, in order
 
+
 ROOT = Path(__file__).resolve().parents[1]
 DOC = (ROOT / "docs" / "own-rig.md").read_text()
 

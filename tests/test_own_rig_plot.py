@@ -11,6 +11,7 @@ from harness.plot import FIGSIZE, _draw_result, png_figure, run_title
 
 pytestmark = pytest.mark.slow  # many run figures drawn and measured
 
+
 def _texts(fig):
     """Every visible, non-empty text of ``fig`` with its window extent (after a draw): the
     figure's title and texts, and each axes' (:func:`_axis_texts`)."""

@@ -18,6 +18,7 @@ from harness.sweep.studies import STUDIES
 
 pytestmark = pytest.mark.slow  # a whole coarse report
 
+
 NAMES = ["linear_lqr", "nonlinear_observer", "nonlinear_lqr_keep_gap", "servo_keep_gap"]
 NOT_A_NUMBER = re.compile(r"(?<![\w.])(nan|inf|n/a)(?![\w])", re.IGNORECASE)
 

@@ -60,11 +60,18 @@ def native_scenario(stop_time: float = 2.0, **changes):
 
 # -- every shipped scenario ---------------------------------------------------------------------
 
+#: Whole runs on the pythonfmu FMUs (about 5 s each): one scenario of each plant-controller
+#: kind, the supply limit and the servo's [inputs]; every shipped scenario runs whole on the
+#: native FMUs (tests/test_cloop_native.py) and over its first steps here.
+WHOLE_RUNS = ("linear_state_feedback", "linear_observer", "nonlinear_lqr_keep_gap",
+              "nonlinear_state_feedback_keep_gap_saturated", "servo_setpoint_steps")
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("fmi_version", (2, 3))
-@pytest.mark.parametrize("name", scenario_names())
+@pytest.mark.parametrize("name", WHOLE_RUNS)
 @needs_cc
-def test_every_shipped_scenario_is_bit_for_bit_the_python_loop(name, fmi_version, fmu_dir):
+def test_shipped_scenarios_are_bit_for_bit_the_python_loop(name, fmi_version, fmu_dir):
     scenario = load_scenario(name).with_overrides(fmi_version=fmi_version)
     with Session(scenario, fmu_dir=fmu_dir, engine="compiled") as session:
         assert session.engine == "compiled"

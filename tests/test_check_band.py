@@ -116,6 +116,7 @@ def servo_step(tmp_path_factory):
     return path, folder / "refs"
 
 
+@pytest.mark.slow  # a 15 s servo run and its reference
 def test_the_servo_set_point_step_passes_where_fmpys_band_failed(servo_step, fmu_dir,
                                                                   monkeypatch, capsys):
     from fmpy.util import read_csv, validate_signal

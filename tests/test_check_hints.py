@@ -41,6 +41,7 @@ def quoted_commands(text: str) -> list[str]:
     return re.findall(r"`([^`]+)`", text)
 
 
+@pytest.mark.slow  # references generated and commands run in a shell
 def test_the_overrides_hint_makes_a_matching_reference_and_checks_it(here, capsys):
     assert generate(["my rig/my.toml", "--out", "refs"]) == 0
     capsys.readouterr()
@@ -57,6 +58,7 @@ def test_the_overrides_hint_makes_a_matching_reference_and_checks_it(here, capsy
     assert (here / "refs" / "my_ref.opt").read_text().count("Overrides") == 0  # not replaced
 
 
+@pytest.mark.slow  # references generated and commands run in a shell
 def test_the_stale_hint_remakes_the_reference_where_it_was_read(here, capsys):
     assert generate(["my rig/my.toml", "--out", "my refs"]) == 0
     scenario = here / "my rig" / "my.toml"
@@ -70,6 +72,7 @@ def test_the_stale_hint_remakes_the_reference_where_it_was_read(here, capsys):
     assert main(["check", "my rig/my.toml", "--references", "my refs"]) == 0
 
 
+@pytest.mark.slow  # references generated and commands run in a shell
 def test_the_missing_reference_hint_makes_one_and_checks_it(here, capsys):
     assert main(["check", "my rig/my.toml", "--references", "refs"]) == 2
     err = capsys.readouterr().err

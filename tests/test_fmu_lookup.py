@@ -87,6 +87,7 @@ def test_mbss_build_fmi_version_picks_the_editions(tmp_path, capsys, version, fo
         assert "resources/mbss_plant_core.py" in zipfile.ZipFile(path).namelist()
 
 
+@pytest.mark.slow  # a whole build
 def test_mbss_build_defaults_to_the_fmu_folder(monkeypatch, tmp_path, capsys):
     monkeypatch.setenv("MBSS_FMU_DIR", str(tmp_path))
     assert build_fmu.main(["--only", "MaglevStateFeedback"]) == 0

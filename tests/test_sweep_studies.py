@@ -182,6 +182,7 @@ from harness.sweep.studies import study_sections  # noqa: E402
 NOT_A_NUMBER = re.compile(r"(?<![\w.])(nan|inf|n/a)(?![\w])", re.IGNORECASE)
 
 
+@pytest.mark.slow  # every study figure drawn and audited
 @pytest.mark.parametrize("coarse", [None, 4], ids=["full", "coarse"])
 def test_every_study_figure_and_line_is_readable_and_has_numbers(tmp_path, fmu_dir, coarse):
     """What ``mbss sweep --studies`` prints and draws, from results of every shipped spec:

@@ -82,9 +82,7 @@ def run_scenario(
     fmu_dir: str | Path | None = None,
     build: bool = True,
     log: Callable[[str], None] | None = None,
-    fmi_version: int | None = None,
-    edition: str | None = None,
-    engine: str | None = None,
+    fmi_version: int | None = None, edition: str | None = None, engine: str | None = None,
     expect: bool = True,
 ) -> RunOutput:
     """Load a scenario, run it with ``overrides``, write its CSV and JSON sidecar, summarise it.

@@ -5,10 +5,12 @@ A local cluster listens on 127.0.0.1 only: its scheduler, its workers and, when 
 unless the user points ``--scheduler`` at a cluster of their own (which then has its own
 security settings: Dask's TLS options, ``distributed.comm.tls.*``, or a ``tls://`` address).
 
-An address given with ``--scheduler`` is probed before a :class:`distributed.Client` is made:
-a Dask server speaks first (it writes its handshake as soon as a connection is accepted), so
-a listener that stays silent or is not Dask (an HTTP server, say) is refused after
-``timeout`` seconds with a message, instead of the Client's endless wait.
+An address given with ``--scheduler`` is probed (:func:`probe_scheduler`, called by
+:func:`harness.sweep.engine.run_sweep` before the results folder is made and before a
+:class:`distributed.Client` is made): a Dask server speaks first (it writes its handshake as
+soon as a connection is accepted), so a listener that stays silent or is not Dask (an HTTP
+server, say) is refused after ``timeout`` seconds with a message, instead of the Client's
+endless wait.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from urllib.parse import urlsplit
 
 from harness.errors import SchedulerError
 
-__all__ = ["LOOPBACK", "PROBE_TIMEOUT", "connect", "local_cluster", "probe_scheduler"]
+__all__ = ["LOOPBACK", "PROBE_TIMEOUT", "local_cluster", "probe_scheduler"]
 
 LOOPBACK = "127.0.0.1"
 #: Seconds a ``--scheduler`` address has to accept a connection and say its first word.
@@ -70,18 +72,6 @@ def _read(sock: socket.socket, n: int) -> bytes:
             break
         data += chunk
     return data.ljust(n, b"\0")
-
-
-@contextlib.contextmanager
-def connect(address: str, *, timeout: float | None = None):
-    """A :class:`distributed.Client` to ``address``, probed first (see the module docstring);
-    ``timeout`` in s (default :data:`PROBE_TIMEOUT`) for the probe and the Client's connect."""
-    from distributed import Client
-
-    timeout = PROBE_TIMEOUT if timeout is None else timeout
-    probe_scheduler(address, timeout=timeout)
-    with Client(address, timeout=f"{timeout:g}s") as client:
-        yield client
 
 
 @contextlib.contextmanager

@@ -214,14 +214,17 @@ def batches(pending: Sequence[Point], n_workers: int) -> list[list[Point]]:
 
 @contextlib.contextmanager
 def _client(options: SweepOptions):
-    """A dask.distributed Client: to ``options.scheduler`` (probed first), or on a new
-    LocalCluster bound to 127.0.0.1 (:mod:`harness.sweep.cluster`)."""
+    """A dask.distributed Client: to ``options.scheduler`` (which :func:`run_sweep` probed
+    before the results folder was made), or on a new LocalCluster bound to 127.0.0.1
+    (:mod:`harness.sweep.cluster`)."""
     import dask
+    from distributed import Client
 
-    from harness.sweep.cluster import connect, local_cluster
+    from harness.sweep.cluster import PROBE_TIMEOUT, local_cluster
 
     if options.scheduler:
-        with connect(options.scheduler, timeout=options.scheduler_timeout) as client:
+        timeout = options.scheduler_timeout or PROBE_TIMEOUT
+        with Client(options.scheduler, timeout=f"{timeout:g}s") as client:
             yield client, f" on {options.scheduler}"
         return
     n = options.workers or os.cpu_count() or 1

@@ -11,7 +11,9 @@ script (``resources/<Name>_fmi2.py``) and in-process :func:`edition` makes the s
 
 The front end only maps FMI 2 onto the model (:mod:`mbss_fmu_base`): the variables of the table
 become pythonfmu ``Real``/``Boolean`` variables, ``fmi2Get/SetReal`` and ``fmi2Get/SetBoolean``
-are the model's guarded reads and writes, and a log status becomes an ``Fmi2Status``.
+are the model's guarded reads and writes, and a log status becomes an ``Fmi2Status``.  pythonfmu
+forwards a message only while debug logging is on: an error it drops is written to standard
+error instead (:mod:`mbss_host_log`).
 pythonfmu 0.7.0 finds the model class both at build time and in its native loader as the class of
 the script whose ``__mro__`` holds pythonfmu's ``Fmi2Slave`` and is the longest.
 """
@@ -58,9 +60,11 @@ class Fmi2Slave(_PythonFmuSlave):
         self.register_variable(sv)
         return sv.getter
 
-    def log(self, msg: str, status=Status.ok, category=None, debug=None):
-        """pythonfmu's log with the status as an ``Fmi2Status``."""
+    def log(self, msg: str, status=Status.ok, category=None, debug=None, *, key=None):
+        """pythonfmu's log with the status as an ``Fmi2Status``; an error the host's logger
+        drops goes to standard error (:mod:`mbss_host_log`, once per ``key``)."""
         super().log(msg, Fmi2Status(int(status)), category)
+        self.note_on_stderr(msg, status, key)
 
 
 def edition(model: type) -> type:

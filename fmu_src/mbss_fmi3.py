@@ -17,8 +17,15 @@ It maps FMI 3 onto the model (:mod:`mbss_fmu_base`): the table's variables becom
 ``Fmi3Status``, and a discarded step returns fmi3Discard with ``terminateSimulation`` set.
 What FMI 3 adds, and pythonfmu3 needs, is the independent variable ``time`` (after the table's,
 so every other value reference is the FMI 2 one): it reads the end of the last communication
-step (``startTime`` is not passed on: pythonfmu3 0.3.4 calls no ``setup_experiment``, so it
-reads 0 until the first step; a controller's is not part of its FMU state).
+step.  pythonfmu3 0.3.4 passes ``startTime`` to the slave nowhere (fmi3EnterInitializationMode
+calls ``enter_initialization_mode()`` without it, and no ``setup_experiment``), so from
+instantiation to the first fmi3DoStep ``time`` reads the DefaultExperiment's startTime, 0 s,
+whatever the host's; the first step sets it (a controller's is not part of its FMU state).
+pythonfmu3 forwards every message to ``logMessage``, logging on or off; FMI 3.0 allows none with
+logging off, so :meth:`Fmi3Slave.log` sends them as debug messages, which it forwards only with
+logging on, and an error it drops goes to standard error (:mod:`mbss_host_log`).
+Event mode: pythonfmu3 accepts ``eventModeUsed`` and answers fmi3EnterEventMode itself; the
+first fmi3UpdateDiscreteStates is refused (:meth:`Fmi3Slave.update_discrete_states`).
 pythonfmu3 sets ``description``, ``author`` etc. to None on the instance (pythonfmu reads the
 class attributes): the front end sets them again from the class.
 """
@@ -31,6 +38,7 @@ from mbss_fmu_base import edition as _edition
 from pythonfmu3 import Boolean, DefaultExperiment, Float64, Fmi3StepResult
 from pythonfmu3 import Fmi3Slave as _PythonFmu3Slave
 from pythonfmu3.enums import Fmi3Causality, Fmi3Initial, Fmi3Status, Fmi3Variability
+from pythonfmu3.modelexchange import Fmi3UpdateDiscreteStatesResult
 
 __all__ = ["TIME", "Fmi3Slave", "edition"]
 
@@ -79,9 +87,24 @@ class Fmi3Slave(_PythonFmu3Slave):
         self.register_variable(mv)
         return mv.getter
 
-    def log(self, msg: str, status=Status.ok, category=None, debug=False):
-        """pythonfmu3's log with the status as an ``Fmi3Status``."""
-        super().log(msg, Fmi3Status(int(status)), category, debug)
+    def log(self, msg: str, status=Status.ok, category=None, debug=True, *, key=None):
+        """pythonfmu3's log with the status as an ``Fmi3Status``, sent as a debug message
+        whatever ``debug`` says: pythonfmu3 forwards those only with logging on (FMI 3.0
+        section 2.3.1).  An error it drops goes to standard error (:mod:`mbss_host_log`)."""
+        super().log(msg, Fmi3Status(int(status)), category, True)
+        self.note_on_stderr(msg, status, key)
+
+    def update_discrete_states(self):
+        """fmi3UpdateDiscreteStates: refused, the FMUs have no event mode.
+
+        pythonfmu3 accepts ``eventModeUsed = true`` at instantiation and answers
+        fmi3EnterEventMode itself (the slave hears of neither), then calls this: the refusal
+        enters the error state, logs why and asks the host to terminate (pythonfmu3 returns
+        fmi3OK for it; an exception would be fmi3Fatal)."""
+        self.refused_if(True, f"{self.FMI}UpdateDiscreteStates",
+                        "the FMU has no event mode (hasEventMode = false): instantiate it with "
+                        "eventModeUsed = false")
+        return Fmi3UpdateDiscreteStatesResult(terminateSimulation=True)
 
 
 def edition(model: type) -> type:

@@ -10,8 +10,13 @@ status is :class:`Status`, whose values are those of ``fmi2Status`` and ``fmi3St
 No exception ever escapes a callback.  pythonfmu 0.7.0 returns fmi2Fatal for an escaping Python
 exception (the instance is then unusable), fmi2Discard for a falsy ``do_step`` and fmi2OK for
 everything else; it forwards the log messages only while debug logging is on (``loggingOn`` /
-``fmi2SetDebugLogging``), whatever their status (pythonfmu3 alike).  It cannot return fmi2Error,
-and it tracks no FMI state: the slave does (``phase``), and
+``fmi2SetDebugLogging``), whatever their status (pythonfmu3 forwards all of them; the FMI 3 front
+end sends them as debug messages so that it does so only with logging on).  An error the host's
+logger does not receive is written to standard error, once (:mod:`mbss_host_log`).  pythonfmu
+cannot return fmi2Error (pythonfmu3 likewise fmi3Error, outside fmi3DoStep): a Python exception
+escaping a callback makes both release the slave's Python objects and return fmi2Fatal /
+fmi3Fatal, after which the instance is unusable and freeing it releases them again.  They track
+no FMI state: the slave does (``phase``), and
 
 * a call the FMI 2 state machine forbids now, or one with a bad argument, is *refused*: it
   changes nothing and logs, with status ``fmi2Error``, the call with its own arguments and the
@@ -125,9 +130,11 @@ class Fmi2States:
             why = f"not allowed in the state {self.phase!r} (allowed in: {', '.join(phases)})"
         else:
             return False
-        self.log(f"{call} refused: {why}", Status.error)
+        message = f"{call} refused: {why}"
+        # (a refusal for the error state repeats its first cause: one key, one stderr line)
+        self.log(message, Status.error, key=("failure", self.failure or message))
         if not self.failure:
-            self.failure = f"{call} refused: {why}"
+            self.failure = message
         return True
 
     def refused_if(self, condition: bool, call: str, why: str) -> bool:
@@ -140,7 +147,7 @@ class Fmi2States:
         """Enter the error state: log with status error; every later doStep is discarded."""
         if not self.failure:
             self.failure = message
-        self.log(message, Status.error)
+        self.log(message, Status.error, key=("failure", message))
 
     def finite_output(self, name: str, value: float) -> float:
         """``value`` if finite; else 0.0, the reason logged (once per output)."""
@@ -150,7 +157,8 @@ class Fmi2States:
             self.bad_outputs.add(name)
             cause = f" (the error state since {self.failure})" if self.failure else ""
             self.log(f"{name}: the output is not a finite number ({value!r}) with the parameters "
-                     f"and inputs as set{cause}; it reads 0.0", Status.error)
+                     f"and inputs as set{cause}; it reads 0.0", Status.error,
+                     key=("failure", self.failure) if self.failure else None)
         return 0.0
 
     @property

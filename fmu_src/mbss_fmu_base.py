@@ -29,6 +29,7 @@ import operator
 from dataclasses import dataclass
 
 import mbss_host_exit
+import mbss_host_log
 from mbss_fmi_states import INSTANTIATED, TERMINATED, Fmi2States, Status, reason
 
 __all__ = ["MbssSlave", "Var", "PARAMETER", "INPUT", "OUTPUT", "CALCULATED", "INDEPENDENT",
@@ -127,6 +128,10 @@ class MbssSlave(Fmi2States):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         resources = kwargs.get("resources")
+        library = mbss_host_exit.library_path(resources, type(self).__name__)
+        self.host_log = mbss_host_log.HostLog(self.FMI, kwargs.get("logger"), type(self).__name__,
+                                              str(kwargs.get("instance_name", "")),
+                                              None if library is None else str(library))
         mbss_host_exit.drop_repeated_path(resources)
         for module, loaded, own in mbss_host_exit.foreign_modules(resources):
             self.log(f"{module}: this process runs the module loaded from {loaded}, not "
@@ -154,6 +159,15 @@ class MbssSlave(Fmi2States):
                 setattr(self, var.name, False if var.kind == "Boolean" else 0.0)
         for var in self.table:
             self._register(var)
+
+    def note_on_stderr(self, msg: str, status, key=None) -> None:
+        """After the front end queued ``msg``: write it to standard error if it is an error
+        the host's logger drops (:class:`mbss_host_log.HostLog`; once per ``key``)."""
+        host = getattr(self, "host_log", None)
+        if host is not None and status >= Status.error:
+            queue = getattr(self, "log_queue", None)
+            category = getattr(queue[-1], "category", "") if queue else ""
+            host.note(msg, status, category or "", key)
 
     # -- registration -----------------------------------------------------------------------
 
@@ -194,7 +208,8 @@ class MbssSlave(Fmi2States):
             why = "parameter is fixed after initialisation"
         else:
             why = f"an input must be a finite number, got {value!r}"
-        self.log(f"{call} refused: {name}: {why}; value {value!r} ignored", Status.error)
+        self.log(f"{call} refused: {name}: {why}; value {value!r} ignored", Status.error,
+                 key=(call, name, why.split(",")[0].split(":")[0]))
 
     # get/set: a fast path for the value references of a call seen before (the same list at
     # every step: one dict lookup gives a C-level attribute getter, or the names of the Real

@@ -36,6 +36,17 @@ Modules shared by name
     silently; a refusal would also stop a process whose in-process copy of the sources is newer
     than its built FMUs, which is a test session's common case).
 
+The packages of a virtual environment in a host that is not Python
+    A non-Python host (``fmusim``, a C++ engine) starts the embedded interpreter of the
+    libpython it loaded.  pythonfmu 0.7.0's interpreter takes its configuration from the first
+    ``python3`` on ``PATH`` (a venv's brings the venv's site-packages); pythonfmu3 0.3.4's does
+    not, so the FMI 3 editions imported numpy and scipy from the base installation although a
+    venv was first on ``PATH``.  :func:`use_process_venv`, called by every edition script before
+    it imports the model, puts that venv's site-packages ahead of the base ones: the venv named
+    by ``VIRTUAL_ENV``, else the one of the first ``python3`` on ``PATH`` (a folder whose parent
+    holds ``pyvenv.cfg``), if it is of the interpreter's Python version.  In a Python host, or in
+    an interpreter that already runs a venv, it does nothing.
+
 pythonfmu 0.7.0 and ``sys.path``
     Each ``fmi2Instantiate`` (and pythonfmu3's ``fmi3InstantiateCoSimulation``) inserts the
     FMU's resources folder at the front of ``sys.path`` again, so a host that instantiates an
@@ -48,11 +59,12 @@ from __future__ import annotations
 import atexit
 import ctypes
 import os
+import site
 import sys
 from pathlib import Path
 
 __all__ = ["drop_repeated_path", "foreign_modules", "host_is_python", "library_path",
-           "protect_host_exit"]
+           "process_venv", "protect_host_exit", "use_process_venv"]
 
 #: sys.platform prefix -> (binaries folders: FMI 2.0's, FMI 3.0's; library suffix)
 _PLATFORMS = {"linux": (("linux64", "x86_64-linux"), ".so"),
@@ -157,3 +169,66 @@ def _read(path: str) -> bytes | None:
         return Path(path).read_bytes()
     except OSError:
         return None
+
+
+def process_venv(environ=None) -> Path | None:
+    """The site-packages folder of the venv the process was started in, for an interpreter that
+    a non-Python host started from a base installation; None when there is none to add (see
+    the module's text).  A venv of another Python version is not used (its compiled packages
+    would not load): None."""
+    environ = os.environ if environ is None else environ
+    if host_is_python() or sys.prefix != sys.base_prefix:
+        return None
+    root = environ.get("VIRTUAL_ENV") or _venv_on_path(environ.get("PATH", ""))
+    if not root or not (Path(root) / "pyvenv.cfg").is_file():
+        return None
+    version = "{}.{}".format(*sys.version_info[:2])
+    if _venv_version(Path(root) / "pyvenv.cfg") not in (None, version):
+        return None
+    folder = Path(root) / "lib" / f"python{version}" / "site-packages"
+    return folder if folder.is_dir() else None
+
+
+def use_process_venv() -> Path | None:
+    """Put :func:`process_venv`'s site-packages (and what its ``.pth`` files add) ahead of the
+    base site-packages in ``sys.path``; returns the folder added (None: nothing to do).  Never
+    raises: an FMU's import must not fail over it."""
+    try:
+        folder = process_venv()
+        if folder is None or str(folder) in sys.path:
+            return None
+        before = list(sys.path)
+        site.addsitedir(str(folder))
+        added = [p for p in sys.path if p not in before]
+        rest = [p for p in sys.path if p not in added]
+        first_site = next((k for k, p in enumerate(rest) if _is_site_packages(p)), len(rest))
+        sys.path[:] = rest[:first_site] + added + rest[first_site:]
+        return folder
+    except Exception:  # noqa: BLE001 - the base packages, as before
+        return None
+
+
+def _venv_on_path(path: str) -> str | None:
+    """The venv of the first ``python3`` on ``path``, or None (not a venv, or none found)."""
+    for folder in path.split(os.pathsep):
+        exe = Path(folder or ".") / "python3"
+        if exe.is_file() and os.access(exe, os.X_OK):
+            root = exe.parent.parent
+            return str(root) if (root / "pyvenv.cfg").is_file() else None
+    return None
+
+
+def _venv_version(cfg: Path) -> str | None:
+    """``major.minor`` of the venv's ``pyvenv.cfg`` (``version`` or ``version_info``)."""
+    try:
+        for line in cfg.read_text().splitlines():
+            key, _, value = line.partition("=")
+            if key.strip() in ("version", "version_info"):
+                return ".".join(value.strip().split(".")[:2])
+    except OSError:
+        return None
+    return None
+
+
+def _is_site_packages(path: str) -> bool:
+    return Path(path).name in ("site-packages", "dist-packages")

@@ -114,8 +114,12 @@ _SCRIPT = '''"""{name} as an FMI {version}.0 co-simulation FMU: the model of {na
 the FMI {version} front end of {front_module} (this script is written by the build).
 """
 
-import {name} as model
-from {front_module} import {front}
+import mbss_host_exit
+
+mbss_host_exit.use_process_venv()  # before the model's imports (numpy): see mbss_host_exit
+
+import {name} as model  # noqa: E402
+from {front_module} import {front}  # noqa: E402
 
 
 class {name}(model.{name}, {front}):

@@ -52,14 +52,54 @@ static void escaped(char *out, size_t size, const char *text, int fmi) {
     out[k] = '\0';
 }
 
+/* MBSS_FMU_STDERR=0 (false, no, off) turns the standard-error lines off */
+static int stderr_enabled(void) {
+    const char *v = getenv("MBSS_FMU_STDERR");
+    static const char *const off[] = {"0", "false", "no", "off", "FALSE", "NO", "OFF", "False"};
+    size_t k;
+    if (!v) return 1;
+    for (k = 0; k < sizeof off / sizeof off[0]; k++)
+        if (strcmp(v, off[k]) == 0) return 0;
+    return 1;
+}
+
+static unsigned long long text_hash(const char *text) {
+    unsigned long long h = 1469598103934665603ull;  /* FNV-1a */
+    for (; *text; text++) h = (h ^ (unsigned char)*text) * 1099511628211ull;
+    return h;
+}
+
+/* An error the host's logger does not receive (FMI 3, logging off or its category off): one
+   line on standard error, as the pythonfmu editions write it, once per error (a refusal for the
+   error state repeats the first cause, which was written: not again; an identical message, as
+   a refused input at every step, once) */
+static void to_stderr(struct MbssLogger *log, MbssStatus status, const char *text) {
+    MbssInstance *inst = (MbssInstance *)log->env_instance;
+    unsigned long long h;
+    int k;
+    if (status < MBSS_ERROR || !inst || !stderr_enabled()) return;
+    if (inst->g.failure[0] && strcmp(text, inst->g.failure) != 0 && strstr(text, inst->g.failure))
+        return;
+    h = text_hash(text);
+    for (k = 0; k < inst->n_said; k++)
+        if (inst->said[k] == h) return;
+    if (inst->n_said == MBSS_STDERR_KEYS) return;  /* that many distinct errors: enough said */
+    inst->said[inst->n_said++] = h;
+    fprintf(stderr, "%s (instance '%s', FMI 3): error: %s [FMI logging is off; MBSS_FMU_STDERR=0 "
+            "hides these lines]\n", inst->model->identifier, log->instance, text);
+    fflush(stderr);
+}
+
 /* Send one message to the host's callback, filtered as the standard says: FMI 2: warnings and
    errors always, debug (OK) messages only with logging on; FMI 3: nothing at all with logging
-   off (FMI 3.0 section 2.3.1), else the categories enabled. `force`: a failed instantiation. */
+   off (FMI 3.0 section 2.3.1), else the categories enabled; an FMI 3 error not sent goes to
+   standard error (to_stderr). `force`: a failed instantiation. */
 static void deliver(struct MbssLogger *log, MbssStatus status, const char *text, int force) {
     unsigned cat = category_of(status);
     char out[2 * MESSAGE_CHARS];
     int wanted = log->logging_on && ((log->categories >> cat) & 1u);
     if (log->fmi == 2 && status != MBSS_OK) wanted = 1;
+    if (log->fmi == 3 && !wanted && !force) to_stderr(log, status, text);
     if (!log->sink || !(wanted || force)) return;
     escaped(out, sizeof out, text, log->fmi);
     log->sink(log->env, log->instance, (int)status, mbss_categories[cat], out);
@@ -156,6 +196,7 @@ static void start_values(MbssInstance *inst) {
     }
     if (m->reset) m->reset(inst->data);
     memset(&inst->g, 0, sizeof inst->g);
+    inst->n_said = 0;  /* a fresh instance: its errors are new */
     inst->g.phase = MBSS_PHASE_INSTANTIATED;
     inst->g.outputs_stale = 1;
 }

@@ -41,6 +41,9 @@ struct MbssLogger {
     void *env_instance;        /* the MbssInstance the logger belongs to */
 };
 
+/* FMI 3 with logging off: the errors written to standard error instead (remembered, so once). */
+#define MBSS_STDERR_KEYS 32
+
 /* The glue's part of the FMU state: plain old data, copied with the model's data. */
 typedef struct {
     int phase;                 /* MbssPhase */
@@ -61,6 +64,8 @@ typedef struct {
     void *data;                /* model->data_size bytes */
     int capturing;             /* in a model call whose first error message the glue holds */
     char captured[1024];       /* that message */
+    unsigned long long said[MBSS_STDERR_KEYS]; /* hashes of the errors written to stderr */
+    int n_said;
 } MbssInstance;
 
 /* The log categories of the model descriptions (pythonfmu's names), in bit order. */

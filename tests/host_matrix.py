@@ -180,6 +180,9 @@ def probe(host: str, edition: str, kind, folder: Path, exe: Path | None) -> str:
             proc = _child_process(host, path, kind.name)
             note = next((line[9:] for line in proc.stdout.splitlines()
                          if line.startswith("OUTCOME: ")), "")
+            if proc.returncode < 0 and _child_process(host, path, "").returncode < 0:
+                return (f"n/a: {host} crashes (signal {-proc.returncode}) running this FMU "
+                        "with valid parameters too")
         return cell(proc, kind, note, out, host)
 
 
@@ -192,12 +195,14 @@ def cell(proc, kind, note: str, out: Path, host: str) -> str:
     shown = f"reason: {where}" if where else "**reason not shown**"
     code = proc.returncode
     end = f"crash (signal {-code})" if code < 0 else f"exit {code}"
+    if host in CHILDREN and code >= 0:
+        end = ""  # the child's own exit status says nothing of the host's
     if "Traceback" in proc.stderr:
         end += " (traceback)"
     if host in ("fmpy-cli", "fmusim", "container"):
         end += f", {csv_rows(out)} rows"
     if note:
-        end += f"; {note}"
+        end += f"; {note}" if end else note
     return f"{shown}; {end}"
 
 
@@ -221,9 +226,9 @@ def main(argv=None) -> int:
                         help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.child:
-        host, path, kind_name = args.child
-        kind = next(k for k in ERROR_KINDS if k.name == kind_name)
-        print(f"OUTCOME: {CHILDREN[host](Path(path), kind.start)}", flush=True)
+        host, path, kind_name = args.child  # kind "": valid parameters (the control run)
+        start = next((k.start for k in ERROR_KINDS if k.name == kind_name), {})
+        print(f"OUTCOME: {CHILDREN[host](Path(path), start)}", flush=True)
         return 0
     exe = Path(args.fmusim) if args.fmusim else fmusim()
     print(table(args.hosts.split(","), Path(args.fmu_dir), exe))

@@ -271,3 +271,66 @@ def test_fmi3_in_a_c_host_imports_the_venv_of_path(c_host, fmu_dir, tmp_path):
               if line.startswith("# ") and line.rstrip().endswith("numpy/__init__.py")]
     assert loaded, proc.stderr[-2000:]
     assert os.path.dirname(numpy.__file__) in loaded[0]
+
+
+def _fake_venv(root: Path, version: str) -> Path:
+    (root / "bin").mkdir(parents=True)
+    exe = root / "bin" / "python3"
+    exe.write_text("")
+    exe.chmod(0o755)
+    (root / "pyvenv.cfg").write_text(f"home = /usr/bin\nversion = {version}\n")
+    folder = root / "lib" / "python{}.{}".format(*sys.version_info[:2]) / "site-packages"
+    folder.mkdir(parents=True)
+    return folder
+
+
+def test_the_venv_of_a_non_python_host_is_found(tmp_path, monkeypatch):
+    import mbss_host_exit
+
+    ours = "{}.{}.1".format(*sys.version_info[:2])
+    folder = _fake_venv(tmp_path / "v", ours)
+    monkeypatch.setattr(mbss_host_exit, "host_is_python", lambda: False)
+    monkeypatch.setattr(sys, "prefix", sys.base_prefix)
+    bin_dir = str(tmp_path / "v" / "bin")
+    assert mbss_host_exit.process_venv({"PATH": f"{bin_dir}{os.pathsep}/usr/bin"}) == folder
+    assert mbss_host_exit.process_venv({"VIRTUAL_ENV": str(tmp_path / "v")}) == folder
+    assert mbss_host_exit.process_venv({"PATH": "/usr/bin"}) is None  # no venv first on PATH
+    (tmp_path / "v" / "pyvenv.cfg").write_text("version = 2.7.18\n")  # another Python: unused
+    assert mbss_host_exit.process_venv({"VIRTUAL_ENV": str(tmp_path / "v")}) is None
+    monkeypatch.setattr(mbss_host_exit, "host_is_python", lambda: True)  # a Python host: its own
+    assert mbss_host_exit.process_venv({"VIRTUAL_ENV": str(tmp_path / "v")}) is None
+
+
+def test_the_venv_goes_ahead_of_the_base_site_packages(tmp_path, monkeypatch):
+    import mbss_host_exit
+
+    folder = _fake_venv(tmp_path / "v", "{}.{}.1".format(*sys.version_info[:2]))
+    (folder / "extra.pth").write_text(str(tmp_path) + "\n")  # what a .pth adds comes along
+    base = str(tmp_path / "base" / "site-packages")
+    monkeypatch.setattr(sys, "path", ["/fmu/resources", "/base/lib/python3.zip", base])
+    monkeypatch.setattr(mbss_host_exit, "process_venv", lambda: folder)
+    assert mbss_host_exit.use_process_venv() == folder
+    assert sys.path == ["/fmu/resources", "/base/lib/python3.zip", str(folder), str(tmp_path),
+                        base]
+    assert mbss_host_exit.use_process_venv() is None  # once
+
+
+def test_in_process_slaves_print_nothing_and_bad_addresses_read_as_unknown(capfd):
+    import mbss_host_log
+
+    from harness.registry import FMU_SOURCES
+
+    slave = FMU_SOURCES["MaglevStateFeedback"].slave_class(2)(instance_name="in-process")
+    slave.p1 = slave.p2 = slave.p3 = -2.0
+    slave.enter_initialization_mode()
+    slave.exit_initialization_mode()
+    assert slave.failure and _our_lines(capfd.readouterr().err) == []  # no wrapper, no host
+    assert mbss_host_log.read_memory(8, 8) is None  # unmapped: an error, not a crash
+    junk = bytes(64)
+    for fmi in ("fmi2", "fmi3"):  # an address that is not the wrapper's logger: unknown
+        assert mbss_host_log.HostLog(fmi, id(junk), "M", "i", None).carried("logAll") is None
+    log = mbss_host_log.HostLog("fmi2", id(junk), "M", "i", None)
+    assert log.note("boom", 3, "logStatusError") and not log.note("boom", 3, "logStatusError")
+    assert _our_lines(capfd.readouterr().err) == [
+        "M (instance 'i', FMI 2): error: boom [FMI logging is off; MBSS_FMU_STDERR=0 hides "
+        "these lines]"]

@@ -334,3 +334,22 @@ def test_in_process_slaves_print_nothing_and_bad_addresses_read_as_unknown(capfd
     assert _our_lines(capfd.readouterr().err) == [
         "M (instance 'i', FMI 2): error: boom [FMI logging is off; MBSS_FMU_STDERR=0 hides "
         "these lines]"]
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize(("categories", "printed"), [(["logStatusWarning"], True),
+                                                     (["logStatusWarning", "logStatusError"],
+                                                      False)])
+def test_categories_the_host_enabled_count(version, categories, printed, fmu_dir, tmp_path,
+                                           capfd):
+    """Logging on with categories that leave errors out: the wrappers drop them, we print."""
+    folder = fmu_dir if version == 2 else fmu_dir / "fmi3"
+    slave = Slave(folder / "MaglevPlant.fmu", tmp_path, version, logging_on=True)
+    try:
+        slave.fmu.setDebugLogging(True, categories)
+        slave.start({"y_start": 0.001})
+    finally:
+        slave.free()
+    out, err = capfd.readouterr()
+    assert bool(_our_lines(err)) is printed
+    assert ("[ERROR] exitInitializationMode: y_start" in out) is not printed

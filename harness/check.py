@@ -420,7 +420,7 @@ def run_and_check(names, *, fmu_dir=None, fmu_paths=None, figures_dir=None, ref_
     (:func:`harness.parallel.run_parallel`; None: every core); ``progress`` gets one line per
     scenario as it finishes. Every scenario and its reference are read before the first
     simulation, so a bad name or a missing or broken reference fails at once (the typed errors
-    of :func:`load_scenario` and :func:`load_reference`).
+    of :func:`~harness.scenario.load_scenario` and :func:`load_reference`).
     """
     from harness.parallel import run_parallel
     from harness.scenario import load_scenario

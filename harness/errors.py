@@ -52,7 +52,7 @@ class UsageError(ConfigurationError, ValueError):
 
 
 class UnknownScenarioError(ConfigurationError, LookupError):
-    """A scenario name that is neither a file nor one of harness/scenarios/*.toml."""
+    """A scenario name that is neither a file nor one of ``harness/scenarios/*.toml``."""
 
 
 class ScenarioSyntaxError(ConfigurationError, ValueError):

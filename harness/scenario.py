@@ -106,8 +106,8 @@ class Design:
 
 @dataclass(frozen=True)
 class Sanity:
-    """``[sanity]``: what the run summary warns about (never ends a run): |e| above
-    ``e_abs_max`` [V], |i| above ``i_abs_max`` [A], y above ``y_max`` [m] (and below the
+    """``[sanity]``: what the run summary warns about (never ends a run): ``|e|`` above
+    ``e_abs_max`` [V], ``|i|`` above ``i_abs_max`` [A], y above ``y_max`` [m] (and below the
     plant's ``y_min``, the magnet face, always)."""
 
     e_abs_max: float = schema.default("sanity.e_abs_max")

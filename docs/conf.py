@@ -58,3 +58,6 @@ html_theme_options = {
     "footer_end": [],
 }
 html_show_sourcelink = False
+# every page is a top-level page: the sidebar shows the whole table of contents
+html_sidebars = {"**": ["globaltoc.html"]}
+globaltoc_maxdepth = 1

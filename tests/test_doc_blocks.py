@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 DATA = {"toml", "text", "ini", "json", "xml", "c", "csv"}
 COMMANDS = {"", "console", "bash", "sh", "shell"}
-MARKER = re.compile(r"^<!--\s*(not run|run by|file):\s*(.*?)\s*-->$", re.DOTALL)
+MARKER = re.compile(r"^<!--\s*(not run(?=:)|run by(?=\s)|file(?=:)):?\s*(.*?)\s*-->$", re.DOTALL)
 TIMEOUT = 600  # s for one block; the slowest (the README's report) takes well under a minute
 
 
@@ -129,3 +129,16 @@ def test_the_blocks_of_a_page_run(page, fmu_dir, tmp_path):
             (tmp_path / block.marker[1]).write_text(block.text, encoding="utf-8")
         elif runnable(block):
             run_block(block, tmp_path, fmu_dir)
+
+
+def test_markers_are_read_as_written(tmp_path):
+    page = tmp_path / "page.md"
+    page.write_text("Text.\n\n    mbss list\n\n<!-- not run: a reason -->\n\n    mbss build\n\n"
+                    "<!-- file: a.toml -->\n\n```toml\nx = 1\n```\n\n"
+                    "* item\n\n  <!-- run by tests/test_readme.py -->\n\n  ```python\n"
+                    "  print(1)\n  ```\n\n<!-- not a marker -->\n\n```python\nprint(2)\n```\n")
+    found = [(b.lang, b.marker, runnable(b)) for b in blocks(page)]
+    assert found == [("", None, True), ("", ("not run", "a reason"), False),
+                     ("toml", ("file", "a.toml"), False),
+                     ("python", ("run by", "tests/test_readme.py"), False),
+                     ("python", None, True)]

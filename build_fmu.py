@@ -4,7 +4,7 @@
 
 is ``mbss build`` with the same arguments (the code is :mod:`harness.build`): every FMU of the
 registry (:mod:`harness.registry`) into the FMU folder (``$MBSS_FMU_DIR``, else ``dist/``),
-completed and validated; ``--markdown`` prints the README's variable tables instead.
+completed and validated; ``--markdown`` prints the FMUs' variable tables (Markdown) instead.
 """
 
 from __future__ import annotations

@@ -368,7 +368,8 @@ def _rewrite_model_description(path: Path, transform) -> None:
 
 
 def markdown_tables() -> str:
-    """The README's tables of every FMU variable (name, causality, unit, default, description).
+    """The Markdown tables of every FMU variable (name, causality, unit, default, description),
+    as docs/fmus.md shows them (generated when the site is built).
 
     Plants first, then controllers, each in name order.
     """

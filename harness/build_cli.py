@@ -23,7 +23,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--only", nargs="+", metavar="NAME", choices=FMU_NAMES,
                         help="build only these FMUs")
     parser.add_argument("--markdown", action="store_true",
-                        help="print the README's variable tables and exit (builds nothing)")
+                        help="print the FMUs' variable tables (Markdown) and exit (builds nothing)")
     parser.add_argument("--fmi-version", choices=("2", "3", "both"), default="both",
                         help="the FMI versions to build: FMI 2 (DIR/<Name>.fmu), FMI 3 "
                              "(DIR/fmi3/<Name>.fmu) or both (the default)")

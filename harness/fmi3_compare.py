@@ -4,7 +4,7 @@
 the largest difference relative to that signal's range in the FMI 2 trace (max - min; for a
 constant signal its largest magnitude, or 1 when it is 0 everywhere), a Boolean signal
 (``contact``) by the rows where the two differ. :func:`compare` runs one scenario under both
-versions and measures it; :func:`markdown` is the README's table of them.
+versions and measures it; :func:`markdown` is the table of them in docs/fmi3.md.
 
 Run it as ``python -m harness.fmi3_compare [--fmu-dir DIR] [--workers N] [NAME ...]`` (default:
 every shipped scenario; the FMI 3.0 editions in ``DIR/fmi3/``). It prints the table, and exits

@@ -2,7 +2,7 @@
 
 A model is a file ``fmu_src/<Name>.py`` that defines the slave class ``<Name>`` (the model
 identifier, the ``.fmu`` file name and the class name are one name). The build, the harness, the
-README tables and the cross-checks of the independent reference all read this registry; nothing
+docs' FMU tables and the cross-checks of the independent reference all read this registry; nothing
 else lists the FMUs. The other modules of ``fmu_src/`` (``mbss_*.py``) are shared helpers: each
 FMU ships the ones its script imports, directly or through another helper.
 

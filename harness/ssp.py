@@ -18,7 +18,7 @@ The files follow the SSP 1.0 XSDs (a test validates them) and use the namespace 
 ``ssd:``, ``ssc:``, ``ssv:``, which libcosim and Ecos look for literally.
 
 What an SSP cannot carry: the harness's master algorithm and bounds. Engines use their own
-master (libcosim and Ecos: Jacobi-like, see the README's section "What differs between
+master (libcosim and Ecos: Jacobi-like, see docs/hosts.md, "What differs between
 engines"); ``[bounds]`` and ``[expect]`` are harness checks and are not exported.
 
 Everything here is a pure function (the CLI only maps ``mbss ssp`` onto :func:`write_ssp` and

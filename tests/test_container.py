@@ -159,7 +159,7 @@ def test_set_overrides_are_start_values(container, fmu_dir, tmp_path):
 
 
 def test_runtime_messages_are_the_documented_ones(container):
-    """The container's own log on a normal run: what the README explains, no FMU error."""
+    """The container's own log on a normal run: what docs/container.md explains, no FMU error."""
     out = container("linear_lqr", "jacobi")
     _, messages = _container_trace(out, "linear_lqr", 0.01)
     errors = [text for status, text in messages if status >= 3]  # fmi2Error and worse
@@ -207,13 +207,12 @@ def test_missing_extra_is_a_typed_error(monkeypatch, tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_readme_example_runs(monkeypatch, fmu_dir, tmp_path, capsys):
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    body = readme.split("\n## Closed-loop FMU\n", 1)[1].split("\n## ", 1)[0]
-    code = body.split("```python\n", 1)[1].split("```", 1)[0]
+def test_the_docs_example_runs(monkeypatch, fmu_dir, tmp_path, capsys):
+    page = (Path(__file__).resolve().parents[1] / "docs" / "container.md").read_text()
+    code = page.split("```python\n", 1)[1].split("```", 1)[0]
     monkeypatch.setenv("MBSS_FMU_DIR", str(fmu_dir))
     monkeypatch.chdir(tmp_path)
-    exec(compile(code, "README: Closed-loop FMU", "exec"), {})
+    exec(compile(code, "docs/container.md", "exec"), {})
     printed = capsys.readouterr().out.strip()
     assert printed.startswith("('f_d', 'y_ref') ('y', 'v', 'i', 'contact', 'e')")
     assert abs(float(printed.split()[-1]) - 0.055) < 1e-6  # the last set point, reached

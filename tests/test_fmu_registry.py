@@ -93,7 +93,7 @@ def test_scenarios_name_fmus_of_the_registry_in_their_role(name):
 
 
 def test_the_contract_describes_every_fmu():
-    # the README's tables are generated from the registry: tests/test_readme.py
+    # the site's FMU tables are generated from the registry: tests/test_docs_site.py
     contract = (ROOT / "harness" / "CONTRACT.md").read_text()
     headings = re.findall(r"^(Maglev\w+)", contract, flags=re.MULTILINE)
     assert sorted(headings) == sorted(FMU_NAMES)

@@ -1,4 +1,4 @@
-"""The fmpy command-line recipe of the README: a recorded input replayed into one FMU.
+"""The fmpy command-line recipe of docs/hosts.md: a recorded input replayed into one FMU.
 
 A harness trace's ``e`` column, given to ``fmpy simulate MaglevPlant.fmu --input-file``, drives
 the plant alone through the same trajectory: its ``y, v, i`` are the closed loop's.

@@ -17,7 +17,7 @@ from harness.runs import run_session
 from harness.scenario import load_scenario
 
 pytest.importorskip("mosaik_components.fmi.mosaik_fmi",
-                    reason="mosaik-fmi (with fmipp) not installed: see the README, "
+                    reason="mosaik-fmi (with fmipp) not installed: see docs/hosts.md, "
                            "'mosaik 3 with mosaik-fmi'")
 
 CASES = [("nonlinear_state_feedback", "jacobi"), ("nonlinear_state_feedback", "gauss-seidel"),

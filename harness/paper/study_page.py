@@ -25,7 +25,7 @@ __all__ = ["COARSE_POINTS", "StudyJob", "StudyPlan", "StudyRun", "plan_jobs", "s
            "study_file", "study_job", "study_pages"]
 
 #: Points per spec of a report's coarse run: about 100 co-simulations of 3-6 s in all (the
-#: designs are never thinned), about 20 s of CPU time with the figures (README, "Studies").
+#: designs are never thinned), about 20 s of CPU time with the figures (docs/sweeps.md).
 COARSE_POINTS = 4
 #: A study job's cost per point, in the units of :meth:`harness.check.CheckTask.cost`
 #: (communication steps, the nonlinear plant's counted twice): a 3-6 s run at 1 ms, plus its

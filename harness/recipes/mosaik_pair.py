@@ -1,7 +1,7 @@
 """A scenario's plant and controller under mosaik 3 with mosaik-fmi: ``python -m
 harness.recipes.mosaik_pair NAME [--algorithm A] [--stop T] [-o FILE.csv]``.
 
-Needs ``mosaik`` 3.x, ``mosaik-fmi`` 1.1 and its ``fmipp`` (see the README, "mosaik 3 with
+Needs ``mosaik`` 3.x, ``mosaik-fmi`` 1.1 and its ``fmipp`` (see docs/hosts.md, "mosaik 3 with
 mosaik-fmi"); the FMUs run in this process's Python. Each FMU is one mosaik simulator of
 mosaik-fmi's ``FmuAdapter`` (module ``mosaik_components.fmi.mosaik_fmi``), stepped every mosaik
 tick, one tick being the communication step ``h`` (``step_size = 1``, ``step_factor = h``: the
@@ -47,7 +47,7 @@ try:
     from mosaik_components.fmi.mosaik_fmi import FmuAdapter
 except ImportError as exc:  # only a recipe: say what to install
     raise SystemExit(f"mosaik_pair: {exc.name} is not installed; expected mosaik 3.x and "
-                     "mosaik-fmi 1.1 with fmipp (README, 'mosaik 3 with mosaik-fmi')") from None
+                     "mosaik-fmi 1.1 with fmipp (docs/hosts.md, 'mosaik 3')") from None
 
 #: ``{instance name: [(time, {variable: value})]}`` filled by :class:`RecordingAdapter`.
 RECORDS: dict[str, list[tuple[float, dict]]] = {}

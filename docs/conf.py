@@ -58,6 +58,6 @@ html_theme_options = {
     "footer_end": [],
 }
 html_show_sourcelink = False
-# every page is a top-level page: the sidebar shows the whole table of contents
-html_sidebars = {"**": ["globaltoc.html"]}
-globaltoc_maxdepth = 1
+# every page is a top-level page: the sidebar shows them all (the theme's own shows a section's)
+templates_path = ["_templates"]
+html_sidebars = {"**": ["sidebar-all-pages.html"]}

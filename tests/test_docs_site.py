@@ -46,20 +46,16 @@ def _parse(page: Path) -> _Links:
 
 @pytest.fixture(scope="module")
 def site(tmp_path_factory, fmu_dir):
+    """The site built as CI builds it, with the build's own quick bench: (folder, its bench)."""
     out = tmp_path_factory.mktemp("site")
-    bench = out.parent / "bench.json"
-    env = dict(os.environ, MBSS_FMU_DIR=str(Path(fmu_dir).resolve()))
-    proc = subprocess.run([sys.executable, "-m", "harness", "bench", "--json", "--steps", "300",
-                           "--repeat", "1"], cwd=ROOT, env=env, capture_output=True, text=True,
-                          timeout=600, check=False)
-    assert proc.returncode == 0, proc.stderr
-    bench.write_text(proc.stdout)
-    env["MBSS_BENCH_JSON"] = str(bench)
+    env = dict(os.environ, MBSS_FMU_DIR=str(Path(fmu_dir).resolve()), MBSS_BENCH_STEPS="300",
+               MBSS_BENCH_REPEAT="1")
+    env.pop("MBSS_BENCH_JSON", None)
     proc = subprocess.run([sys.executable, "-m", "sphinx", "-E", "-W", "--keep-going", "-n",
                            "-q", "docs", str(out)], cwd=ROOT, env=env, capture_output=True,
-                          text=True, timeout=600, check=False)
+                          text=True, timeout=900, check=False)
     assert proc.returncode == 0, f"sphinx-build failed:\n{proc.stderr[-5000:]}"
-    return out, json.loads(bench.read_text())
+    return out, json.loads((out / "bench.json").read_text(encoding="utf-8"))
 
 
 def broken_links(out: Path) -> list[str]:
@@ -116,7 +112,8 @@ def test_the_fmu_reference_has_every_variable_of_every_fmu(site):
 def test_the_performance_page_is_the_bench_given_to_the_build(site):
     out, bench = site
     page = (out / "performance.html").read_text(encoding="utf-8")
-    assert bench["machine"] in page and f"{bench['steps']} communication steps" in page
+    assert bench["machine"] in page and bench["steps"] == 300 and bench["repeat"] == 1
+    assert "300 communication steps" in page and "run by this build of the site" in page
     for name, rows in bench["cases"].items():
         assert name in page
         for row in rows:

@@ -10,7 +10,8 @@ A page holds a marker line where generated Markdown goes:
   by this build (``$MBSS_BENCH_STEPS`` steps, default 2000, ``$MBSS_BENCH_REPEAT`` repeats,
   default 3; the FMUs from ``$MBSS_FMU_DIR`` or the usual folder, built when missing).
 
-A bench that fails is a warning, so ``sphinx-build -W`` fails with its message.
+The bench report used is written beside the site, ``<output folder>/bench.json``. A bench that
+fails is a warning, so ``sphinx-build -W`` fails with its message.
 """
 
 from __future__ import annotations
@@ -103,7 +104,15 @@ def _source_read(app, docname, source) -> None:
         if FMU_MARKER in text:
             text = text.replace(FMU_MARKER, fmu_tables())
         if BENCH_MARKER in text:
-            text = text.replace(BENCH_MARKER, bench_tables(bench_json(Path(app.confdir).parent)))
+            # Sphinx may read a page more than once: one bench per build
+            report = getattr(app, "mbss_bench_report", None) or bench_json(
+                Path(app.confdir).parent)
+            app.mbss_bench_report = report
+            # the numbers beside the site they made: <site>/bench.json
+            Path(app.outdir).mkdir(parents=True, exist_ok=True)
+            (Path(app.outdir) / "bench.json").write_text(json.dumps(report, indent=2),
+                                                         encoding="utf-8")
+            text = text.replace(BENCH_MARKER, bench_tables(report))
     except (OSError, RuntimeError, ValueError, KeyError) as exc:
         logger.warning("mbss docs: %s: generated content not made: %s", docname, exc,
                        location=docname)

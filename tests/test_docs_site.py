@@ -128,3 +128,15 @@ def test_the_api_reference_documents_the_public_api(site):
                  "harness.result.SimulationResult", "harness.scenario.load_scenario",
                  "harness.check.run_and_check", "harness.check.check_result"):
         assert f'id="{name}"' in page, name
+
+
+def test_only_internal_names_that_exist_may_stay_unresolved(monkeypatch):
+    monkeypatch.syspath_prepend(str(ROOT / "docs" / "_ext"))
+    from mbss_generated import _existing
+
+    assert _existing("harness.loop.run_loop", None)
+    assert _existing("load_scenario", "harness.ssp")  # relative to the docstring's module
+    assert _existing("Session.run", "harness.session")
+    assert not _existing("harness.loop.no_such_function", None)
+    assert not _existing("load_scenarios", "harness.ssp")
+    assert not _existing("numpy.ndarray", None)  # not mbss's: Sphinx decides

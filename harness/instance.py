@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import ctypes
 import itertools
+import os
 from collections.abc import Mapping
 from pathlib import Path
 from types import MappingProxyType
@@ -111,9 +112,10 @@ def extracted(path: Path) -> str:
     """
     st = path.stat()
     key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
-    if key not in _EXTRACTED:
-        _EXTRACTED[key] = extract_fmu(path)
-    return _EXTRACTED[key]
+    folder = _EXTRACTED.get(key)
+    if folder is None or not os.path.isdir(folder):  # a cleaned-up temporary root: extract again
+        folder = _EXTRACTED[key] = extract_fmu(path)
+    return folder
 
 
 class Instance:

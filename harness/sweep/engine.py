@@ -51,14 +51,16 @@ class SweepJob:
 
     ``sources`` maps each scenario name of the spec to what :func:`load_scenario` is given on
     the worker (the name of a shipped scenario, else an absolute path); ``settings`` are the
-    run settings of [sweep]; ``fmu_paths`` the FMU files, ``(model identifier, path)``;
+    run settings of [sweep]; ``fmu_paths`` the FMU files of each scenario name,
+    ``(scenario, ((model identifier, path), ...))`` (scenarios may run other FMI versions or
+    editions of one FMU);
     ``overrides`` the base parameter overrides (``--set``), under each point's own values.
     """
 
     scenario: str
     sources: tuple[tuple[str, str], ...]
     settings: tuple[tuple[str, Any], ...]
-    fmu_paths: tuple[tuple[str, str], ...]
+    fmu_paths: tuple[tuple[str, tuple[tuple[str, str], ...]], ...]
     overrides: tuple[tuple[str, Any], ...] = ()
     engine: str | None = None  # the stepping loop of every point (harness.cloop.ENGINES)
 
@@ -120,7 +122,7 @@ class SweepOutcome:
 # ---------------------------------------------------------------------------------------------
 # On a worker
 
-_SESSIONS: dict[tuple, Any] = {}  # worker-process-wide: (source, y_max, fmu_paths) -> Session
+_SESSIONS: dict[tuple, Any] = {}  # worker-process-wide: (source, y_max, its FMUs) -> Session
 
 
 def _base_scenario(source: str, y_max: float | None) -> Scenario:
@@ -130,23 +132,24 @@ def _base_scenario(source: str, y_max: float | None) -> Scenario:
     return scenario
 
 
-def _session(job: SweepJob, source: str, y_max: float | None):
-    """This worker's Session for (scenario, bound, FMU files), opened on first use."""
+def _session(job: SweepJob, name: str, y_max: float | None):
+    """This worker's Session for (scenario ``name``, bound, its FMU files), opened on first
+    use."""
     from harness.session import Session
 
-    key = (source, y_max, job.fmu_paths)
+    source, files = dict(job.sources)[name], dict(job.fmu_paths)[name]
+    key = (source, y_max, files)
     session = _SESSIONS.get(key)
     if session is None or session.closed:
         session = Session(_base_scenario(source, y_max),
-                          fmu_paths={k: Path(v) for k, v in job.fmu_paths})
+                          fmu_paths={k: Path(v) for k, v in files})
         _SESSIONS[key] = session
     return session
 
 
 def _simulate_point(job: SweepJob, settings: Mapping[str, Any], overrides: Mapping[str, Any]):
     """The one place a point meets the co-simulation: returns its SimulationResult."""
-    source = dict(job.sources)[settings["scenario"]]
-    session = _session(job, source, settings.get("y_max"))
+    session = _session(job, settings["scenario"], settings.get("y_max"))
     return session.run(overrides, stop_time=settings.get("stop_time"), step=settings.get("step"),
                        algorithm=settings.get("algorithm"), engine=job.engine)
 
@@ -201,7 +204,8 @@ def make_job(checked: CheckedSweep) -> SweepJob:
     spec = checked.spec
     return SweepJob(scenario=spec.scenario, sources=tuple(sources),
                     settings=tuple(sorted(spec.settings.items())),
-                    fmu_paths=tuple(sorted(checked.fmu_paths.items())),
+                    fmu_paths=tuple((name, tuple(sorted(files.items())))
+                                    for name, files in sorted(checked.fmu_paths.items())),
                     overrides=tuple(checked.overrides.items()))
 
 

@@ -35,15 +35,17 @@ __all__ = ["CheckedSweep", "check_sweep", "run_settings"]
 class CheckedSweep:
     """A spec that passed every check, its points, and what a results folder is keyed by.
 
-    ``fmu_paths`` maps model identifiers to the FMU files the points use; ``digest`` hashes
-    the spec's data together with the scenario files it names (a changed scenario is a
-    different sweep) and the base ``overrides`` (``--set``: applied to every point under the
-    point's own values, checked and typed like the varied parameters).
+    ``fmu_paths`` maps each scenario name to ``{model identifier: FMU file}``, the files its
+    points use: per scenario, because scenarios of one sweep may run other FMI versions or
+    editions of the same FMU (each file is checked once, however many scenarios use it).
+    ``digest`` hashes the spec's data together with the scenario files it names (a changed
+    scenario is a different sweep) and the base ``overrides`` (``--set``: applied to every
+    point under the point's own values, checked and typed like the varied parameters).
     """
 
     spec: SweepSpec
     points: list[Point]
-    fmu_paths: Mapping[str, str]
+    fmu_paths: Mapping[str, Mapping[str, str]]
     scenarios: Mapping[str, Scenario]
     digest: str
     overrides: Mapping[str, Any] = dataclasses.field(default_factory=dict)
@@ -77,16 +79,7 @@ def check_sweep(spec: SweepSpec, *, fmu_dir=None, fmu_paths=None,
                  n_columns=1 + len(spec.columns) + len(METRICS), most=max_points)
     names = _scenario_names(spec)
     scenarios = {n: load_scenario(n).with_overrides(edition=edition) for n in names}
-    tables, paths = {}, {}
-    for scenario in scenarios.values():
-        for role in ("plant", "controller"):
-            fmu = getattr(scenario, role).fmu
-            path = fmu_path(fmu, fmu_dir=fmu_dir, fmu_paths=fmu_paths,
-                            fmi_version=scenario.fmi_version,  # FMI 3: <dir>/fmi3/
-                            edition=scenario.edition)  # native: <dir>/native/
-            paths[fmu] = str(path.resolve())
-            if fmu not in tables:
-                tables[fmu] = _parameters(path)
+    paths, tables = _fmu_files(scenarios, fmu_dir, fmu_paths)
     types = _column_types(spec.columns, scenarios, tables)
     spec = _normalised(spec, types)
     base = _checked_overrides(dict(overrides or {}), scenarios, tables, spec)
@@ -94,6 +87,26 @@ def check_sweep(spec: SweepSpec, *, fmu_dir=None, fmu_paths=None,
     _check_run_settings(spec, pts, scenarios)
     return CheckedSweep(spec=spec, points=pts, fmu_paths=paths, scenarios=scenarios,
                         digest=_digest(spec, scenarios, base), overrides=base)
+
+
+def _fmu_files(scenarios: Mapping[str, Scenario], fmu_dir, fmu_paths):
+    """``({scenario: {model identifier: path}}, {scenario: {role: parameter table}})``: the
+    FMU files of each scenario's FMI version and edition, each file's table read once."""
+    paths: dict[str, dict[str, str]] = {}
+    tables: dict[str, dict[str, dict]] = {}
+    by_file: dict[str, dict] = {}  # resolved path -> its parameters: one check per file
+    for name, scenario in scenarios.items():
+        paths[name], tables[name] = {}, {}
+        for role in ("plant", "controller"):
+            fmu = getattr(scenario, role).fmu
+            path = fmu_path(fmu, fmu_dir=fmu_dir, fmu_paths=fmu_paths,
+                            fmi_version=scenario.fmi_version,  # FMI 3: <dir>/fmi3/
+                            edition=scenario.edition)  # native: <dir>/native/
+            key = str(path.resolve())
+            if key not in by_file:
+                by_file[key] = _parameters(path)
+            paths[name][fmu], tables[name][role] = key, by_file[key]
+    return paths, tables
 
 
 def _scenario_names(spec: SweepSpec) -> list[str]:
@@ -113,8 +126,9 @@ def _parameters(path: Path) -> dict[str, str]:
 
 
 def _column_types(columns, scenarios: Mapping[str, Scenario],
-                  tables: Mapping[str, dict]) -> dict[str, str]:
-    """FMI type of every varied parameter, the same in every scenario that runs it."""
+                  tables: Mapping[str, Mapping[str, dict]]) -> dict[str, str]:
+    """FMI type of every varied parameter, the same in every scenario that runs it
+    (``tables``: ``{scenario: {role: parameters of its FMU file}}``)."""
     types = {}
     for column in columns:
         if column in RUN_KEYS:
@@ -123,9 +137,9 @@ def _column_types(columns, scenarios: Mapping[str, Scenario],
         if role not in ("plant", "controller"):
             raise UnknownParameterError(f"{column}: expected 'plant.<parameter>' or "
                                         f"'controller.<parameter>'")
-        for scenario in scenarios.values():
+        for key, scenario in scenarios.items():
             fmu = getattr(scenario, role).fmu
-            table = tables[fmu]
+            table = tables[key][role]
             if name not in table:
                 raise UnknownParameterError(
                     f"{column}: {name!r} is not a settable parameter of {fmu} ({role} of "

@@ -1,0 +1,156 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- golden modelDescription, masked and canonical (tests/golden/__init__.py); after an intended change, regenerate it as docs/testing.md says -->
+<fmiModelDescription author="mbss developers" description="MBSS LQR state feedback (sec. III.c), e = e_op + K (x - x_op)" fmiVersion="2.0" generationDateAndTime="masked" generationTool="mbss native edition (C99, FMI glue of fmu_src/native)" guid="masked" license="MIT" modelName="MaglevLQR" variableNamingConvention="structured" version="0.1.0">
+  <CoSimulation canBeInstantiatedOnlyOncePerProcess="false" canGetAndSetFMUstate="true" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" canNotUseMemoryManagementFunctions="true" canRunAsynchronuously="false" canSerializeFMUstate="true" maxOutputDerivativeOrder="0" modelIdentifier="MaglevLQR" needsExecutionTool="false" providesDirectionalDerivative="false">
+    <SourceFiles>
+      <File name="fmi2_glue.c" />
+      <File name="mbss_glue.c" />
+      <File name="mbss_access.c" />
+      <File name="MaglevLQR.c" />
+      <File name="mbss_controllers.c" />
+      <File name="mbss_models.c" />
+      <File name="mbss_plants.c" />
+      <File name="mbss_numerics.c" />
+    </SourceFiles>
+  </CoSimulation>
+  <UnitDefinitions>
+    <Unit name="1">
+      <BaseUnit />
+    </Unit>
+    <Unit name="A">
+      <BaseUnit A="1" />
+    </Unit>
+    <Unit name="H">
+      <BaseUnit A="-2" kg="1" m="2" s="-2" />
+    </Unit>
+    <Unit name="N.m2/A2">
+      <BaseUnit A="-2" kg="1" m="3" s="-2" />
+    </Unit>
+    <Unit name="Ohm">
+      <BaseUnit A="-2" kg="1" m="2" s="-3" />
+    </Unit>
+    <Unit name="V">
+      <BaseUnit A="-1" kg="1" m="2" s="-3" />
+    </Unit>
+    <Unit name="V.s/m">
+      <BaseUnit A="-1" kg="1" m="1" s="-2" />
+    </Unit>
+    <Unit name="V/A">
+      <BaseUnit A="-2" kg="1" m="2" s="-3" />
+    </Unit>
+    <Unit name="V/m">
+      <BaseUnit A="-1" kg="1" m="1" s="-3" />
+    </Unit>
+    <Unit name="V2.s2/m2">
+      <BaseUnit A="-2" kg="2" m="2" s="-4" />
+    </Unit>
+    <Unit name="V2/A2">
+      <BaseUnit A="-4" kg="2" m="4" s="-6" />
+    </Unit>
+    <Unit name="V2/m2">
+      <BaseUnit A="-2" kg="2" m="2" s="-6" />
+    </Unit>
+    <Unit name="kg">
+      <BaseUnit kg="1" />
+    </Unit>
+    <Unit name="m">
+      <BaseUnit m="1" />
+    </Unit>
+    <Unit name="m/s">
+      <BaseUnit m="1" s="-1" />
+    </Unit>
+    <Unit name="m/s2">
+      <BaseUnit m="1" s="-2" />
+    </Unit>
+  </UnitDefinitions>
+  <LogCategories>
+    <Category name="logStatusWarning" description="Log messages with fmi2Warning status." />
+    <Category name="logStatusDiscard" description="Log messages with fmi2Discard status." />
+    <Category name="logStatusError" description="Log messages with fmi2Error status." />
+    <Category name="logStatusFatal" description="Log messages with fmi2Fatal status." />
+    <Category name="logAll" description="Log all messages." />
+  </LogCategories>
+  <DefaultExperiment startTime="0.0" stepSize="0.001" stopTime="50.0" />
+  <ModelVariables>
+    <ScalarVariable name="y" valueReference="0" causality="input" description="Measured gap" variability="continuous">
+      <Real start="0.06" unit="m" />
+    </ScalarVariable>
+    <ScalarVariable name="v" valueReference="1" causality="input" description="Measured ball velocity" variability="continuous">
+      <Real start="0.0" unit="m/s" />
+    </ScalarVariable>
+    <ScalarVariable name="i" valueReference="2" causality="input" description="Measured coil current" variability="continuous">
+      <Real start="0.8" unit="A" />
+    </ScalarVariable>
+    <ScalarVariable name="e" valueReference="3" causality="output" description="Coil voltage command" variability="continuous">
+      <Real unit="V" />
+    </ScalarVariable>
+    <ScalarVariable name="Q1" valueReference="4" causality="parameter" description="State weight on (y - y_op)^2" variability="fixed">
+      <Real start="9.0" unit="V2/m2" />
+    </ScalarVariable>
+    <ScalarVariable name="Q2" valueReference="5" causality="parameter" description="State weight on v^2" variability="fixed">
+      <Real start="0.0" unit="V2.s2/m2" />
+    </ScalarVariable>
+    <ScalarVariable name="Q3" valueReference="6" causality="parameter" description="State weight on (i - i_op)^2" variability="fixed">
+      <Real start="0.0" unit="V2/A2" />
+    </ScalarVariable>
+    <ScalarVariable name="Ru" valueReference="7" causality="parameter" description="Input weight on (e - e_op)^2 (must be &gt; 0)" variability="fixed">
+      <Real start="1.0" unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="y_op" valueReference="8" causality="parameter" description="Operating-point gap (the set point of the controllers)" variability="fixed">
+      <Real start="0.06" unit="m" />
+    </ScalarVariable>
+    <ScalarVariable name="i_op" valueReference="9" causality="parameter" description="Operating-point coil current" variability="fixed">
+      <Real start="0.8" unit="A" />
+    </ScalarVariable>
+    <ScalarVariable name="e_op" valueReference="10" causality="parameter" description="Operating-point coil voltage" variability="fixed">
+      <Real start="8.0" unit="V" />
+    </ScalarVariable>
+    <ScalarVariable name="paper_matrices" valueReference="11" causality="parameter" description="True: A, B exactly as printed in eq. (20); false: the analytic Jacobian of eq. (9) at the operating point" variability="fixed">
+      <Boolean start="true" />
+    </ScalarVariable>
+    <ScalarVariable name="M" valueReference="12" causality="parameter" description="Ball mass (used when paper_matrices = false)" variability="fixed">
+      <Real start="0.2" unit="kg" />
+    </ScalarVariable>
+    <ScalarVariable name="K" valueReference="13" causality="parameter" description="Magnet force constant (used when paper_matrices = false)" variability="fixed">
+      <Real start="0.01" unit="N.m2/A2" />
+    </ScalarVariable>
+    <ScalarVariable name="R" valueReference="14" causality="parameter" description="Coil resistance (used when paper_matrices = false)" variability="fixed">
+      <Real start="10.0" unit="Ohm" />
+    </ScalarVariable>
+    <ScalarVariable name="L" valueReference="15" causality="parameter" description="Coil inductance constant (used when paper_matrices = false)" variability="fixed">
+      <Real start="0.5" unit="H" />
+    </ScalarVariable>
+    <ScalarVariable name="g" valueReference="16" causality="parameter" description="Gravitational acceleration (used when paper_matrices = false)" variability="fixed">
+      <Real start="9.8" unit="m/s2" />
+    </ScalarVariable>
+    <ScalarVariable name="limit_voltage" valueReference="17" causality="parameter" description="True: the voltage command is clipped to [e_min, e_max]; false (the default): no limit" variability="fixed">
+      <Boolean start="false" />
+    </ScalarVariable>
+    <ScalarVariable name="e_min" valueReference="18" causality="parameter" description="Lower voltage limit (used when limit_voltage = true)" variability="fixed">
+      <Real start="0.0" unit="V" />
+    </ScalarVariable>
+    <ScalarVariable name="e_max" valueReference="19" causality="parameter" description="Upper voltage limit (used when limit_voltage = true)" variability="fixed">
+      <Real start="24.0" unit="V" />
+    </ScalarVariable>
+    <ScalarVariable name="K1" valueReference="20" causality="calculatedParameter" description="State-feedback gain on y - y_op (LQR; u = K x convention)" initial="calculated" variability="fixed">
+      <Real unit="V/m" />
+    </ScalarVariable>
+    <ScalarVariable name="K2" valueReference="21" causality="calculatedParameter" description="State-feedback gain on v (LQR; u = K x convention)" initial="calculated" variability="fixed">
+      <Real unit="V.s/m" />
+    </ScalarVariable>
+    <ScalarVariable name="K3" valueReference="22" causality="calculatedParameter" description="State-feedback gain on i - i_op (LQR; u = K x convention)" initial="calculated" variability="fixed">
+      <Real unit="V/A" />
+    </ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="4" dependencies="1 2 3" dependenciesKind="dependent dependent dependent" />
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="4" />
+      <Unknown index="21" />
+      <Unknown index="22" />
+      <Unknown index="23" />
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>

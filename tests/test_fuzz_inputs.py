@@ -14,7 +14,6 @@ import shutil
 import stat
 import subprocess
 import sys
-import tempfile
 import zipfile
 from pathlib import Path
 
@@ -238,11 +237,11 @@ def _bad_fmus(tmp_path: Path, fmu_dir: Path) -> dict[str, bytes | Path]:
     }
 
 
-def _extractions() -> set[Path]:
-    """Every FMU extraction folder of mbss (harness.fmu_archive.temp_root's, and the flat ones
-    of mbss before it) in the temporary folder."""
-    tmp = Path(tempfile.gettempdir())
-    return set(tmp.glob("mbss-fmu-*")) | set(tmp.glob("mbss-*/fmu-*"))
+def _extractions(root: Path) -> set[Path]:
+    """Every FMU extraction folder under ``root``, the test's own temporary root of mbss
+    (``$MBSS_TEMP_ROOT``: harness.fmu_archive.temp_root), so that what other tests or other
+    pytest-xdist workers extract meanwhile is not counted."""
+    return set(root.glob("fmu-*"))
 
 
 CASES = ["bomb", "truncated", "not a zip", "empty", "corrupt member", "member outside its folder",
@@ -253,9 +252,12 @@ CASES = ["bomb", "truncated", "not a zip", "empty", "corrupt member", "member ou
 def test_a_bad_fmu_file_is_refused_before_extraction(case, fmu_dir, tmp_path, capsys,
                                                      monkeypatch):
     monkeypatch.setenv("MBSS_MAX_FMU_UNPACKED", BOMB_LIMIT)
+    root = tmp_path / "mbss-temp"
+    root.mkdir(mode=0o700)
+    monkeypatch.setenv("MBSS_TEMP_ROOT", str(root))  # this test's own: extractions counted here
     content = _bad_fmus(tmp_path, fmu_dir)[case]
     folder = _fmu_folder(tmp_path, fmu_dir, "MaglevLinearPlant", content)
-    before = _extractions()
+    before = _extractions(root)
     code = main(["run", "linear_state_feedback", "-o", str(tmp_path / "out"),
                  "--fmu-dir", str(folder)])
     err = capsys.readouterr().err
@@ -263,7 +265,7 @@ def test_a_bad_fmu_file_is_refused_before_extraction(case, fmu_dir, tmp_path, ca
     assert "MaglevLinearPlant" in err or "MaglevStateFeedback" in err
     if case != "the wrong FMU":
         assert "MaglevLinearPlant.fmu" in err
-        assert _extractions() == before  # none extracted
+        assert _extractions(root) == before == set()  # none extracted
     for planted in (tmp_path.parent / "planted.txt", tmp_path / "abs-planted.txt"):
         assert not planted.exists()
 

@@ -1,0 +1,477 @@
+"""Property-based tests of the FMI 3.0 editions (pythonfmu3 and native) through fmpy.
+
+The hypothesis state machine of tests/test_fuzz_fmu.py, on the FMI 3.0 co-simulation calls:
+fmi3InstantiateCoSimulation (logging on or off), fmi3EnterInitializationMode(startTime) (FMI 3
+has no setupExperiment), fmi3ExitInitializationMode, fmi3Get/SetFloat64 and fmi3Get/SetBoolean
+of every variable with any value, fmi3DoStep with any step size, fmi3Terminate, fmi3Reset,
+fmi3Get/SetFMUState. The expectations are the standard's (FMI 3.0 sec. 2.2 and 4.2) and the
+CONTRACT's state machine, after every call:
+
+* no call returns fmi3Fatal or raises anything but fmpy's FMICallException;
+* a call the state machine forbids, or with a bad argument, is refused with fmi3Error and (with
+  logging on) a message of status Error naming the call or the variable; with logging off the
+  FMU calls no logMessage (sec. 2.3.1);
+* every Float64 output reads a finite number; ``time`` reads startTime after
+  fmi3EnterInitializationMode and the end of the last step after each fmi3DoStep;
+* a successful fmi3DoStep reports no early return, no termination, lastSuccessfulTime = t + h.
+
+An edition that cannot meet a clause yet says so in :data:`DEVIATIONS`: the fuzz accepts that
+edition's known behaviour there (and only there), and ``test_the_standard`` asserts the clause
+on a short call sequence, ``xfail(strict=True)`` for the editions that deviate, so that the fix
+of a deviation fails that test until its entry is removed. Derandomized: the same sequences in
+every run.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
+
+from harness.registry import FMU_NAMES
+from tests.native_support import native_fmu_dir, native_paths
+from tests.test_fuzz_fmu import STEP_SIZES, VALUES
+
+hypothesis = pytest.importorskip("hypothesis")
+st = hypothesis.strategies
+stateful = pytest.importorskip("hypothesis.stateful")
+
+EXAMPLES = 30  # per FMU and edition
+STEPS = 30
+OK, DISCARD, ERROR, FATAL = 0, 2, 3, 4
+INSTANTIATED, INITIALISATION, STEPPING, TERMINATED = "instantiated", "init", "stepping", "ended"
+EDITIONS = ("python", "native")
+
+#: What an edition does instead of the standard, and why (see the module).
+DEVIATIONS: dict[str, dict[str, str]] = {
+    "python": {
+        "ok after an error": "pythonfmu3 0.3.4 returns fmi3OK from every call but fmi3DoStep "
+                             "(a refused set, get, terminate, enter/exit initialisation, a bad "
+                             "value reference), though the FMU logs Error (FMI 3.0 sec. 2.2.3)",
+        "refused step is discard": "pythonfmu3 0.3.4 returns what do_step returns: a refused "
+                                   "fmi3DoStep gives fmi3Discard, not fmi3Error",
+        "log with logging off": "pythonfmu3 0.3.4 forwards every message to logMessage with "
+                                "loggingOn = false (FMI 3.0 sec. 2.3.1 forbids it)",
+        "time before the first step": "pythonfmu3 0.3.4 passes startTime to no callback: time "
+                                      "reads 0 until the first fmi3DoStep",
+        "start time unchecked": "pythonfmu3 0.3.4 passes startTime to no callback: a "
+                                "non-finite startTime is accepted",
+        "event mode accepted": "pythonfmu3 0.3.4 instantiates with eventModeUsed = true "
+                               "although hasEventMode is false (FMI 3.0 sec. 4.2.1)",
+        "update discrete states fatal": "pythonfmu3 0.3.4 calls the slave's missing "
+                                        "update_discrete_states: fmi3Fatal",
+    },
+    "native": {},
+}
+COUNTS = Counter()
+
+
+class Driver:
+    """One FMI 3.0 FMU loaded once; its calls' messages collected per call."""
+
+    def __init__(self, path, edition: str):
+        self.edition, self.deviations = edition, DEVIATIONS[edition]
+        self.md = read_model_description(str(path))
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        self.slave = FMU3Slave(guid=self.md.guid, unzipDirectory=extract(str(path)),
+                               modelIdentifier=self.md.coSimulation.modelIdentifier,
+                               instanceName="fuzz3")
+        self.messages: list[tuple[int, str]] = []
+        self.log = fmi3LogMessageCallback(
+            lambda env, status, cat, msg: self.messages.append((status, msg.decode())))
+        self.tolerated: Counter = Counter()
+
+    def names(self, *, kind=None, causality=None):
+        return sorted(n for n, v in self.vars.items() if (kind is None or v.type == kind)
+                      and (causality is None or v.causality in causality))
+
+    def vr(self, *names) -> list[int]:
+        return [self.vars[n].valueReference for n in names]
+
+    def instantiate(self, logging_on: bool, event_mode=False) -> bool:
+        self.messages.clear()
+        try:
+            self.slave.instantiate(loggingOn=logging_on, logMessage=self.log,
+                                   eventModeUsed=event_mode)
+        except Exception:  # noqa: BLE001 - fmpy raises a bare Exception for a NULL instance
+            return False
+        return True
+
+    def call(self, fn, *args):
+        """``(status, error messages, result)`` of one call; fmi3Fatal fails."""
+        self.messages.clear()
+        COUNTS["calls"] += 1
+        result, status = None, OK
+        try:
+            result = fn(*args)
+        except FMICallException as exc:
+            status = exc.status
+        assert status != FATAL, f"{fn.__name__}{args}: fmi3Fatal; {self.messages}"
+        return status, [m for s, m in self.messages if s >= ERROR], result
+
+    def expect(self, got, wanted, deviation: str, deviant) -> None:
+        """``got == wanted``, or ``got == deviant`` where this edition has ``deviation``."""
+        if got != wanted and deviation in self.deviations and got == deviant:
+            self.tolerated[deviation] += 1
+            return
+        assert got == wanted, (got, wanted, deviation)
+
+    def free(self) -> None:
+        if self.slave.component:
+            self.slave.fmi3FreeInstance(self.slave.component)
+        self.slave.component = None
+
+
+_DRIVERS: dict[tuple[str, str], Driver] = {}
+
+
+@pytest.fixture(scope="module")
+def fmi3_paths(built_fmus, tmp_path_factory):
+    """``paths(edition)``: ``{name: FMI 3.0 FMU}`` (native: skips without a C compiler)."""
+    def paths(edition: str):
+        if edition == "python":
+            return {n: p.parent / "fmi3" / f"{n}.fmu" for n, p in built_fmus.items()}
+        return native_paths(native_fmu_dir(tmp_path_factory), 3)
+    return paths
+
+
+def driver(fmi3_paths, edition: str, name: str) -> Driver:
+    if (name, edition) not in _DRIVERS:
+        _DRIVERS[name, edition] = Driver(fmi3_paths(edition)[name], edition)
+    return _DRIVERS[name, edition]
+
+
+class Calls(stateful.RuleBasedStateMachine):
+    """The FMI 3.0 co-simulation state machine over one FMU (``d``: set by :func:`machine`)."""
+
+    d: Driver
+
+    def __init__(self):
+        super().__init__()
+        COUNTS["examples"] += 1
+        self.s, self.live = self.d.slave, False
+        self.phase, self.error, self.t, self.saved = INSTANTIATED, False, 0.0, None
+
+    @stateful.initialize(logging_on=st.sampled_from([True, True, True, False]))
+    def instantiate(self, logging_on):
+        self.logging_on = logging_on
+        assert self.d.instantiate(logging_on), self.d.messages
+        self.live = True
+
+    # -- what a refusal looks like ---------------------------------------------------------
+
+    def refused(self, status, errors, call, *, step=False, error_state=True):
+        """A forbidden call: fmi3Error, a message naming it (logging on); the error state."""
+        if step:
+            self.d.expect(status, ERROR, "refused step is discard", DISCARD)
+        else:
+            self.d.expect(status, ERROR, "ok after an error", OK)
+        self.named(errors, call)
+        COUNTS["refused"] += 1
+        self.error = self.error or error_state
+
+    def named(self, errors, what: str) -> None:
+        if self.logging_on:
+            assert any(what in m for m in errors), (what, errors)
+
+    def accepted(self, status, errors) -> None:
+        assert status == OK and errors == [], (status, errors)
+
+    # -- the state machine -----------------------------------------------------------------
+
+    @stateful.rule(t0=st.sampled_from([0.0, 0.5, -2.5, math.nan]))
+    def enter_initialization_mode(self, t0):
+        status, errors, _ = self.d.call(self.s.enterInitializationMode, None, t0)
+        if self.error or self.phase != INSTANTIATED:
+            self.refused(status, errors, "fmi3EnterInitializationMode")
+        elif not math.isfinite(t0):
+            if not (status == OK and "start time unchecked" in self.d.deviations):
+                self.refused(status, errors, "fmi3EnterInitializationMode")
+            else:  # accepted as 0 (the DefaultExperiment's), initialisation mode entered
+                self.d.tolerated["start time unchecked"] += 1
+                self.phase, self.t = INITIALISATION, 0.0
+        else:
+            self.accepted(status, errors)
+            self.phase, self.t = INITIALISATION, t0
+
+    @stateful.rule()
+    def exit_initialization_mode(self):
+        status, errors, _ = self.d.call(self.s.exitInitializationMode)
+        if self.error or self.phase != INITIALISATION:
+            self.refused(status, errors, "fmi3ExitInitializationMode")
+            return
+        self.phase = STEPPING
+        if status != OK or errors:  # an impossible design or start value: Error, named
+            self.d.expect(status, ERROR, "ok after an error", OK)
+            assert not self.logging_on or (errors and all(
+                "exitInitializationMode: " in m for m in errors)), errors
+            self.error = True
+
+    @stateful.rule(h=STEP_SIZES)
+    def do_step(self, h):
+        status, errors, result = self.d.call(self.s.doStep, self.t, h, True)
+        if self.error or self.phase != STEPPING or not 0.0 < h < math.inf:
+            self.refused(status, errors, "fmi3DoStep", step=True)
+        elif status != OK:  # a failure of this step (e.g. divergence): said why
+            assert status in (DISCARD, ERROR), status
+            self.named(errors, "fmi3DoStep")
+            COUNTS["discarded"] += 1
+            self.error = True
+        else:
+            assert errors == [], errors
+            event, terminate, early, last = result
+            assert (event, terminate, early, last) == (False, False, False, self.t + h), result
+            COUNTS["stepped"] += 1
+            self.t += h
+
+    @stateful.precondition(lambda self: self.phase == INSTANTIATED and not self.error)
+    @stateful.rule(t0=st.sampled_from([0.0, 0.5]))
+    def start_normally(self, t0):
+        self.enter_initialization_mode(t0)
+        self.exit_initialization_mode()
+
+    @stateful.rule()
+    def reset_and_start(self):
+        self.reset()
+        self.start_normally(0.0)
+
+    @stateful.precondition(lambda self: self.phase == STEPPING and not self.error)
+    @stateful.rule(n=st.integers(1, 20), h=st.sampled_from([1e-3, 5e-4, 2e-3]))
+    def steps(self, n, h):
+        for _ in range(n):
+            self.do_step(h)
+
+    @stateful.rule()
+    def terminate(self):
+        status, errors, _ = self.d.call(self.s.terminate)
+        if self.phase != STEPPING:
+            self.refused(status, errors, "fmi3Terminate")
+        else:
+            self.accepted(status, errors)
+            self.phase = TERMINATED
+
+    @stateful.rule()
+    def reset(self):
+        status, errors, _ = self.d.call(self.s.reset)
+        self.accepted(status, errors)
+        self.forget_state()
+        self.phase, self.error, self.t = INSTANTIATED, False, 0.0
+
+    @stateful.rule()
+    def get_state(self):
+        status, errors, state = self.d.call(self.s.getFMUState)
+        self.accepted(status, errors)
+        self.forget_state()
+        self.saved = (state, self.phase, self.error, self.t)
+
+    def forget_state(self):
+        if self.saved is not None:
+            self.s.freeFMUState(self.saved[0])
+        self.saved = None
+
+    @stateful.precondition(lambda self: self.saved is not None)
+    @stateful.rule()
+    def set_state(self):
+        status, errors, _ = self.d.call(self.s.setFMUState, self.saved[0])
+        self.accepted(status, errors)
+        _, self.phase, self.error, self.t = self.saved
+
+    # -- values ------------------------------------------------------------------------------
+
+    def set_refused(self, status, errors, name):
+        """A refused set: Error, the variable named, the value ignored; the native editions
+        enter the error state (every fmi3Error does), the pythonfmu3 ones do not (CONTRACT)."""
+        self.d.expect(status, ERROR, "ok after an error", OK)
+        self.named(errors, name)
+        COUNTS["refused"] += 1
+        self.error = self.error or self.d.edition == "native"
+
+    @stateful.rule(data=st.data(), value=VALUES)
+    def set_float64(self, data, value):
+        name = data.draw(st.sampled_from(self.d.names(kind="Float64")), label="variable")
+        status, errors, _ = self.d.call(self.s.setFloat64, self.d.vr(name), [value])
+        causality = self.d.vars[name].causality
+        forbidden = (self.phase == TERMINATED or causality not in ("parameter", "input")
+                     or (causality == "parameter" and self.phase == STEPPING)
+                     or (causality == "input" and not math.isfinite(value)))
+        if forbidden:
+            self.set_refused(status, errors, name)
+        else:
+            self.accepted(status, errors)
+
+    @stateful.rule(data=st.data(), value=st.booleans())
+    def set_boolean(self, data, value):
+        name = data.draw(st.sampled_from(self.d.names(kind="Boolean")), label="variable")
+        status, errors, _ = self.d.call(self.s.setBoolean, self.d.vr(name), [value])
+        if self.d.vars[name].causality != "parameter" or self.phase in (STEPPING, TERMINATED):
+            self.set_refused(status, errors, name)
+        else:
+            self.accepted(status, errors)
+
+    @stateful.rule(data=st.data())
+    def set_float64_on_a_boolean(self, data):
+        name = data.draw(st.sampled_from(self.d.names(kind="Boolean")), label="variable")
+        status, errors, _ = self.d.call(self.s.setFloat64, self.d.vr(name), [1.0])
+        self.set_refused(status, errors, name)
+
+    @stateful.rule(vr=st.sampled_from([999, 2**31 - 1, 10_000]))
+    def bad_value_reference(self, vr):
+        status, errors, _ = self.d.call(self.s.getFloat64, [vr])
+        self.set_refused(status, errors, str(vr))
+
+    # -- after every call --------------------------------------------------------------------
+
+    @stateful.invariant()
+    def outputs_are_finite(self):
+        if not self.live:
+            return
+        outputs = self.d.names(kind="Float64", causality=("output",))
+        status, errors, values = self.d.call(self.s.getFloat64, self.d.vr(*outputs))
+        if status == OK:
+            assert all(math.isfinite(v) for v in values), dict(zip(outputs, values))
+        else:  # a non-finite output: Error with the reason (the value reads 0.0 inside)
+            assert self.d.edition == "native" and status == ERROR, (status, errors)
+        assert all("not a finite number" in m for m in errors), errors
+
+    @stateful.invariant()
+    def time_is_the_fmus(self):
+        if not self.live or self.phase not in (INITIALISATION, STEPPING):
+            return
+        _, _, (time,) = self.d.call(self.s.getFloat64, self.d.vr("time"))
+        self.d.expect(time, self.t, "time before the first step", 0.0)
+
+    @stateful.invariant()
+    def silent_with_logging_off(self):
+        if self.live and not self.logging_on and self.d.messages:
+            self.d.expect(self.d.messages, [], "log with logging off", self.d.messages)
+
+    def teardown(self):
+        self.forget_state()
+        self.d.free()
+
+
+def machine(d: Driver) -> type:
+    return type(f"Calls_{d.md.coSimulation.modelIdentifier}_{d.edition}", (Calls,), {"d": d})
+
+
+@pytest.mark.slow  # hypothesis call sequences against every FMU: .ci/run runs them
+@pytest.mark.parametrize("name", FMU_NAMES)
+@pytest.mark.parametrize("edition", EDITIONS)
+def test_any_fmi3_call_sequence_is_safe(fmi3_paths, edition, name, capsys):
+    d = driver(fmi3_paths, edition, name)
+    before, tolerated = Counter(COUNTS), Counter(d.tolerated)
+    settings = hypothesis.settings(max_examples=EXAMPLES, stateful_step_count=STEPS,
+                                   derandomize=True, database=None, deadline=None,
+                                   suppress_health_check=list(hypothesis.HealthCheck))
+    stateful.run_state_machine_as_test(machine(d), settings=settings)
+    got = COUNTS - before
+    seen = d.tolerated - tolerated
+    with capsys.disabled():
+        print(f"\n[reliability] fuzz FMI 3.0: {name} ({edition}): {got['examples']} generated "
+              f"call sequences, {got['calls']} FMI calls, {got['refused']} refused with a "
+              f"named reason, {got['stepped']} steps taken, {got['discarded']} discarded by "
+              f"the model; known deviations met: {dict(seen) or 'none'}")
+    assert got["refused"] > 0 and got["stepped"] > 0  # forbidden calls and steps both reached
+    assert set(seen) <= set(DEVIATIONS[edition])
+
+
+# -- the clauses an edition may deviate from, each on a short call sequence ---------------------
+
+def _started(d: Driver, t0: float = 0.0) -> None:
+    assert d.instantiate(True), d.messages
+    d.call(d.slave.enterInitializationMode, None, t0)
+    d.call(d.slave.exitInitializationMode)
+
+
+def _ok_after_an_error(d: Driver) -> None:
+    _started(d)
+    inputs = d.names(kind="Float64", causality=("input",))
+    for fn, args in ((d.slave.setFloat64, (d.vr(inputs[0]), [math.nan])),
+                     (d.slave.getFloat64, ([999],)), (d.slave.enterInitializationMode, ())):
+        status, errors, _ = d.call(fn, *args)
+        assert (status, len(errors)) == (ERROR, 1), (fn.__name__, status, errors)
+        d.call(d.slave.reset)
+        _started(d)
+
+
+def _refused_step_is_discard(d: Driver) -> None:
+    assert d.instantiate(True)
+    status, errors, _ = d.call(d.slave.doStep, 0.0, 1e-3, True)
+    assert status == ERROR and any("fmi3DoStep" in m for m in errors), (status, errors)
+
+
+def _log_with_logging_off(d: Driver) -> None:
+    assert d.instantiate(False)
+    status, _, _ = d.call(d.slave.doStep, 0.0, 1e-3, True)
+    assert status != OK and d.messages == []
+
+
+def _time_before_the_first_step(d: Driver) -> None:
+    _started(d, 0.5)
+    assert d.slave.getFloat64(d.vr("time")) == [0.5]
+
+
+def _start_time_unchecked(d: Driver) -> None:
+    assert d.instantiate(True)
+    status, errors, _ = d.call(d.slave.enterInitializationMode, None, math.nan)
+    assert status == ERROR and any("startTime" in m for m in errors), (status, errors)
+
+
+def _event_mode_accepted(d: Driver) -> None:
+    assert not d.instantiate(True, event_mode=True)
+    assert any("eventModeUsed" in m for s, m in d.messages if s == ERROR), d.messages
+
+
+def _update_discrete_states_fatal(d: Driver) -> None:
+    if not d.instantiate(True, event_mode=True):
+        return  # refused at instantiation: the standard's way
+    d.call(d.slave.enterInitializationMode, None, 0.0)
+    d.call(d.slave.exitInitializationMode)
+    d.call(d.slave.updateDiscreteStates)  # anything but fmi3Fatal (Driver.call)
+
+
+CLAUSES = {"ok after an error": _ok_after_an_error,
+           "refused step is discard": _refused_step_is_discard,
+           "log with logging off": _log_with_logging_off,
+           "time before the first step": _time_before_the_first_step,
+           "start time unchecked": _start_time_unchecked,
+           "event mode accepted": _event_mode_accepted,
+           "update discrete states fatal": _update_discrete_states_fatal}
+assert all(set(d) <= set(CLAUSES) for d in DEVIATIONS.values())
+
+
+def _cases():
+    for edition in EDITIONS:
+        for clause in CLAUSES:
+            cause = DEVIATIONS[edition].get(clause)
+            marks = [pytest.mark.xfail(strict=True, reason=cause)] if cause else []
+            yield pytest.param(edition, clause, marks=marks, id=f"{edition}-{clause}")
+
+
+@pytest.mark.parametrize(("edition", "clause"), list(_cases()))
+def test_the_standard(fmi3_paths, edition, clause):
+    """Each clause of :data:`CLAUSES` on a short sequence; a known deviation is xfail(strict)."""
+    d = driver(fmi3_paths, edition, "MaglevStateFeedback")
+    try:
+        CLAUSES[clause](d)
+    finally:
+        d.free()
+
+
+@pytest.mark.parametrize("name", FMU_NAMES)
+@pytest.mark.parametrize("edition", EDITIONS)
+def test_the_process_is_not_poisoned(fmi3_paths, edition, name):
+    """After everything above in this process, each FMU still runs normally."""
+    d = driver(fmi3_paths, edition, name)
+    _started(d)
+    try:
+        for k in range(5):
+            status, errors, _ = d.call(d.slave.doStep, k * 1e-3, 1e-3, True)
+            assert status == OK and errors == [], errors
+        assert d.call(d.slave.terminate)[:2] == (OK, [])
+    finally:
+        d.free()

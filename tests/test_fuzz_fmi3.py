@@ -15,11 +15,11 @@ CONTRACT's state machine, after every call:
   fmi3EnterInitializationMode and the end of the last step after each fmi3DoStep;
 * a successful fmi3DoStep reports no early return, no termination, lastSuccessfulTime = t + h.
 
-An edition that cannot meet a clause yet says so in :data:`DEVIATIONS`: the fuzz accepts that
-edition's known behaviour there (and only there), and ``test_the_standard`` asserts the clause
-on a short call sequence, ``xfail(strict=True)`` for the editions that deviate, so that the fix
-of a deviation fails that test until its entry is removed. Derandomized: the same sequences in
-every run.
+An edition that cannot meet a clause yet says so in tests/fmi3_driver.py's ``DEVIATIONS``: the
+fuzz accepts that edition's known behaviour there (and only there), and
+tests/test_fmi3_standard.py asserts the clause on a short call sequence, ``xfail(strict=True)``
+for the editions that deviate. Derandomized: the same sequences in every run; a final test runs
+each FMU normally in the same process: it is not poisoned.
 """
 
 from __future__ import annotations
@@ -28,12 +28,24 @@ import math
 from collections import Counter
 
 import pytest
-from fmpy import extract, read_model_description
-from fmpy.fmi1 import FMICallException
-from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
 
 from harness.registry import FMU_NAMES
-from tests.native_support import native_fmu_dir, native_paths
+from tests.fmi3_driver import (
+    COUNTS,
+    DEVIATIONS,
+    DISCARD,
+    EDITIONS,
+    ERROR,
+    INITIALISATION,
+    INSTANTIATED,
+    OK,
+    STEPPING,
+    TERMINATED,
+    Driver,
+    driver,
+    edition_paths,
+    started,
+)
 from tests.test_fuzz_fmu import STEP_SIZES, VALUES
 
 hypothesis = pytest.importorskip("hypothesis")
@@ -42,107 +54,11 @@ stateful = pytest.importorskip("hypothesis.stateful")
 
 EXAMPLES = 30  # per FMU and edition
 STEPS = 30
-OK, DISCARD, ERROR, FATAL = 0, 2, 3, 4
-INSTANTIATED, INITIALISATION, STEPPING, TERMINATED = "instantiated", "init", "stepping", "ended"
-EDITIONS = ("python", "native")
-
-#: What an edition does instead of the standard, and why (see the module).
-DEVIATIONS: dict[str, dict[str, str]] = {
-    "python": {
-        "ok after an error": "pythonfmu3 0.3.4 returns fmi3OK from every call but fmi3DoStep "
-                             "(a refused set, get, terminate, enter/exit initialisation, a bad "
-                             "value reference), though the FMU logs Error (FMI 3.0 sec. 2.2.3)",
-        "refused step is discard": "pythonfmu3 0.3.4 returns what do_step returns: a refused "
-                                   "fmi3DoStep gives fmi3Discard, not fmi3Error",
-        "log with logging off": "pythonfmu3 0.3.4 forwards every message to logMessage with "
-                                "loggingOn = false (FMI 3.0 sec. 2.3.1 forbids it)",
-        "time before the first step": "pythonfmu3 0.3.4 passes startTime to no callback: time "
-                                      "reads 0 until the first fmi3DoStep",
-        "start time unchecked": "pythonfmu3 0.3.4 passes startTime to no callback: a "
-                                "non-finite startTime is accepted",
-        "event mode accepted": "pythonfmu3 0.3.4 instantiates with eventModeUsed = true "
-                               "although hasEventMode is false (FMI 3.0 sec. 4.2.1)",
-        "update discrete states fatal": "pythonfmu3 0.3.4 calls the slave's missing "
-                                        "update_discrete_states: fmi3Fatal",
-    },
-    "native": {},
-}
-COUNTS = Counter()
-
-
-class Driver:
-    """One FMI 3.0 FMU loaded once; its calls' messages collected per call."""
-
-    def __init__(self, path, edition: str):
-        self.edition, self.deviations = edition, DEVIATIONS[edition]
-        self.md = read_model_description(str(path))
-        self.vars = {v.name: v for v in self.md.modelVariables}
-        self.slave = FMU3Slave(guid=self.md.guid, unzipDirectory=extract(str(path)),
-                               modelIdentifier=self.md.coSimulation.modelIdentifier,
-                               instanceName="fuzz3")
-        self.messages: list[tuple[int, str]] = []
-        self.log = fmi3LogMessageCallback(
-            lambda env, status, cat, msg: self.messages.append((status, msg.decode())))
-        self.tolerated: Counter = Counter()
-
-    def names(self, *, kind=None, causality=None):
-        return sorted(n for n, v in self.vars.items() if (kind is None or v.type == kind)
-                      and (causality is None or v.causality in causality))
-
-    def vr(self, *names) -> list[int]:
-        return [self.vars[n].valueReference for n in names]
-
-    def instantiate(self, logging_on: bool, event_mode=False) -> bool:
-        self.messages.clear()
-        try:
-            self.slave.instantiate(loggingOn=logging_on, logMessage=self.log,
-                                   eventModeUsed=event_mode)
-        except Exception:  # noqa: BLE001 - fmpy raises a bare Exception for a NULL instance
-            return False
-        return True
-
-    def call(self, fn, *args):
-        """``(status, error messages, result)`` of one call; fmi3Fatal fails."""
-        self.messages.clear()
-        COUNTS["calls"] += 1
-        result, status = None, OK
-        try:
-            result = fn(*args)
-        except FMICallException as exc:
-            status = exc.status
-        assert status != FATAL, f"{fn.__name__}{args}: fmi3Fatal; {self.messages}"
-        return status, [m for s, m in self.messages if s >= ERROR], result
-
-    def expect(self, got, wanted, deviation: str, deviant) -> None:
-        """``got == wanted``, or ``got == deviant`` where this edition has ``deviation``."""
-        if got != wanted and deviation in self.deviations and got == deviant:
-            self.tolerated[deviation] += 1
-            return
-        assert got == wanted, (got, wanted, deviation)
-
-    def free(self) -> None:
-        if self.slave.component:
-            self.slave.fmi3FreeInstance(self.slave.component)
-        self.slave.component = None
-
-
-_DRIVERS: dict[tuple[str, str], Driver] = {}
 
 
 @pytest.fixture(scope="module")
 def fmi3_paths(built_fmus, tmp_path_factory):
-    """``paths(edition)``: ``{name: FMI 3.0 FMU}`` (native: skips without a C compiler)."""
-    def paths(edition: str):
-        if edition == "python":
-            return {n: p.parent / "fmi3" / f"{n}.fmu" for n, p in built_fmus.items()}
-        return native_paths(native_fmu_dir(tmp_path_factory), 3)
-    return paths
-
-
-def driver(fmi3_paths, edition: str, name: str) -> Driver:
-    if (name, edition) not in _DRIVERS:
-        _DRIVERS[name, edition] = Driver(fmi3_paths(edition)[name], edition)
-    return _DRIVERS[name, edition]
+    return edition_paths(built_fmus, tmp_path_factory)
 
 
 class Calls(stateful.RuleBasedStateMachine):
@@ -379,95 +295,12 @@ def test_any_fmi3_call_sequence_is_safe(fmi3_paths, edition, name, capsys):
     assert set(seen) <= set(DEVIATIONS[edition])
 
 
-# -- the clauses an edition may deviate from, each on a short call sequence ---------------------
-
-def _started(d: Driver, t0: float = 0.0) -> None:
-    assert d.instantiate(True), d.messages
-    d.call(d.slave.enterInitializationMode, None, t0)
-    d.call(d.slave.exitInitializationMode)
-
-
-def _ok_after_an_error(d: Driver) -> None:
-    _started(d)
-    inputs = d.names(kind="Float64", causality=("input",))
-    for fn, args in ((d.slave.setFloat64, (d.vr(inputs[0]), [math.nan])),
-                     (d.slave.getFloat64, ([999],)), (d.slave.enterInitializationMode, ())):
-        status, errors, _ = d.call(fn, *args)
-        assert (status, len(errors)) == (ERROR, 1), (fn.__name__, status, errors)
-        d.call(d.slave.reset)
-        _started(d)
-
-
-def _refused_step_is_discard(d: Driver) -> None:
-    assert d.instantiate(True)
-    status, errors, _ = d.call(d.slave.doStep, 0.0, 1e-3, True)
-    assert status == ERROR and any("fmi3DoStep" in m for m in errors), (status, errors)
-
-
-def _log_with_logging_off(d: Driver) -> None:
-    assert d.instantiate(False)
-    status, _, _ = d.call(d.slave.doStep, 0.0, 1e-3, True)
-    assert status != OK and d.messages == []
-
-
-def _time_before_the_first_step(d: Driver) -> None:
-    _started(d, 0.5)
-    assert d.slave.getFloat64(d.vr("time")) == [0.5]
-
-
-def _start_time_unchecked(d: Driver) -> None:
-    assert d.instantiate(True)
-    status, errors, _ = d.call(d.slave.enterInitializationMode, None, math.nan)
-    assert status == ERROR and any("startTime" in m for m in errors), (status, errors)
-
-
-def _event_mode_accepted(d: Driver) -> None:
-    assert not d.instantiate(True, event_mode=True)
-    assert any("eventModeUsed" in m for s, m in d.messages if s == ERROR), d.messages
-
-
-def _update_discrete_states_fatal(d: Driver) -> None:
-    if not d.instantiate(True, event_mode=True):
-        return  # refused at instantiation: the standard's way
-    d.call(d.slave.enterInitializationMode, None, 0.0)
-    d.call(d.slave.exitInitializationMode)
-    d.call(d.slave.updateDiscreteStates)  # anything but fmi3Fatal (Driver.call)
-
-
-CLAUSES = {"ok after an error": _ok_after_an_error,
-           "refused step is discard": _refused_step_is_discard,
-           "log with logging off": _log_with_logging_off,
-           "time before the first step": _time_before_the_first_step,
-           "start time unchecked": _start_time_unchecked,
-           "event mode accepted": _event_mode_accepted,
-           "update discrete states fatal": _update_discrete_states_fatal}
-assert all(set(d) <= set(CLAUSES) for d in DEVIATIONS.values())
-
-
-def _cases():
-    for edition in EDITIONS:
-        for clause in CLAUSES:
-            cause = DEVIATIONS[edition].get(clause)
-            marks = [pytest.mark.xfail(strict=True, reason=cause)] if cause else []
-            yield pytest.param(edition, clause, marks=marks, id=f"{edition}-{clause}")
-
-
-@pytest.mark.parametrize(("edition", "clause"), list(_cases()))
-def test_the_standard(fmi3_paths, edition, clause):
-    """Each clause of :data:`CLAUSES` on a short sequence; a known deviation is xfail(strict)."""
-    d = driver(fmi3_paths, edition, "MaglevStateFeedback")
-    try:
-        CLAUSES[clause](d)
-    finally:
-        d.free()
-
-
 @pytest.mark.parametrize("name", FMU_NAMES)
 @pytest.mark.parametrize("edition", EDITIONS)
 def test_the_process_is_not_poisoned(fmi3_paths, edition, name):
     """After everything above in this process, each FMU still runs normally."""
     d = driver(fmi3_paths, edition, name)
-    _started(d)
+    started(d)
     try:
         for k in range(5):
             status, errors, _ = d.call(d.slave.doStep, k * 1e-3, 1e-3, True)

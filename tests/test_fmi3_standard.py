@@ -1,0 +1,102 @@
+"""The clauses of the FMI 3.0 standard an edition may deviate from, each on a short call
+sequence, for both FMI 3.0 editions (tests/fmi3_driver.py: DEVIATIONS). A known deviation is
+``xfail(strict=True)`` naming its cause: its fix makes the test pass, and so fail, until the
+entry is removed from DEVIATIONS (and the fuzz then holds the edition to the clause too).
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from tests.fmi3_driver import (
+    DEVIATIONS,
+    EDITIONS,
+    ERROR,
+    OK,
+    Driver,
+    driver,
+    edition_paths,
+    started,
+)
+
+
+@pytest.fixture(scope="module")
+def fmi3_paths(built_fmus, tmp_path_factory):
+    return edition_paths(built_fmus, tmp_path_factory)
+
+
+def _ok_after_an_error(d: Driver) -> None:
+    started(d)
+    inputs = d.names(kind="Float64", causality=("input",))
+    for fn, args in ((d.slave.setFloat64, (d.vr(inputs[0]), [math.nan])),
+                     (d.slave.getFloat64, ([999],)), (d.slave.enterInitializationMode, ())):
+        status, errors, _ = d.call(fn, *args)
+        assert (status, len(errors)) == (ERROR, 1), (fn.__name__, status, errors)
+        d.call(d.slave.reset)
+        started(d)
+
+
+def _refused_step_is_discard(d: Driver) -> None:
+    assert d.instantiate(True)
+    status, errors, _ = d.call(d.slave.doStep, 0.0, 1e-3, True)
+    assert status == ERROR and any("fmi3DoStep" in m for m in errors), (status, errors)
+
+
+def _log_with_logging_off(d: Driver) -> None:
+    assert d.instantiate(False)
+    status, _, _ = d.call(d.slave.doStep, 0.0, 1e-3, True)
+    assert status != OK and d.messages == []
+
+
+def _time_before_the_first_step(d: Driver) -> None:
+    started(d, 0.5)
+    assert d.slave.getFloat64(d.vr("time")) == [0.5]
+
+
+def _start_time_unchecked(d: Driver) -> None:
+    assert d.instantiate(True)
+    status, errors, _ = d.call(d.slave.enterInitializationMode, None, math.nan)
+    assert status == ERROR and any("startTime" in m for m in errors), (status, errors)
+
+
+def _event_mode_accepted(d: Driver) -> None:
+    assert not d.instantiate(True, event_mode=True)
+    assert any("eventModeUsed" in m for s, m in d.messages if s == ERROR), d.messages
+
+
+def _update_discrete_states_fatal(d: Driver) -> None:
+    if not d.instantiate(True, event_mode=True):
+        return  # refused at instantiation: the standard's way
+    d.call(d.slave.enterInitializationMode, None, 0.0)
+    d.call(d.slave.exitInitializationMode)
+    d.call(d.slave.updateDiscreteStates)  # anything but fmi3Fatal (Driver.call)
+
+
+CLAUSES = {"ok after an error": _ok_after_an_error,
+           "refused step is discard": _refused_step_is_discard,
+           "log with logging off": _log_with_logging_off,
+           "time before the first step": _time_before_the_first_step,
+           "start time unchecked": _start_time_unchecked,
+           "event mode accepted": _event_mode_accepted,
+           "update discrete states fatal": _update_discrete_states_fatal}
+assert all(set(d) <= set(CLAUSES) for d in DEVIATIONS.values())
+
+
+def _cases():
+    for edition in EDITIONS:
+        for clause in CLAUSES:
+            cause = DEVIATIONS[edition].get(clause)
+            marks = [pytest.mark.xfail(strict=True, reason=cause)] if cause else []
+            yield pytest.param(edition, clause, marks=marks, id=f"{edition}-{clause}")
+
+
+@pytest.mark.parametrize(("edition", "clause"), list(_cases()))
+def test_the_standard(fmi3_paths, edition, clause):
+    """Each clause of :data:`CLAUSES` on a short sequence; a known deviation is xfail(strict)."""
+    d = driver(fmi3_paths, edition, "MaglevStateFeedback")
+    try:
+        CLAUSES[clause](d)
+    finally:
+        d.free()

@@ -34,6 +34,9 @@ DEVIATIONS: dict[str, dict[str, str]] = {
                                 "loggingOn = false (FMI 3.0 sec. 2.3.1 forbids it)",
         "time before the first step": "pythonfmu3 0.3.4 passes startTime to no callback: time "
                                       "reads 0 until the first fmi3DoStep",
+        "time not in the FMU state": "the pythonfmu3 controllers keep time out of their FMU "
+                                     "state (fmu_src/mbss_fmi3.py): after fmi3SetFMUState it "
+                                     "reads the end of the last step",
         "start time unchecked": "pythonfmu3 0.3.4 passes startTime to no callback: a "
                                 "non-finite startTime is accepted",
         "event mode accepted": "pythonfmu3 0.3.4 instantiates with eventModeUsed = true "
@@ -60,6 +63,7 @@ class Driver:
         self.log = fmi3LogMessageCallback(
             lambda env, status, cat, msg: self.messages.append((status, msg.decode())))
         self.tolerated: Counter = Counter()
+        self.logging_on = True  # as instantiated, or as fmi3SetDebugLogging last set it
 
     def names(self, *, kind=None, causality=None):
         return sorted(n for n, v in self.vars.items() if (kind is None or v.type == kind)
@@ -69,12 +73,16 @@ class Driver:
         return [self.vars[n].valueReference for n in names]
 
     def instantiate(self, logging_on: bool, event_mode=False) -> bool:
+        """fmi3InstantiateCoSimulation; False when it returned NULL (the reason may be
+        logged: the one message FMI 3.0 allows with logging off)."""
         self.messages.clear()
+        self.logging_on = logging_on
         try:
             self.slave.instantiate(loggingOn=logging_on, logMessage=self.log,
                                    eventModeUsed=event_mode)
         except Exception:  # noqa: BLE001 - fmpy raises a bare Exception for a NULL instance
             return False
+        self._silent("fmi3InstantiateCoSimulation")
         return True
 
     def call(self, fn, *args):
@@ -87,7 +95,13 @@ class Driver:
         except FMICallException as exc:
             status = exc.status
         assert status != FATAL, f"{fn.__name__}{args}: fmi3Fatal; {self.messages}"
+        self._silent(fn.__name__)
         return status, [m for s, m in self.messages if s >= ERROR], result
+
+    def _silent(self, call: str) -> None:
+        """With logging off the FMU calls no logMessage (FMI 3.0 sec. 2.3.1)."""
+        if not self.logging_on and self.messages:
+            self.expect(self.messages, [], "log with logging off", self.messages)
 
     def expect(self, got, wanted, deviation: str, deviant) -> None:
         """``got == wanted``, or ``got == deviant`` where this edition has ``deviation``."""
@@ -118,7 +132,6 @@ def driver(fmi3_paths, edition: str, name: str) -> Driver:
     if (name, edition) not in _DRIVERS:
         _DRIVERS[name, edition] = Driver(fmi3_paths(edition)[name], edition)
     return _DRIVERS[name, edition]
-
 
 
 def started(d: Driver, t0: float = 0.0) -> None:

@@ -55,6 +55,17 @@ def _time_before_the_first_step(d: Driver) -> None:
     assert d.slave.getFloat64(d.vr("time")) == [0.5]
 
 
+def _time_not_in_the_fmu_state(d: Driver) -> None:
+    started(d, 0.0)
+    state = d.slave.getFMUState()
+    try:
+        d.call(d.slave.doStep, 0.0, 1e-3, True)
+        d.call(d.slave.setFMUState, state)
+        assert d.slave.getFloat64(d.vr("time")) == [0.0]
+    finally:
+        d.slave.freeFMUState(state)
+
+
 def _start_time_unchecked(d: Driver) -> None:
     assert d.instantiate(True)
     status, errors, _ = d.call(d.slave.enterInitializationMode, None, math.nan)
@@ -78,6 +89,7 @@ CLAUSES = {"ok after an error": _ok_after_an_error,
            "refused step is discard": _refused_step_is_discard,
            "log with logging off": _log_with_logging_off,
            "time before the first step": _time_before_the_first_step,
+           "time not in the FMU state": _time_not_in_the_fmu_state,
            "start time unchecked": _start_time_unchecked,
            "event mode accepted": _event_mode_accepted,
            "update discrete states fatal": _update_discrete_states_fatal}
@@ -95,7 +107,7 @@ def _cases():
 @pytest.mark.parametrize(("edition", "clause"), list(_cases()))
 def test_the_standard(fmi3_paths, edition, clause):
     """Each clause of :data:`CLAUSES` on a short sequence; a known deviation is xfail(strict)."""
-    d = driver(fmi3_paths, edition, "MaglevStateFeedback")
+    d = driver(fmi3_paths, edition, "MaglevServoController")
     try:
         CLAUSES[clause](d)
     finally:

@@ -74,9 +74,19 @@ class Calls(stateful.RuleBasedStateMachine):
 
     @stateful.initialize(logging_on=st.sampled_from([True, True, True, False]))
     def instantiate(self, logging_on):
-        self.logging_on = logging_on
         assert self.d.instantiate(logging_on), self.d.messages
         self.live = True
+
+    @property
+    def logging_on(self) -> bool:
+        return self.d.logging_on
+
+    @stateful.rule(on=st.booleans())
+    def set_debug_logging(self, on):
+        """fmi3SetDebugLogging, every category: allowed in every state."""
+        status, errors, _ = self.d.call(self.s.setDebugLogging, on, [])
+        self.accepted(status, errors)
+        self.d.logging_on = on
 
     # -- what a refusal looks like ---------------------------------------------------------
 
@@ -192,9 +202,16 @@ class Calls(stateful.RuleBasedStateMachine):
     @stateful.precondition(lambda self: self.saved is not None)
     @stateful.rule()
     def set_state(self):
+        before = self.time()
         status, errors, _ = self.d.call(self.s.setFMUState, self.saved[0])
         self.accepted(status, errors)
         _, self.phase, self.error, self.t = self.saved
+        if self.phase in (INITIALISATION, STEPPING) and self.time() != self.t:
+            self.d.expect(self.time(), self.t, "time not in the FMU state", before)
+            self.t = before  # where the FMU goes on from
+
+    def time(self) -> float:
+        return self.d.call(self.s.getFloat64, self.d.vr("time"))[2][0]
 
     # -- values ------------------------------------------------------------------------------
 
@@ -247,27 +264,31 @@ class Calls(stateful.RuleBasedStateMachine):
             return
         outputs = self.d.names(kind="Float64", causality=("output",))
         status, errors, values = self.d.call(self.s.getFloat64, self.d.vr(*outputs))
-        if status == OK:
-            assert all(math.isfinite(v) for v in values), dict(zip(outputs, values))
-        else:  # a non-finite output: Error with the reason (the value reads 0.0 inside)
-            assert self.d.edition == "native" and status == ERROR, (status, errors)
+        if status != OK or errors:  # a non-finite output: Error, the reason; it reads 0.0
+            self.d.expect(status, ERROR, "ok after an error", OK)
+            values = _raw_get_float64(self.s, self.d.vr(*outputs))
+        assert all(math.isfinite(v) for v in values), dict(zip(outputs, values))
         assert all("not a finite number" in m for m in errors), errors
 
     @stateful.invariant()
     def time_is_the_fmus(self):
         if not self.live or self.phase not in (INITIALISATION, STEPPING):
             return
-        _, _, (time,) = self.d.call(self.s.getFloat64, self.d.vr("time"))
-        self.d.expect(time, self.t, "time before the first step", 0.0)
-
-    @stateful.invariant()
-    def silent_with_logging_off(self):
-        if self.live and not self.logging_on and self.d.messages:
-            self.d.expect(self.d.messages, [], "log with logging off", self.d.messages)
+        self.d.expect(self.time(), self.t, "time before the first step", 0.0)
 
     def teardown(self):
         self.forget_state()
         self.d.free()
+
+
+def _raw_get_float64(slave, vrs) -> list[float]:
+    """fmi3GetFloat64 through ctypes, whatever its status (fmpy raises for fmi3Error)."""
+    import ctypes
+
+    refs, out = (ctypes.c_uint32 * len(vrs))(*vrs), (ctypes.c_double * len(vrs))()
+    slave.dll.fmi3GetFloat64(ctypes.c_void_p(slave.component), refs, ctypes.c_size_t(len(vrs)),
+                             out, ctypes.c_size_t(len(vrs)))
+    return list(out)
 
 
 def machine(d: Driver) -> type:

@@ -69,7 +69,6 @@ stop_time = 0.05
 # lines that are not TOML wherever they stand outside a string
 BROKEN_LINES = ["key =", "= 1", "[table", 'x = "unterminated', "x = [1, 2", "x = 1 2", "[[", "x.=1"]
 WRONG_TYPES = ['"text"', "true", "[1, 2]", "{ a = 1 }", "1979-05-27"]
-COUNTS = {"scenario": 0, "sweep": 0}
 
 
 def _scenario_mutations():
@@ -125,16 +124,29 @@ SCENARIO_TABLES = ["", "plant", "controller", "plant.parameters", "controller.pa
                    "bounds", "expect", "check"]
 
 
-@hypothesis.given(text=mutated(SCENARIO, SCENARIO_TABLES, _scenario_mutations()))
-@SETTINGS
 @pytest.mark.slow
-def test_bad_scenario_files_are_typed_errors(text, fmu_dir, tmp_path_factory, capsys):
-    folder = tmp_path_factory.mktemp("scenario")
-    path = folder / "generated.toml"
-    path.write_text(text)
-    code = main(["run", str(path), "-o", str(folder / "out"), "--fmu-dir", str(fmu_dir)])
-    _assert_refused(code, capsys.readouterr().err, folder / "out")
-    COUNTS["scenario"] += 1
+def test_bad_scenario_files_are_typed_errors(fmu_dir, tmp_path_factory, capsys):
+    generated = []  # this test's own count (safe under pytest-xdist)
+
+    @hypothesis.given(text=mutated(SCENARIO, SCENARIO_TABLES, _scenario_mutations()))
+    @SETTINGS
+    def refused(text):
+        folder = tmp_path_factory.mktemp("scenario")
+        path = folder / "generated.toml"
+        path.write_text(text)
+        code = main(["run", str(path), "-o", str(folder / "out"), "--fmu-dir", str(fmu_dir)])
+        _assert_refused(code, capsys.readouterr().err, folder / "out")
+        generated.append(text)
+
+    refused()
+    _report(capsys, len(generated), "bad scenario files")
+
+
+def _report(capsys, n: int, what: str) -> None:
+    with capsys.disabled():
+        print(f"\n[reliability] harness inputs: {n} generated {what}: each exit code 2 with "
+              "one line")
+    assert n >= 50
 
 
 def test_the_base_files_are_valid(fmu_dir, tmp_path):
@@ -159,25 +171,23 @@ SWEEP_VALUES = [("sweep", "stop_time", "-1.0"), ("sweep", "stop_time", '"long"')
                 ("grid", '"plant.y_start"', "{ uniform = [0.05, 0.07] }")]
 
 
-@hypothesis.given(text=mutated(SWEEP, ["sweep", "grid"], SWEEP_VALUES))
-@SETTINGS
 @pytest.mark.slow
-def test_bad_sweep_specs_are_typed_errors(text, fmu_dir, tmp_path_factory, capsys):
-    folder = tmp_path_factory.mktemp("sweep")
-    path = folder / "generated.toml"
-    path.write_text(text)
-    code = main(["sweep", str(path), "-o", str(folder / "out"), "--fmu-dir", str(fmu_dir),
-                 "--workers", "1"])
-    _assert_refused(code, capsys.readouterr().err, folder / "out")
-    COUNTS["sweep"] += 1
+def test_bad_sweep_specs_are_typed_errors(fmu_dir, tmp_path_factory, capsys):
+    generated = []
 
+    @hypothesis.given(text=mutated(SWEEP, ["sweep", "grid"], SWEEP_VALUES))
+    @SETTINGS
+    def refused(text):
+        folder = tmp_path_factory.mktemp("sweep")
+        path = folder / "generated.toml"
+        path.write_text(text)
+        code = main(["sweep", str(path), "-o", str(folder / "out"), "--fmu-dir", str(fmu_dir),
+                     "--workers", "1"])
+        _assert_refused(code, capsys.readouterr().err, folder / "out")
+        generated.append(text)
 
-@pytest.mark.slow
-def test_generated_counts(capsys):
-    with capsys.disabled():
-        print(f"\n[reliability] harness inputs: {COUNTS['scenario']} generated bad scenario "
-              f"files and {COUNTS['sweep']} bad sweep specs: each exit code 2 with one line")
-    assert COUNTS["scenario"] >= 50 and COUNTS["sweep"] >= 50
+    refused()
+    _report(capsys, len(generated), "bad sweep specs")
 
 
 # -- FMU files ---------------------------------------------------------------------------------

@@ -110,10 +110,11 @@ def _variables(root: ET.Element) -> list[tuple[str, dict]]:
     out = []
     for var in [] if mv is None else list(mv):
         attrs = {"element": var.tag, **var.attrib}
-        for child in var:  # FMI 2.0: <Real start=... />; FMI 3.0: <Dimension>, <Start>
-            attrs.update({"type": child.tag} if var.tag == "ScalarVariable" else {})
-            attrs.update({f"{child.tag}.{k}" if var.tag != "ScalarVariable" else k: v
-                          for k, v in child.attrib.items()})
+        for child in var:
+            if var.tag == "ScalarVariable":  # FMI 2.0: the type element, <Real start=... />
+                attrs.update(type=child.tag, **child.attrib)
+            else:  # FMI 3.0: <Dimension>, <Start>, <Alias>
+                attrs.update({f"{child.tag}.{k}": v for k, v in child.attrib.items()})
         out.append((attrs.pop("name", "?"), attrs))
     return out
 
@@ -173,7 +174,10 @@ def _facts(root: ET.Element) -> dict[str, dict]:
 def summary(golden: str, built: str) -> list[str]:
     """What differs between two canonical texts, one line per changed part, by name."""
     old, new = _facts(ET.fromstring(golden)), _facts(ET.fromstring(built))
-    lines = []
+    a, b = (facts.pop("variable order")["names"].split() for facts in (old, new))
+    lines = []  # an order change alone (an added or removed variable is named below)
+    if a != b and set(a) == set(b):
+        lines.append(f"variable order: {' '.join(a)} -> {' '.join(b)}")
     for key in list(old) + [k for k in new if k not in old]:
         if key not in new:
             lines.append(f"{key}: removed")

@@ -20,6 +20,8 @@ and pythonfmu did not: a refused or failed call returns fmi2Error (not fmi2Disca
 call that returns fmi2Error puts the instance in the error state (a refused set too); their
 messages name the fmi2 call (``fmi2ExitInitializationMode: ...``); a get of an output that is
 not finite returns fmi2Error (the value still reads 0.0).
+
+The FMI 3.0 editions (pythonfmu3 and native) have their machine in tests/test_fuzz_fmi3.py.
 """
 
 from __future__ import annotations

@@ -72,10 +72,14 @@ class Calls(stateful.RuleBasedStateMachine):
         self.s, self.live = self.d.slave, False
         self.phase, self.error, self.t, self.saved = INSTANTIATED, False, 0.0, None
 
-    @stateful.initialize(logging_on=st.sampled_from([True, True, True, False]))
-    def instantiate(self, logging_on):
+    @stateful.initialize(logging_on=st.sampled_from([True, True, True, False]),
+                         start=st.booleans())
+    def instantiate(self, logging_on, start):
+        """Instantiate; in half of the sequences also initialise, so that they get far."""
         assert self.d.instantiate(logging_on), self.d.messages
         self.live = True
+        if start:
+            self.start_normally(0.0)
 
     @property
     def logging_on(self) -> bool:
@@ -160,10 +164,13 @@ class Calls(stateful.RuleBasedStateMachine):
         self.enter_initialization_mode(t0)
         self.exit_initialization_mode()
 
-    @stateful.rule()
-    def reset_and_start(self):
+    @stateful.rule(n=st.integers(0, 5))
+    def reset_and_start(self, n):
+        """fmi3Reset, initialisation and ``n`` valid steps: the way back from any state."""
         self.reset()
         self.start_normally(0.0)
+        if self.phase == STEPPING and not self.error:
+            self.steps(n, 1e-3)
 
     @stateful.precondition(lambda self: self.phase == STEPPING and not self.error)
     @stateful.rule(n=st.integers(1, 20), h=st.sampled_from([1e-3, 5e-4, 2e-3]))

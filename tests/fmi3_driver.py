@@ -54,6 +54,7 @@ class Driver:
 
     def __init__(self, path, edition: str):
         self.edition, self.deviations = edition, DEVIATIONS[edition]
+        self.path = path
         self.md = read_model_description(str(path))
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.slave = FMU3Slave(guid=self.md.guid, unzipDirectory=extract(str(path)),

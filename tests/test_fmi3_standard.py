@@ -7,6 +7,9 @@ entry is removed from DEVIATIONS (and the fuzz then holds the edition to the cla
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -14,12 +17,15 @@ from tests.fmi3_driver import (
     DEVIATIONS,
     EDITIONS,
     ERROR,
+    FATAL,
     OK,
     Driver,
     driver,
     edition_paths,
     started,
 )
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -77,12 +83,37 @@ def _event_mode_accepted(d: Driver) -> None:
     assert any("eventModeUsed" in m for s, m in d.messages if s == ERROR), d.messages
 
 
+_EVENT_MODE = """
+import sys
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi3 import FMU3Slave
+md = read_model_description(sys.argv[1])
+s = FMU3Slave(guid=md.guid, unzipDirectory=extract(sys.argv[1]), instanceName="event",
+              modelIdentifier=md.coSimulation.modelIdentifier)
+try:
+    s.instantiate(loggingOn=False, eventModeUsed=True)
+except Exception:
+    print("refused at instantiation")
+    sys.exit(0)
+s.enterInitializationMode(startTime=0.0)
+s.exitInitializationMode()
+try:
+    s.updateDiscreteStates()
+    print("status 0")
+except FMICallException as exc:
+    print(f"status {exc.status}")
+"""
+
+
 def _update_discrete_states_fatal(d: Driver) -> None:
-    if not d.instantiate(True, event_mode=True):
-        return  # refused at instantiation: the standard's way
-    d.call(d.slave.enterInitializationMode, None, 0.0)
-    d.call(d.slave.exitInitializationMode)
-    d.call(d.slave.updateDiscreteStates)  # anything but fmi3Fatal (Driver.call)
+    """In a process of its own: after fmi3Fatal no call may follow (not even a free), and
+    pythonfmu3's interpreter is shared by every FMU of the process, so one Fatal here once
+    crashed a later test."""
+    proc = subprocess.run([sys.executable, "-c", _EVENT_MODE, str(d.path)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.split("\n")[-2] != f"status {FATAL}", proc.stdout  # refused, or not fatal
 
 
 CLAUSES = {"ok after an error": _ok_after_an_error,

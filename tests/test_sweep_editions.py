@@ -78,6 +78,7 @@ def _single_run(name: str, y_start: float, folder: Path) -> dict[str, str]:
     return {m: format_cell(v) for m, v in metrics.items() if m != "wall_s"}
 
 
+@pytest.mark.slow  # ten points and ten single runs: about 5 s
 def test_a_mixed_sweep_gives_each_point_its_own_editions_numbers(mixed, tmp_path):
     folder, data, files = mixed
     from tests.test_sweep_engine import cells

@@ -14,7 +14,6 @@ import shutil
 import stat
 import subprocess
 import sys
-import tempfile
 import zipfile
 from pathlib import Path
 
@@ -70,7 +69,6 @@ stop_time = 0.05
 # lines that are not TOML wherever they stand outside a string
 BROKEN_LINES = ["key =", "= 1", "[table", 'x = "unterminated', "x = [1, 2", "x = 1 2", "[[", "x.=1"]
 WRONG_TYPES = ['"text"', "true", "[1, 2]", "{ a = 1 }", "1979-05-27"]
-COUNTS = {"scenario": 0, "sweep": 0}
 
 
 def _scenario_mutations():
@@ -126,16 +124,29 @@ SCENARIO_TABLES = ["", "plant", "controller", "plant.parameters", "controller.pa
                    "bounds", "expect", "check"]
 
 
-@hypothesis.given(text=mutated(SCENARIO, SCENARIO_TABLES, _scenario_mutations()))
-@SETTINGS
 @pytest.mark.slow
-def test_bad_scenario_files_are_typed_errors(text, fmu_dir, tmp_path_factory, capsys):
-    folder = tmp_path_factory.mktemp("scenario")
-    path = folder / "generated.toml"
-    path.write_text(text)
-    code = main(["run", str(path), "-o", str(folder / "out"), "--fmu-dir", str(fmu_dir)])
-    _assert_refused(code, capsys.readouterr().err, folder / "out")
-    COUNTS["scenario"] += 1
+def test_bad_scenario_files_are_typed_errors(fmu_dir, tmp_path_factory, capsys):
+    generated = []  # this test's own count (safe under pytest-xdist)
+
+    @hypothesis.given(text=mutated(SCENARIO, SCENARIO_TABLES, _scenario_mutations()))
+    @SETTINGS
+    def refused(text):
+        folder = tmp_path_factory.mktemp("scenario")
+        path = folder / "generated.toml"
+        path.write_text(text)
+        code = main(["run", str(path), "-o", str(folder / "out"), "--fmu-dir", str(fmu_dir)])
+        _assert_refused(code, capsys.readouterr().err, folder / "out")
+        generated.append(text)
+
+    refused()
+    _report(capsys, len(generated), "bad scenario files")
+
+
+def _report(capsys, n: int, what: str) -> None:
+    with capsys.disabled():
+        print(f"\n[reliability] harness inputs: {n} generated {what}: each exit code 2 with "
+              "one line")
+    assert n >= 50
 
 
 def test_the_base_files_are_valid(fmu_dir, tmp_path):
@@ -160,25 +171,23 @@ SWEEP_VALUES = [("sweep", "stop_time", "-1.0"), ("sweep", "stop_time", '"long"')
                 ("grid", '"plant.y_start"', "{ uniform = [0.05, 0.07] }")]
 
 
-@hypothesis.given(text=mutated(SWEEP, ["sweep", "grid"], SWEEP_VALUES))
-@SETTINGS
 @pytest.mark.slow
-def test_bad_sweep_specs_are_typed_errors(text, fmu_dir, tmp_path_factory, capsys):
-    folder = tmp_path_factory.mktemp("sweep")
-    path = folder / "generated.toml"
-    path.write_text(text)
-    code = main(["sweep", str(path), "-o", str(folder / "out"), "--fmu-dir", str(fmu_dir),
-                 "--workers", "1"])
-    _assert_refused(code, capsys.readouterr().err, folder / "out")
-    COUNTS["sweep"] += 1
+def test_bad_sweep_specs_are_typed_errors(fmu_dir, tmp_path_factory, capsys):
+    generated = []
 
+    @hypothesis.given(text=mutated(SWEEP, ["sweep", "grid"], SWEEP_VALUES))
+    @SETTINGS
+    def refused(text):
+        folder = tmp_path_factory.mktemp("sweep")
+        path = folder / "generated.toml"
+        path.write_text(text)
+        code = main(["sweep", str(path), "-o", str(folder / "out"), "--fmu-dir", str(fmu_dir),
+                     "--workers", "1"])
+        _assert_refused(code, capsys.readouterr().err, folder / "out")
+        generated.append(text)
 
-@pytest.mark.slow
-def test_generated_counts(capsys):
-    with capsys.disabled():
-        print(f"\n[reliability] harness inputs: {COUNTS['scenario']} generated bad scenario "
-              f"files and {COUNTS['sweep']} bad sweep specs: each exit code 2 with one line")
-    assert COUNTS["scenario"] >= 50 and COUNTS["sweep"] >= 50
+    refused()
+    _report(capsys, len(generated), "bad sweep specs")
 
 
 # -- FMU files ---------------------------------------------------------------------------------
@@ -238,11 +247,11 @@ def _bad_fmus(tmp_path: Path, fmu_dir: Path) -> dict[str, bytes | Path]:
     }
 
 
-def _extractions() -> set[Path]:
-    """Every FMU extraction folder of mbss (harness.fmu_archive.temp_root's, and the flat ones
-    of mbss before it) in the temporary folder."""
-    tmp = Path(tempfile.gettempdir())
-    return set(tmp.glob("mbss-fmu-*")) | set(tmp.glob("mbss-*/fmu-*"))
+def _extractions(root: Path) -> set[Path]:
+    """Every FMU extraction folder under ``root``, the test's own temporary root of mbss
+    (``$MBSS_TEMP_ROOT``: harness.fmu_archive.temp_root), so that what other tests or other
+    pytest-xdist workers extract meanwhile is not counted."""
+    return set(root.glob("fmu-*"))
 
 
 CASES = ["bomb", "truncated", "not a zip", "empty", "corrupt member", "member outside its folder",
@@ -253,9 +262,12 @@ CASES = ["bomb", "truncated", "not a zip", "empty", "corrupt member", "member ou
 def test_a_bad_fmu_file_is_refused_before_extraction(case, fmu_dir, tmp_path, capsys,
                                                      monkeypatch):
     monkeypatch.setenv("MBSS_MAX_FMU_UNPACKED", BOMB_LIMIT)
+    root = tmp_path / "mbss-temp"
+    root.mkdir(mode=0o700)
+    monkeypatch.setenv("MBSS_TEMP_ROOT", str(root))  # this test's own: extractions counted here
     content = _bad_fmus(tmp_path, fmu_dir)[case]
     folder = _fmu_folder(tmp_path, fmu_dir, "MaglevLinearPlant", content)
-    before = _extractions()
+    before = _extractions(root)
     code = main(["run", "linear_state_feedback", "-o", str(tmp_path / "out"),
                  "--fmu-dir", str(folder)])
     err = capsys.readouterr().err
@@ -263,7 +275,7 @@ def test_a_bad_fmu_file_is_refused_before_extraction(case, fmu_dir, tmp_path, ca
     assert "MaglevLinearPlant" in err or "MaglevStateFeedback" in err
     if case != "the wrong FMU":
         assert "MaglevLinearPlant.fmu" in err
-        assert _extractions() == before  # none extracted
+        assert _extractions(root) == before == set()  # none extracted
     for planted in (tmp_path.parent / "planted.txt", tmp_path / "abs-planted.txt"):
         assert not planted.exists()
 

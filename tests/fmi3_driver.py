@@ -30,8 +30,6 @@ DEVIATIONS: dict[str, dict[str, str]] = {
                              "value reference), though the FMU logs Error (FMI 3.0 sec. 2.2.3)",
         "refused step is discard": "pythonfmu3 0.3.4 returns what do_step returns: a refused "
                                    "fmi3DoStep gives fmi3Discard, not fmi3Error",
-        "log with logging off": "pythonfmu3 0.3.4 forwards every message to logMessage with "
-                                "loggingOn = false (FMI 3.0 sec. 2.3.1 forbids it)",
         "time before the first step": "pythonfmu3 0.3.4 passes startTime to no callback: time "
                                       "reads 0 until the first fmi3DoStep",
         "time not in the FMU state": "the pythonfmu3 controllers keep time out of their FMU "
@@ -41,8 +39,6 @@ DEVIATIONS: dict[str, dict[str, str]] = {
                                 "non-finite startTime is accepted",
         "event mode accepted": "pythonfmu3 0.3.4 instantiates with eventModeUsed = true "
                                "although hasEventMode is false (FMI 3.0 sec. 4.2.1)",
-        "update discrete states fatal": "pythonfmu3 0.3.4 calls the slave's missing "
-                                        "update_discrete_states: fmi3Fatal",
     },
     "native": {},
 }

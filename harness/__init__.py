@@ -3,7 +3,7 @@
 The pieces, each usable from Python (the CLI ``mbss`` is a thin layer over them):
 
 * :func:`harness.scenario.load_scenario` - a validated :class:`~harness.scenario.Scenario`;
-* :func:`harness.master.simulate` - run it, get one :class:`~harness.result.SimulationResult`;
+* :func:`harness.session.simulate` - run it, get one :class:`~harness.result.SimulationResult`;
 * :class:`harness.session.Session` - the FMUs instantiated once, then many runs with other
   parameters and start values, reset between them (sweeps, benchmarks);
 * :func:`harness.result.write_csv`, :func:`harness.plot.plot_result`,

@@ -362,12 +362,12 @@ class CheckTask:
 
 def check_one(task: CheckTask) -> tuple[SimulationResult, ScenarioCheck]:
     """Run one scenario and check it (and draw its overlay); for :func:`run_and_check`."""
-    from harness.runs import run_session
     from harness.scenario import load_scenario
+    from harness.session import simulate
 
     scenario = load_scenario(task.scenario).with_overrides(fmi_version=task.fmi_version,
                                                            edition=task.edition)
-    result = run_session(scenario, task.overrides, fmu_dir=task.fmu_dir,
+    result = simulate(scenario, task.overrides, fmu_dir=task.fmu_dir,
                          fmu_paths=task.fmu_paths, engine=task.engine)
     check = check_result(result, scenario=scenario, stored=task.stored, ref_dir=task.ref_dir,
                          overrides=task.overrides)

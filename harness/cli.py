@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from harness.cli_args import shared_options
 from harness.commands import COMMANDS, EXIT_OK, EXIT_USAGE
 from harness.errors import MbssError, UsageError
 from harness.fmus import package_version
@@ -35,7 +36,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for name, command in COMMANDS.items():
-        p = sub.add_parser(name, help=command.help, description=command.help)
+        p = sub.add_parser(name, help=command.help, description=command.help,
+                           parents=[shared_options(command.options)])
         command.add_arguments(p)
         p.set_defaults(_handler=command.handler)
     return parser

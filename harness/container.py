@@ -40,7 +40,6 @@ from harness.container_md import restore_model_description
 from harness.errors import MissingExtraError, ScenarioValueError, UsageError
 from harness.fmu_archive import read_model_description
 from harness.fmus import ensure_fmus, fmu_path, resolve_fmu_dir
-from harness.overrides import apply_overrides
 from harness.result import atomic_output
 from harness.scenario import ALGORITHMS, Scenario, load_scenario
 from harness.wiring import ROLES, FMUInterface, column_names, plan_connections
@@ -174,7 +173,7 @@ def assembly_node():
 
 
 def write_container(
-    name_or_file: str | Path,
+    name_or_file: Scenario | str | Path,
     *,
     output: str | Path | None = None,
     algorithm: str | None = None,
@@ -188,7 +187,7 @@ def write_container(
 
     Parameters
     ----------
-    name_or_file : str or path
+    name_or_file : Scenario, str or path
         A shipped scenario name or a ``.toml`` file.
     output : path, optional
         The ``.fmu`` to write (default ``out/<scenario>.fmu``).
@@ -212,7 +211,8 @@ def write_container(
         ``output`` cannot be written.
     """
     node_class = assembly_node()  # before any work: the missing extra is the first error
-    scenario = load_scenario(name_or_file).with_overrides(edition=edition)
+    scenario = name_or_file if isinstance(name_or_file, Scenario) else load_scenario(name_or_file)
+    scenario = scenario.with_overrides(edition=edition)
     folder = resolve_fmu_dir(fmu_dir)
     if build:
         folder = ensure_fmus(folder, names=(scenario.plant.fmu, scenario.controller.fmu),
@@ -245,10 +245,10 @@ def plan_container(scenario: Scenario, *, overrides: Mapping[str, object] | None
     """The container of ``scenario``: links, interface and the loop's values at t0.
 
     The scenario (with ``overrides``) is checked by running its first communication step in
-    the harness (:func:`harness.runs.run_session`), whose first row is also what the loop gives
+    the harness (:func:`harness.session.simulate`), whose first row is also what the loop gives
     every linked input at t0 (see :func:`_loop_starts`).
     """
-    from harness.runs import run_session
+    from harness.session import simulate
 
     if algorithm is not None and algorithm not in ALGORITHMS:
         raise _algorithm_error(algorithm)
@@ -258,13 +258,12 @@ def plan_container(scenario: Scenario, *, overrides: Mapping[str, object] | None
     paths = {role: fmu_path(getattr(scenario, role).fmu, fmu_dir=fmu_dir,
                             edition=scenario.edition) for role in ROLES}
     # the overrides checked as `mbss run --set` checks them (not as the file's own values)
-    first = run_session(scenario, dict(overrides or {}), stop_time=scenario.start_time
-                        + scenario.step, fmu_paths={getattr(scenario, r).fmu: paths[r]
-                                                    for r in ROLES})
+    first = simulate(scenario, overrides, stop_time=scenario.start_time + scenario.step,
+                     fmu_paths={getattr(scenario, r).fmu: paths[r] for r in ROLES})
     if not first.ok:
         raise _first_step_error(scenario, first.message)
-    scenario = apply_overrides(scenario, dict(overrides or {})).with_overrides(
-        algorithm=algorithm)
+    # the scenario that ran (overrides and [design] in its tables), over the whole run
+    scenario = first.configured.with_overrides(stop_time=scenario.stop_time, algorithm=algorithm)
     mds = {role: read_model_description(paths[role]) for role in ROLES}
     sides = {role: FMUInterface.of(mds[role]) for role in ROLES}
     links = plan_connections(sides["plant"], sides["controller"], scenario.connections)

@@ -18,9 +18,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from harness.fmus import fmu_path
-from harness.wiring import kind
+from harness.wiring import ROLES, kind
 
-__all__ = ["FMUDescription", "Variable", "describe_fmu", "format_description"]
+__all__ = ["FMUDescription", "Variable", "describe_fmu", "describe_roles", "format_description"]
 
 
 @dataclass(frozen=True)
@@ -75,6 +75,16 @@ def describe_fmu(name: str | Path, *, fmu_dir: str | Path | None = None,
     path = fmu_path(str(name), fmu_dir=fmu_dir, fmu_paths=fmu_paths,
                     fmi_version=fmi_version, edition=edition).resolve()
     return _describe(path, path.stat().st_mtime_ns)
+
+
+def describe_roles(scenario, *, fmu_dir: str | Path | None = None,
+                   fmu_paths: Mapping[str, Path] | None = None) -> dict[str, FMUDescription]:
+    """``{"plant": ..., "controller": ...}``: the descriptions of a scenario's two FMUs (of its
+    FMI version and edition)."""
+    return {role: describe_fmu(getattr(scenario, role).fmu, fmu_dir=fmu_dir,
+                               fmu_paths=fmu_paths, fmi_version=scenario.fmi_version,
+                               edition=scenario.edition)
+            for role in ROLES}
 
 
 @functools.lru_cache(maxsize=32)

@@ -111,11 +111,11 @@ def compare(name: str, *, fmu_dir: str | Path | None = None) -> VersionDifferenc
     Raises
     ------
     ConfigurationError
-        (subclasses of) as :func:`harness.master.simulate` raises them, e.g. an FMI 3.0 edition
+        (subclasses of) as :func:`harness.session.simulate` raises them, e.g. an FMI 3.0 edition
         that is not built (:class:`~harness.errors.FMUNotFoundError`).
     """
-    from harness.master import simulate
     from harness.scenario import load_scenario
+    from harness.session import simulate
 
     scenario = load_scenario(name)
     fmi2, fmi3 = (simulate(scenario.with_overrides(fmi_version=v), fmu_dir=fmu_dir)

@@ -90,8 +90,8 @@ class EditionDifference:
 
 def compare(name: str, *, fmu_dir: str | Path | None = None) -> EditionDifference:
     """Run the scenario ``name`` four times (:data:`RUNS`) and measure the :data:`PAIRS`."""
-    from harness.master import simulate
     from harness.scenario import load_scenario
+    from harness.session import simulate
 
     scenario = load_scenario(name)
     runs = {run: simulate(scenario.with_overrides(edition=run[0], fmi_version=run[1]),

@@ -9,9 +9,9 @@ it like a scenario file (unknown names with the nearest one, values of the wrong
 is one checker, and it is not here. A name the FMU does not have, or a text that does not
 convert, is passed on unchanged, so that checker rejects it with its own message.
 
-:func:`overrides_text` is the canonical text of a set of overrides: the same for the harness
-and the reference generator (:func:`reference.opt.format_overrides`), and part of a run's
-default output name (:func:`harness.record.output_stem`).
+:func:`configure` is the one place overrides are merged into a scenario. :func:`overrides_text`
+is the canonical text of a set of overrides: the same for the harness and the reference
+generator (:func:`reference.opt.format_overrides`), and part of a sweep's digest.
 """
 
 from __future__ import annotations
@@ -27,8 +27,7 @@ from harness.scenario import FMUSpec, Scenario
 from harness.wiring import ROLES
 from reference.opt import format_overrides
 
-__all__ = ["apply_overrides", "changed_overrides", "overrides_text", "parse_sets",
-           "typed_overrides"]
+__all__ = ["configure", "overrides_text", "parse_sets", "typed_overrides"]
 
 #: Texts a Boolean ``--set`` accepts (as a TOML file would write them, and 1/0).
 _BOOLEANS = {"true": True, "false": False, "1": True, "0": False}
@@ -72,7 +71,8 @@ def typed_overrides(sets: Mapping[str, str], scenario: Scenario, *,
     """
     types = {}
     for role in {key.partition(".")[0] for key in sets}:
-        fmu = describe_fmu(getattr(scenario, role).fmu, fmu_dir=fmu_dir, fmu_paths=fmu_paths)
+        fmu = describe_fmu(getattr(scenario, role).fmu, fmu_dir=fmu_dir, fmu_paths=fmu_paths,
+                           fmi_version=scenario.fmi_version, edition=scenario.edition)
         types[role] = {v.name: v.type for v in fmu.variables}
     typed = {}
     for key, text in sets.items():
@@ -95,42 +95,58 @@ def _convert(text: str, fmi_type: str | None) -> object:
     return text
 
 
-def changed_overrides(scenario: Scenario, overrides: Mapping[str, object]) -> dict[str, object]:
-    """The overrides whose value differs from the scenario's own (those that change the run)."""
-    changed = {}
-    for key, value in overrides.items():
-        role, _, name = key.partition(".")
-        own = getattr(scenario, role).parameters if role in ROLES else {}
-        same = (name in own and own[name] == value
-                and isinstance(own[name], bool) == isinstance(value, bool))  # 1 is not true
-        if not same:
-            changed[key] = value
-    return changed
+def configure(scenario: Scenario, overrides: Mapping[str, object] | None = None, *,
+              defaults: Mapping[str, Mapping] | None = None,
+              **settings: float | int | str | None) -> Scenario:
+    """The scenario of one run: ``overrides`` written into its FMUs' parameter tables, its
+    ``[design]`` made into the plain parameters it sets, ``settings`` applied.
 
+    The one place overrides are merged (:class:`harness.session.Session` checks them against
+    the FMUs first; the SSP and container writers check the tables themselves). The result
+    remembers what it was made from: ``origin`` (the scenario as read from its file),
+    ``overrides`` (these over any it had) and so :attr:`~harness.scenario.Scenario.changes`;
+    its ``design`` is None, the design being in its tables.
 
-def apply_overrides(scenario: Scenario, overrides: Mapping[str, object], *,
-                    fmu_dir: str | Path | None = None) -> Scenario:
-    """The scenario with the overrides written into its FMUs' parameter tables, and its
-    ``[design]`` made into the plain parameters it sets (:mod:`harness.design_point`; the FMUs'
-    defaults read from ``fmu_dir``, default the usual lookup), so the copy has no ``[design]``.
+    Parameters
+    ----------
+    scenario : Scenario
+        The base (a scenario as read, or one configured already).
+    overrides : mapping, optional
+        ``{"plant.<parameter>": value, "controller.<parameter>": value}``.
+    defaults : mapping, optional
+        ``{role: {name: start value}}`` of the FMUs (:func:`harness.design_point.defaults_of`);
+        needed for a scenario with ``[design]``.
+    settings
+        ``algorithm``, ``step``, ``stop_time``, ``start_time``, ``fmi_version``, ``edition``
+        (None keeps the scenario's; :meth:`~harness.scenario.Scenario.with_overrides`).
 
-    For writers that take a scenario and check its parameters themselves (the SSP export, with
-    :func:`harness.wiring.check_parameters`); a run passes the overrides to
-    :meth:`harness.session.Session.run` instead.
+    Raises
+    ------
+    UsageError
+        An override that does not name a role and a parameter.
+    DesignError
+        A design that cannot be made, or that contradicts a given value.
     """
+    overrides = dict(overrides or {})
     params = {role: dict(getattr(scenario, role).parameters) for role in ROLES}
     for key, value in overrides.items():
-        role, _, name = key.partition(".")
+        role, _, name = str(key).partition(".")
         if role not in params or not name:
             raise UsageError(f"{key}: expected 'plant.<parameter>' or 'controller.<parameter>'")
         params[role][name] = value
     if scenario.design is not None:
-        from harness.design_point import designed_parameters, fmu_defaults
+        if defaults is None:
+            raise UsageError(f"scenario '{scenario.name}': its [design] needs the FMUs' "
+                             "defaults (configure(..., defaults=...))")
+        from harness.design_point import designed_parameters
 
-        params = designed_parameters(scenario, params, fmu_defaults(scenario, fmu_dir=fmu_dir))
+        params = designed_parameters(scenario, params, defaults)
     specs = {role: FMUSpec(getattr(scenario, role).fmu, MappingProxyType(params[role]))
              for role in ROLES}
-    return dataclasses.replace(scenario, **specs, design=None)
+    made = dataclasses.replace(scenario, **specs, design=None,
+                               overrides=MappingProxyType({**scenario.overrides, **overrides}),
+                               origin=scenario.origin or scenario)
+    return made.with_overrides(**settings)
 
 
 def overrides_text(overrides: Mapping[str, object]) -> str:

@@ -1,8 +1,8 @@
 """What a run ran: its output names and its JSON sidecar (``<stem>.json`` beside ``<stem>.csv``).
 
 * :func:`output_stem` -- the file stem of a run's outputs: the scenario's name, with a short hash
-  of what the run changed (``--set`` overrides, algorithm, step, stop time) when it changed
-  anything, so that runs with different settings do not overwrite each other;
+  of what the run changed (:attr:`harness.scenario.Scenario.changes`: overrides, settings)
+  when it changed anything, so that runs with different settings do not overwrite each other;
 * :func:`run_record` -- the sidecar's content: the scenario (name, file, sha256), the run's
   settings and overrides, every effective parameter of both FMUs, the calculated parameters
   read back from the FMUs after initialisation, the FMUs' GUIDs, the result's status and the
@@ -26,13 +26,12 @@ from pathlib import Path
 from harness.describe import FMUDescription
 from harness.fmus import clone_root, package_version
 from harness.result import SimulationResult, atomic_output
-from harness.scenario import Scenario
 from harness.wiring import ROLES
 
 __all__ = ["SETTINGS", "calculated_parameters", "effective_parameters", "output_stem",
-           "run_changes", "run_record", "version_text", "write_record"]
+           "run_record", "version_text", "write_record"]
 
-#: The run settings a command line can change, as Scenario attributes.
+#: The run settings the sidecar records, as SimulationResult attributes.
 SETTINGS = ("algorithm", "start_time", "stop_time", "step")
 
 
@@ -49,18 +48,6 @@ def version_text() -> str:
     except (OSError, subprocess.SubprocessError):
         return text  # no git here: the version alone
     return f"{text} (git {proc.stdout.strip()})"
-
-
-def run_changes(scenario: Scenario, result_settings: Mapping[str, object],
-                overrides: Mapping[str, object]) -> dict[str, object]:
-    """What a run changed over its scenario file: ``{"algorithm": ..., "controller.p1": ...}``
-    (settings that differ from the scenario's, and the overrides that change a value)."""
-    from harness.overrides import changed_overrides
-
-    changes = {key: value for key, value in result_settings.items()
-               if key in SETTINGS and value != getattr(scenario, key)}
-    changes.update(changed_overrides(scenario, overrides))
-    return changes
 
 
 def output_stem(scenario: str, changes: Mapping[str, object], *, name: str | None = None) -> str:
@@ -84,24 +71,18 @@ def calculated_parameters(result: SimulationResult,
             for role in ROLES}
 
 
-def effective_parameters(scenario: Scenario, result: SimulationResult,
-                         overrides: Mapping[str, object],
+def effective_parameters(result: SimulationResult,
                          fmus: Mapping[str, FMUDescription]) -> dict[str, dict[str, object]]:
     """``{role: {name: value}}`` of every parameter of both FMUs in force during the run.
 
     Real values as read back from the FMU; the others (Booleans such as ``paper_matrices``)
-    as set by the overrides or the scenario's ``[design]``, else the scenario, else the FMU's
-    default.
+    as the configured scenario sets them (its file, the overrides, its ``[design]``), else the
+    FMU's default.
     """
-    from harness.design_point import defaults_of, designed_parameters
-
-    sets = {role: {**getattr(scenario, role).parameters,
-                   **{k.partition(".")[2]: v for k, v in overrides.items()
-                      if k.partition(".")[0] == role}} for role in ROLES}
-    sets = designed_parameters(scenario, sets, {r: defaults_of(fmus[r].variables) for r in ROLES})
+    ran = result.configured
     params = {}
     for role in ROLES:
-        read, given = result.parameters.get(role, {}), sets[role]
+        read, given = result.parameters.get(role, {}), getattr(ran, role).parameters
         params[role] = {
             v.name: read.get(v.name, given.get(v.name, _start(v.type, v.start)))
             for v in fmus[role].by_causality("parameter")
@@ -109,19 +90,19 @@ def effective_parameters(scenario: Scenario, result: SimulationResult,
     return params
 
 
-def run_record(scenario: Scenario, result: SimulationResult, *,
-               overrides: Mapping[str, object], fmus: Mapping[str, FMUDescription],
+def run_record(result: SimulationResult, *, fmus: Mapping[str, FMUDescription],
                files: Mapping[str, Path]) -> dict:
-    """The sidecar of one run (see the module notes); ``files`` names its output files."""
+    """The sidecar of one run (see the module notes), read from ``result`` and the scenario
+    that ran (``result.configured``); ``files`` names its output files."""
+    ran = result.configured
     return _plain({
         "mbss": version_text(),
-        "scenario": {"name": scenario.name,
-                     "file": str(scenario.path) if scenario.path else None,
-                     "sha256": _sha256(scenario.path)},
+        "scenario": {"name": ran.name, "file": str(ran.path) if ran.path else None,
+                     "sha256": _sha256(ran.path)},
         "settings": {key: getattr(result, key) for key in SETTINGS},
-        "overrides": dict(overrides),
-        "changes": run_changes(scenario, {k: getattr(result, k) for k in SETTINGS}, overrides),
-        "parameters": effective_parameters(scenario, result, overrides, fmus),
+        "overrides": dict(ran.overrides),
+        "changes": ran.changes,
+        "parameters": effective_parameters(result, fmus),
         "calculated_parameters": calculated_parameters(result, fmus),
         "fmus": {role: {"model": fmus[role].name, "guid": fmus[role].guid,
                         "file": str(fmus[role].path)} for role in ROLES},
@@ -129,6 +110,8 @@ def run_record(scenario: Scenario, result: SimulationResult, *,
                    "end_time": result.end_time, "rows": len(result.array),
                    "wall_time": result.wall_time, "engine": result.engine},
         "files": {kind: Path(path).name for kind, path in files.items()},
+        "fmi_version": ran.fmi_version,
+        "edition": ran.edition,
     })
 
 

@@ -12,11 +12,15 @@ import contextlib
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from harness.errors import OutputError
 from reference import atomic, schema
+
+if TYPE_CHECKING:
+    from harness.scenario import Scenario
 
 __all__ = ["SIGNAL_UNITS", "STATUSES", "SimulationResult", "atomic_output", "write_csv"]
 
@@ -61,6 +65,10 @@ class SimulationResult:
     engine : str
         The stepping loop that ran: ``"python"`` (:mod:`harness.loop`) or ``"compiled"``
         (:mod:`harness.cloop`); the same trace either way.
+    configured : Scenario or None
+        What ran: the scenario with the run's overrides and settings applied
+        (:func:`harness.overrides.configure`; ``configured.changes`` what they changed over
+        its file); None for a result not made by a :class:`~harness.session.Session`.
     """
 
     array: np.ndarray
@@ -75,6 +83,7 @@ class SimulationResult:
     log: tuple[str, ...] = ()
     wall_time: float = 0.0
     engine: str = "python"
+    configured: Scenario | None = field(default=None, repr=False, compare=False)
 
     @property
     def ok(self) -> bool:

@@ -20,7 +20,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from harness.design_point import MODEL_PARAMETERS, SERVO, designed_parameters, y_ref_start
+from harness.design_point import MODEL_PARAMETERS, SERVO, y_ref_start
+from harness.overrides import configure
 from harness.result import SimulationResult
 from harness.scenario import Scenario
 
@@ -66,24 +67,21 @@ class RunNotes:
     set_point: float | None = None
 
 
-def in_force(scenario: Scenario, overrides: Mapping[str, object],
-             defaults: Mapping[str, Mapping]) -> tuple[dict, dict]:
-    """``(set, force)`` by role: the parameters given (scenario, overrides, ``[design]``) and
-    those in force (the FMU defaults under them)."""
+def in_force(scenario: Scenario, defaults: Mapping[str, Mapping]) -> tuple[dict, dict]:
+    """``(set, force)`` by role: the parameters ``scenario`` sets (a configured one's tables;
+    a ``[design]`` not yet made is made, :func:`harness.overrides.configure`) and those in
+    force (the FMU defaults under them)."""
+    if scenario.design is not None:
+        scenario = configure(scenario, defaults=defaults)
     given = {role: dict(getattr(scenario, role).parameters) for role in ("plant", "controller")}
-    for key, value in overrides.items():
-        role, _, name = key.partition(".")
-        if role in given:
-            given[role][name] = value
-    given = designed_parameters(scenario, given, defaults)
     return given, {role: {**defaults[role], **given[role]} for role in given}
 
 
-def run_notes(result: SimulationResult, scenario: Scenario, overrides: Mapping[str, object],
+def run_notes(result: SimulationResult, scenario: Scenario,
               defaults: Mapping[str, Mapping]) -> RunNotes:
-    """The notes of ``result`` (run from ``scenario`` with ``overrides``); ``defaults`` are
-    the FMUs' start values by role (:func:`harness.design_point.defaults_of`)."""
-    given, force = in_force(scenario, overrides, defaults)
+    """The notes of ``result``, run from ``scenario`` (the configured one, or one as read);
+    ``defaults`` are the FMUs' start values by role (:func:`harness.design_point.defaults_of`)."""
+    given, force = in_force(scenario, defaults)
     for role in force:  # the values the FMUs report win (they are what ran)
         force[role].update(result.parameters.get(role, {}))
     ctrl_fmu = scenario.controller.fmu
@@ -132,8 +130,8 @@ def _design_lines(fmu: str, ctrl: Mapping, point, scenario: Scenario) -> list[st
         where = f"at the equilibrium of y_ref(t0) = {y:.6g} m: i = {i:.6g} A, e = {e:.6g} V"
     else:
         where = f"at y_op = {y:.6g} m, i_op = {i:.6g} A, e_op = {e:.6g} V"
-    source = "" if scenario.design is None else \
-        f" ([design] operating_point = {scenario.design.operating_point})"
+    design = (scenario.origin or scenario).design
+    source = "" if design is None else f" ([design] operating_point = {design.operating_point})"
     return [f"on {model}", where + source]
 
 

@@ -1,77 +1,136 @@
-"""One scenario run with overrides, as the commands and the report do it.
+"""One run written to files: :func:`run_scenario`, what ``mbss run`` does, as a library call.
 
-:func:`run_session` opens a :class:`harness.session.Session` on a scenario, runs it once with
-the given overrides and settings (checked by the session: the one place that checks them) and
-closes it. A problem the session finds in the scenario file's own tables (a parameter the FMU
-lacks, a value of the wrong type, a connection to nowhere, an FMU that does not exist) is
-re-raised with the file and the table named, as the scenario reader's errors are.
+The scenario is run once (:func:`harness.session.simulate`) and summarised
+(:func:`harness.summary.summarize`); a run that did not fail writes ``<stem>.csv``, its JSON
+sidecar ``<stem>.json`` (:mod:`harness.record`) and, with ``plot=True``, ``<stem>.png``, all
+read from the scenario that ran (``result.configured``). With ``signals=True`` SIGINT and
+SIGTERM stop the run and what it computed is written (:mod:`harness.interrupt`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
-import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
-from harness.describe import FMUDescription, describe_fmu
-from harness.errors import ConfigurationError
-from harness.result import SimulationResult
-from harness.scenario import Scenario
-from harness.session import Session
-from harness.wiring import ROLES
+from harness.describe import FMUDescription, describe_roles
+from harness.fmus import ensure_fmus, resolve_fmu_dir
+from harness.interrupt import interrupted, stop_on_signals
+from harness.result import SimulationResult, write_csv
+from harness.scenario import Scenario, load_scenario
+from harness.session import simulate
+from harness.summary import Summary, summarize
 
-__all__ = ["describe_roles", "run_session", "scenario_table"]
+__all__ = ["RunOutput", "run_scenario", "write_outputs"]
 
 
-def run_session(scenario: Scenario, overrides: Mapping[str, object] | None = None, *,
-                fmu_dir: str | Path | None = None, fmu_paths: Mapping[str, Path] | None = None,
-                **settings: float | str | None) -> SimulationResult:
-    """Run ``scenario`` once with ``overrides`` (``{"controller.p1": -3.0}``) and ``settings``
-    (``algorithm``, ``step``, ``stop_time``, ``start_time``; None keeps the scenario's).
+@dataclass(frozen=True)
+class RunOutput:
+    """What :func:`run_scenario` produced. ``csv``/``json``/``png`` are None if not written;
+    ``signal`` the number of a SIGINT/SIGTERM that came during the run (0: none)."""
+
+    result: SimulationResult
+    summary: Summary
+    csv: Path | None
+    png: Path | None
+    json: Path | None = None
+    record: dict | None = None
+    signal: int = 0
+
+
+def run_scenario(
+    scenario: Scenario | str | Path,
+    *,
+    output_dir: str | Path = "out",
+    overrides: Mapping[str, object] | None = None,
+    name: str | None = None,
+    plot: bool = False,
+    fmu_dir: str | Path | None = None,
+    build: bool = True,
+    log: Callable[[str], None] | None = None,
+    fmi_version: int | None = None, edition: str | None = None, engine: str | None = None,
+    expect: bool = True,
+    signals: bool = False,
+    **settings: float | str | None,
+) -> RunOutput:
+    """Run a scenario with ``overrides``, write its CSV and JSON sidecar, summarise it.
+
+    Parameters
+    ----------
+    scenario : Scenario, str or path
+        A loaded scenario, or a shipped name or ``.toml`` file (read here).
+    output_dir : path
+        Where ``<stem>.csv``, ``<stem>.json`` (and ``<stem>.png``) go; the stem is ``name``, or
+        the scenario's name with a short hash of what the run changed
+        (:func:`harness.record.output_stem`).
+    overrides : mapping, optional
+        ``{"controller.p1": -3.0, ...}`` (checked by the session).
+    fmu_dir, build, log
+        The FMU folder (:mod:`harness.fmus`'s lookup); missing FMUs are built there with
+        ``build=True`` (``log`` is told).
+    fmi_version, edition, engine
+        Replace the scenario's FMI version and edition; the stepping loop.
+    expect : bool
+        False: the ``[expect]`` verdict is reported, not failed on.
+    signals : bool
+        True: SIGINT/SIGTERM stop the run, its trace so far is written (``RunOutput.signal``).
+    settings
+        ``algorithm``, ``step``, ``stop_time``, ``start_time`` (None keeps the scenario's).
 
     Returns
     -------
-    SimulationResult
-        As :meth:`Session.run`; ``wall_time`` includes loading and freeing the FMUs [s].
+    RunOutput
+        A failed run (status ``error``) writes nothing: a trace cut short is no result.
 
     Raises
     ------
     ConfigurationError
-        (subclasses of) as :class:`Session` and :meth:`Session.run` raise them; those about the
-        scenario file name the file and the table (:func:`scenario_table`).
+        (subclasses of) for a bad scenario name/file, override, FMU, parameter or connection.
     """
-    t_start = time.perf_counter()
-    try:
-        session = Session(scenario, fmu_dir=fmu_dir, fmu_paths=fmu_paths)
-    except ConfigurationError as exc:
-        raise type(exc)(f"{exc}{scenario_table(str(exc), scenario)}") from None
-    with session:
-        result = session.run(overrides, **settings)
-    return dataclasses.replace(result, wall_time=time.perf_counter() - t_start)
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario)
+    scenario = scenario.with_overrides(fmi_version=fmi_version, edition=edition)
+    folder = resolve_fmu_dir(fmu_dir)
+    if build:
+        folder = ensure_fmus(folder, names=(scenario.plant.fmu, scenario.controller.fmu),
+                             log=log, fmi_version=scenario.fmi_version, edition=scenario.edition)
+    with stop_on_signals() if signals else contextlib.nullcontext():
+        result = simulate(scenario, overrides, fmu_dir=folder, engine=engine, **settings)
+    fmus = describe_roles(scenario, fmu_dir=folder)
+    summary = summarize(result, calculated=_calculated(result, fmus), fmus=fmus, expect=expect)
+    out = RunOutput(result=result, summary=summary, csv=None, png=None,
+                    signal=interrupted() if signals else 0)
+    if not result.ok:
+        return out
+    return write_outputs(out, fmus, Path(output_dir), name=name, plot=plot)
 
 
-def scenario_table(message: str, scenario: Scenario) -> str:
-    """``" (in [controller.parameters] of FILE)"``: where the name a message leads with is
-    written in the scenario file (``""`` for a scenario that has no file)."""
-    if scenario.path is None:
-        return ""
-    name = message.partition(":")[0].strip()
-    tables = [f"[{role}.parameters]" for role in ROLES
-              if name in getattr(scenario, role).parameters]
-    tables += [f"[{role}] fmu" for role in ROLES if name == getattr(scenario, role).fmu]
-    if name in scenario.connections or name in scenario.connections.values():
-        tables.append("[connections]")
-    if name == "bounds.y_max":
-        tables.append("[bounds]")
-    where = f"{tables[0]} of " if tables else ""
-    return f" (in {where}{scenario.path})"
+def write_outputs(out: RunOutput, fmus: Mapping[str, FMUDescription], folder: Path, *,
+                  name: str | None = None, plot: bool = False) -> RunOutput:
+    """``out`` with its CSV, JSON sidecar (and PNG) written into ``folder``."""
+    from harness.record import output_stem, run_record, write_record
+
+    result = out.result
+    ran = result.configured
+    stem = output_stem(ran.name, ran.changes, name=name)  # may hold dots: "--name run.v2"
+    files = {"csv": write_csv(result, folder / f"{stem}.csv")}
+    if plot:
+        from harness.plot import plot_result
+
+        files["png"] = plot_result(result, folder / f"{stem}.png", overrides=ran.overrides,
+                                   summary=out.summary)
+    record = run_record(result, fmus=fmus, files=files)
+    return dataclasses.replace(out, csv=files["csv"], png=files.get("png"),
+                               json=write_record(record, folder / f"{stem}.json"),
+                               record=record)
 
 
-def describe_roles(scenario: Scenario, *, fmu_dir: str | Path | None = None,
-                   fmu_paths: Mapping[str, Path] | None = None) -> dict[str, FMUDescription]:
-    """``{"plant": ..., "controller": ...}``: the descriptions of the scenario's two FMUs."""
-    return {role: describe_fmu(getattr(scenario, role).fmu, fmu_dir=fmu_dir,
-                               fmu_paths=fmu_paths, fmi_version=scenario.fmi_version,
-                               edition=scenario.edition)
-            for role in ROLES}
+def _calculated(result, fmus) -> dict[str, tuple[float, str]]:
+    """``{name: (value, unit)}`` of the calculated parameters read back (for the summary)."""
+    from harness.record import calculated_parameters
+
+    units = {v.name: v.unit for fmu in fmus.values() for v in fmu.variables}
+    return {name: (value, units.get(name, "")) for values in
+            calculated_parameters(result, fmus).values() for name, value in values.items()}

@@ -9,7 +9,9 @@ typed exceptions of :mod:`harness.errors`, naming the key, the file and what was
 
 from __future__ import annotations
 
+import copyreg
 import dataclasses
+import functools
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -36,6 +38,7 @@ __all__ = [
     "FMI_VERSIONS",
     "OUTCOMES",
     "PAPER_SCENARIOS",
+    "RUN_SETTINGS",
     "SCENARIO_DIR",
     "Bounds",
     "Check",
@@ -47,6 +50,7 @@ __all__ = [
     "accepts",
     "list_scenarios",
     "load_scenario",
+    "run_changes",
     "scenario_names",
 ]
 
@@ -60,6 +64,8 @@ PAPER_SCENARIOS = (
     "nonlinear_observer",
     "nonlinear_lqr",
 )
+#: The run settings a run may change over its scenario file, as Scenario attributes.
+RUN_SETTINGS = ("algorithm", "start_time", "stop_time", "step", "fmi_version", "edition")
 ALGORITHMS = schema.ALGORITHMS
 FMI_VERSIONS = schema.FMI_VERSIONS
 OUTCOMES = schema.OUTCOMES
@@ -172,6 +178,16 @@ class Scenario:
     #: ``[design]``: the controller designed on the plant's model (None: as its parameters say)
     design: Design | None = None
     sanity: Sanity = field(default_factory=Sanity)
+    #: ``{"role.name": value}``: the overrides applied over the file's tables (configured
+    #: scenarios only, :func:`harness.overrides.configure`; ``design`` is then in the tables)
+    overrides: Mapping[str, object] = field(default_factory=dict)
+    #: the scenario as read from its file, before settings and overrides (None: this is it)
+    origin: Scenario | None = field(default=None, compare=False, repr=False)
+
+    @functools.cached_property
+    def changes(self) -> dict[str, object]:
+        """What this scenario changes over the one read from its file (:func:`run_changes`)."""
+        return run_changes(self)
 
     @property
     def title(self) -> str:
@@ -191,18 +207,38 @@ class Scenario:
         stop_time: float | None = None,
         fmi_version: int | None = None,
         edition: str | None = None,
+        start_time: float | None = None,
     ) -> Scenario:
-        """Return a copy with the given run settings replaced (None keeps the current one).
+        """Return a copy with the given run settings replaced (None keeps the current one);
+        the copy remembers the scenario as read from its file (``origin``, for
+        :attr:`changes`).
 
         Raises ScenarioValueError for a setting out of range (e.g. ``fmi_version`` not 2 or 3,
         ``edition`` not "python" or "native").
         """
         given = {"algorithm": algorithm, "step": step, "stop_time": stop_time,
-                 "fmi_version": fmi_version, "edition": edition}
+                 "fmi_version": fmi_version, "edition": edition, "start_time": start_time}
         changes = {k: v for k, v in given.items() if v is not None}
-        new = dataclasses.replace(self, **changes)
+        new = dataclasses.replace(self, **changes, origin=self.origin or self)
         _check_run_settings(new, where=f"scenario '{self.name}'")
         return new
+
+
+def run_changes(scenario: Scenario) -> dict[str, object]:
+    """What ``scenario`` changes over its ``origin`` (the scenario as read from its file):
+    ``{"stop_time": 5.0, "controller.p1": -3.0}``, the settings that differ and the overrides
+    that change a value (a Boolean is not the number 1); ``{}`` for a scenario as read."""
+    origin = scenario.origin or scenario
+    changes = {key: getattr(scenario, key) for key in RUN_SETTINGS
+               if getattr(scenario, key) != getattr(origin, key)}
+    for key, value in scenario.overrides.items():
+        role, _, name = key.partition(".")
+        own = getattr(origin, role).parameters if role in ("plant", "controller") else {}
+        same = (name in own and own[name] == value
+                and isinstance(own[name], bool) == isinstance(value, bool))
+        if not same:
+            changes[key] = value
+    return changes
 
 
 def scenario_names() -> list[str]:
@@ -279,6 +315,10 @@ def _syntax_message(path: Path, exc: Exception) -> str:
 def _raise_first(problems: list[schema.Problem], *, where: str) -> None:
     if problems:
         raise _ERRORS[problems[0].kind](schema.message(problems, where))
+
+
+# A scenario pickles (its tables are read-only views of dicts): results cross process pools.
+copyreg.pickle(MappingProxyType, lambda view: (MappingProxyType, (dict(view),)))
 
 
 def _build(data: dict, path: Path) -> Scenario:

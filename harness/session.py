@@ -1,4 +1,5 @@
-"""A co-simulation session: two FMUs loaded and instantiated once, then many runs.
+"""One run of a scenario, :func:`simulate`, and the :class:`Session` it opens: two FMUs loaded
+and instantiated once, then many runs.
 
 Lifecycle::
 
@@ -8,25 +9,19 @@ Lifecycle::
     # closed: both instances terminated and freed
 
 * ``Session(...)`` reads both model descriptions and checks the scenario's parameters,
-  connections and bounds (:class:`~harness.errors.ConfigurationError` subclasses, before
-  anything is loaded), then extracts, loads and instantiates both FMUs.
-* ``run(...)`` checks its overrides and settings (again before any FMU call), then, for every
-  run but the first, resets both FMUs (``fmi2Reset``, which brings a pythonfmu FMU back to a
-  freshly constructed slave; an instance that cannot be reset, or that returned fmi2Fatal, is
-  freed and instantiated again) and runs exactly what :func:`harness.master.simulate` runs:
-  setupExperiment, enterInitializationMode, the parameters, exitInitializationMode, the
-  initial exchange, the stepping loop (:mod:`harness.loop`). Every run starts from the FMUs'
-  own defaults: overrides of one run do not carry over to the next.
-* A run's result holds only that run's log messages and errors; a failed run (an FMU error,
-  a discard, a non-finite value) is a result with status ``"error"``, and the next run of the
-  same session starts clean.
-* The stepping loop is the compiled one (:mod:`harness.cloop`) or the Python one
-  (:mod:`harness.loop`), the same trace bit for bit: ``engine`` (``"auto"``, the default, or
-  ``$MBSS_ENGINE``: compiled where neither FMU runs Python itself; ``"compiled"``;
-  ``"python"``), chosen when the session opens, per run by ``run(engine=...)``; the result
-  says which ran (``SimulationResult.engine``).
+  connections, bounds and [inputs] (:class:`~harness.errors.ConfigurationError` subclasses,
+  before anything is loaded), then extracts, loads and instantiates both FMUs.
+* ``run(...)`` checks its overrides and settings (before any FMU call), makes the run's
+  scenario (:func:`harness.overrides.configure`, returned as ``result.configured``), resets
+  both FMUs after a first run (an instance that cannot be reset, or that returned fmi2Fatal,
+  is instantiated again), initialises them and runs the stepping loop (:mod:`harness.loop`,
+  or the compiled :mod:`harness.cloop`, bit for bit the same: ``engine``). Every run starts
+  from the FMUs' own defaults: overrides of one run do not carry over to the next, and a
+  failed run (status ``"error"``) leaves the next one clean.
 * ``close()`` terminates and frees both instances; it is idempotent, and the context manager
   calls it on every exit, also on an exception.
+
+The semantics of a run: harness/CONTRACT.md, "Sampled-data semantics of the harness".
 """
 
 from __future__ import annotations
@@ -35,13 +30,13 @@ import dataclasses
 import time
 from collections.abc import Mapping
 from pathlib import Path
-from types import MappingProxyType
 
 import numpy as np
 
 from harness.cloop import ErrorList, resolve_engine
-from harness.design_point import defaults_of, designed_parameters
+from harness.design_point import defaults_of
 from harness.errors import (
+    ConfigurationError,
     ScenarioTypeError,
     SessionClosedError,
     UnknownParameterError,
@@ -53,13 +48,73 @@ from harness.inputs import plan_inputs
 from harness.instance import FMUFailureError, Instance, call, instance_class
 from harness.limits import check_rows
 from harness.loop import Loop, bind, initial_exchange, initialise, make_sides, run_loop
+from harness.overrides import configure
 from harness.result import SimulationResult
-from harness.scenario import FMUSpec, Scenario
+from harness.scenario import Scenario
 from harness.wiring import ROLES, check_parameters, column_names, plan_connections
 
-__all__ = ["Session"]
+__all__ = ["Session", "scenario_table", "simulate"]
 
 _SETTINGS = ("start_time", "stop_time", "step")  # the numeric run settings of run()
+
+
+def simulate(scenario: Scenario, overrides: Mapping[str, object] | None = None, *,
+             fmu_dir: str | Path | None = None, fmu_paths: Mapping[str, Path] | None = None,
+             engine: str | None = None, **settings: float | str | None) -> SimulationResult:
+    """One co-simulation run of ``scenario`` with ``overrides``: a :class:`Session` opened,
+    run once and closed (harness/CONTRACT.md, "Sampled-data semantics of the harness").
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What to run (:func:`harness.scenario.load_scenario`).
+    overrides : mapping, optional
+        ``{"controller.p1": -3.0, "plant.y_start": 0.07}`` (see :class:`Session`'s notes).
+    fmu_dir, fmu_paths, engine
+        As for :class:`Session`.
+    settings
+        ``start_time``, ``stop_time``, ``step`` [s], ``algorithm``: as for :meth:`Session.run`
+        (None keeps the scenario's).
+
+    Returns
+    -------
+    SimulationResult
+        ``N + 1`` rows for a complete run; status ``ok``, ``bound``, ``contact``, ``error`` or
+        ``interrupted``; ``configured`` the scenario that ran; ``wall_time`` [s] includes
+        reading, loading, instantiating and freeing the FMUs.
+
+    Raises
+    ------
+    ConfigurationError
+        (subclasses of) for a missing FMU, an unknown parameter or connection endpoint, a value
+        of the wrong type; one in the scenario file names the file and its table
+        (:func:`scenario_table`). Nothing is instantiated then.
+    """
+    t_start = time.perf_counter()
+    try:
+        session = Session(scenario, fmu_dir=fmu_dir, fmu_paths=fmu_paths, engine=engine)
+    except ConfigurationError as exc:
+        raise type(exc)(f"{exc}{scenario_table(str(exc), scenario)}") from None
+    with session:
+        result = session.run(overrides, **settings)
+    return dataclasses.replace(result, wall_time=time.perf_counter() - t_start)
+
+
+def scenario_table(message: str, scenario: Scenario) -> str:
+    """``" (in [controller.parameters] of FILE)"``: where the name a message leads with is
+    written in the scenario file (``""`` for a scenario that has no file)."""
+    if scenario.path is None:
+        return ""
+    name = message.partition(":")[0].strip()
+    tables = [f"[{role}.parameters]" for role in ROLES
+              if name in getattr(scenario, role).parameters]
+    tables += [f"[{role}] fmu" for role in ROLES if name == getattr(scenario, role).fmu]
+    if name in scenario.connections or name in scenario.connections.values():
+        tables.append("[connections]")
+    if name == "bounds.y_max":
+        tables.append("[bounds]")
+    where = f"{tables[0]} of " if tables else ""
+    return f" (in {where}{scenario.path})"
 
 
 class Session:
@@ -190,7 +245,7 @@ class Session:
         Returns
         -------
         SimulationResult
-            Bit for bit what :func:`harness.master.simulate` returns for the scenario with
+            Bit for bit what :func:`simulate` returns for the scenario with
             those parameters and settings, except ``wall_time`` (here: reset, initialisation
             and loop [s]). Status ``error`` for an FMU failure or a non-finite value.
 
@@ -221,7 +276,7 @@ class Session:
             array=self._to_array(lp, n_rows), status=status, message=message,
             scenario=scenario.name, parameters=parameters,
             log=tuple(line for inst in self._insts.values() for line in inst.formatted_log()),
-            wall_time=time.perf_counter() - t_start, engine=engine,
+            wall_time=time.perf_counter() - t_start, engine=engine, configured=scenario,
             **{key: getattr(scenario, key) for key in ("algorithm", *_SETTINGS)},
         )
 
@@ -264,7 +319,6 @@ class Session:
             raise SessionClosedError(
                 f"{self._scenario.name}: the session is closed; expected an open Session"
             )
-        base = self._scenario
         if not isinstance(overrides, Mapping):
             raise ScenarioTypeError(
                 f"overrides: expected a mapping of 'role.parameter' to values, "
@@ -276,27 +330,16 @@ class Session:
                 raise ScenarioTypeError(
                     f"{key}: expected a number, got {type(value).__name__} {value!r}"
                 )
-        params = {role: dict(getattr(base, role).parameters) for role in ROLES}
+        checked = {}
         for key, value in overrides.items():
-            role, name = self._parameter(key, value)
-            params[role][name] = _plain(value)
-        params = designed_parameters(base, params, self._defaults)  # [design], if any
-        specs = {
-            role: FMUSpec(getattr(base, role).fmu, MappingProxyType(params[role]))
-            for role in ROLES
-        }
-        start = settings.get("start_time")
-        scenario = dataclasses.replace(
-            base, start_time=base.start_time if start is None else float(start), **specs
-        )
-        return scenario.with_overrides(
-            algorithm=algorithm,
-            step=_float(settings.get("step")),
-            stop_time=_float(settings.get("stop_time")),
-        )
+            self._parameter(key, value)
+            checked[key] = _plain(value)
+        return configure(self._scenario, checked, defaults=self._defaults, algorithm=algorithm,
+                         **{key: _float(value) for key, value in settings.items()})
 
     def _parameter(self, key: str, value: object) -> tuple[str, str]:
-        """(role, name) of one override, checked against that FMU's parameters."""
+        """(role, name) of one override, checked against that FMU's parameters (the checker
+        of every override: :func:`harness.wiring.check_parameters`)."""
         role, _, name = str(key).partition(".")
         if role not in self._insts or not name:
             known = [f"{r}.{n}" for r, inst in self._insts.items() for n in _settable(inst)]

@@ -115,7 +115,8 @@ def _components(
     comps = []
     for role in ROLES:
         spec = getattr(scenario, role)
-        path = fmu_path(spec.fmu, fmu_dir=fmu_dir, fmu_paths=fmu_paths)
+        path = fmu_path(spec.fmu, fmu_dir=fmu_dir, fmu_paths=fmu_paths,
+                        edition=scenario.edition)  # SSP 1.0: the FMI 2.0 editions
         comps.append(_Component(role, path, read_model_description(str(path)), spec.parameters))
     return comps
 
@@ -231,7 +232,7 @@ def ssd_text(
     scenario : Scenario, or str or path
         A loaded scenario, or a scenario name / TOML path for :func:`load_scenario`.
     fmu_dir, fmu_paths
-        Where the FMUs are, as for :func:`harness.master.simulate`; their model descriptions
+        Where the FMUs are, as for :func:`harness.session.simulate`; their model descriptions
         give the connectors (only read, nothing is instantiated).
 
     Raises
@@ -267,7 +268,7 @@ def write_ssp(
     out_path : str or path
         The package to write; its folder is created if needed.
     fmu_dir, fmu_paths
-        Where the FMUs are, as for :func:`harness.master.simulate`.
+        Where the FMUs are, as for :func:`harness.session.simulate`.
 
     Returns
     -------

@@ -126,19 +126,22 @@ def set_point(result: SimulationResult) -> float | None:
 
 def summarize(result: SimulationResult, scenario: Scenario | None = None, *,
               calculated: Mapping[str, tuple[float, str]] | None = None,
-              overrides: Mapping[str, object] | None = None, fmus: Mapping | None = None,
-              expect: bool = True) -> Summary:
-    """Summarise ``result``; with ``scenario``, also judge its ``[expect]`` section (and fail
-    on it unless ``expect=False``).
+              fmus: Mapping | None = None, expect: bool = True) -> Summary:
+    """Summarise ``result``; with a scenario (``scenario``, else the one that ran,
+    ``result.configured``), also judge its ``[expect]`` section (and fail on it unless
+    ``expect=False``).
 
-    ``calculated`` (``{name: (value, unit)}``, read back from the FMUs) and ``overrides`` are
-    carried into the summary as given (see :class:`Summary`); with ``scenario`` and ``fmus``
-    (``{role: FMUDescription}``) the design lines and warnings of :mod:`harness.run_notes`.
+    ``calculated`` (``{name: (value, unit)}``, read back from the FMUs) is carried into the
+    summary as given, the overrides are the configured scenario's (see :class:`Summary`); with
+    ``fmus`` (``{role: FMUDescription}``) the design lines and warnings of
+    :mod:`harness.run_notes`.
     """
+    ran = result.configured if result.configured is not None else scenario
+    scenario = scenario if scenario is not None else ran
     arr = result.array
     names = result.names
     final = {n: result.final(n) for n in STATE_SIGNALS if n in names and len(arr)}
-    notes = _notes(result, scenario, overrides or {}, fmus)
+    notes = _notes(result, ran, fmus)
     target = set_point(result) if notes.set_point is None else notes.set_point
     y_final = final.get("y")
     offset = y_final - target if (target is not None and y_final is not None) else None
@@ -163,7 +166,7 @@ def summarize(result: SimulationResult, scenario: Scenario | None = None, *,
         has_expectation=expectation is not None,
         problems=check_expectation(result, expectation),
         calculated=dict(calculated or {}),
-        overrides=dict(overrides or {}),
+        overrides=dict(ran.overrides) if ran is not None else {},
         set_point_name="y_ref" if "y_ref" in names or notes.set_point is not None else "y_op",
         design=notes.design,
         warnings=notes.warnings,
@@ -172,7 +175,7 @@ def summarize(result: SimulationResult, scenario: Scenario | None = None, *,
     )
 
 
-def _notes(result, scenario, overrides, fmus):
+def _notes(result, scenario, fmus):
     from harness.run_notes import RunNotes, run_notes
 
     if scenario is None or not fmus or not result.parameters:
@@ -180,7 +183,7 @@ def _notes(result, scenario, overrides, fmus):
     from harness.design_point import defaults_of
 
     defaults = {role: defaults_of(fmu.variables) for role, fmu in fmus.items()}
-    return run_notes(result, scenario, overrides, defaults)
+    return run_notes(result, scenario, defaults)
 
 
 def format_summary(s: Summary) -> str:

@@ -62,8 +62,8 @@ def harness_run(fmu_dir):
     Each (scenario, algorithm) is simulated once per session and shared by every test that
     asks for it (a 50 s run at 1 ms takes a second or two).
     """
-    from harness.master import simulate
     from harness.scenario import load_scenario
+    from harness.session import simulate
 
     cache = {}
 

@@ -9,8 +9,8 @@ import pytest
 
 from harness.check import REFERENCE_DIR, check_result, format_table, load_reference
 from harness.errors import ReferenceFormatError, ReferenceNotFoundError
-from harness.master import simulate
 from harness.scenario import Check, FMUSpec, load_scenario, scenario_names
+from harness.session import simulate
 
 
 @pytest.fixture(scope="module")

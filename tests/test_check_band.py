@@ -154,8 +154,8 @@ def test_a_step_between_grid_points_passes_where_fmpys_band_failed(plant, algori
     from fmpy.util import validate_signal
 
     from harness.check import check_result, format_table, load_reference
-    from harness.master import simulate
     from harness.scenario import load_scenario
+    from harness.session import simulate
     from reference.generate import build_reference, render_files, write_files
     from reference.scenario import load_scenario as load_reference_scenario
 

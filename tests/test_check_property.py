@@ -17,8 +17,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from harness.check import check_result, format_table, load_reference
-from harness.master import simulate
 from harness.scenario import load_scenario
+from harness.session import simulate
 from reference.generate import build_reference, render_files, write_files
 from reference.scenario import load_scenario as load_reference_scenario
 

@@ -18,8 +18,8 @@ from harness.errors import (
     UnknownScenarioError,
     UsageError,
 )
-from harness.runs import run_session
 from harness.scenario import load_scenario
+from harness.session import simulate
 
 toolbox = pytest.importorskip(
     "fmu_manipulation_toolbox", reason="fmu-manipulation-toolbox not installed (extra "
@@ -73,7 +73,7 @@ def container(fmu_dir, tmp_path_factory):
 def test_container_trace_is_the_harness_trace(container, fmu_dir, name, stop, algorithm):
     out = container(name, algorithm)
     got, _ = _container_trace(out, name, stop)
-    want = run_session(load_scenario(name), fmu_dir=fmu_dir, algorithm=algorithm,
+    want = simulate(load_scenario(name), fmu_dir=fmu_dir, algorithm=algorithm,
                        stop_time=stop).array
     assert len(got) == len(want)
     np.testing.assert_array_equal(got["time"], want["time"])
@@ -151,7 +151,7 @@ def test_set_overrides_are_start_values(container, fmu_dir, tmp_path):
                           overrides={"controller.p1": -3.0, "plant.y_start": 0.066},
                           fmu_dir=fmu_dir, build=False)
     got, _ = _container_trace(out, "linear_state_feedback", 0.2)
-    want = run_session(load_scenario("linear_state_feedback"),
+    want = simulate(load_scenario("linear_state_feedback"),
                        {"controller.p1": -3.0, "plant.y_start": 0.066}, fmu_dir=fmu_dir,
                        stop_time=0.2).array
     np.testing.assert_array_equal(got["e"], want["e"])
@@ -261,7 +261,7 @@ def test_native_container_trace_is_the_harness_native_trace(tmp_path_factory, tm
     out = write_container(name, output=tmp_path / f"{name}.fmu", algorithm="jacobi",
                           fmu_dir=folder, build=False, edition="native")
     got, messages = _container_trace(out, name, stop)
-    want = run_session(load_scenario(name).with_overrides(edition="native"), fmu_dir=folder,
+    want = simulate(load_scenario(name).with_overrides(edition="native"), fmu_dir=folder,
                        algorithm="jacobi", stop_time=stop).array
     assert len(got) == len(want)
     assert not [m for _, m in messages if "refused" in m or "fmi2" in m], messages  # ours none

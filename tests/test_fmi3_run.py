@@ -25,10 +25,9 @@ from harness.check import check_result, format_table
 from harness.cli import main
 from harness.errors import FMUNotFoundError, ScenarioTypeError, ScenarioValueError
 from harness.fmi3_compare import TOLERANCE, compare_results, markdown
-from harness.master import simulate
 from harness.registry import FMU_NAMES
 from harness.scenario import SCENARIO_DIR, load_scenario, scenario_names
-from harness.session import Session
+from harness.session import Session, simulate
 from reference.errors import ScenarioError
 from reference.scenario import parse_scenario
 

@@ -12,8 +12,9 @@ import pytest
 from fmpy.util import read_csv
 
 from harness.cli import build_parser, main
-from harness.commands import COMMANDS, Subcommand, list_lines, run_scenario
+from harness.commands import COMMANDS, Subcommand, list_lines
 from harness.result import write_csv
+from harness.runs import run_scenario
 from harness.scenario import scenario_names
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

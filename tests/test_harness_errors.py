@@ -26,9 +26,9 @@ from harness.errors import (
     UnknownScenarioError,
     UnknownVariableError,
 )
-from harness.master import simulate
 from harness.result import atomic_output
 from harness.scenario import load_scenario
+from harness.session import simulate
 
 BASE = load_scenario("linear_state_feedback").path.read_text()
 

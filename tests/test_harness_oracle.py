@@ -154,7 +154,7 @@ def test_grid_has_no_drift_over_50000_steps(harness_run):
 
 
 def test_grid_with_nonzero_start_time(tmp_path, fmu_dir):
-    from harness.master import simulate
+    from harness.session import simulate
 
     text = load_scenario("linear_lqr").path.read_text()
     text = text.replace("start_time = 0.0", "start_time = 0.3").replace(

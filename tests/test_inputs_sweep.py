@@ -8,8 +8,8 @@ import math
 
 import pytest
 
-from harness.master import simulate
 from harness.scenario import FMUSpec, load_scenario
+from harness.session import simulate
 from harness.sweep.engine import SweepOptions, run_sweep
 from harness.sweep.spec import parse_spec
 from harness.sweep.store import read_results

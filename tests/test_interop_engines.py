@@ -28,7 +28,7 @@ What these engines do (read from their sources: libcosim ``fixed_step_algorithm.
 The comparison is kept exact rather than loosened: ``engine_semantics_run`` below runs the pair
 through fmpy with the engines' initial exchange and the harness's Jacobi stepping. The test
 first shows that this loop with the *harness's* initial exchange reproduces
-``harness.master.simulate(..., algorithm="jacobi")`` exactly, and that the engines' first voltage
+``harness.session.simulate(..., algorithm="jacobi")`` exactly, and that the engines' first voltage
 is the computed f(x~_0) with x~_0 the start values; then every engine trace must agree with the
 loop with the engines' initial exchange, and with the harness's jacobi trace itself, to 1e-9 of
 each signal's range.
@@ -61,8 +61,8 @@ from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 from libcosimpy.CosimObserver import CosimObserver
 from libcosimpy.CosimSlave import CosimLocalSlave
 
-from harness.master import simulate
 from harness.scenario import load_scenario
+from harness.session import simulate
 from harness.ssp import PAPER_SCENARIOS, write_ssp
 
 pytestmark = pytest.mark.slow  # external co-simulation engines (libcosim, Ecos): .ci/run runs them

@@ -22,8 +22,8 @@ from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 from libcosimpy.CosimObserver import CosimObserver
 
 from harness.errors import UnknownParameterError, UnknownVariableError
-from harness.master import simulate
 from harness.scenario import FMUSpec, load_scenario
+from harness.session import simulate
 from harness.ssp import (
     PAPER_SCENARIOS,
     SSC_NS,

@@ -80,8 +80,8 @@ def test_each_input_takes_its_planned_output(fmu_dir, connections, inputs):
     import dataclasses
     from types import MappingProxyType
 
-    from harness.master import simulate
     from harness.scenario import load_scenario
+    from harness.session import simulate
 
     base = load_scenario("linear_state_feedback").with_overrides(stop_time=0.2)
     result = simulate(dataclasses.replace(base, connections=MappingProxyType(connections)),

@@ -292,7 +292,7 @@ def test_the_fmu_state_round_trips_serialised(folder, tmp_path, version):
 def test_a_native_run_records_its_edition(folder, tmp_path):
     import json
 
-    from harness.commands import run_scenario
+    from harness.runs import run_scenario
 
     out = run_scenario("linear_observer", output_dir=tmp_path, stop_time=0.05, fmu_dir=folder,
                        build=False, edition="native")

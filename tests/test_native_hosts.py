@@ -116,7 +116,7 @@ def _rebuilt(path: Path, tmp: Path, *, extra=()) -> Path:
 @pytest.mark.slow  # compiles the FMUs again (ASan/UBSan, or from sources/)
 @pytest.mark.parametrize("scenario", ["nonlinear_observer", "servo_setpoint_steps"])
 def test_compiled_from_sources_alone_gives_the_same_trace(folder, tmp_path, scenario):
-    from harness.master import simulate
+    from harness.session import simulate
 
     s = load_scenario(scenario).with_overrides(edition="native")
     shipped = {getattr(s, r).fmu: native_paths(folder, 2)[getattr(s, r).fmu]
@@ -134,7 +134,7 @@ SANITIZE = ("-fsanitize=address,undefined", "-fno-sanitize-recover=undefined",
 _SANITIZED_RUN = """
 import sys
 from pathlib import Path
-from harness.master import simulate
+from harness.session import simulate
 from harness.scenario import load_scenario
 folder = Path(sys.argv[1])
 for name in sys.argv[2:]:

@@ -51,7 +51,7 @@ def test_an_explicit_mode_still_wins(tmp_path, umask):
 
 
 def test_run_outputs_follow_the_umask(fmu_dir, tmp_path, umask):
-    from harness.commands import run_scenario
+    from harness.runs import run_scenario
 
     umask(0o002)
     out = run_scenario("linear_lqr", output_dir=tmp_path, stop_time=0.05, plot=True,

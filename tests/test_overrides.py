@@ -12,10 +12,10 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.util import read_csv
 
 from harness.cli import main
-from harness.commands import run_scenario
 from harness.errors import ScenarioTypeError, UnknownParameterError, UsageError
-from harness.overrides import apply_overrides, changed_overrides, parse_sets, typed_overrides
+from harness.overrides import configure, parse_sets, typed_overrides
 from harness.record import output_stem
+from harness.runs import run_scenario
 from harness.scenario import load_scenario
 
 
@@ -76,24 +76,30 @@ def test_bad_overrides_are_rejected_by_the_one_checker_exit_2(fmus_env, tmp_path
 
 
 def test_the_same_names_fail_in_the_session_from_python(fmu_dir):
-    from harness.runs import run_session
+    from harness.session import simulate
 
     scenario = load_scenario("linear_state_feedback")
     with pytest.raises(UnknownParameterError, match="did you mean 'p1'"):
-        run_session(scenario, {"controller.p1x": -3.0}, fmu_dir=fmu_dir)
+        simulate(scenario, {"controller.p1x": -3.0}, fmu_dir=fmu_dir)
     with pytest.raises(ScenarioTypeError, match="expected a Real value"):
-        run_session(scenario, {"controller.p1": "abc"}, fmu_dir=fmu_dir)
+        simulate(scenario, {"controller.p1": "abc"}, fmu_dir=fmu_dir)
 
 
-def test_changed_overrides_ignore_the_scenarios_own_values():
+def test_changes_ignore_the_scenarios_own_values():
     scenario = load_scenario("linear_state_feedback")  # p1 = -5.0, paper_matrices = true
-    assert changed_overrides(scenario, {"controller.p1": -5.0}) == {}
-    assert changed_overrides(scenario, {"controller.p1": -3.0}) == {"controller.p1": -3.0}
-    assert changed_overrides(scenario, {"controller.paper_matrices": 1}) == {
+    assert configure(scenario, {"controller.p1": -5.0}).changes == {}
+    assert configure(scenario, {"controller.p1": -3.0}).changes == {"controller.p1": -3.0}
+    assert configure(scenario, {"controller.paper_matrices": 1}).changes == {
         "controller.paper_matrices": 1}
-    applied = apply_overrides(scenario, {"controller.p1": -3.0})
+    applied = configure(scenario, {"controller.p1": -3.0}, stop_time=2.0)
     assert applied.controller.parameters["p1"] == -3.0
     assert scenario.controller.parameters["p1"] == -5.0
+    assert applied.changes == {"controller.p1": -3.0, "stop_time": 2.0}
+    # configured again: the changes stay those over the file, the overrides accumulate
+    again = configure(applied, {"plant.M": 0.22}, stop_time=scenario.stop_time)
+    assert again.origin is scenario and again.overrides == {"controller.p1": -3.0,
+                                                             "plant.M": 0.22}
+    assert again.changes == {"controller.p1": -3.0, "plant.M": 0.22}
 
 
 # -- what a run writes -------------------------------------------------------------------------

@@ -204,10 +204,10 @@ def test_check_reports_the_expectation_and_no_expect_keeps_it_from_failing(fmu_d
 
 def test_a_design_in_the_scenario_is_made_for_each_runs_plant(fmu_dir, tmp_path):
     """--set plant.M redesigns a [design] scenario (as the reference generator's --set does)."""
-    from harness.runs import run_session
+    from harness.session import simulate
 
     scenario = load_scenario(_rig(tmp_path))
-    r = run_session(scenario, {"plant.M": 0.3}, fmu_dir=fmu_dir, stop_time=0.01)
+    r = simulate(scenario, {"plant.M": 0.3}, fmu_dir=fmu_dir, stop_time=0.01)
     c = r.parameters["controller"]
     assert c["M"] == 0.3 and c["i_op"] == pytest.approx(0.06 * math.sqrt(0.3 * 9.8 / 0.008))
     assert isinstance(scenario.design, Design)
@@ -302,7 +302,7 @@ def test_the_two_readers_agree_on_random_rigs(tmp_path, seed):
 
 
 def test_the_run_record_holds_the_parameters_the_design_set(fmu_dir, tmp_path):
-    from harness.commands import run_scenario
+    from harness.runs import run_scenario
 
     out = run_scenario(_rig(tmp_path), output_dir=tmp_path, stop_time=0.05, fmu_dir=fmu_dir,
                        expect=False)

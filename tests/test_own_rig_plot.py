@@ -6,8 +6,8 @@ import itertools
 
 import pytest
 
-from harness.commands import run_scenario
 from harness.plot import FIGSIZE, _draw_result, png_figure, run_title
+from harness.runs import run_scenario
 
 pytestmark = pytest.mark.slow  # many run figures drawn and measured
 

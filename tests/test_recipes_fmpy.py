@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from harness.result import write_csv
-from harness.runs import run_session
 from harness.scenario import load_scenario
+from harness.session import simulate
 
 # the open-loop plant is unstable (a pole near +17 /s): a replay leaves the loop's trajectory as
 # e^(17 t) times the rounding difference, so the point is made on a short run
@@ -34,7 +34,7 @@ def _fmpy() -> str:
 @pytest.mark.parametrize("name", ["nonlinear_state_feedback", "linear_lqr"])
 def test_replayed_voltage_gives_the_plants_trace(fmu_dir, tmp_path, name):
     scenario = load_scenario(name)
-    trace = run_session(scenario, fmu_dir=fmu_dir, stop_time=STOP)
+    trace = simulate(scenario, fmu_dir=fmu_dir, stop_time=STOP)
     recorded = write_csv(trace, tmp_path / "trace.csv")
     with open(recorded) as f, open(tmp_path / "e.csv", "w", newline="") as g:
         rows = csv.DictReader(f)

@@ -13,8 +13,8 @@ import sys
 import numpy as np
 import pytest
 
-from harness.runs import run_session
 from harness.scenario import load_scenario
+from harness.session import simulate
 
 pytest.importorskip("mosaik_components.fmi.mosaik_fmi",
                     reason="mosaik-fmi (with fmipp) not installed: see the README, "
@@ -38,7 +38,7 @@ def test_mosaik_trace_is_the_harness_trace(fmu_dir, tmp_path, name, algorithm):
     run = _recipe(fmu_dir, name, "--algorithm", algorithm, "--stop", str(STOP), "-o", str(out))
     assert run.returncode == 0, run.stderr[-2000:]
     got = np.genfromtxt(out, delimiter=",", names=True)
-    want = run_session(load_scenario(name), fmu_dir=fmu_dir, algorithm=algorithm,
+    want = simulate(load_scenario(name), fmu_dir=fmu_dir, algorithm=algorithm,
                        stop_time=STOP).array
     assert got.dtype.names == want.dtype.names
     for column in want.dtype.names:

@@ -108,7 +108,7 @@ def test_cli_report_studies_options(monkeypatch, tmp_path, capsys):
         return Report(Path(out_dir) / "index.html", ())
 
     monkeypatch.setattr("harness.paper.report.write_report", fake)
-    monkeypatch.setattr("harness.commands._ensure_fmus_for", lambda names, fmu_dir: None)
+    monkeypatch.setattr("harness.commands.fmu_folder", lambda args, names: None)
     out = str(tmp_path / "r")
     assert main(["report", "-o", out]) == 0
     assert main(["report", "-o", out, "--sweep-dir", str(tmp_path / "s")]) == 0

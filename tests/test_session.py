@@ -1,6 +1,6 @@
 """harness.session.Session: FMUs instantiated once, many runs with reset between them.
 
-Every run of a session must be bit for bit the run :func:`harness.master.simulate` makes from
+Every run of a session must be bit for bit the run :func:`harness.session.simulate` makes from
 fresh instances (the trace, the status and message, the log, the parameters read back); a
 failed run must not leak into the next; overrides are checked before any FMU call.
 """
@@ -24,9 +24,8 @@ from harness.errors import (
     UnknownParameterError,
 )
 from harness.instance import Instance
-from harness.master import simulate
 from harness.scenario import load_scenario
-from harness.session import Session
+from harness.session import Session, simulate
 
 # Short runs (2 s at 1 ms) keep the suite fast; the grid and the loop are those of 50 s runs.
 STOP = 2.0

@@ -22,8 +22,8 @@ import pytest
 
 from harness.cli import main
 from harness.errors import SweepResultsMismatchError
-from harness.master import simulate
 from harness.scenario import FMUSpec, load_scenario
+from harness.session import simulate
 from harness.sweep.engine import SweepOptions, run_batch, run_sweep
 from harness.sweep.metrics import METRICS, point_metrics
 from harness.sweep.spec import parse_spec

@@ -10,8 +10,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from harness.master import simulate
 from harness.scenario import load_scenario
+from harness.session import simulate
 from harness.sweep import zoh
 from harness.sweep.analysis import outcome, recoverable_range, suspended
 from harness.sweep.claims import CLAIMS

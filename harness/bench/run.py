@@ -172,7 +172,7 @@ def run_bench(*, steps: int = 20_000, repeat: int = 5, fmu_dir: Path,
 def measure_session(scenario_name: str = "nonlinear_state_feedback_keep_gap", *,
                     stop_time: float = 5.0, fmu_dir=None, repeat: int = 3) -> dict:
     """What one point of a sweep costs: CPU milliseconds per run up to ``stop_time``, median
-    of ``repeat``, in one open session against a fresh :func:`harness.master.simulate`.
+    of ``repeat``, in one open session against a fresh :func:`harness.session.simulate`.
 
     Returns a dict of ``simulate_ms`` (a fresh simulate(): read, load, instantiate, run, free),
     ``run_ms`` (:meth:`harness.session.Session.run`: reset, initialise, run, result),
@@ -181,9 +181,8 @@ def measure_session(scenario_name: str = "nonlinear_state_feedback_keep_gap", *,
     """
     from harness.fmus import resolve_fmu_dir
     from harness.loop import run_loop
-    from harness.master import simulate
     from harness.scenario import load_scenario
-    from harness.session import Session
+    from harness.session import Session, simulate
 
     scenario = load_scenario(scenario_name).with_overrides(stop_time=stop_time)
     folder, jacobi = resolve_fmu_dir(fmu_dir), scenario.algorithm == "jacobi"

@@ -38,8 +38,8 @@ from harness.container import sequential_schedule
 from harness.errors import MbssError, UsageError
 from harness.fmu_archive import read_model_description
 from harness.fmus import fmu_path
-from harness.runs import run_session
 from harness.scenario import ALGORITHMS, Scenario, load_scenario
+from harness.session import simulate
 from harness.wiring import ROLES
 
 try:
@@ -90,7 +90,7 @@ def run(scenario: Scenario, *, algorithm: str, work_dir: Path, stop_time: float)
     scenario = scenario.with_overrides(algorithm=algorithm)
     md = read_model_description(fmu_path(scenario.controller.fmu))
     shifted = not sequential_schedule(scenario, md)  # raises for the servo's gauss-seidel
-    first = run_session(scenario, stop_time=scenario.start_time + h).array[0]
+    first = simulate(scenario, stop_time=scenario.start_time + h).array[0]
     RECORDS.clear()
     world = mosaik.World({"FMU": {"python": f"{__name__}:RecordingAdapter"}},
                          skip_greetings=True)

@@ -10,7 +10,7 @@ the sweep (run on the worker's Session, metrics, row) minus the same run done di
 :meth:`harness.session.Session.run`, back to back in the same process (here and on a Dask
 worker), so that a busy machine slows both alike; end to end, the Dask scheduling, transfer
 and CSV writes come on top (the machine's other load too). A fresh
-:func:`harness.master.simulate` (load and instantiate every time) is shown beside them.
+:func:`harness.session.simulate` (load and instantiate every time) is shown beside them.
 """
 
 from __future__ import annotations
@@ -21,9 +21,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from harness.master import simulate
 from harness.scenario import load_scenario
-from harness.session import Session
+from harness.session import Session, simulate
 from harness.sweep.engine import SweepOptions, make_job, run_point, run_sweep
 from harness.sweep.spec import parse_spec
 from harness.sweep.store import read_results

@@ -13,9 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from harness.cli_args import design_arg, edition_arg, engine_arg
 from harness.errors import UsageError
-from harness.fmus import FMU_DIR_HELP
 
 __all__ = ["add_arguments", "handle", "list_lines", "studies_lines"]
 
@@ -97,18 +95,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(default 1,000,000 or $MBSS_MAX_POINTS)")
     parser.add_argument("--resume", action="store_true",
                         help="keep the rows already in DIR, run only the missing points")
-    parser.add_argument("--set", action="append", default=[], metavar="ROLE.NAME=VALUE",
-                        help="override a parameter of the sweep's base scenario for every "
-                             "point, e.g. --set plant.M=0.22 (typed by the FMU's variable; a "
-                             "point's own values win; repeatable)")
-    design_arg(parser)  # made once, on the base plant with --set; points then test that design
+    # the shared options (harness.cli_args.SHARED): --set changes the base scenario of every
+    # point (a point's own values win); --design is made once, on the base plant with --set
     parser.add_argument("--list", action="store_true", help="list the shipped sweeps")
     parser.add_argument("--studies", action="store_true",
                         help="figures, headline numbers and verdicts of the shipped studies "
                              "from the results under -o ROOT (default: out/sweep)")
-    parser.add_argument("--fmu-dir", metavar="DIR", help=FMU_DIR_HELP)
-    edition_arg(parser)
-    engine_arg(parser)
 
 
 def handle(args: argparse.Namespace) -> int:
@@ -128,26 +120,22 @@ def handle(args: argparse.Namespace) -> int:
     if args.scheduler and args.dashboard:
         raise UsageError("mbss sweep: --dashboard is for a local cluster; a --scheduler "
                          "cluster serves its own")
-    from harness.design_point import with_design
-    from harness.fmus import ensure_fmus, resolve_fmu_dir
-    from harness.overrides import parse_sets, typed_overrides
-    from harness.scenario import load_scenario
+    from harness.cli_args import prepare
+    from harness.fmus import ensure_fmus
     from harness.sweep.engine import SweepOptions, run_sweep
     from harness.sweep.spec import load_spec
 
-    sets = parse_sets(args.set)  # syntax errors before anything is built
     spec = load_spec(args.spec, max_points=args.max_points)
-    folder = ensure_fmus(resolve_fmu_dir(args.fmu_dir), edition=args.edition or "python",
-                         log=lambda m: print(m, file=sys.stderr))
-    base = load_scenario(spec.scenario)
-    overrides = with_design(base, args.design, typed_overrides(sets, base, fmu_dir=folder),
-                            fmu_dir=folder)
+    prep = prepare(args, spec.scenario)  # the base scenario: --set typed, --design made
+    base = prep.scenario  # and every FMU of its FMI version and edition: points may vary it
+    ensure_fmus(prep.fmu_dir, fmi_version=base.fmi_version, edition=base.edition,
+                log=lambda m: print(m, file=sys.stderr))
     out = args.output_dir or f"out/sweep/{spec.name}"
     options = SweepOptions(workers=args.workers, scheduler=args.scheduler,
-                           resume=args.resume, fmu_dir=folder, overrides=overrides,
+                           resume=args.resume, fmu_dir=prep.fmu_dir, overrides=prep.overrides,
                            dashboard=args.dashboard, scheduler_timeout=args.scheduler_timeout,
                            max_points=args.max_points, edition=args.edition,
-                           engine=args.engine)
+                           fmi_version=args.fmi_version, engine=args.engine)
     outcome = run_sweep(spec, out, options=options)
     if args.resume:
         dropped = (f"; {len(outcome.dropped)} row(s) of it dropped and run again:"

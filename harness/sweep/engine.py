@@ -61,6 +61,7 @@ class SweepJob:
     fmu_paths: tuple[tuple[str, str], ...]
     overrides: tuple[tuple[str, Any], ...] = ()
     engine: str | None = None  # the stepping loop of every point (harness.cloop.ENGINES)
+    fmi_version: int | None = None  # the FMUs' FMI version (None: each scenario's)
 
 
 @dataclass(frozen=True)
@@ -86,6 +87,7 @@ class SweepOptions:
     scheduler_timeout: float | None = None
     max_points: int | None = None
     edition: str | None = None  # the FMUs' edition ("python", "native"; None: the scenario's)
+    fmi_version: int | None = None  # the FMUs' FMI version (2, 3; None: the scenario's)
     engine: str | None = None  # "compiled", "python", "auto" (None: auto or $MBSS_ENGINE)
 
 
@@ -123,8 +125,9 @@ class SweepOutcome:
 _SESSIONS: dict[tuple, Any] = {}  # worker-process-wide: (source, y_max, fmu_paths) -> Session
 
 
-def _base_scenario(source: str, y_max: float | None) -> Scenario:
-    scenario = load_scenario(source)
+def _base_scenario(source: str, y_max: float | None, fmi_version: int | None = None
+                   ) -> Scenario:
+    scenario = load_scenario(source).with_overrides(fmi_version=fmi_version)
     if y_max is not None:
         scenario = dataclasses.replace(scenario, bounds=Bounds(y_max=float(y_max)))
     return scenario
@@ -137,7 +140,7 @@ def _session(job: SweepJob, source: str, y_max: float | None):
     key = (source, y_max, job.fmu_paths)
     session = _SESSIONS.get(key)
     if session is None or session.closed:
-        session = Session(_base_scenario(source, y_max),
+        session = Session(_base_scenario(source, y_max, job.fmi_version),
                           fmu_paths={k: Path(v) for k, v in job.fmu_paths})
         _SESSIONS[key] = session
     return session
@@ -318,7 +321,7 @@ def run_sweep(spec: SweepSpec | str | Path, out_dir: str | Path, *,
     spec = spec if isinstance(spec, SweepSpec) else load_spec(spec)
     checked = check_sweep(spec, fmu_dir=options.fmu_dir, fmu_paths=options.fmu_paths,
                           overrides=options.overrides, max_points=options.max_points,
-                          edition=options.edition)
+                          edition=options.edition, fmi_version=options.fmi_version)
     if options.scheduler:  # refused before the results folder is touched
         from harness.sweep.cluster import probe_scheduler
 
@@ -330,7 +333,8 @@ def run_sweep(spec: SweepSpec | str | Path, out_dir: str | Path, *,
     with hold(out_dir, f"mbss sweep {spec.name}"):
         reused = store.open(resume=options.resume, points=checked.points)
         todo = [p for p in checked.points if p.index not in store.done]
-        job = dataclasses.replace(make_job(checked), engine=options.engine)
+        job = dataclasses.replace(make_job(checked), engine=options.engine,
+                                  fmi_version=options.fmi_version)
         lost, where = _run_points(job, todo, store, options, task,
                                   total=len(checked.points), reused=reused)
         files = store.finish()

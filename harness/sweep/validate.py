@@ -59,11 +59,12 @@ def run_settings(spec: SweepSpec, point: Point) -> dict[str, Any]:
 def check_sweep(spec: SweepSpec, *, fmu_dir=None, fmu_paths=None,
                 overrides: Mapping[str, Any] | None = None,
                 max_points: int | None = None,
-                edition: str | None = None) -> CheckedSweep:
+                edition: str | None = None, fmi_version: int | None = None) -> CheckedSweep:
     """Check ``spec`` and the base ``overrides`` (``{"role.name": value}``) against its
-    scenarios and FMUs (of ``edition``, default each scenario's: their files are what the
-    workers load); returns the normalised sweep. ``max_points``: the most points allowed
-    (default :func:`harness.limits.check_points`'s), checked before any point is made.
+    scenarios and FMUs (of ``edition`` and ``fmi_version``, default each scenario's: their
+    files are what the workers load); returns the normalised sweep. ``max_points``: the most
+    points allowed (default :func:`harness.limits.check_points`'s), checked before any point
+    is made.
 
     Raises
     ------
@@ -76,7 +77,8 @@ def check_sweep(spec: SweepSpec, *, fmu_dir=None, fmu_paths=None,
     check_points(f"sweep {spec.name!r}", spec.n_points,
                  n_columns=1 + len(spec.columns) + len(METRICS), most=max_points)
     names = _scenario_names(spec)
-    scenarios = {n: load_scenario(n).with_overrides(edition=edition) for n in names}
+    scenarios = {n: load_scenario(n).with_overrides(edition=edition, fmi_version=fmi_version)
+                 for n in names}
     tables, paths = {}, {}
     for scenario in scenarios.values():
         for role in ("plant", "controller"):
@@ -204,4 +206,7 @@ def _digest(spec: SweepSpec, scenarios: Mapping[str, Scenario],
     editions = sorted({s.edition for s in scenarios.values()} - {"python"})
     if editions:  # so does one of the pythonfmu editions; a native one is another sweep
         h.update(b"\0edition\0" + ",".join(editions).encode())
+    versions = sorted({str(s.fmi_version) for s in scenarios.values()} - {"2"})
+    if versions:  # likewise a sweep of the FMI 3.0 editions
+        h.update(b"\0fmi_version\0" + ",".join(versions).encode())
     return h.hexdigest()

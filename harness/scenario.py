@@ -317,8 +317,12 @@ def _raise_first(problems: list[schema.Problem], *, where: str) -> None:
         raise _ERRORS[problems[0].kind](schema.message(problems, where))
 
 
+def _read_only(table: dict) -> Mapping:
+    return MappingProxyType(table)
+
+
 # A scenario pickles (its tables are read-only views of dicts): results cross process pools.
-copyreg.pickle(MappingProxyType, lambda view: (MappingProxyType, (dict(view),)))
+copyreg.pickle(MappingProxyType, lambda view: (_read_only, (dict(view),)))
 
 
 def _build(data: dict, path: Path) -> Scenario:

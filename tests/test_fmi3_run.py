@@ -143,7 +143,9 @@ def test_mbss_run_fmi_version_3_records_the_fmi3_fmus(fmi3_dir, tmp_path, capsys
     records = {json.loads(p.read_text())["fmi_version"]: p for p in tmp_path.glob("*.json")}
     assert set(records) == {2, 3}  # two runs, two stems: the FMI version is a change
     fmi3 = json.loads(records[3].read_text())
-    assert fmi3["changes"] == {"stop_time": 0.5}
+    # the sidecar's changes are what the output name hashes: the FMI version is one of them
+    assert fmi3["changes"] == {"stop_time": 0.5, "fmi_version": 3}
+    assert json.loads(records[2].read_text())["changes"] == {"stop_time": 0.5}
     for role in ("plant", "controller"):
         assert Path(fmi3["fmus"][role]["file"]).parent.name == "fmi3"
     traces = [np.genfromtxt(p.with_suffix(".csv"), delimiter=",", names=True)

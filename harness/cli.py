@@ -1,8 +1,9 @@
 """Command line: ``mbss <subcommand>`` (also ``python -m harness``).
 
 The CLI only parses and formats: the subcommands are the table :data:`harness.commands.COMMANDS`
-(help, arguments, handler), and the work is done by functions that tests call directly. To add
-a subcommand, add one entry there.
+(help, arguments, handler, the shared options it takes: :data:`harness.cli_args.SHARED`,
+each defined once), and the work is done by functions that tests call directly. To add a
+subcommand, add one entry there.
 
 Exit codes (:mod:`harness.commands`): 0 success, 1 a failed simulation or check (including an
 unmet expectation), 2 bad usage, configuration or input: every

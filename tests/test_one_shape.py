@@ -195,3 +195,18 @@ def test_simulate_names_the_file_table_of_a_bad_parameter(fmu_dir, tmp_path):
     with pytest.raises(UnknownParameterError,
                        match=r"Q9: .*\(in \[controller\.parameters\] of .*bad\.toml\)"):
         simulate(load_scenario(path), fmu_dir=fmu_dir)
+
+
+def test_the_python_api_page_runs(fmu_dir, tmp_path, monkeypatch, capsys):
+    from pathlib import Path
+
+    page = (Path(__file__).resolve().parents[1] / "docs" / "api.md").read_text()
+    blocks = [part.split("```", 1)[0] for part in page.split("```python\n")[1:]]
+    assert len(blocks) == 3
+    monkeypatch.setenv("MBSS_FMU_DIR", str(Path(fmu_dir).resolve()))
+    monkeypatch.chdir(tmp_path)
+    for block in blocks:
+        exec(compile(block, "docs/api.md", "exec"), {})  # noqa: S102 - the page's own snippets
+    printed = capsys.readouterr().out
+    assert printed.startswith("ok 2001 ")
+    assert len(list((tmp_path / "out").glob("linear_lqr-*.json"))) == 1

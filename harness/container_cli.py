@@ -17,6 +17,8 @@ __all__ = ["add_arguments", "handle"]
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The subcommand's own arguments (``--set`` and the other shared ones:
     :data:`harness.cli_args.SHARED`; ``--set`` values become start values)."""
+    parser.epilog = ("--set and --design values are written into the container as the "
+                     "embedded FMUs' start values.")
     parser.add_argument("scenario", metavar="NAME|FILE", help="scenario name or .toml file")
     parser.add_argument("-o", "--output", metavar="FILE",
                         help="the container FMU to write (default: out/<scenario>.fmu)")

@@ -101,11 +101,10 @@ def configure(scenario: Scenario, overrides: Mapping[str, object] | None = None,
     """The scenario of one run: ``overrides`` written into its FMUs' parameter tables, its
     ``[design]`` made into the plain parameters it sets, ``settings`` applied.
 
-    The one place overrides are merged (:class:`harness.session.Session` checks them against
-    the FMUs first; the SSP and container writers check the tables themselves). The result
-    remembers what it was made from: ``origin`` (the scenario as read from its file),
-    ``overrides`` (these over any it had) and so :attr:`~harness.scenario.Scenario.changes`;
-    its ``design`` is None, the design being in its tables.
+    The one place overrides are merged (:class:`harness.session.Session` checks them first;
+    the SSP writer checks the tables itself). The result remembers ``origin`` (the scenario as
+    read from its file) and ``overrides`` (these over any it had), hence its
+    :attr:`~harness.scenario.Scenario.changes`; its ``design`` is None (made, in its tables).
 
     Parameters
     ----------
@@ -114,11 +113,10 @@ def configure(scenario: Scenario, overrides: Mapping[str, object] | None = None,
     overrides : mapping, optional
         ``{"plant.<parameter>": value, "controller.<parameter>": value}``.
     defaults : mapping, optional
-        ``{role: {name: start value}}`` of the FMUs (:func:`harness.design_point.defaults_of`);
-        needed for a scenario with ``[design]``.
+        ``{role: {name: start value}}`` of the FMUs, for a scenario with ``[design]``.
     settings
         ``algorithm``, ``step``, ``stop_time``, ``start_time``, ``fmi_version``, ``edition``
-        (None keeps the scenario's; :meth:`~harness.scenario.Scenario.with_overrides`).
+        (None keeps the scenario's: :meth:`~harness.scenario.Scenario.with_overrides`).
 
     Raises
     ------

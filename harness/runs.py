@@ -57,32 +57,17 @@ def run_scenario(
 ) -> RunOutput:
     """Run a scenario with ``overrides``, write its CSV and JSON sidecar, summarise it.
 
-    Parameters
-    ----------
-    scenario : Scenario, str or path
-        A loaded scenario, or a shipped name or ``.toml`` file (read here).
-    output_dir : path
-        Where ``<stem>.csv``, ``<stem>.json`` (and ``<stem>.png``) go; the stem is ``name``, or
-        the scenario's name with a short hash of what the run changed
-        (:func:`harness.record.output_stem`).
-    overrides : mapping, optional
-        ``{"controller.p1": -3.0, ...}`` (checked by the session).
-    fmu_dir, build, log
-        The FMU folder (:mod:`harness.fmus`'s lookup); missing FMUs are built there with
-        ``build=True`` (``log`` is told).
-    fmi_version, edition, engine
-        Replace the scenario's FMI version and edition; the stepping loop.
-    expect : bool
-        False: the ``[expect]`` verdict is reported, not failed on.
-    signals : bool
-        True: SIGINT/SIGTERM stop the run, its trace so far is written (``RunOutput.signal``).
-    settings
-        ``algorithm``, ``step``, ``stop_time``, ``start_time`` (None keeps the scenario's).
-
-    Returns
-    -------
-    RunOutput
-        A failed run (status ``error``) writes nothing: a trace cut short is no result.
+    ``scenario`` is a Scenario, or a shipped name or ``.toml`` file (read here); ``overrides``
+    ``{"controller.p1": -3.0, ...}`` (checked by the session); ``settings`` ``algorithm``,
+    ``step``, ``stop_time``, ``start_time`` (None keeps the scenario's); ``fmi_version``,
+    ``edition`` replace the scenario's, ``engine`` is the stepping loop. The outputs go into
+    ``output_dir`` as ``<stem>.csv``, ``<stem>.json`` (and ``<stem>.png`` with ``plot``); the
+    stem is ``name``, or the scenario's name with a short hash of what the run changed
+    (:func:`harness.record.output_stem`). FMUs missing from ``fmu_dir`` (:mod:`harness.fmus`'s
+    lookup) are built there with ``build=True`` (``log`` is told). ``expect=False``: the
+    ``[expect]`` verdict is reported, not failed on. ``signals=True``: SIGINT/SIGTERM stop the
+    run and its trace so far is written (``RunOutput.signal``). A failed run (status
+    ``error``) writes nothing: a trace cut short is no result.
 
     Raises
     ------

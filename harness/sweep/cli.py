@@ -95,8 +95,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(default 1,000,000 or $MBSS_MAX_POINTS)")
     parser.add_argument("--resume", action="store_true",
                         help="keep the rows already in DIR, run only the missing points")
-    # the shared options (harness.cli_args.SHARED): --set changes the base scenario of every
-    # point (a point's own values win); --design is made once, on the base plant with --set
+    parser.epilog = ("--set changes the base scenario of every point (a point's own values "
+                     "win); --design is made once, on the base plant with --set, and every "
+                     "point then runs that design.")
     parser.add_argument("--list", action="store_true", help="list the shipped sweeps")
     parser.add_argument("--studies", action="store_true",
                         help="figures, headline numbers and verdicts of the shipped studies "

@@ -130,8 +130,11 @@ def _check(args) -> int:
     names = scenario_names() if args.all else args.scenarios
     if (args.set or args.design) and len(names) > 1:
         raise UsageError("mbss check: --set and --design apply to one scenario; name exactly one")
-    folder = fmu_folder(args, names)
-    overrides = prepare(args, names[0]).overrides if args.set or args.design else None
+    if args.set or args.design:  # one scenario
+        prep = prepare(args, names[0])
+        folder, overrides = prep.fmu_dir, prep.overrides
+    else:
+        folder, overrides = fmu_folder(args, names), None
     runs = run_and_check(names, fmu_dir=folder, figures_dir=args.output_dir,
                          ref_dir=args.references, overrides=overrides, workers=None,
                          progress=_stderr, fmi_version=args.fmi_version, edition=args.edition,

@@ -81,15 +81,16 @@ def run_scenario(
     if build:
         folder = ensure_fmus(folder, names=(scenario.plant.fmu, scenario.controller.fmu),
                              log=log, fmi_version=scenario.fmi_version, edition=scenario.edition)
+    # a signal stops the run; one that comes later waits until the outputs are written
     with stop_on_signals() if signals else contextlib.nullcontext():
         result = simulate(scenario, overrides, fmu_dir=folder, engine=engine, **settings)
-    fmus = describe_roles(scenario, fmu_dir=folder)
-    summary = summarize(result, calculated=_calculated(result, fmus), fmus=fmus, expect=expect)
-    out = RunOutput(result=result, summary=summary, csv=None, png=None,
-                    signal=interrupted() if signals else 0)
-    if not result.ok:
-        return out
-    return write_outputs(out, fmus, Path(output_dir), name=name, plot=plot)
+        fmus = describe_roles(scenario, fmu_dir=folder)
+        summary = summarize(result, calculated=_calculated(result, fmus), fmus=fmus,
+                            expect=expect)
+        out = RunOutput(result=result, summary=summary, csv=None, png=None)
+        if result.ok:
+            out = write_outputs(out, fmus, Path(output_dir), name=name, plot=plot)
+    return dataclasses.replace(out, signal=interrupted()) if signals else out
 
 
 def write_outputs(out: RunOutput, fmus: Mapping[str, FMUDescription], folder: Path, *,

@@ -46,10 +46,32 @@ def _carries(value, depth: int = 0) -> bool:
     return False
 
 
+def _counted(counts: dict[str, int]) -> None:
+    """Count the scenario files read and the computations of what a run changed (wherever a
+    version of mbss keeps them)."""
+    import harness.record
+    import harness.scenario
+
+    for module, name, label in ((harness.scenario, "_build", "scenario files read"),
+                                (harness.scenario, "run_changes", "run_changes"),
+                                (harness.record, "run_changes", "run_changes")):
+        real = getattr(module, name, None)
+        if real is None:
+            continue
+
+        def counting(*args, _real=real, _label=label, **kwargs):
+            counts[_label] = counts.get(_label, 0) + 1
+            return _real(*args, **kwargs)
+
+        setattr(module, name, counting)
+
+
 def main(out_dir: str) -> None:
     from harness.cli import main as mbss
 
     seen: dict[str, set[str]] = {}
+    counts: dict[str, int] = {}
+    _counted(counts)
 
     def profile(frame, event, arg):
         if event != "call":
@@ -79,7 +101,7 @@ def main(out_dir: str) -> None:
     files = {rel for rel in seen}
     print(f"exit {code}; harness files {sum(f.startswith('harness') for f in files)}, "
           f"fmu_src files {sum(f.startswith('fmu_src') for f in files)}, "
-          f"functions {sum(len(v) for v in seen.values())}")
+          f"functions {sum(len(v) for v in seen.values())}; {counts}")
 
 
 if __name__ == "__main__":

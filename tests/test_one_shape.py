@@ -210,3 +210,47 @@ def test_the_python_api_page_runs(fmu_dir, tmp_path, monkeypatch, capsys):
     printed = capsys.readouterr().out
     assert printed.startswith("ok 2001 ")
     assert len(list((tmp_path / "out").glob("linear_lqr-*.json"))) == 1
+
+
+def test_fmu_describes_the_fmi_version_and_edition_asked_for(fmu_dir, capsys):
+    fmu_dir = fmu_dir.resolve()
+    for argv, folder in (([], fmu_dir), (["--fmi-version", "3"], fmu_dir / "fmi3"),
+                         (["--edition", "native"], fmu_dir / "native")):
+        assert main(["fmu", "MaglevPlant", "--fmu-dir", str(fmu_dir), *argv]) == 0
+        lines = capsys.readouterr().out.splitlines()
+        assert f"file: {folder / 'MaglevPlant.fmu'}" in lines, (argv, lines[:3])
+
+
+def test_ssp_packs_the_edition_asked_for(fmu_dir, tmp_path):
+    import zipfile
+
+    out = tmp_path / "lqr.ssp"
+    assert main(["ssp", "linear_lqr", "-o", str(out), "--edition", "native",
+                 "--fmu-dir", str(fmu_dir)]) == 0
+    with zipfile.ZipFile(out) as z:
+        packed = z.read("resources/MaglevLQR.fmu")
+    assert packed == (fmu_dir / "native" / "MaglevLQR.fmu").read_bytes()
+
+
+def test_sweep_runs_the_fmi_version_asked_for(fmu_dir, tmp_path, monkeypatch, capsys):
+    versions = []
+
+    class Recording(Session):
+        def __init__(self, scenario, **kwargs):
+            versions.append(scenario.fmi_version)
+            super().__init__(scenario, **kwargs)
+
+    monkeypatch.setattr(harness.session, "Session", Recording)
+    spec = tmp_path / "two.toml"
+    spec.write_text('[sweep]\nscenario = "linear_lqr"\nstop_time = 0.1\n'
+                    '[grid]\n"plant.y_start" = [0.058, 0.064]\n')
+    rows = {}
+    for version in ("2", "3"):
+        out = tmp_path / f"fmi{version}"
+        assert main(["sweep", str(spec), "--workers", "0", "-o", str(out), "--fmi-version",
+                     version, "--fmu-dir", str(fmu_dir), "--set", "controller.Q1=4"]) == 0
+        rows[version] = [line.split(",")[:10] for line in
+                         (out / "results.csv").read_text().splitlines()]
+    capsys.readouterr()
+    assert sorted(set(versions)) == [2, 3]
+    assert rows["2"] == rows["3"]  # the FMI 3.0 editions: the same trace, the same metrics

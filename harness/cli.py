@@ -1,8 +1,9 @@
 """Command line: ``mbss <subcommand>`` (also ``python -m harness``).
 
 The CLI only parses and formats: the subcommands are the table :data:`harness.commands.COMMANDS`
-(help, arguments, handler), and the work is done by functions that tests call directly. To add
-a subcommand, add one entry there.
+(help, arguments, handler, the shared options it takes: :data:`harness.cli_args.SHARED`,
+each defined once), and the work is done by functions that tests call directly. To add a
+subcommand, add one entry there.
 
 Exit codes (:mod:`harness.commands`): 0 success, 1 a failed simulation or check (including an
 unmet expectation), 2 bad usage, configuration or input: every
@@ -14,6 +15,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from harness.cli_args import shared_options
 from harness.commands import COMMANDS, EXIT_OK, EXIT_USAGE
 from harness.errors import MbssError, UsageError
 from harness.fmus import package_version
@@ -35,7 +37,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for name, command in COMMANDS.items():
-        p = sub.add_parser(name, help=command.help, description=command.help)
+        p = sub.add_parser(name, help=command.help, description=command.help,
+                           parents=[shared_options(command.options)])
         command.add_arguments(p)
         p.set_defaults(_handler=command.handler)
     return parser

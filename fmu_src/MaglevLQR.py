@@ -18,6 +18,7 @@ class MaglevLQR(StateFeedbackSlave):
     """LQR state feedback (paper sec. III.c)."""
 
     description = "MBSS LQR state feedback (sec. III.c), e = e_op + K (x - x_op)"
+    NATIVE_MODEL = "MaglevLQR.c"
     VARIABLES = StateFeedbackSlave.IO_VARIABLES + (
         Var("Q1", PARAMETER, "V2/m2", "State weight on (y - y_op)^2", 9.0),
         Var("Q2", PARAMETER, "V2.s2/m2", "State weight on v^2", 0.0),

@@ -28,6 +28,8 @@ class MaglevLinearPlant(PlantSlave):
     """Linearised MBSS plant (eq. 20), exact zero-order-hold stepping."""
 
     description = "Magnetic ball suspension system, linearised model of eq. (20)"
+    DESIGN = "operating_point"  # its y_op, i_op, e_op follow a design
+    NATIVE_MODEL = "MaglevLinearPlant.c"
     VARIABLES = (PLANT_IO_VARIABLES + PHYSICAL_VARIABLES + START_VARIABLES
                  + OPERATING_POINT_VARIABLES + (FORCE_INPUT,))
 

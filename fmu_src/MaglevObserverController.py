@@ -25,6 +25,7 @@ class MaglevObserverController(ControllerSlave):
     """Luenberger observer on y with state feedback on the estimate (paper sec. III.b)."""
 
     description = "MBSS full-order observer + state feedback (sec. III.b), measures y only"
+    NATIVE_MODEL = "MaglevObserverController.c"
     VARIABLES = (
         Var("y", INPUT, "m", "Measured gap", 0.06),
         Var("e", OUTPUT, "V", "Coil voltage command (from the estimate)"),

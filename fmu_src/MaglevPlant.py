@@ -45,6 +45,8 @@ class MaglevPlant(PlantSlave):
     """Nonlinear MBSS plant (eq. 9) with a magnet-face stop at ``y_min``."""
 
     description = "Magnetic ball suspension system, nonlinear model of eq. (9)"
+    STEP_COST = 2.0  # an adaptive Dormand-Prince integration per step
+    NATIVE_MODEL = "MaglevPlant.c"
     VARIABLES = PLANT_IO_VARIABLES + PHYSICAL_VARIABLES + START_VARIABLES + (
         Var("rtol", PARAMETER, "1", "Relative error tolerance of the internal integrator", RTOL),
         FORCE_INPUT,

@@ -45,6 +45,9 @@ class MaglevServoController(ControllerSlave):
 
     description = ("MBSS servo controller: state feedback + integral of the gap error, "
                    "set-point input y_ref")
+    STATE_FROM_INPUTS = "its integral z of y - y_ref"
+    DESIGN = "set_point"  # consistent_operating_point: at the equilibrium of y_ref
+    NATIVE_MODEL = "MaglevServoController.c"
     DESIGN_INPUTS = ("y_ref",)  # the linearisation point follows y_ref's value (consistent_...)
     VARIABLES = STATE_INPUTS + (
         Var("y_ref", INPUT, "m", "Gap set point", 0.06),

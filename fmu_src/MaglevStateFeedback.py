@@ -22,6 +22,7 @@ class MaglevStateFeedback(StateFeedbackSlave):
     """Pole-placement state feedback, u = K x (paper sec. III.a)."""
 
     description = "MBSS pole-placement state feedback (sec. III.a), e = e_op + K (x - x_op)"
+    NATIVE_MODEL = "MaglevStateFeedback.c"
     VARIABLES = (StateFeedbackSlave.IO_VARIABLES + pole_variables("p", "closed-loop")
                  + COMMON_VARIABLES + gain_variables("pole placement"))
 

@@ -70,6 +70,7 @@ class ControllerSlave(MbssSlave):
     """Controller base: the design is done by ``design()`` at the end of initialisation."""
 
     ROLE = "controller"
+    DESIGN = "operating_point"
     STATE = ("gain",)
     GAIN_SIZE = 3  # entries of ``gain`` (K1..K3; a servo adds Kz)
     DESIGN_INPUTS: tuple[str, ...] = ()  # inputs whose value when initialisation ends designs

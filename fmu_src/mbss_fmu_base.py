@@ -114,7 +114,22 @@ class MbssSlave(Fmi2States):
 
     VARIABLES: tuple[Var, ...] = ()
     STATE: tuple[str, ...] = ()
+    # Declared properties: literals that harness.registry reads from the source (without
+    # importing it), this class's values being the defaults; harness/CONTRACT.md, "Add an FMU".
     ROLE = ""  # "plant" or "controller": the scenario table the FMU fills
+    #: A phrase naming the state ``step`` advances from the inputs held over the step (an
+    #: integral of an error), or None. With an output that depends on its inputs directly, such
+    #: a controller has no exact Gauss-Seidel container (harness.container).
+    STATE_FROM_INPUTS: str | None = None
+    #: What a scenario's [design] sets on the FMU: "operating_point" (a controller: the plant's
+    #: M, K, R, L, g and an equilibrium y_op, i_op, e_op; a plant: that y_op, i_op, e_op),
+    #: "set_point" (a controller linearised at the equilibrium of its set point: the model
+    #: only), None (a plant: nothing; a controller: it has no model-based design to make).
+    DESIGN: str | None = None
+    #: The cost of one communication step relative to a few matrix products (scheduling only).
+    STEP_COST = 1.0
+    #: The C model file of its native edition (in native/models/), or None: no native edition.
+    NATIVE_MODEL: str | None = None
     author = "mbss developers"
     license = "MIT"
     version = "0.1.0"

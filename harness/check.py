@@ -355,9 +355,11 @@ class CheckTask:
     engine: str | None = None  # the stepping loop (harness.cloop.ENGINES; None: the default)
 
     def cost(self) -> float:
-        """Rough run time: communication steps, the nonlinear plant's about twice as dear."""
-        nonlinear = self.stored.opt["Plant"] == "MaglevPlant"
-        return self.stored.opt["Steps"] * (2.0 if nonlinear else 1.0)
+        """Rough run time: communication steps times the plant's declared ``STEP_COST``."""
+        from harness.registry import declared
+
+        return self.stored.opt["Steps"] * float(declared(self.stored.opt["Plant"],
+                                                         "plant")["STEP_COST"])
 
 
 def check_one(task: CheckTask) -> tuple[SimulationResult, ScenarioCheck]:

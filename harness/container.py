@@ -15,9 +15,10 @@ The toolbox's default mode steps both FMUs with the values of the previous excha
 harness's ``jacobi``; its sequential mode steps them one after the other in the order they are
 declared, plant first, so the controller reads the plant's new outputs: the harness's
 ``gauss-seidel`` for a controller with direct feedthrough and no state
-(:func:`sequential_schedule`: the observer keeps the default mode, the servo's Gauss-Seidel is
-refused). The container's trace (``fmpy.simulate_fmu`` with ``output_interval = h``, its inputs
-from :func:`input_signals`) is the harness's, bit for bit (tests/test_container.py).
+(:func:`sequential_schedule`: the observer keeps the default mode; the Gauss-Seidel container
+of a controller that declares ``STATE_FROM_INPUTS``, the servo's, is refused). The
+container's trace (``fmpy.simulate_fmu`` with ``output_interval = h``, its inputs from
+:func:`input_signals`) is the harness's, bit for bit (tests/test_container.py).
 
 The toolbox's own model description drops the units; :mod:`harness.container_md` writes them
 back (the embedded FMUs' ``UnitDefinitions`` and each variable's ``unit``) and sets the
@@ -41,20 +42,16 @@ from harness.errors import MissingExtraError, ScenarioValueError, UsageError
 from harness.fmu_archive import read_model_description
 from harness.fmus import ensure_fmus, fmu_path, resolve_fmu_dir
 from harness.overrides import apply_overrides
+from harness.registry import declared
 from harness.result import atomic_output
 from harness.scenario import ALGORITHMS, Scenario, load_scenario
 from harness.wiring import ROLES, FMUInterface, column_names, plan_connections
 
-__all__ = ["EXTRA", "STATE_FROM_INPUTS", "ContainerFMU", "ContainerPlan", "assembly_node",
+__all__ = ["EXTRA", "ContainerFMU", "ContainerPlan", "assembly_node",
            "input_signals", "plan_container", "sequential_schedule", "write_container"]
 
 #: The optional dependency group that installs fmu-manipulation-toolbox.
 EXTRA = "container"
-#: Controllers whose state is advanced from their inputs over a step and whose output also
-#: depends on their inputs directly: the toolbox's sequential mode steps them with the plant's
-#: NEW outputs (y_{k+1} over [t_k, t_k + h]), a one-step lead of the state that no schedule of
-#: the toolbox avoids, so their Gauss-Seidel container is refused (their Jacobi one is exact).
-STATE_FROM_INPUTS = {"MaglevServoController": "its integral z of y - y_ref"}
 _TOOLBOX_LOGGER = "fmu_manipulation_toolbox"
 
 
@@ -288,19 +285,26 @@ def sequential_schedule(scenario: Scenario, controller_md) -> bool:
     from its estimate) gives the same trace under both harness algorithms, and the sequential
     mode would feed it ``y_{k+1}`` over ``[t_k, t_k + h]``: it gets the default mode.
 
+    A controller whose model class declares ``STATE_FROM_INPUTS`` (a state its step advances
+    from its inputs, the servo's integral) and has that feedthrough too has no exact
+    Gauss-Seidel container: the sequential mode steps it with the plant's NEW outputs
+    (``y_{k+1}`` over ``[t_k, t_k + h]``), a one-step lead of that state that no schedule of
+    the toolbox avoids (its Jacobi container is exact).
+
     Raises
     ------
     ScenarioValueError
-        Gauss-Seidel for a controller of :data:`STATE_FROM_INPUTS`.
+        Gauss-Seidel for a controller that declares ``STATE_FROM_INPUTS``.
     """
     if scenario.algorithm == "jacobi":
         return False
     feedthrough = any(unknown.dependencies for unknown in controller_md.outputs)
     name = scenario.controller.fmu
-    if feedthrough and name in STATE_FROM_INPUTS:
+    state = declared(name, "controller")["STATE_FROM_INPUTS"]
+    if feedthrough and state is not None:
         raise ScenarioValueError(
             f"{name}: no exact gauss-seidel schedule: stepping it after the plant (the "
-            f"toolbox's sequential mode) advances {STATE_FROM_INPUTS[name]} with the plant's "
+            f"toolbox's sequential mode) advances {state} with the plant's "
             f"outputs at the end of each step, not at its start; expected --algorithm jacobi "
             f"(exact) for scenario {scenario.name}")
     return feedthrough

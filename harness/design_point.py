@@ -9,9 +9,12 @@ those of the nominal rig), and a consistent operating point, an equilibrium of e
 * ``keep_voltage``: the voltage ``e_op`` is kept (the design's, else the controller's);
   ``i_op = e_op / R``, ``y_op = i_op sqrt(K / (M g))``.
 
-A linear plant's ``y_op``, ``i_op``, ``e_op`` follow. The servo controller with
+What a design sets on each FMU is what its model class declares as ``DESIGN``
+(:func:`harness.registry.declared`): a plant with ``"operating_point"`` (the linear plant) gets
+the same ``y_op``, ``i_op``, ``e_op``; a controller with ``"set_point"`` (the servo) and
 ``consistent_operating_point = true`` designs at the equilibrium of its own ``y_ref``: it gets
-the model parameters only. Both FMUs still receive plain parameters only, so each stays usable
+the model parameters only; a controller that declares ``None`` has no model-based design and a
+design for it is refused. Both FMUs still receive plain parameters only, so each stays usable
 alone; :func:`derive` is the one computation (:mod:`reference.scenario` makes it a second time,
 independently). A parameter the design sets that is also given (in the scenario file or by
 ``--set``) with another value is an error naming both.
@@ -23,16 +26,15 @@ import math
 from collections.abc import Mapping
 
 from harness.errors import ScenarioValueError, UsageError
+from harness.registry import declared
 from harness.scenario import Design, Scenario
 
-__all__ = ["MODEL_PARAMETERS", "SERVO", "DesignError", "defaults_of", "derive",
+__all__ = ["MODEL_PARAMETERS", "DesignError", "defaults_of", "derive",
            "design_overrides", "designed_parameters", "fmu_defaults",
            "with_design", "operating_point", "y_ref_start"]
 
 #: The physical parameters of eq. 9 a design copies from the plant: kg, N m^2/A^2, ohm, H, m/s^2.
 MODEL_PARAMETERS = ("M", "K", "R", "L", "g")
-SERVO = "MaglevServoController"
-LINEAR_PLANT = "MaglevLinearPlant"
 #: Values within this relative distance of the design's count as the same (no conflict).
 SAME = 1e-9
 
@@ -69,16 +71,21 @@ def derive(design: Design, *, plant_fmu: str, plant: Mapping[str, object], contr
     """The parameters ``design`` sets, ``{"controller.M": 0.25, ..., "plant.y_op": ...}``.
 
     ``plant`` and ``controller`` are the parameters in force (FMU defaults, the scenario's,
-    the overrides); ``y_ref0`` [m] the servo's set point at the start time.
+    the overrides); ``y_ref0`` [m] the set point at the start time of a ``"set_point"``
+    controller.
     """
+    kind = declared(controller_fmu, "controller")["DESIGN"]
+    if kind is None:
+        raise DesignError(f"{design.source}: {controller_fmu} has no model-based design (its "
+                          "model class declares DESIGN = None); expected no [design] table and "
+                          "no --design for it")
     model = {name: float(plant[name]) for name in MODEL_PARAMETERS}
     out = {f"controller.{name}": value for name, value in model.items()}
-    servo_own = controller_fmu == SERVO and bool(controller["consistent_operating_point"])
-    if servo_own:
+    if kind == "set_point" and bool(controller["consistent_operating_point"]):
         if design.operating_point != "keep_gap" or design.y_op is not None \
                 or design.e_op is not None:
             raise DesignError(
-                f"{design.source}: {SERVO} designs at the equilibrium of its y_ref "
+                f"{design.source}: {controller_fmu} designs at the equilibrium of its y_ref "
                 "(consistent_operating_point = true); expected operating_point = keep_gap "
                 "without y_op or e_op (the set point is y_ref)")
         point = operating_point("keep_gap", **_rig(model), y_op=y_ref0)
@@ -88,9 +95,9 @@ def derive(design: Design, *, plant_fmu: str, plant: Mapping[str, object], contr
         e_op = design.e_op if design.e_op is not None else float(controller["e_op"])
         point = operating_point(design.operating_point, **_rig(model), y_op=y_op, e_op=e_op)
         out.update({f"controller.{n}": v for n, v in zip(("y_op", "i_op", "e_op"), point)})
-        if controller_fmu != SERVO:
+        if "paper_matrices" in controller:
             out["controller.paper_matrices"] = False
-    if plant_fmu == LINEAR_PLANT:
+    if declared(plant_fmu, "plant")["DESIGN"] == "operating_point":
         out.update({f"plant.{n}": v for n, v in zip(("y_op", "i_op", "e_op"), point)})
     return out
 

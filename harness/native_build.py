@@ -37,6 +37,7 @@ from harness.native_sources import (
     instantiation_token,
     model_description,
     native_names,
+    no_native_line,
     source_files,
 )
 from harness.registry import FMU_SOURCES
@@ -149,16 +150,20 @@ def build_native(dest: str | Path, only: Iterable[str] | None = None, *,
     """Build (and validate) the native editions into ``dest/native/`` and
     ``dest/native/fmi3/``; returns ``{FMI version: {name: path}}``.
 
-    ``only`` names FMUs of the registry (default: every one with a native model file);
-    FMUBuildError for a name without one, a missing compiler, a failed compile or a failed
-    validation (the message names the FMU).
+    ``only`` names FMUs of the registry (default: all); one that declares no native model
+    (NATIVE_MODEL = None) is skipped with a note through ``log``. FMUBuildError for a name
+    outside the registry, a missing compiler, a failed compile or a failed validation (the
+    message names the FMU).
     """
-    names = native_names() if only is None else list(only)
-    missing = [n for n in names if n not in native_names()]
-    if missing:
-        raise FMUBuildError(f"{missing[0]}: no native edition (fmu_src/native/models/"
-                            f"{missing[0]}.c is missing); native FMUs: "
-                            f"{', '.join(native_names()) or 'none'}")
+    names = list(FMU_SOURCES) if only is None else list(only)
+    unknown = [n for n in names if n not in FMU_SOURCES]
+    if unknown:
+        raise FMUBuildError(f"{unknown[0]}: no such FMU; expected one of "
+                            f"{', '.join(FMU_SOURCES)}")
+    for name in (n for n in names if n not in native_names()):
+        if log is not None:
+            log(no_native_line(name) + ": skipped")
+    names = [n for n in names if n in native_names()]
     built: dict[int, dict[str, Path]] = {}
     for version in sorted(set(fmi_versions)):
         folder = Path(dest) / NATIVE_FOLDERS[version]

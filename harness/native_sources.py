@@ -23,7 +23,8 @@ from harness.errors import FMUBuildError
 from harness.registry import FMU_SOURCES, SOURCE_DIR, FMUSource
 
 __all__ = ["GENERATION_TOOL", "NATIVE_DIR", "build_description", "documentation",
-           "fmu_header", "instantiation_token", "model_description", "source_files",
+           "fmu_header", "instantiation_token", "model_description", "native_names",
+           "no_native_line", "source_files",
            "variables_header"]
 
 #: The C sources of the native editions (package data of mbss).
@@ -58,10 +59,14 @@ def instantiation_token(name: str) -> str:
 
 
 def model_files(name: str) -> list[Path]:
-    """The model sources of FMU ``name``: ``models/<name>.c`` and the shared ``models/mbss_*``
-    files (its helpers), then ``mbss_numerics.{c,h}``; FMUBuildError if the model is missing."""
+    """The model sources of FMU ``name``: ``models/<NATIVE_MODEL>`` (what its model class
+    declares) and the shared ``models/mbss_*`` files (its helpers), then
+    ``mbss_numerics.{c,h}``; FMUBuildError if it declares none or the file is missing."""
     models = NATIVE_DIR / "models"
-    own = models / f"{name}.c"
+    declared = FMU_SOURCES[name].properties["NATIVE_MODEL"]
+    if declared is None:
+        raise FMUBuildError(no_native_line(name))
+    own = models / declared
     if not own.is_file():
         raise FMUBuildError(f"{name}: no native model {own.relative_to(SOURCE_DIR.parent)}; "
                             f"expected one C file per FMU of the registry in fmu_src/native/"
@@ -223,5 +228,12 @@ def documentation(source: FMUSource, version: int, xml: bytes) -> str:
 
 
 def native_names() -> list[str]:
-    """The FMUs of the registry that have a native model file (the others cannot be built)."""
-    return [n for n in FMU_SOURCES if (NATIVE_DIR / "models" / f"{n}.c").is_file()]
+    """The FMUs of the registry whose model class declares a native model (NATIVE_MODEL); the
+    others have no native edition."""
+    return [n for n, s in FMU_SOURCES.items() if s.properties["NATIVE_MODEL"] is not None]
+
+
+def no_native_line(name: str) -> str:
+    """The note for an FMU without a native edition."""
+    return (f"{name}: no native edition (its model class declares NATIVE_MODEL = None; a C "
+            "model in fmu_src/native/models/ and its name there would give one)")

@@ -1,10 +1,14 @@
 """The FMU registry: the scripts in ``fmu_src/`` are the one list of FMUs.
 
 A model is a file ``fmu_src/<Name>.py`` that defines the slave class ``<Name>`` (the model
-identifier, the ``.fmu`` file name and the class name are one name). The build, the harness, the
-README tables and the cross-checks of the independent reference all read this registry; nothing
-else lists the FMUs. The other modules of ``fmu_src/`` (``mbss_*.py``) are shared helpers: each
-FMU ships the ones its script imports, directly or through another helper.
+identifier, the ``.fmu`` file name and the class name are one name), or such a file in a folder
+of ``$MBSS_MODEL_PATH`` (:data:`MODEL_PATH_VARIABLE`: extra model folders, ``os.pathsep``
+separated; their scripts import the helpers of ``fmu_src/`` as the shipped ones do). The build,
+the harness, the README tables and the cross-checks of the independent reference all read this
+registry, and what differs between FMUs is read from the properties their model classes declare
+(:attr:`FMUSource.properties`, :mod:`harness.declared`), never from their names. The other
+modules of ``fmu_src/`` (``mbss_*.py``) are shared helpers: each FMU ships the ones its script
+imports, directly or through another helper.
 
 The registry is found by reading the sources (:mod:`ast`), without importing them, so that
 listing the FMUs never imports the scripts under the top-level names the FMUs themselves use
@@ -22,14 +26,17 @@ import ast
 import functools
 import importlib
 import importlib.util
+import os
 import sys
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+from harness.declared import declared_properties
 from harness.errors import FMUBuildError
 
-__all__ = ["FMI_VERSIONS", "FMU_NAMES", "FMU_SOURCES", "FRONT_ENDS", "REQUIREMENTS", "SOURCE_DIR",
-           "FMUSource", "discover"]
+__all__ = ["FMI_VERSIONS", "FMU_NAMES", "FMU_SOURCES", "FRONT_ENDS", "MODEL_PATH_VARIABLE",
+           "REQUIREMENTS", "SOURCE_DIR", "FMUSource", "declared", "discover", "model_folders"]
 
 #: The folder of the FMU scripts (the ``fmu_src`` package: in the clone or in site-packages).
 SOURCE_DIR = Path(importlib.util.find_spec("fmu_src").origin).resolve().parent
@@ -42,6 +49,12 @@ _EMBEDDED = frozenset({"pythonfmu", "pythonfmu3"})
 FRONT_ENDS = {2: "mbss_fmi2", 3: "mbss_fmi3"}
 #: The FMI versions the build makes, in the order built.
 FMI_VERSIONS = tuple(FRONT_ENDS)
+#: The environment variable naming extra model folders (``os.pathsep`` separated).
+MODEL_PATH_VARIABLE = "MBSS_MODEL_PATH"
+#: The base class of each role, whose declared properties an FMU outside the registry (a path
+#: to an ``.fmu``) is taken to have.
+_ROLE_BASES = {"plant": ("mbss_plant_core", "PlantSlave"),
+               "controller": ("mbss_controller_core", "ControllerSlave")}
 
 
 @dataclass(frozen=True)
@@ -66,6 +79,13 @@ class FMUSource:
     modules: tuple[Path, ...]
     packages: tuple[str, ...]
 
+    @functools.cached_property
+    def properties(self) -> Mapping[str, object]:
+        """What its model class declares (:data:`harness.declared.PROPERTIES`: ROLE,
+        STATE_FROM_INPUTS, DESIGN, STEP_COST, NATIVE_MODEL), read from the sources (its bases'
+        values included). Raises FMUBuildError for a declaration that is not valid."""
+        return declared_properties(self.script, self.name, self.folders)
+
     def requirements(self) -> list[str]:
         """The lines of ``resources/requirements.txt``: one per package, from REQUIREMENTS.
 
@@ -86,23 +106,28 @@ class FMUSource:
         top-level names)."""
         return getattr(_import(self.script.parent, self.name), self.name)
 
+    @property
+    def folders(self) -> tuple[Path, ...]:
+        """Where its imports of helper modules are found: its own folder, then fmu_src/."""
+        return _folders(self.script)
+
     def slave_class(self, fmi_version: int = 2):
         """The slave class of the FMI ``fmi_version`` edition: the model behind its front end,
         the class the FMU's script defines."""
-        front = _import(self.script.parent, _front_end(self.name, fmi_version))
+        front = _import(SOURCE_DIR, _front_end(self.name, fmi_version))
         return front.edition(self.model_class())
 
     def edition_modules(self, fmi_version: int) -> tuple[Path, ...]:
         """The helper modules the FMI ``fmi_version`` edition ships: :attr:`modules` and the
         front end with what it imports."""
-        front = self.script.parent / f"{_front_end(self.name, fmi_version)}.py"
-        helpers, _ = _closure(front, self.script.parent)
+        front = SOURCE_DIR / f"{_front_end(self.name, fmi_version)}.py"
+        helpers, _ = _closure(front, self.folders)
         return tuple(sorted({*self.modules, front, *helpers}))
 
     @property
     def role(self) -> str:
         """``"plant"`` or ``"controller"``: the scenario table the FMU can fill."""
-        return self.model_class().ROLE
+        return self.properties["ROLE"]
 
     def parameter_defaults(self) -> dict[str, float | bool]:
         """``{parameter name: default}`` from the variable table (causality ``parameter``)."""
@@ -110,10 +135,38 @@ class FMUSource:
                 if v.causality == "parameter"}
 
 
-def discover(src_dir: Path = SOURCE_DIR) -> dict[str, FMUSource]:
-    """Every FMU script in ``src_dir``, ``{model identifier: FMUSource}`` sorted by name."""
-    scripts = sorted(p for p in src_dir.glob("*.py") if _defines_own_class(p))
-    return {p.stem: _source(p, src_dir) for p in scripts}
+def model_folders(environ: Mapping[str, str] = os.environ) -> tuple[Path, ...]:
+    """fmu_src/, then the folders of ``$MBSS_MODEL_PATH`` (each must exist)."""
+    extra = [Path(p).resolve() for p in environ.get(MODEL_PATH_VARIABLE, "").split(os.pathsep)
+             if p]
+    for folder in extra:
+        if not folder.is_dir():
+            raise FMUBuildError(f"{MODEL_PATH_VARIABLE}: {folder} is not a folder; expected "
+                                f"folders of model scripts separated by {os.pathsep!r}")
+    return tuple(dict.fromkeys([SOURCE_DIR, *extra]))
+
+
+def discover(src_dir: Path | None = None) -> dict[str, FMUSource]:
+    """Every FMU script in ``src_dir`` (default: :func:`model_folders`), ``{model identifier:
+    FMUSource}`` sorted by name. Raises FMUBuildError for a name two folders define."""
+    found: dict[str, Path] = {}
+    for folder in (model_folders() if src_dir is None else (Path(src_dir),)):
+        for script in sorted(p for p in folder.glob("*.py") if _defines_own_class(p)):
+            if script.stem in found:
+                raise FMUBuildError(f"{script.stem}: defined in {found[script.stem]} and in "
+                                    f"{script}; expected one model per name")
+            found[script.stem] = script
+    return {name: _source(found[name]) for name in sorted(found)}
+
+
+def declared(name: str, role: str) -> Mapping[str, object]:
+    """The declared properties of FMU ``name`` in the scenario table ``role``: the registry's,
+    or those of the role's base class for an FMU outside it (an ``.fmu`` given by path)."""
+    source = FMU_SOURCES.get(name)
+    if source is not None:
+        return source.properties
+    module, cls = _ROLE_BASES[role]
+    return declared_properties(SOURCE_DIR / f"{module}.py", cls, (SOURCE_DIR,))
 
 
 def _defines_own_class(path: Path) -> bool:
@@ -122,9 +175,14 @@ def _defines_own_class(path: Path) -> bool:
 
 
 def _import(folder: Path, module: str):
-    if str(folder) not in sys.path:
-        sys.path.insert(0, str(folder))
+    for path in reversed(_folders(folder / "_")):
+        if str(path) not in sys.path:
+            sys.path.insert(0, str(path))
     return importlib.import_module(module)
+
+
+def _folders(script: Path) -> tuple[Path, ...]:
+    return tuple(dict.fromkeys([script.parent, SOURCE_DIR]))
 
 
 def _front_end(name: str, fmi_version: int) -> str:
@@ -134,20 +192,22 @@ def _front_end(name: str, fmi_version: int) -> str:
     return FRONT_ENDS[fmi_version]
 
 
-def _source(script: Path, src_dir: Path) -> FMUSource:
-    helpers, packages = _closure(script, src_dir)
+def _source(script: Path) -> FMUSource:
+    folders = _folders(script)
+    helpers, packages = _closure(script, folders)
     return FMUSource(script.stem, script, tuple(sorted(helpers)), tuple(sorted(packages)))
 
 
-def _closure(script: Path, src_dir: Path) -> tuple[set[Path], set[str]]:
-    """The helper modules of ``src_dir`` that ``script`` imports, directly or not, and the
+def _closure(script: Path, folders: tuple[Path, ...]) -> tuple[set[Path], set[str]]:
+    """The helper modules of ``folders`` that ``script`` imports, directly or not, and the
     other packages they import (beyond the standard library and the embedded packages)."""
     helpers, packages, todo = set(), set(), [script]
     while todo:
         path = todo.pop()
         for module in _imported_modules(path):
-            local = src_dir / f"{module}.py"
-            if local.is_file():
+            local = next((f / f"{module}.py" for f in folders if (f / f"{module}.py").is_file()),
+                         None)
+            if local is not None:
                 if local not in helpers and local != script:
                     helpers.add(local)
                     todo.append(local)

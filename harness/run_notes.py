@@ -20,7 +20,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from harness.design_point import MODEL_PARAMETERS, SERVO, designed_parameters, y_ref_start
+from harness.design_point import MODEL_PARAMETERS, designed_parameters, y_ref_start
+from harness.registry import declared
 from harness.result import SimulationResult
 from harness.scenario import Scenario
 
@@ -29,26 +30,25 @@ __all__ = ["NO_EFFECT", "RunNotes", "in_force", "run_notes"]
 UNITS = {"M": "kg", "K": "N m^2/A^2", "R": "ohm", "L": "H", "g": "m/s^2", "y_op": "m",
          "i_op": "A", "e_op": "V"}
 NOMINAL = {"M": 0.2, "K": 0.01, "R": 10.0, "L": 0.5, "g": 9.8}  # eq. 9's rig, eq. 20's matrices
-LINEAR_PLANT = "MaglevLinearPlant"
 #: An operating point with a residual below these is an equilibrium (m/s^2, V).
 RESIDUAL_ACCELERATION, RESIDUAL_VOLTAGE = 1e-9, 1e-9
 
-#: (role, FMU test, switch, value that leaves them unused, names, why): parameters that have no
-#: effect while the switch has that value.
+#: (role, switch, value that leaves them unused, names, why): parameters that have no effect
+#: while the switch, a parameter of the FMU, has that value.
 NO_EFFECT = (
-    ("plant", lambda f: f == LINEAR_PLANT, "paper_matrices", True, MODEL_PARAMETERS,
+    ("plant", "paper_matrices", True, MODEL_PARAMETERS,
      "the linear plant then runs the paper's printed matrices (eq. 20)"),
-    ("controller", lambda f: f != SERVO, "paper_matrices", True, MODEL_PARAMETERS,
+    ("controller", "paper_matrices", True, MODEL_PARAMETERS,
      "the design then uses the paper's printed matrices (eq. 20)"),
-    ("controller", lambda f: True, "limit_voltage", False, ("e_min", "e_max", "anti_windup"),
+    ("controller", "limit_voltage", False, ("e_min", "e_max", "anti_windup"),
      "the voltage is not limited"),
-    ("controller", lambda f: f == SERVO, "consistent_operating_point", True,
+    ("controller", "consistent_operating_point", True,
      ("y_op", "i_op", "e_op"), "the servo designs at the equilibrium of its y_ref"),
-    ("controller", lambda f: f == SERVO, "use_lqr", True, ("p1", "p2", "p3", "p4"),
+    ("controller", "use_lqr", True, ("p1", "p2", "p3", "p4"),
      "the servo's gains are then LQR's"),
-    ("controller", lambda f: f == SERVO, "use_lqr", False, ("Q1", "Q2", "Q3", "Qz", "Ru"),
+    ("controller", "use_lqr", False, ("Q1", "Q2", "Q3", "Qz", "Ru"),
      "the servo's gains are then placed poles'"),
-    ("controller", lambda f: True, "estimate_from_operating_point", True,
+    ("controller", "estimate_from_operating_point", True,
      ("y_hat_start", "i_hat_start"), "the estimate then starts at the operating point"),
 )
 
@@ -87,48 +87,61 @@ def run_notes(result: SimulationResult, scenario: Scenario, overrides: Mapping[s
     for role in force:  # the values the FMUs report win (they are what ran)
         force[role].update(result.parameters.get(role, {}))
     ctrl_fmu = scenario.controller.fmu
-    point = _operating_point(scenario, force["controller"], defaults)
-    plant_model = _plant_model(scenario.plant.fmu, force["plant"])
-    warnings = [*_model_warning(scenario, force), *_equilibrium_warning(plant_model, point),
-                *_no_effect(scenario, given, force, defaults), *_sanity(result, scenario,
-                                                                      force["plant"])]
     switches = {role: {n: v for n, v in values.items() if isinstance(v, bool)}
                 for role, values in force.items()}
-    servo_ref = ctrl_fmu == SERVO and "controller.y_ref" not in scenario.inputs
-    return RunNotes(design=_design_lines(ctrl_fmu, force["controller"], point, scenario),
+    others = [*_no_effect(scenario, given, force, defaults),
+              *_sanity(result, scenario, force["plant"])]
+    if _design_kind(scenario) is None:
+        return RunNotes(design=[f"none: {ctrl_fmu} has no model-based design (its model class "
+                                "declares DESIGN = None)"], warnings=others, switches=switches)
+    point = _operating_point(scenario, force["controller"], defaults)
+    plant_model = _plant_model(force["plant"])
+    warnings = [*_model_warning(scenario, force), *_equilibrium_warning(plant_model, point),
+                *others]
+    servo_ref = _design_kind(scenario) == "set_point" and "controller.y_ref" not in scenario.inputs
+    return RunNotes(design=_design_lines(scenario, force["controller"], point),
                     warnings=warnings, switches=switches,
                     set_point=float(defaults["controller"].get("y_ref", 0.06)) if servo_ref
                     else None)
 
 
-def _controller_model(fmu: str, ctrl: Mapping) -> dict[str, float]:
+def _design_kind(scenario: Scenario) -> str | None:
+    """The controller's declared DESIGN (harness.registry.declared)."""
+    return declared(scenario.controller.fmu, "controller")["DESIGN"]
+
+
+def _at_set_point(scenario: Scenario, ctrl: Mapping) -> bool:
+    """Whether the controller designs at the equilibrium of its set point y_ref."""
+    return _design_kind(scenario) == "set_point" and bool(ctrl.get("consistent_operating_point"))
+
+
+def _controller_model(ctrl: Mapping) -> dict[str, float]:
     """The model the controller designs on: the paper's matrices stand for the nominal rig."""
-    paper = fmu != SERVO and bool(ctrl.get("paper_matrices"))
+    paper = bool(ctrl.get("paper_matrices"))
     return dict(NOMINAL) if paper else {n: float(ctrl[n]) for n in MODEL_PARAMETERS}
 
 
-def _plant_model(fmu: str, plant: Mapping) -> dict[str, float]:
-    paper = fmu == LINEAR_PLANT and bool(plant.get("paper_matrices"))
+def _plant_model(plant: Mapping) -> dict[str, float]:
+    paper = bool(plant.get("paper_matrices"))  # a parameter of the linear plant only
     return dict(NOMINAL) if paper else {n: float(plant[n]) for n in MODEL_PARAMETERS}
 
 
 def _operating_point(scenario: Scenario, ctrl: Mapping, defaults) -> tuple[float, float, float]:
     """The controller's linearisation point (y [m], i [A], e [V])."""
-    if scenario.controller.fmu == SERVO and bool(ctrl.get("consistent_operating_point")):
+    if _at_set_point(scenario, ctrl):
         y = y_ref_start(scenario, float(defaults["controller"].get("y_ref", 0.06)))
         i = y * math.sqrt(ctrl["M"] * ctrl["g"] / ctrl["K"])
         return y, i, ctrl["R"] * i
     return float(ctrl["y_op"]), float(ctrl["i_op"]), float(ctrl["e_op"])
 
 
-def _design_lines(fmu: str, ctrl: Mapping, point, scenario: Scenario) -> list[str]:
-    paper = fmu != SERVO and bool(ctrl.get("paper_matrices"))
-    if paper:
+def _design_lines(scenario: Scenario, ctrl: Mapping, point) -> list[str]:
+    if bool(ctrl.get("paper_matrices")):
         model = "the paper's printed matrices (eq. 20; the nominal rig at 0.06 m, 0.8 A)"
     else:
         model = "the analytic Jacobian of " + _values({n: ctrl[n] for n in MODEL_PARAMETERS})
     y, i, e = point
-    if fmu == SERVO and bool(ctrl.get("consistent_operating_point")):
+    if _at_set_point(scenario, ctrl):
         where = f"at the equilibrium of y_ref(t0) = {y:.6g} m: i = {i:.6g} A, e = {e:.6g} V"
     else:
         where = f"at y_op = {y:.6g} m, i_op = {i:.6g} A, e_op = {e:.6g} V"
@@ -147,14 +160,14 @@ def _differs(a: float, b: float) -> bool:
 
 
 def _model_warning(scenario: Scenario, force: Mapping) -> list[str]:
-    ctrl_model = _controller_model(scenario.controller.fmu, force["controller"])
-    plant_model = _plant_model(scenario.plant.fmu, force["plant"])
+    ctrl_model = _controller_model(force["controller"])
+    plant_model = _plant_model(force["plant"])
     diffs = [f"{n} = {ctrl_model[n]:.6g} vs {plant_model[n]:.6g} {UNITS[n]}"
              for n in MODEL_PARAMETERS if _differs(ctrl_model[n], plant_model[n])]
-    if scenario.plant.fmu == LINEAR_PLANT:
+    if declared(scenario.plant.fmu, "plant")["DESIGN"] == "operating_point":
         diffs += [f"{n} = {float(force['controller'][n]):.6g} vs {float(force['plant'][n]):.6g} "
                   f"{UNITS[n]}" for n in ("y_op", "i_op", "e_op")
-                  if scenario.controller.fmu != SERVO
+                  if _design_kind(scenario) != "set_point"
                   and _differs(float(force["controller"][n]), float(force["plant"][n]))]
     if not diffs:
         return []
@@ -183,10 +196,8 @@ def _equilibrium_warning(plant: Mapping, point) -> list[str]:
 def _no_effect(scenario: Scenario, given: Mapping, force: Mapping, defaults) -> list[str]:
     lines = []
     drives_force = any(v for _, v in scenario.inputs.get("plant.f_d", ()))
-    for role, applies, switch, unused_when, names, why in NO_EFFECT:
-        fmu = getattr(scenario, role).fmu
-        if not applies(fmu) or switch not in force[role] \
-                or bool(force[role][switch]) != unused_when:
+    for role, switch, unused_when, names, why in NO_EFFECT:
+        if switch not in force[role] or bool(force[role][switch]) != unused_when:
             continue
         shown = [n for n in names if n in given[role] and n in defaults[role]
                  and given[role][n] != defaults[role][n]

@@ -24,9 +24,8 @@ import numpy as np
 from reference import models
 from reference.errors import ScenarioError
 
-__all__ = ["SERVO_FMU", "Y_REF_START", "ServoController", "augmented", "servo_gain"]
+__all__ = ["Y_REF_START", "ServoController", "augmented", "servo_gain"]
 
-SERVO_FMU = "MaglevServoController"
 #: The start value of the input y_ref (m): the set point when a scenario does not drive it.
 Y_REF_START = 0.06
 
@@ -60,7 +59,7 @@ def servo_gain(p: dict, y_ref0: float, *, who: str) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class ServoController:
-    """The servo controller with the interface of :class:`reference.scenario.Controller`.
+    """The servo controller with the interface of :class:`reference.components.Controller`.
 
     ``z`` is the integral (1,) [m s]; ``ext`` the held external inputs, a mapping that holds
     ``"controller.y_ref"`` (m) when the scenario drives it.

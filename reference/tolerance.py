@@ -36,6 +36,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from reference.implemented import MODELS
+
 __all__ = [
     "LAST_BITS_ULPS",
     "allowed",
@@ -53,7 +55,8 @@ def file_kind(plant: str, fname: str) -> str:
     """The kind of computation behind a stored file: ``_ct.csv`` or the plant FMU's stepper."""
     if fname.endswith("_ct.csv"):
         return "continuous"
-    return "exact" if plant == "MaglevLinearPlant" else "stepwise"
+    model = MODELS.get(plant)
+    return "exact" if model is not None and model.linear else "stepwise"
 
 
 def ulp_of_range(stored: np.ndarray) -> float:

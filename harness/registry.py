@@ -28,6 +28,7 @@ import importlib
 import importlib.util
 import os
 import sys
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -136,25 +137,24 @@ class FMUSource:
 
 
 def model_folders(environ: Mapping[str, str] = os.environ) -> tuple[Path, ...]:
-    """fmu_src/, then the folders of ``$MBSS_MODEL_PATH`` (each must exist)."""
+    """fmu_src/, then the folders of ``$MBSS_MODEL_PATH`` that exist (as in ``PYTHONPATH``,
+    one that does not is left out)."""
     extra = [Path(p).resolve() for p in environ.get(MODEL_PATH_VARIABLE, "").split(os.pathsep)
              if p]
-    for folder in extra:
-        if not folder.is_dir():
-            raise FMUBuildError(f"{MODEL_PATH_VARIABLE}: {folder} is not a folder; expected "
-                                f"folders of model scripts separated by {os.pathsep!r}")
-    return tuple(dict.fromkeys([SOURCE_DIR, *extra]))
+    return tuple(dict.fromkeys([SOURCE_DIR, *(f for f in extra if f.is_dir())]))
 
 
 def discover(src_dir: Path | None = None) -> dict[str, FMUSource]:
     """Every FMU script in ``src_dir`` (default: :func:`model_folders`), ``{model identifier:
-    FMUSource}`` sorted by name. Raises FMUBuildError for a name two folders define."""
+    FMUSource}`` sorted by name. A name defined again in a later folder is the first folder's
+    (fmu_src/ first: a shipped FMU cannot be replaced), with a warning naming both files."""
     found: dict[str, Path] = {}
     for folder in (model_folders() if src_dir is None else (Path(src_dir),)):
         for script in sorted(p for p in folder.glob("*.py") if _defines_own_class(p)):
             if script.stem in found:
-                raise FMUBuildError(f"{script.stem}: defined in {found[script.stem]} and in "
-                                    f"{script}; expected one model per name")
+                warnings.warn(f"{script}: {script.stem} is {found[script.stem]} already; this "
+                              f"one is left out (expected one model per name)", stacklevel=2)
+                continue
             found[script.stem] = script
     return {name: _source(found[name]) for name in sorted(found)}
 

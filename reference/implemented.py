@@ -17,6 +17,7 @@ from __future__ import annotations
 import importlib.util
 import os
 import sys
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import partial
@@ -109,11 +110,17 @@ _BUILT_IN = {
 
 
 def extra_models(environ: Mapping[str, str] = os.environ) -> dict[str, Model]:
-    """The models of the ``<Name>_reference.py`` files in the folders of ``$MBSS_MODEL_PATH``."""
+    """The models of the ``<Name>_reference.py`` files in the folders of ``$MBSS_MODEL_PATH``
+    (one that does not exist is left out). A name implemented already keeps its first model,
+    with a warning; a file without a valid ``MODEL`` is a ScenarioError."""
     found: dict[str, Model] = {}
     for folder in (Path(p) for p in environ.get(MODEL_PATH_VARIABLE, "").split(os.pathsep) if p):
         for path in sorted(folder.glob(f"*{_SUFFIX}")):
             name = path.name[:-len(_SUFFIX)]
+            if name in _BUILT_IN or name in found:
+                warnings.warn(f"{path}: {name} is implemented already; this one is left out "
+                              "(expected one reference model per name)", stacklevel=2)
+                continue
             spec = importlib.util.spec_from_file_location(f"reference_model_{name}", path)
             module = sys.modules[spec.name] = importlib.util.module_from_spec(spec)
             spec.loader.exec_module(module)
@@ -121,9 +128,6 @@ def extra_models(environ: Mapping[str, str] = os.environ) -> dict[str, Model]:
             if not isinstance(model, Model) or model.role not in ("plant", "controller"):
                 raise ScenarioError(f"{path}: expected MODEL = reference.implemented.Model(...) "
                                     "with role 'plant' or 'controller'")
-            if name in _BUILT_IN or name in found:
-                raise ScenarioError(f"{path}: {name} is implemented already; expected one "
-                                    "reference model per name")
             found[name] = model
     return found
 

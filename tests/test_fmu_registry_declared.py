@@ -7,6 +7,7 @@ agrees with the declarations and with the variable tables.
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 
@@ -16,7 +17,8 @@ from harness.declared import PROPERTIES, declared_properties
 from harness.errors import FMUBuildError
 from harness.native_sources import NATIVE_DIR, native_names
 from harness.registry import FMU_NAMES, FMU_SOURCES, SOURCE_DIR, declared, discover
-from reference.implemented import MODELS, PLANT_OUTPUTS
+from reference.errors import ScenarioError
+from reference.implemented import MODELS, PLANT_OUTPUTS, extra_models
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The FMU names the harness may still write, and why: examples in docstrings and help texts.
@@ -106,3 +108,25 @@ def test_no_harness_module_names_an_fmu_but_in_examples():
             found[path.relative_to(ROOT).as_posix()] = count
     assert found == NAMED_IN_HARNESS
     assert not pattern.findall((ROOT / "build_fmu.py").read_text())
+
+
+def test_the_model_path_adds_folders_and_cannot_replace_a_shipped_fmu(tmp_path, monkeypatch):
+    (tmp_path / "MaglevPlant.py").write_text("class MaglevPlant:\n    pass\n")
+    (tmp_path / "Extra.py").write_text(
+        "from mbss_plant_core import PlantSlave\n\n\nclass Extra(PlantSlave):\n    pass\n")
+    monkeypatch.setenv("MBSS_MODEL_PATH", f"{tmp_path / 'missing'}{os.pathsep}{tmp_path}")
+    with pytest.warns(UserWarning, match=r"MaglevPlant\.py: MaglevPlant is .*fmu_src.*"
+                                         r"MaglevPlant\.py already; this one is left out"):
+        found = discover()
+    assert found["MaglevPlant"].script == SOURCE_DIR / "MaglevPlant.py"
+    assert found["Extra"].role == "plant" and found["Extra"].script == tmp_path / "Extra.py"
+    assert set(found) == {*FMU_NAMES, "Extra"}
+
+
+def test_the_reference_model_path_cannot_replace_a_shipped_model(tmp_path):
+    (tmp_path / "MaglevLQR_reference.py").write_text("MODEL = None\n")
+    (tmp_path / "Wrong_reference.py").write_text("MODEL = 3\n")
+    env = {"MBSS_MODEL_PATH": str(tmp_path)}
+    with pytest.warns(UserWarning, match="MaglevLQR is implemented already"), \
+            pytest.raises(ScenarioError, match=r"Wrong_reference\.py: expected MODEL = "):
+        extra_models(env)

@@ -93,6 +93,15 @@ def test_it_runs_and_meets_its_expectation(toy, ran):
 
 
 @pytest.mark.slow
+def test_a_design_for_it_is_refused_from_its_declaration(toy, ran):
+    refused = toy.run("run", toy.scenario, "--design", "keep_gap", "-o", str(toy.root / "x"))
+    assert refused.returncode == 2
+    assert refused.stderr.strip() == (
+        "mbss: error: --design keep_gap: ToyPI has no model-based design (its model class "
+        "declares DESIGN = None); expected no [design] table and no --design for it")
+
+
+@pytest.mark.slow
 def test_it_checks_against_the_reference_of_its_reference_model(toy, ran):
     refs = toy.root / "refs"
     made = toy.run(SCENARIO, "--scenario-dir", str(toy.root), "--out", str(refs),

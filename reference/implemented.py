@@ -76,7 +76,7 @@ class Model:
     linear: bool = False
     inputs: tuple[str, ...] = PLANT_OUTPUTS
     free_inputs: Mapping[str, float] = field(default_factory=dict)
-    design: str | None = "operating_point"
+    design: str | None = None
     state_from_inputs: bool = False
 
 
@@ -94,15 +94,17 @@ def _servo(fmu, params, h, inputs, y_ref0):
 _PARAMETERS = models.FMU_PARAMETERS
 _FORCE = {"f_d": 0.0}
 _BUILT_IN = {
-    "MaglevPlant": Model("plant", _PARAMETERS["MaglevPlant"], Plant, free_inputs=_FORCE,
-                         design=None),
+    "MaglevPlant": Model("plant", _PARAMETERS["MaglevPlant"], Plant, free_inputs=_FORCE),
     "MaglevLinearPlant": Model("plant", _PARAMETERS["MaglevLinearPlant"],
-                               partial(Plant, linear=True), linear=True, free_inputs=_FORCE),
+                               partial(Plant, linear=True), linear=True, free_inputs=_FORCE,
+                               design="operating_point"),
     "MaglevStateFeedback": Model("controller", _PARAMETERS["MaglevStateFeedback"],
-                                 _state_feedback()),
-    "MaglevLQR": Model("controller", _PARAMETERS["MaglevLQR"], _state_feedback("lqr")),
+                                 _state_feedback(), design="operating_point"),
+    "MaglevLQR": Model("controller", _PARAMETERS["MaglevLQR"], _state_feedback("lqr"),
+                       design="operating_point"),
     "MaglevObserverController": Model("controller", _PARAMETERS["MaglevObserverController"],
-                                      _state_feedback(observer=True), inputs=("y",)),
+                                      _state_feedback(observer=True), inputs=("y",),
+                                      design="operating_point"),
     "MaglevServoController": Model("controller", _PARAMETERS["MaglevServoController"], _servo,
                                    free_inputs={"y_ref": Y_REF_START}, design="set_point",
                                    state_from_inputs=True),

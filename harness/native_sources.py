@@ -235,5 +235,5 @@ def native_names() -> list[str]:
 
 def no_native_line(name: str) -> str:
     """The note for an FMU without a native edition."""
-    return (f"{name}: no native edition (its model class declares NATIVE_MODEL = None; a C "
-            "model in fmu_src/native/models/ and its name there would give one)")
+    return (f"{name}: no native edition (its model class declares NATIVE_MODEL = None, the "
+            "name of its C model in fmu_src/native/models/)")

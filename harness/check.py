@@ -35,6 +35,7 @@ from harness.check_text import (
     scenario_argument,
 )
 from harness.errors import ReferenceFormatError, ReferenceNotFoundError
+from harness.registry import declared
 from harness.result import SimulationResult
 from harness.scenario import Scenario
 from reference.opt import format_overrides
@@ -356,10 +357,7 @@ class CheckTask:
 
     def cost(self) -> float:
         """Rough run time: communication steps times the plant's declared ``STEP_COST``."""
-        from harness.registry import declared
-
-        return self.stored.opt["Steps"] * float(declared(self.stored.opt["Plant"],
-                                                         "plant")["STEP_COST"])
+        return self.stored.opt["Steps"] * declared(self.stored.opt["Plant"], "plant")["STEP_COST"]
 
 
 def check_one(task: CheckTask) -> tuple[SimulationResult, ScenarioCheck]:

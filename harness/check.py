@@ -35,6 +35,7 @@ from harness.check_text import (
     scenario_argument,
 )
 from harness.errors import ReferenceFormatError, ReferenceNotFoundError
+from harness.registry import declared
 from harness.result import SimulationResult
 from harness.scenario import Scenario
 from reference.opt import format_overrides
@@ -355,9 +356,8 @@ class CheckTask:
     engine: str | None = None  # the stepping loop (harness.cloop.ENGINES; None: the default)
 
     def cost(self) -> float:
-        """Rough run time: communication steps, the nonlinear plant's about twice as dear."""
-        nonlinear = self.stored.opt["Plant"] == "MaglevPlant"
-        return self.stored.opt["Steps"] * (2.0 if nonlinear else 1.0)
+        """Rough run time: communication steps times the plant's declared ``STEP_COST``."""
+        return self.stored.opt["Steps"] * declared(self.stored.opt["Plant"], "plant")["STEP_COST"]
 
 
 def check_one(task: CheckTask) -> tuple[SimulationResult, ScenarioCheck]:

@@ -146,14 +146,14 @@ _COMPARE = textwrap.dedent("""
     import numpy as np
     from fmpy import simulate_fmu
     from harness.container import input_signals, write_container
-    from harness.runs import run_session
+    from harness.session import simulate
     from harness.scenario import load_scenario
     path, out = sys.argv[1], sys.argv[2]
     scenario = load_scenario(path)
     box = write_container(path, output=out, algorithm="jacobi", build=False)
     got = simulate_fmu(out, stop_time=1.0, output_interval=scenario.step,
                        input=input_signals(scenario, box, stop_time=1.0))
-    want = run_session(scenario, algorithm="jacobi", stop_time=1.0).array
+    want = simulate(scenario, algorithm="jacobi", stop_time=1.0).array
     worst = {c: float(np.max(np.abs(got[c].astype(float) - want[c].astype(float))))
              for c in box.outputs}
     print(json.dumps({**worst, "rows": [len(got), len(want)]}))

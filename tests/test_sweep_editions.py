@@ -15,8 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from harness.master import simulate
-from harness.overrides import apply_overrides
+from harness.session import simulate
+from harness.overrides import configure
 from harness.scenario import SCENARIO_DIR, load_scenario
 from harness.sweep import validate
 from harness.sweep.engine import SweepOptions, run_sweep
@@ -72,7 +72,7 @@ def test_each_fmu_file_is_checked_once_and_each_scenario_gets_its_own(mixed, mon
 
 
 def _single_run(name: str, y_start: float, folder: Path) -> dict[str, str]:
-    scenario = apply_overrides(load_scenario(name), {"plant.y_start": y_start})
+    scenario = configure(load_scenario(name), {"plant.y_start": y_start})
     metrics = point_metrics(simulate(scenario.with_overrides(stop_time=STOP), fmu_dir=folder),
                             wall_s=0.0)
     return {m: format_cell(v) for m, v in metrics.items() if m != "wall_s"}

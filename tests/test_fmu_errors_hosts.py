@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -95,6 +96,22 @@ class Slave:
         self.fmu.freeInstance()
 
 
+def _rerun_alone(request, fmu_dir) -> bool:
+    """Run this test again, alone, in a fresh interpreter; True in the parent (the child's
+    verdict is asserted), False in the child.  For the tests with host logging on: after a
+    harness Session in the same process, a pythonfmu 0.7 FMU loaded later delivers nothing to
+    fmpy's default logger (seen with the shipped FMUs before and after the stderr lines; open,
+    docs/reliability.md), and a host that loads one FMU is what these tests stand for."""
+    if os.environ.get("MBSS_TEST_ALONE") == request.node.nodeid:
+        return False
+    env = {**os.environ, "MBSS_TEST_ALONE": request.node.nodeid, "MBSS_FMU_DIR": str(fmu_dir)}
+    done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                           request.node.nodeid], cwd=Path(__file__).resolve().parents[1],
+                          env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-2000:]
+    return True
+
+
 def _our_lines(text: str) -> list[str]:
     return [line for line in text.splitlines() if line.endswith(SUFFIX)]
 
@@ -121,7 +138,9 @@ def test_a_design_error_with_logging_off_is_one_stderr_line(version, fmu_dir, tm
 
 @pytest.mark.parametrize("version", [2, 3])
 def test_with_logging_on_the_logger_carries_it_and_nothing_is_printed_twice(
-        version, fmu_dir, tmp_path, capfd):
+        version, fmu_dir, tmp_path, capfd, request):
+    if _rerun_alone(request, fmu_dir):
+        return
     folder = fmu_dir if version == 2 else fmu_dir / "fmi3"
     slave = Slave(folder / "MaglevStateFeedback.fmu", tmp_path, version, logging_on=True)
     try:
@@ -135,8 +154,10 @@ def test_with_logging_on_the_logger_carries_it_and_nothing_is_printed_twice(
 
 
 @pytest.mark.parametrize("version", [2, 3])
-def test_logging_turned_off_later_is_seen(version, fmu_dir, tmp_path, capfd):
+def test_logging_turned_off_later_is_seen(version, fmu_dir, tmp_path, capfd, request):
     """fmi2SetDebugLogging / fmi3SetDebugLogging after instantiation: read at each error."""
+    if _rerun_alone(request, fmu_dir):
+        return
     folder = fmu_dir if version == 2 else fmu_dir / "fmi3"
     slave = Slave(folder / "MaglevPlant.fmu", tmp_path, version, logging_on=True)
     try:
@@ -341,8 +362,10 @@ def test_in_process_slaves_print_nothing_and_bad_addresses_read_as_unknown(capfd
                                                      (["logStatusWarning", "logStatusError"],
                                                       False)])
 def test_categories_the_host_enabled_count(version, categories, printed, fmu_dir, tmp_path,
-                                           capfd):
+                                           capfd, request):
     """Logging on with categories that leave errors out: the wrappers drop them, we print."""
+    if _rerun_alone(request, fmu_dir):
+        return
     folder = fmu_dir if version == 2 else fmu_dir / "fmi3"
     slave = Slave(folder / "MaglevPlant.fmu", tmp_path, version, logging_on=True)
     try:

@@ -29,6 +29,7 @@ from harness.errors import (
     UnknownScenarioError,
     nearest,
 )
+from harness.paths import read_toml, resolve_input
 from reference import schema
 
 __all__ = [
@@ -238,28 +239,19 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         The file is not valid TOML or does not follow the schema.
     """
     path = _resolve(name_or_path)
-    try:
-        with path.open("rb") as f:
-            data = tomllib.load(f)
+    try:  # not a regular file, too large, not UTF-8, nested too deeply: harness.paths
+        data = read_toml(path, "scenario")
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioSyntaxError(_syntax_message(path, exc)) from None
-    except UnicodeDecodeError as exc:  # TOML is UTF-8
-        raise ScenarioSyntaxError(f"{path}: not UTF-8 text ({exc.reason} at byte "
-                                  f"{exc.start})") from None
     _raise_first(schema.problems(data), where=str(path))
     return _build(data, path)
 
 
 def _resolve(name_or_path: str | Path) -> Path:
     text = str(name_or_path)
-    candidate = Path(text)
-    if candidate.is_file():
-        return candidate
-    if text.endswith(".toml") or "/" in text or "\\" in text:
-        raise UnknownScenarioError(f"{text}: no such scenario file")
-    shipped = SCENARIO_DIR / f"{text}.toml"
-    if shipped.is_file():
-        return shipped
+    path = resolve_input(text, SCENARIO_DIR, "scenario", UnknownScenarioError)
+    if path is not None:
+        return path
     known = scenario_names()
     raise UnknownScenarioError(
         f"{text}: unknown scenario{nearest(text, known)} (known: {', '.join(known)})"

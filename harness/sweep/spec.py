@@ -55,6 +55,7 @@ from harness.errors import (
     nearest,
 )
 from harness.limits import check_points
+from harness.paths import read_toml, resolve_input
 from harness.scenario import ALGORITHMS
 
 __all__ = ["DISTRIBUTIONS", "ROLES", "RUN_KEYS", "STUDY_DIR", "Axis", "Distribution", "Point",
@@ -156,17 +157,13 @@ def load_spec(name_or_path: str | Path, *, max_points: int | None = None) -> Swe
         Not valid TOML, or not a valid spec.
     """
     text = str(name_or_path)
-    path = Path(text)
-    if not path.is_file():
-        if text.endswith(".toml") or "/" in text or "\\" in text:
-            raise UnknownSweepError(f"{text}: no such sweep spec file")
-        path = STUDY_DIR / f"{text}.toml"
-        if not path.is_file():
-            known = spec_names()
-            raise UnknownSweepError(f"{text}: unknown sweep{nearest(text, known)} "
-                                    f"(shipped: {', '.join(known)}; or give a SPEC.toml path)")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    path = resolve_input(text, STUDY_DIR, "sweep spec", UnknownSweepError)
+    if path is None:
+        known = spec_names()
+        raise UnknownSweepError(f"{text}: unknown sweep{nearest(text, known)} "
+                                f"(shipped: {', '.join(known)}; or give a SPEC.toml path)")
+    try:  # not a regular file, too large, not UTF-8, nested too deeply: harness.paths
+        data = read_toml(path, "sweep spec")
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioSyntaxError(f"{path}: TOML syntax error: {exc}") from None
     return parse_spec(data, name=path.stem, path=path, max_points=max_points)

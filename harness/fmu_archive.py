@@ -13,7 +13,10 @@ An ``.fmu`` is a zip archive.  Before its model description is read or it is ext
   the sizes its members declare: refused before anything is decompressed (a member whose data
   is longer than it declares fails its CRC check, so no size a header understates gets through).
 
-:func:`read_model_description` and :func:`extract_fmu` check first; extraction goes into a
+:func:`read_model_description` and :func:`extract_fmu` check first (a model description that
+is not well-formed XML or not a valid FMI one is refused too); :func:`check_binary` refuses, before
+anything is loaded, an FMU without a library for this platform or whose library is not one (not
+ELF on Linux, say); extraction goes into a
 private temporary folder (mode 0700) under :func:`temp_root`, the one folder of the whole
 process tree: the process that makes it removes it at exit, with what its worker processes
 extracted there too (they inherit it, and leave through ``os._exit`` without cleaning up).
@@ -33,8 +36,8 @@ from pathlib import Path, PurePosixPath
 from harness.errors import FMUFileError, FMUNotFoundError
 from harness.limits import limit
 
-__all__ = ["MAX_UNPACKED", "check_fmu_archive", "extract_fmu", "read_model_description",
-           "temp_root"]
+__all__ = ["MAX_UNPACKED", "check_binary", "check_fmu_archive", "extract_fmu",
+           "read_model_description", "temp_root"]
 
 #: Bytes an FMU may take unpacked (ours take about 1 MB); ``$MBSS_MAX_FMU_UNPACKED`` changes it.
 MAX_UNPACKED = 1 << 30
@@ -103,10 +106,56 @@ def _size_problems(members: list[zipfile.ZipInfo]) -> list[str]:
 
 
 def read_model_description(path: str | Path):
-    """fmpy's model description of the checked FMU file ``path``."""
+    """fmpy's model description of the checked FMU file ``path``.
+
+    Raises :class:`FMUFileError` for a ``modelDescription.xml`` that does not parse (malformed
+    XML; entities are not resolved) or is not a valid FMI model description.
+    """
     from fmpy import read_model_description as fmpy_read
 
-    return fmpy_read(str(check_fmu_archive(path)))
+    checked = check_fmu_archive(path)
+    try:
+        return fmpy_read(str(checked))
+    except Exception as exc:  # noqa: BLE001 - lxml, fmpy's schema check, a missing attribute
+        what = " ".join(str(exc).split())[:300] or type(exc).__name__
+        raise FMUFileError(f"{path}: its modelDescription.xml is not a valid FMI model "
+                           f"description ({type(exc).__name__}: {what})") from None
+
+
+#: The first bytes of a shared library of each operating system (ELF; Mach-O thin and fat; PE).
+_LIBRARY_MAGIC = {"linux": (b"\x7fELF",), "darwin": (b"\xcf\xfa\xed\xfe", b"\xce\xfa\xed\xfe",
+                                                 b"\xca\xfe\xba\xbe"), "win32": (b"MZ",)}
+
+
+def check_binary(path: str | Path, md) -> str:
+    """Raise :class:`FMUFileError` unless the FMU ``path`` (model description ``md``) holds a
+    shared library for this platform that starts as one of this operating system does.
+
+    Returns the member's name. Nothing is extracted or loaded: a library that passes can still
+    fail to load (a missing dependency), which :class:`harness.instance.Instance` reports.
+    """
+    import sys
+
+    import fmpy
+
+    version = str(md.fmiVersion)
+    folder = fmpy.platform_tuple if version.startswith("3.") else fmpy.platform
+    identifier = (md.coSimulation or md.modelExchange).modelIdentifier
+    member = f"binaries/{folder}/{identifier}{fmpy.sharedLibraryExtension}"
+    with zipfile.ZipFile(check_fmu_archive(path)) as zf:
+        names = zf.namelist()
+        if member not in names:
+            built = sorted({n.split("/")[1] for n in names
+                            if n.startswith("binaries/") and n.count("/") >= 2})
+            raise FMUFileError(f"{path}: no binary for this platform ({member}); the FMU has "
+                               f"binaries for: {', '.join(built) or 'none'}")
+        with zf.open(member) as f:
+            head = f.read(8)
+    magic = next((m for key, m in _LIBRARY_MAGIC.items() if sys.platform.startswith(key)), ())
+    if magic and not head.startswith(magic):
+        raise FMUFileError(f"{path}: {member} is not a shared library of this system (its first "
+                           f"bytes are {head[:4]!r}, expected {magic[0]!r})")
+    return member
 
 
 def temp_root() -> str:

@@ -47,8 +47,8 @@ from fmpy.fmi2 import (
 )
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
 
-from harness.errors import ScenarioTypeError, ScenarioValueError
-from harness.fmu_archive import extract_fmu, read_model_description
+from harness.errors import FMUFileError, ScenarioTypeError, ScenarioValueError
+from harness.fmu_archive import check_binary, extract_fmu, read_model_description
 from harness.fmus import install_exit_guard, track_library
 from harness.wiring import FMUInterface, kind
 
@@ -181,12 +181,13 @@ class Instance:
     def load(self) -> None:
         """Extract and load the FMU and instantiate it (logging on, messages captured)."""
         install_exit_guard()  # before loading: see harness.fmus on pythonfmu and exit
-        self.slave = self._SLAVE(
-            guid=self.md.guid,
-            unzipDirectory=extracted(self.path),
-            modelIdentifier=self.name,
-            instanceName=self.role,
-        )
+        check_binary(self.path, self.md)  # this platform's, and a library: before extracting
+        try:
+            self.slave = self._SLAVE(guid=self.md.guid, unzipDirectory=extracted(self.path),
+                                     modelIdentifier=self.name, instanceName=self.role)
+        except Exception as exc:  # noqa: BLE001 - fmpy wraps the loader's OSError in Exception
+            raise FMUFileError(f"{self.path}: its binary cannot be loaded "
+                               f"({' '.join(str(exc).split())})") from None
         track_library(self.slave.dll)
         self.env = next(_ENV_IDS)
         _LOG_TARGETS[self.env] = self

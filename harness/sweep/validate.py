@@ -17,9 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from fmpy import read_model_description
-
 from harness.errors import ScenarioTypeError, UnknownParameterError, nearest
+from harness.fmu_archive import check_binary, read_model_description
 from harness.fmus import fmu_path
 from harness.limits import check_points
 from harness.overrides import overrides_text
@@ -107,7 +106,8 @@ def _scenario_names(spec: SweepSpec) -> list[str]:
 
 def _parameters(path: Path) -> dict[str, str]:
     """Settable parameters of the FMU file: name -> FMI type."""
-    md = read_model_description(str(path))
+    md = read_model_description(path)  # the archive checked first, as for mbss run
+    check_binary(path, md)  # a binary the workers can load: refused here, not once per point
     return {v.name: kind(v.type) for v in md.modelVariables
             if v.causality == "parameter" and v.variability != "constant"}
 

@@ -97,7 +97,8 @@ def run_scenario(
     Raises
     ------
     ConfigurationError
-        (subclasses of) for a bad scenario name/file, override, FMU, parameter or connection.
+        (subclasses of) for a bad scenario name/file, override, FMU, parameter or connection;
+        FMURefusedError when an FMU refuses its configuration at initialisation.
     """
     from harness.runs import describe_roles, run_session
 
@@ -110,6 +111,7 @@ def run_scenario(
     overrides = dict(overrides or {})
     result = run_session(scenario, overrides, fmu_dir=folder, algorithm=algorithm, step=step,
                          stop_time=stop_time, engine=engine)
+    result.raise_if_refused()  # a parameter an FMU refused at initialisation: exit 2
     fmus = describe_roles(scenario, fmu_dir=folder)
     summary = summarize(result, scenario, calculated=_calculated(result, fmus),
                         overrides=overrides, fmus=fmus, expect=expect)
@@ -291,6 +293,8 @@ def _check(args) -> int:
     print("\n".join([*lines, format_table(checks)]))  # the verdict line stays last
     if args.output_dir:
         print(f"overlay figures: {args.output_dir}/<scenario>_check.png")
+    for run in runs:  # an FMU refused a parameter: a configuration error (exit 2), table kept
+        run.result.raise_if_refused()
     return EXIT_OK if all(c.passed for c in checks) and not unmet else EXIT_FAILED
 
 

@@ -26,6 +26,7 @@ __all__ = [
     "ScenarioValueError",
     "FMUNotFoundError",
     "FMUFileError",
+    "FMURefusedError",
     "FMUBuildError",
     "UnknownVariableError",
     "UnknownParameterError",
@@ -81,6 +82,11 @@ class FMUNotFoundError(ConfigurationError, FileNotFoundError):
 class FMUFileError(ConfigurationError, ValueError):
     """An FMU file that is not a well-formed, safe FMU archive (not a zip, truncated, a member
     outside its folder, a link): refused before anything is extracted."""
+
+
+class FMURefusedError(ConfigurationError, ValueError):
+    """An FMU that refused the configuration at initialisation (a parameter out of range, a
+    start value below the magnet face, a design that cannot be made): the run did not start."""
 
 
 class FMUBuildError(ConfigurationError, RuntimeError):

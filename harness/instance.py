@@ -384,6 +384,7 @@ class FMUFailureError(Exception):
     def __init__(self, inst: Instance, what: str, t: float, *, from_log: bool = False):
         super().__init__(what)
         self.inst, self.what, self.t, self.from_log = inst, what, t, from_log
+        self.initialisation = False  # raised by harness.loop.initialise: a refused setting
 
     def message(self) -> str:
         """One line: the FMU, its role, the time, what failed and what the FMU logged."""
@@ -394,6 +395,16 @@ class FMUFailureError(Exception):
             m for _, m in self.inst.messages[-1:]
         ]
         return text + (f"; FMU log: {' | '.join(logged)}" if logged else "; the FMU logged nothing")
+
+    def refusal(self) -> str:
+        """One line for a failure at initialisation: the FMU, its role and the reason it gave
+        (which names the parameter), e.g. ``MaglevPlant (plant) refused its configuration at
+        initialisation: exitInitializationMode: M must be > 0, got -1.0``."""
+        logged = [m for s, m in self.inst.messages if s >= fmi2Error]
+        reason = (self.what.removeprefix("logged an error: ") if self.from_log else
+                  " | ".join(logged) or f"{self.what}; the FMU logged nothing")
+        return f"{self.inst.name} ({self.inst.role}) refused its configuration at " \
+               f"initialisation: {reason}"
 
 
 def failure(inst: Instance, exc: FMICallException, t: float) -> FMUFailureError:

@@ -41,7 +41,7 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Boolean, fmi2Real, fmi2ValueReference, fmi2Warning
 
-from harness.instance import Instance, call, check_logged_errors, failure
+from harness.instance import FMUFailureError, Instance, call, check_logged_errors, failure
 from harness.interrupt import REQUESTED, signal_name
 from harness.scenario import Scenario
 from harness.wiring import Connection
@@ -239,8 +239,18 @@ def initialise(insts: Mapping[str, Instance], scenario: Scenario, errors: list, 
     """setupExperiment, enterInitializationMode, parameters (and the t0 values of the
     ``[inputs]`` feeds), exitInitializationMode (both FMUs).
 
-    Raises FMUFailureError for a failed call or an error-status log message.
+    Raises FMUFailureError for a failed call or an error-status log message, marked as one
+    of initialisation (``initialisation = True``: the FMU refused the configuration).
     """
+    try:
+        _initialise(insts, scenario, errors, feeds)
+    except FMUFailureError as exc:
+        exc.initialisation = True
+        raise
+
+
+def _initialise(insts: Mapping[str, Instance], scenario: Scenario, errors: list,
+                feeds: Mapping) -> None:
     t0, stop = scenario.start_time, scenario.stop_time
     specs = {"plant": scenario.plant, "controller": scenario.controller}
     for inst in insts.values():

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.errors import OutputError
+from harness.errors import FMURefusedError, OutputError
 from reference import atomic, schema
 
 __all__ = ["SIGNAL_UNITS", "STATUSES", "SimulationResult", "atomic_output", "write_csv"]
@@ -61,6 +61,11 @@ class SimulationResult:
     engine : str
         The stepping loop that ran: ``"python"`` (:mod:`harness.loop`) or ``"compiled"``
         (:mod:`harness.cloop`); the same trace either way.
+    refused : str
+        Set when the run failed at initialisation (status ``error``, no row): one line saying
+        which FMU refused the configuration (a parameter, a start value, a design) and why.
+        That is a configuration error (:meth:`raise_if_refused`; the command line exits 2),
+        not a run that failed on its way (exit 1). Empty otherwise.
     """
 
     array: np.ndarray
@@ -75,11 +80,19 @@ class SimulationResult:
     log: tuple[str, ...] = ()
     wall_time: float = 0.0
     engine: str = "python"
+    refused: str = ""
 
     @property
     def ok(self) -> bool:
         """True if the run did not fail (status ``ok``, ``bound`` or ``contact``)."""
         return self.status != "error"
+
+    def raise_if_refused(self) -> None:
+        """Raise :class:`~harness.errors.FMURefusedError` (a configuration error) if an FMU
+        refused the configuration at initialisation (:attr:`refused`); its message is the
+        run's: the FMU, its role and what it logged (the parameter and the reason)."""
+        if self.refused:
+            raise FMURefusedError(f"{self.scenario}: {self.refused}")
 
     @property
     def complete(self) -> bool:

@@ -279,6 +279,9 @@ def test_design_error_logged_at_initialisation_is_a_failure(fmu_dir):
     assert result.message.startswith("MaglevStateFeedback (controller) failed at t = 0 s:")
     assert "repeated" in result.message and "p1" in result.message
     assert len(result.array) == 0
+    assert result.refused.startswith("MaglevStateFeedback (controller) refused its "
+                                     "configuration at initialisation: exitInitializationMode: "
+                                     "p1: pole -5.0 is repeated")
 
 
 def test_discard_in_do_step_names_the_fmu_and_time(fmu_dir, monkeypatch):
@@ -291,9 +294,26 @@ def test_discard_in_do_step_names_the_fmu_and_time(fmu_dir, monkeypatch):
     )
     assert "discard" in result.message and "FMU log:" in result.message
     assert len(result.array) == 1  # the row at t_0, recorded before the failing step
+    assert result.refused == ""  # it failed on its way, not at initialisation
 
 
-def test_failed_run_cli_exit_1_writes_nothing(tmp_path, fmu_dir, capsys):
+def test_refused_at_initialisation_cli_exit_2_writes_nothing(tmp_path, fmu_dir, capsys):
+    text = edited("p2 = -10.0", "p2 = -5.0").replace("p3 = -20.0", "p3 = -5.0")
+    path = scenario_file(tmp_path, text, "repeated_poles")
+    out = tmp_path / "out"
+    assert main(["run", str(path), "-o", str(out), "--fmu-dir", str(fmu_dir)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err.startswith("mbss: error: repeated_poles: MaglevStateFeedback "
+                                   "(controller) refused its configuration at initialisation: ")
+    assert "p1: pole -5.0 is repeated" in captured.err and len(captured.err.splitlines()) == 1
+    assert not out.exists()
+
+
+def test_failed_run_cli_exit_1_writes_nothing(tmp_path, fmu_dir, capsys, monkeypatch):
+    # With the check of logged errors off, the design error is the first doStep's discard: a
+    # run that fails on its way (exit 1), not a refusal at initialisation (exit 2).
+    monkeypatch.setattr(harness.loop, "check_logged_errors", lambda errors, t: None)
     text = edited("p2 = -10.0", "p2 = -5.0").replace("p3 = -20.0", "p3 = -5.0")
     path = scenario_file(tmp_path, text, "repeated_poles")
     out = tmp_path / "out"

@@ -198,12 +198,19 @@ def test_summary_prints_the_designed_gains(fmus_env, tmp_path, capsys):
     assert re.search(r"G1 = -33\.8 1/s, G2 = -605\.7\d* 1/s2, G3 = 28\.3\d* A/\(m\.s\)", out)
 
 
-def test_a_failed_runs_summary_has_no_nan_lines(fmus_env, tmp_path, capsys):
+def test_a_failed_runs_summary_has_no_nan_lines(fmus_env, tmp_path, capsys, monkeypatch):
+    # A design error is refused at initialisation (exit 2, tests/test_bad_input.py); with the
+    # check of logged errors off it surfaces as the first doStep's discard: a failed run.
+    import harness.loop
+
+    monkeypatch.setattr(harness.loop, "check_logged_errors", lambda errors, t: None)
     argv = ["run", "linear_state_feedback", "-o", str(tmp_path), "--set", "controller.p2=-5",
             "--set", "controller.p3=-5"]
     assert main(argv) == 1
     out = capsys.readouterr().out
-    assert "nan" not in out.lower()
+    # the status line quotes the FMU's log (which says a value "is not a number (nan)")
+    assert [line for line in out.splitlines()
+            if "nan" in line.lower() and not line.startswith("status:")] == []
     assert "status:         error (MaglevStateFeedback (controller) failed at t = 0 s" in out
     assert "pole -5.0 is repeated 3 times" in out
     assert "expectation:    NOT met: the run failed" in out

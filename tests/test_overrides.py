@@ -199,18 +199,16 @@ def test_summary_prints_the_designed_gains(fmus_env, tmp_path, capsys):
 
 
 def test_a_failed_runs_summary_has_no_nan_lines(fmus_env, tmp_path, capsys, monkeypatch):
-    # A design error is refused at initialisation (exit 2, tests/test_bad_input.py); with the
-    # check of logged errors off it surfaces as the first doStep's discard: a failed run.
-    import harness.loop
+    # A design error is refused at initialisation (exit 2, tests/test_bad_input.py); with that
+    # refusal off, the summary of the failed run (no row) is what a run failed at t0 prints.
+    from harness.result import SimulationResult
 
-    monkeypatch.setattr(harness.loop, "check_logged_errors", lambda errors, t: None)
+    monkeypatch.setattr(SimulationResult, "raise_if_refused", lambda self: None)
     argv = ["run", "linear_state_feedback", "-o", str(tmp_path), "--set", "controller.p2=-5",
             "--set", "controller.p3=-5"]
     assert main(argv) == 1
     out = capsys.readouterr().out
-    # the status line quotes the FMU's log (which says a value "is not a number (nan)")
-    assert [line for line in out.splitlines()
-            if "nan" in line.lower() and not line.startswith("status:")] == []
+    assert "nan" not in out.lower()
     assert "status:         error (MaglevStateFeedback (controller) failed at t = 0 s" in out
     assert "pole -5.0 is repeated 3 times" in out
     assert "expectation:    NOT met: the run failed" in out

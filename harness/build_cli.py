@@ -11,6 +11,7 @@ builds what the build always built.
 from __future__ import annotations
 
 from harness.fmus import FMU_DIR_LOOKUP, resolve_fmu_dir
+from harness.paths import output_dir
 
 __all__ = ["add_arguments", "build_requested", "handle"]
 
@@ -66,6 +67,8 @@ def handle(args) -> int:
         print(markdown_tables())
         return 0
     versions = (2, 3) if args.fmi_version == "both" else (int(args.fmi_version),)
-    build_requested(resolve_fmu_dir(args.dest), args.only, fmi_versions=versions,
+    dest = resolve_fmu_dir(args.dest)
+    output_dir(dest, "--dest")  # a file there: refused before anything is built
+    build_requested(dest, args.only, fmi_versions=versions,
                     edition=args.edition)
     return 0

@@ -100,8 +100,11 @@ def run_scenario(
         (subclasses of) for a bad scenario name/file, override, FMU, parameter or connection;
         FMURefusedError when an FMU refuses its configuration at initialisation.
     """
+    from harness import paths
     from harness.runs import describe_roles, run_session
 
+    paths.output_dir(output_dir, "-o")  # a file there, or a stem that is a path: refused
+    paths.file_stem(name, "--name")  # before the run, not after it
     base = load_scenario(name_or_file)
     scenario = base.with_overrides(fmi_version=fmi_version, edition=edition)
     folder = resolve_fmu_dir(fmu_dir)

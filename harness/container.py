@@ -41,6 +41,7 @@ from harness.errors import MissingExtraError, ScenarioValueError, UsageError
 from harness.fmu_archive import read_model_description
 from harness.fmus import ensure_fmus, fmu_path, resolve_fmu_dir
 from harness.overrides import apply_overrides
+from harness.paths import output_file
 from harness.result import atomic_output
 from harness.scenario import ALGORITHMS, Scenario, load_scenario
 from harness.wiring import ROLES, FMUInterface, column_names, plan_connections
@@ -219,6 +220,7 @@ def write_container(
                              log=log, edition=scenario.edition)
     plan = plan_container(scenario, overrides=overrides, algorithm=algorithm, fmu_dir=folder)
     target = Path(output) if output is not None else Path("out") / f"{scenario.name}.fmu"
+    output_file(target, "-o")  # a folder there, or a file where the folder should be: refused
     return _build(node_class, plan, target, fmu_dir=folder)
 
 

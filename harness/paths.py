@@ -121,18 +121,20 @@ def read_toml(path: Path, what: str) -> dict:
                                   f"one another); expected a {what} file") from None
 
 
-def output_dir(path: str | Path, option: str) -> Path:
+def output_dir(path: str | Path, option: str, *, given: str | Path | None = None) -> Path:
     """``path`` as a folder to write into: refused (:class:`OutputError`) if it, or a folder
-    above it, exists and is not a folder. Nothing is created."""
+    above it, exists and is not a folder (``given``: what the user wrote, if not ``path``).
+    Nothing is created."""
     path = Path(path)
+    shown = path if given is None else Path(given)
     for place in (path, *path.parents):
         kind = input_kind(place)
         if kind is None:
             continue  # made when the first file is written
         if kind != "a folder":
             what = "a file" if kind == "" else kind
-            where = "" if place == path else f"{place} "
-            raise OutputError(f"{option} {path}: {where}is {what}; expected a folder")
+            where = "" if place == shown else f"{place} "
+            raise OutputError(f"{option} {shown}: {where}is {what}; expected a folder")
         break
     return path
 
@@ -144,7 +146,7 @@ def output_file(path: str | Path, option: str) -> Path:
     kind = input_kind(path)
     if kind:
         raise OutputError(f"{option} {path}: is {kind}; expected a file name to write")
-    output_dir(path.parent, option)
+    output_dir(path.parent, option, given=path)
     return path
 
 

@@ -60,6 +60,7 @@ from harness.paper.study_page import (
     study_job,
     study_pages,
 )
+from harness.paths import output_dir
 from harness.result import SimulationResult, atomic_output
 from harness.scenario import PAPER_SCENARIOS, load_scenario
 from harness.summary import summarize
@@ -166,6 +167,7 @@ def write_report(out_dir: str | Path, *, fmu_dir=None, fmu_paths=None,
     from harness.scenario import scenario_names
 
     wall, cpu = time.perf_counter(), time.process_time()
+    output_dir(out_dir, "-o")  # a file there: refused before any scenario runs
     if workers is None or workers > 1:  # the workers' imports, while the jobs are prepared
         start_workers(_PRELOAD)
     out = Path(out_dir)

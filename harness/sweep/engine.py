@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from harness.folder_lock import hold
+from harness.paths import output_dir
 from harness.scenario import SCENARIO_DIR, Bounds, Scenario, load_scenario
 from harness.sweep.metrics import METRICS, point_metrics
 from harness.sweep.spec import RUN_KEYS, Point, SweepSpec, load_spec
@@ -315,6 +316,7 @@ def run_sweep(spec: SweepSpec | str | Path, out_dir: str | Path, *,
         different spec; nothing has run then.
     """
     t0 = time.perf_counter()
+    output_dir(out_dir, "-o")  # a file there: refused before anything is checked or run
     spec = spec if isinstance(spec, SweepSpec) else load_spec(spec)
     checked = check_sweep(spec, fmu_dir=options.fmu_dir, fmu_paths=options.fmu_paths,
                           overrides=options.overrides, max_points=options.max_points,

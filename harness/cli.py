@@ -6,7 +6,9 @@ a subcommand, add one entry there.
 
 Exit codes (:mod:`harness.commands`): 0 success, 1 a failed simulation or check (including an
 unmet expectation), 2 bad usage, configuration or input: every
-:class:`~harness.errors.MbssError` becomes one line on stderr, ``mbss: error: <message>``.
+:class:`~harness.errors.MbssError` becomes one line on stderr, ``mbss: error: <message>``, and so
+does an operating-system error about the place written (a full disk, a read-only file system:
+:func:`harness.paths.os_error_message`).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import sys
 from harness.commands import COMMANDS, EXIT_OK, EXIT_USAGE
 from harness.errors import MbssError, UsageError
 from harness.fmus import package_version
+from harness.paths import os_error_message
 
 __all__ = ["build_parser", "main"]
 
@@ -48,6 +51,11 @@ def main(argv: list[str] | None = None) -> int:
         return args._handler(args)
     except MbssError as exc:
         print(f"mbss: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return EXIT_USAGE
+    except OSError as exc:  # a full disk, a read-only place, where no typed check caught it
+        if (message := os_error_message(exc)) is None:
+            raise  # not about the place: a bug, with its traceback
+        print(f"mbss: error: {message}", file=sys.stderr)
         return EXIT_USAGE
     except SystemExit as exc:  # --help and --version exit through argparse
         return exc.code if isinstance(exc.code, int) else EXIT_OK

@@ -128,14 +128,24 @@ def atomic_output(path: str | Path) -> Iterator[Path]:
     Raises
     ------
     OutputError
-        The folder or the temporary file cannot be created there.
+        The folder or the temporary file cannot be created there, or writing it failed for a
+        reason of the place (:data:`harness.paths.WRITE_ERRNOS`: a full disk, a quota, a
+        read-only file system, ...): the temporary file is removed, ``path`` is untouched.
     """
+    from harness.paths import WRITE_ERRNOS
+
     with contextlib.ExitStack() as stack:
         try:
             tmp = stack.enter_context(atomic.atomic_output(path))
         except OSError as exc:
             raise OutputError(f"{path}: cannot write there ({exc.strerror or exc})") from None
-        yield tmp
+        try:
+            yield tmp
+        except OSError as exc:
+            if exc.errno not in WRITE_ERRNOS:
+                raise
+            raise OutputError(f"{path}: cannot write there ({exc.strerror or exc}); nothing "
+                              "of it was written (the partial file removed)") from None
 
 
 def write_csv(result: SimulationResult, path: str | Path) -> Path:

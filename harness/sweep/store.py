@@ -13,6 +13,7 @@ not vary, messages on one line.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
@@ -22,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.errors import SweepResultsMismatchError
+from harness.errors import OutputError, SweepResultsMismatchError
 from harness.result import STATUSES, atomic_output
 from harness.sweep.metrics import METRICS
 
@@ -92,16 +93,35 @@ class ResultsStore:
         return len(self.done)
 
     def append(self, rows: Iterable[Mapping]) -> None:
-        """Write complete lines for ``rows`` (dicts by column), flush and fsync them."""
+        """Write complete lines for ``rows`` (dicts by column), flush and fsync them.
+
+        Raises :class:`OutputError` when the disk is full (or the file cannot be written for
+        another reason of the place): the rows written before are kept, a partial line is cut
+        off by ``--resume``, which goes on from there.
+        """
         buf = io.StringIO()
         writer = csv.writer(buf, lineterminator="\n")
-        for row in rows:
-            cells = [format_cell(row.get(c)) for c in self.columns]
-            self.done[int(row["point"])] = cells
-            writer.writerow(cells)
-        self._file.write(buf.getvalue())
-        self._file.flush()
-        os.fsync(self._file.fileno())
+        cells = {int(row["point"]): [format_cell(row.get(c)) for c in self.columns]
+                 for row in rows}
+        writer.writerows(cells.values())
+        try:
+            self._file.write(buf.getvalue())
+            self._file.flush()
+            os.fsync(self._file.fileno())
+        except OSError as exc:
+            self._abandon()
+            raise OutputError(
+                f"{self.csv_path}: cannot write there ({exc.strerror or exc}); the "
+                f"{len(self.done)} rows written before this batch are kept (the rows of it that "
+                "reached the disk whole are reused too): make room, then run the same command "
+                "with --resume") from None
+        self.done.update(cells)
+
+    def _abandon(self) -> None:
+        """Close the file after a failed write without writing its buffer again."""
+        file, self._file = self._file, None
+        with contextlib.suppress(OSError):
+            file.close()
 
     def finish(self) -> list[Path]:
         """Close; rewrite results.csv in point order; write results.parquet if possible."""

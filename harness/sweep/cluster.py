@@ -23,11 +23,13 @@ from urllib.parse import urlsplit
 
 from harness.errors import SchedulerError
 
-__all__ = ["LOOPBACK", "PROBE_TIMEOUT", "local_cluster", "probe_scheduler"]
+__all__ = ["LOOPBACK", "PROBE_TIMEOUT", "SCHEMES", "local_cluster", "probe_scheduler"]
 
 LOOPBACK = "127.0.0.1"
 #: Seconds a ``--scheduler`` address has to accept a connection and say its first word.
 PROBE_TIMEOUT = 20.0
+#: The address schemes of Dask's network transports (``tcp`` first: the one probed here).
+SCHEMES = ("tcp", "tls", "ws", "wss")
 _HEADER = 24  # a Dask TCP message: total length, frame count, first frame length (uint64 each)
 
 
@@ -38,15 +40,21 @@ def probe_scheduler(address: str, *, timeout: float | None = None) -> None:
     other schemes are left to the Client (their handshake is the transport's).
     """
     timeout = PROBE_TIMEOUT if timeout is None else timeout
-    parts = urlsplit(address if "://" in address else f"tcp://{address}")
-    if parts.scheme != "tcp":
-        return
+    try:
+        parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    except ValueError as exc:  # an unclosed IPv6 bracket
+        raise SchedulerError(f"--scheduler {address}: {exc}; expected tcp://HOST:PORT") from None
+    if parts.scheme not in SCHEMES:
+        raise SchedulerError(f"--scheduler {address}: unknown scheme {parts.scheme!r}; "
+                             f"expected tcp://HOST:PORT (or {', '.join(SCHEMES[1:])})")
     try:
         host, port = parts.hostname, parts.port
     except ValueError as exc:
         raise SchedulerError(f"--scheduler {address}: {exc}; expected tcp://HOST:PORT") from None
     if not host or port is None:
-        raise SchedulerError(f"--scheduler {address}: expected tcp://HOST:PORT")
+        raise SchedulerError(f"--scheduler {address}: expected {parts.scheme}://HOST:PORT")
+    if parts.scheme != "tcp":
+        return  # their handshake is the transport's: the Client's connection says the rest
     try:
         with socket.create_connection((host, port), timeout=timeout) as sock:
             sock.settimeout(timeout)

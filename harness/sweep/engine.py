@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from harness.errors import SchedulerError
 from harness.folder_lock import hold
 from harness.paths import output_dir
 from harness.scenario import SCENARIO_DIR, Bounds, Scenario, load_scenario
@@ -213,6 +214,17 @@ def batches(pending: Sequence[Point], n_workers: int) -> list[list[Point]]:
     return [list(pending[i:i + size]) for i in range(0, len(pending), size)]
 
 
+def _connected(client_class, address: str, timeout: float):
+    """A Client connected to ``address`` (a ``tls://`` or ``ws://`` one, that
+    :func:`~harness.sweep.cluster.probe_scheduler` cannot probe byte by byte); a connection
+    that fails or times out is a :class:`SchedulerError` naming the address."""
+    try:
+        return client_class(address, timeout=f"{timeout:g}s")
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:  # TypeError: no TLS settings
+        raise SchedulerError(f"--scheduler {address}: cannot connect to a Dask scheduler "
+                             f"(timeout {timeout:g} s): {' '.join(str(exc).split())}") from None
+
+
 @contextlib.contextmanager
 def _client(options: SweepOptions):
     """A dask.distributed Client: to ``options.scheduler`` (which :func:`run_sweep` probed
@@ -225,7 +237,7 @@ def _client(options: SweepOptions):
 
     if options.scheduler:
         timeout = options.scheduler_timeout or PROBE_TIMEOUT
-        with Client(options.scheduler, timeout=f"{timeout:g}s") as client:
+        with _connected(Client, options.scheduler, timeout) as client:
             yield client, f" on {options.scheduler}"
         return
     n = options.workers or os.cpu_count() or 1
@@ -321,7 +333,7 @@ def run_sweep(spec: SweepSpec | str | Path, out_dir: str | Path, *,
     checked = check_sweep(spec, fmu_dir=options.fmu_dir, fmu_paths=options.fmu_paths,
                           overrides=options.overrides, max_points=options.max_points,
                           edition=options.edition)
-    if options.scheduler:  # refused before the results folder is touched
+    if options.scheduler is not None:  # refused before the results folder is touched ("" too)
         from harness.sweep.cluster import probe_scheduler
 
         probe_scheduler(options.scheduler, timeout=options.scheduler_timeout)

@@ -47,6 +47,11 @@ def _size(n_bytes: float) -> str:
     return f"{n_bytes:.0f} B"
 
 
+def _count(n: int) -> str:
+    """``n`` with thousands separators, or as ``1e+300`` when it has more than 15 digits."""
+    return f"{n:,}" if n < 10**15 else f"{float(n):.3g}"
+
+
 def check_rows(who: str, *, stop_time: float, start_time: float, step: float,
                n_rows: int, n_columns: int) -> None:
     """Raise :class:`LimitError` if a trace of ``n_rows`` x ``n_columns`` is over the limit."""
@@ -56,7 +61,7 @@ def check_rows(who: str, *, stop_time: float, start_time: float, step: float,
     cells = n_rows * (n_columns + 1)  # + time
     memory, csv = _size(cells * _BYTES_PER_CELL_MEMORY), _size(cells * _BYTES_PER_CELL_CSV)
     raise LimitError(
-        f"{who}: {n_rows:,} rows ((stop_time {stop_time:g} - start_time {start_time:g}) / step "
+        f"{who}: {_count(n_rows)} rows ((stop_time {stop_time:g} - start_time {start_time:g}) / step "
         f"{step:g} s) exceed the limit of {most:,} rows; the trace would take about {memory} "
         f"of memory and {csv} as CSV. Shorten the run, take a longer step, or raise the limit: "
         f"MBSS_MAX_ROWS=N")
@@ -69,7 +74,7 @@ def check_points(who: str, n_points: int, *, n_columns: int, most: int | None = 
     if n_points <= most:
         return
     raise LimitError(
-        f"{who}: {n_points:,} points exceed the limit of {most:,} points; their list and "
+        f"{who}: {_count(n_points)} points exceed the limit of {most:,} points; their list and "
         f"results would take about {_size(n_points * _BYTES_PER_POINT)} of memory and "
         f"{_size(n_points * n_columns * _BYTES_PER_CELL_CSV)} of results.csv. Use a coarser "
         f"grid or fewer samples, or raise the limit: --max-points N or MBSS_MAX_POINTS=N")

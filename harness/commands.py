@@ -283,6 +283,10 @@ def _check(args) -> int:
     if args.all == bool(args.scenarios):
         raise UsageError("mbss check: name scenarios or give --all (not both)")
     names = scenario_names() if args.all else args.scenarios
+    if args.output_dir:  # a file there: refused before any scenario runs
+        from harness.paths import output_dir
+
+        output_dir(args.output_dir, "-o")
     if (args.set or args.design) and len(names) > 1:
         raise UsageError("mbss check: --set and --design apply to one scenario; name exactly one")
     folder = _ensure_fmus_for(names, args.fmu_dir, args.fmi_version, args.edition)

@@ -24,6 +24,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 from harness.errors import FMUBuildError, FMUNotFoundError, ScenarioValueError, nearest
+from harness.paths import output_dir
 from harness.registry import FMU_NAMES
 
 __all__ = [
@@ -104,8 +105,14 @@ def default_fmu_dir() -> Path:
 
 
 def resolve_fmu_dir(fmu_dir: str | Path | None) -> Path:
-    """The explicit folder if given, else :func:`default_fmu_dir` (the module's lookup order)."""
-    return Path(fmu_dir) if fmu_dir is not None else default_fmu_dir()
+    """The explicit folder if given, else :func:`default_fmu_dir` (the module's lookup order).
+
+    Raises :class:`~harness.errors.OutputError` if it exists and is not a folder (a file given
+    as ``--fmu-dir`` or ``$MBSS_FMU_DIR``), before anything is looked for or built there.
+    """
+    folder = Path(fmu_dir) if fmu_dir is not None else default_fmu_dir()
+    return output_dir(folder, "--fmu-dir" if fmu_dir is not None else "MBSS_FMU_DIR"
+                      if os.environ.get("MBSS_FMU_DIR") else "the FMU folder")
 
 
 def fmu_path(

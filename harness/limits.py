@@ -61,10 +61,10 @@ def check_rows(who: str, *, stop_time: float, start_time: float, step: float,
     cells = n_rows * (n_columns + 1)  # + time
     memory, csv = _size(cells * _BYTES_PER_CELL_MEMORY), _size(cells * _BYTES_PER_CELL_CSV)
     raise LimitError(
-        f"{who}: {_count(n_rows)} rows ((stop_time {stop_time:g} - start_time {start_time:g}) / step "
-        f"{step:g} s) exceed the limit of {most:,} rows; the trace would take about {memory} "
-        f"of memory and {csv} as CSV. Shorten the run, take a longer step, or raise the limit: "
-        f"MBSS_MAX_ROWS=N")
+        f"{who}: {_count(n_rows)} rows ((stop_time {stop_time:g} - start_time {start_time:g}) "
+        f"/ step {step:g} s) exceed the limit of {most:,} rows; the trace would take about "
+        f"{memory} of memory and {csv} as CSV. Shorten the run, take a longer step, or raise "
+        f"the limit: MBSS_MAX_ROWS=N")
 
 
 def check_points(who: str, n_points: int, *, n_columns: int, most: int | None = None) -> None:

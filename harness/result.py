@@ -138,7 +138,10 @@ def atomic_output(path: str | Path) -> Iterator[Path]:
         try:
             tmp = stack.enter_context(atomic.atomic_output(path))
         except OSError as exc:
-            raise OutputError(f"{path}: cannot write there ({exc.strerror or exc})") from None
+            blocker = next((p for p in Path(path).parents if p.exists() and not p.is_dir()),
+                           None)  # a file where a folder should be
+            why = f"{blocker} is a file, not a folder" if blocker else exc.strerror or exc
+            raise OutputError(f"{path}: cannot write there ({why})") from None
         try:
             yield tmp
         except OSError as exc:

@@ -67,8 +67,9 @@ def handle(args) -> int:
         print(markdown_tables())
         return 0
     versions = (2, 3) if args.fmi_version == "both" else (int(args.fmi_version),)
+    if args.dest is not None:  # a file there: refused before anything is built
+        output_dir(args.dest, "--dest")
     dest = resolve_fmu_dir(args.dest)
-    output_dir(dest, "--dest")  # a file there: refused before anything is built
     build_requested(dest, args.only, fmi_versions=versions,
                     edition=args.edition)
     return 0

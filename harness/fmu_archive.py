@@ -150,12 +150,36 @@ def check_binary(path: str | Path, md) -> str:
             raise FMUFileError(f"{path}: no binary for this platform ({member}); the FMU has "
                                f"binaries for: {', '.join(built) or 'none'}")
         with zf.open(member) as f:
-            head = f.read(8)
+            head = f.read(64)
+        size = zf.getinfo(member).file_size
     magic = next((m for key, m in _LIBRARY_MAGIC.items() if sys.platform.startswith(key)), ())
     if magic and not head.startswith(magic):
         raise FMUFileError(f"{path}: {member} is not a shared library of this system (its first "
                            f"bytes are {head[:4]!r}, expected {magic[0]!r})")
+    if head.startswith(b"\x7fELF") and (why := _elf_problem(head, size)):
+        raise FMUFileError(f"{path}: {member} is not a shared library this process can load "
+                           f"({why})")
     return member
+
+
+def _elf_problem(head: bytes, size: int) -> str:
+    """What makes an ELF file unloadable here, from its 64-byte header, or ``""``: the wrong
+    word size or byte order, not a shared object, or a file shorter than its section table."""
+    import struct
+
+    bits = 64 if struct.calcsize("P") == 8 else 32
+    if len(head) < 64 or head[4] != (2 if bits == 64 else 1) or head[5] != 1:
+        return f"not a little-endian {bits}-bit ELF file"
+    e_type = struct.unpack_from("<H", head, 16)[0]
+    if e_type != 3:  # ET_DYN
+        return f"ELF type {e_type}, not a shared object (3)"
+    if bits == 64:
+        shoff, = struct.unpack_from("<Q", head, 0x28)
+        shentsize, shnum = struct.unpack_from("<HH", head, 0x3A)
+        if shoff + shentsize * shnum > size:
+            return f"truncated: {size:,} bytes, its section table ends at byte " \
+                   f"{shoff + shentsize * shnum:,}"
+    return ""
 
 
 def temp_root() -> str:

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import ctypes
 import itertools
+import os
 from collections.abc import Mapping
 from pathlib import Path
 from types import MappingProxyType
@@ -182,10 +183,12 @@ class Instance:
         """Extract and load the FMU and instantiate it (logging on, messages captured)."""
         install_exit_guard()  # before loading: see harness.fmus on pythonfmu and exit
         check_binary(self.path, self.md)  # this platform's, and a library: before extracting
+        cwd = os.getcwd()  # fmpy changes into the binary's folder and, if loading fails, stays
         try:
             self.slave = self._SLAVE(guid=self.md.guid, unzipDirectory=extracted(self.path),
                                      modelIdentifier=self.name, instanceName=self.role)
         except Exception as exc:  # noqa: BLE001 - fmpy wraps the loader's OSError in Exception
+            os.chdir(cwd)  # relative output paths keep meaning what the user meant
             raise FMUFileError(f"{self.path}: its binary cannot be loaded "
                                f"({' '.join(str(exc).split())})") from None
         track_library(self.slave.dll)

@@ -1,4 +1,4 @@
-"""Limits checked before work starts: the rows of a trace, the points of a sweep.
+"""Limits checked before work starts: the rows of a trace, the points and workers of a sweep.
 
 A run whose trace would not fit in memory, or a sweep whose point list would not, is refused
 before anything is allocated or run, with the number, the limit, what it would take and how to
@@ -13,7 +13,8 @@ import os
 
 from harness.errors import LimitError
 
-__all__ = ["MAX_POINTS", "MAX_ROWS", "check_points", "check_rows", "limit"]
+__all__ = ["MAX_POINTS", "MAX_ROWS", "check_points", "check_rows", "check_workers", "limit",
+           "max_workers"]
 
 #: Rows of one trace (communication points + 1), env ``MBSS_MAX_ROWS``: 5e6 rows is a 5000 s
 #: run at 1 ms; its buffers take about 0.5 GB with the default columns.
@@ -65,6 +66,21 @@ def check_rows(who: str, *, stop_time: float, start_time: float, step: float,
         f"/ step {step:g} s) exceed the limit of {most:,} rows; the trace would take about "
         f"{memory} of memory and {csv} as CSV. Shorten the run, take a longer step, or raise "
         f"the limit: MBSS_MAX_ROWS=N")
+
+
+def max_workers() -> int:
+    """Local worker processes allowed (``$MBSS_MAX_WORKERS``, default 4 per core, at least 8):
+    each is a Python process of about 150 MB, and the runs are CPU-bound."""
+    return limit("MBSS_MAX_WORKERS", max(8, 4 * (os.cpu_count() or 1)))
+
+
+def check_workers(n_workers: int | None, option: str = "--workers") -> None:
+    """Raise :class:`LimitError` if ``n_workers`` local processes are over :func:`max_workers`."""
+    most = max_workers()
+    if n_workers is not None and n_workers > most:
+        raise LimitError(f"{option} {n_workers:,}: more than the limit of {most} local worker "
+                         f"processes ({os.cpu_count() or 1} cores here; each worker is a process "
+                         "of about 150 MB); give fewer, or raise the limit: MBSS_MAX_WORKERS=N")
 
 
 def check_points(who: str, n_points: int, *, n_columns: int, most: int | None = None) -> None:

@@ -295,3 +295,12 @@ def test_huge_run_lengths_are_refused_in_short_numbers(fmu_dir, capsys):
                    capsys.readouterr().err,
                    "1e+303 rows", "MBSS_MAX_ROWS")
     assert len(err) < 400
+
+
+def test_too_many_sweep_workers(fmu_dir, tmp_path, capsys):
+    out = tmp_path / "out"
+    code = main(["sweep", str(_sweep_spec(tmp_path)), "-o", str(out), "--workers", "100000",
+                 "--fmu-dir", str(fmu_dir)])
+    one_line(code, capsys.readouterr().err, "--workers 100,000: more than the limit",
+             "MBSS_MAX_WORKERS")
+    assert not out.exists()

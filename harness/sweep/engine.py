@@ -32,6 +32,7 @@ from typing import Any
 
 from harness.errors import SchedulerError
 from harness.folder_lock import hold
+from harness.limits import check_workers
 from harness.paths import output_dir
 from harness.scenario import SCENARIO_DIR, Bounds, Scenario, load_scenario
 from harness.sweep.metrics import METRICS, point_metrics
@@ -329,6 +330,7 @@ def run_sweep(spec: SweepSpec | str | Path, out_dir: str | Path, *,
     """
     t0 = time.perf_counter()
     output_dir(out_dir, "-o")  # a file there: refused before anything is checked or run
+    check_workers(options.workers)  # --workers 100000 would start as many processes
     spec = spec if isinstance(spec, SweepSpec) else load_spec(spec)
     checked = check_sweep(spec, fmu_dir=options.fmu_dir, fmu_paths=options.fmu_paths,
                           overrides=options.overrides, max_points=options.max_points,

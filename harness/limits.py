@@ -49,23 +49,24 @@ def _size(n_bytes: float) -> str:
 
 
 def _count(n: int) -> str:
-    """``n`` with thousands separators, or as ``1e+300`` when it has more than 15 digits."""
-    return f"{n:,}" if n < 10**15 else f"{float(n):.3g}"
+    """``n`` with thousands separators, or as ``1e+300`` when it has more than 18 digits."""
+    return f"{n:,}" if n < 10**18 else f"{float(n):.3g}"
 
 
 def check_rows(who: str, *, stop_time: float, start_time: float, step: float,
-               n_rows: int, n_columns: int) -> None:
-    """Raise :class:`LimitError` if a trace of ``n_rows`` x ``n_columns`` is over the limit."""
+               n_rows: int, n_columns: int, why: str | None = None) -> None:
+    """Raise :class:`LimitError` if a trace of ``n_rows`` x ``n_columns`` is over the limit
+    (``why``: where the rows come from, default the run's times)."""
     most = limit("MBSS_MAX_ROWS", MAX_ROWS)
     if n_rows <= most:
         return
     cells = n_rows * (n_columns + 1)  # + time
     memory, csv = _size(cells * _BYTES_PER_CELL_MEMORY), _size(cells * _BYTES_PER_CELL_CSV)
+    why = why or f"(stop_time {stop_time:g} - start_time {start_time:g}) / step {step:g} s"
     raise LimitError(
-        f"{who}: {_count(n_rows)} rows ((stop_time {stop_time:g} - start_time {start_time:g}) "
-        f"/ step {step:g} s) exceed the limit of {most:,} rows; the trace would take about "
-        f"{memory} of memory and {csv} as CSV. Shorten the run, take a longer step, or raise "
-        f"the limit: MBSS_MAX_ROWS=N")
+        f"{who}: {_count(n_rows)} rows ({why}) exceed the limit of {most:,} rows; the trace "
+        f"would take about {memory} of memory and {csv} as CSV. Shorten the run, take a longer "
+        f"step, or raise the limit: MBSS_MAX_ROWS=N")
 
 
 def max_workers() -> int:

@@ -304,3 +304,9 @@ def test_too_many_sweep_workers(fmu_dir, tmp_path, capsys):
     one_line(code, capsys.readouterr().err, "--workers 100,000: more than the limit",
              "MBSS_MAX_WORKERS")
     assert not out.exists()
+
+
+def test_a_bench_of_too_many_steps(fmu_dir, capsys):
+    code = main(["bench", "--steps", "1000000000000", "--repeat", "1", "--fmu-dir", str(fmu_dir)])
+    one_line(code, capsys.readouterr().err, "mbss bench: 1,000,000,000,001 rows (--steps",
+             "MBSS_MAX_ROWS")

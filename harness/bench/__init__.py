@@ -87,7 +87,13 @@ def format_report(report: BenchReport) -> str:
 
 
 def main(*, steps: int, repeat: int, fmu_dir, as_json: bool, log=None) -> str:
-    """Run the bench and return its report (text, or JSON with ``as_json``)."""
+    """Run the bench and return its report (text, or JSON with ``as_json``); ``steps`` over the
+    trace limit (:func:`harness.limits.check_rows`) is refused before anything runs."""
+    from harness.limits import check_rows
+
+    check_rows("mbss bench", stop_time=float(steps), start_time=0.0, step=1.0,
+               n_rows=steps + 1, n_columns=8,  # every contender's trace: time + 8 columns
+               why=f"--steps {steps:,} + 1")
     report = run_bench(steps=steps, repeat=repeat, fmu_dir=fmu_dir, log=log)
     return json.dumps(report.as_dict(), indent=2) if as_json else format_report(report)
 

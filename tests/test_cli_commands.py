@@ -151,5 +151,5 @@ def test_run_into_an_unwritable_place_is_exit_2(fmus_env, tmp_path, capsys):
     blocker = tmp_path / "a_file"
     blocker.write_text("not a folder")
     assert main(["run", "linear_lqr", "--stop", "0.01", "-o", str(blocker / "out")]) == 2
-    assert re.match(r".*a_file/out/linear_lqr-[0-9a-f]{8}\.csv: cannot write there \(",
-                    one_error_line(capsys))
+    # refused before the run (harness/paths.py), not after it when the trace is written
+    assert one_error_line(capsys) == f"-o {blocker / 'out'}: {blocker} is a file; expected a folder"

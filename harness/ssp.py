@@ -37,6 +37,7 @@ from xml.etree import ElementTree as ET
 from harness.errors import ScenarioValueError
 from harness.fmu_archive import read_model_description
 from harness.fmus import fmu_path
+from harness.paths import output_dir, output_file
 from harness.result import atomic_output
 from harness.scenario import PAPER_SCENARIOS, Scenario, load_scenario
 from harness.wiring import ROLES, FMUInterface, check_parameters, plan_connections
@@ -274,6 +275,7 @@ def write_ssp(
     Path
         ``out_path``.
     """
+    output_file(out_path, "-o")  # a folder of that name: refused before anything is read
     sc = _scenario(scenario)
     comps = _components(sc, fmu_dir, fmu_paths)
     root = _build(sc, comps)
@@ -303,7 +305,7 @@ def write_all_ssp(
     dict
         ``{scenario name: path of its package}``, in the order of ``names``.
     """
-    out_dir = Path(out_dir)
+    out_dir = output_dir(out_dir, "-o")  # a file there: refused before the first package
     return {
         name: write_ssp(name, out_dir / f"{name}.ssp", fmu_dir=fmu_dir, fmu_paths=fmu_paths)
         for name in names

@@ -156,14 +156,15 @@ def _sweep_spec(tmp_path: Path) -> Path:
     return path
 
 
-@pytest.mark.parametrize("command", ["run", "check", "sweep", "report", "build"])
+@pytest.mark.parametrize("command", ["run", "check", "sweep", "report", "build", "ssp"])
 def test_an_output_folder_that_is_a_file(command, a_file, fmu_dir, tmp_path, capsys):
     option = "--dest" if command == "build" else "-o"
     argv = {"run": ["run", "linear_lqr", "--stop", "0.1"],
             "check": ["check", "linear_lqr"],
             "sweep": ["sweep", str(_sweep_spec(tmp_path)), "--workers", "0"],
             "report": ["report", "--no-studies", "--workers", "1"],
-            "build": ["build", "--only", "MaglevPlant"]}[command]
+            "build": ["build", "--only", "MaglevPlant"],
+            "ssp": ["ssp", "--all"]}[command]
     fmus = [] if command == "build" else ["--fmu-dir", str(fmu_dir)]
     code = main([*argv, option, str(a_file), *fmus])
     one_line(code, capsys.readouterr().err, f"{option} {a_file}: is a file; expected a folder")
@@ -193,10 +194,15 @@ def test_an_fmu_folder_that_is_a_file(a_file, tmp_path, capsys):
     one_line(code, capsys.readouterr().err, f"--fmu-dir {a_file}: is a file")
 
 
-def test_a_container_file_that_is_a_folder(fmu_dir, tmp_path, capsys):
-    pytest.importorskip("fmu_manipulation_toolbox")
-    code = main(["container", "linear_lqr", "-o", str(tmp_path), "--fmu-dir", str(fmu_dir)])
-    one_line(code, capsys.readouterr().err, f"-o {tmp_path}: is a folder")
+@pytest.mark.parametrize("command", ["container", "ssp"])
+def test_an_output_file_that_is_a_folder(command, fmu_dir, tmp_path, capsys):
+    if command == "container":
+        pytest.importorskip("fmu_manipulation_toolbox")
+    folder = tmp_path / "taken.ssp"
+    folder.mkdir()
+    code = main([command, "linear_lqr", "-o", str(folder), "--fmu-dir", str(fmu_dir)])
+    one_line(code, capsys.readouterr().err, f"-o {folder}: is a folder; expected a file name")
+    assert list(folder.iterdir()) == []
 
 
 # -- a full disk ---------------------------------------------------------------------------------

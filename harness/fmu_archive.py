@@ -58,6 +58,8 @@ def check_fmu_archive(path: str | Path) -> Path:
     """
     path = Path(path)
     if not path.is_file():
+        if path.exists():  # a folder, a FIFO, a device: named, never opened
+            raise FMUFileError(f"{path}: is not a regular file; expected an FMU (a zip archive)")
         raise FMUNotFoundError(f"{path}: no such FMU file")
     key = _version(path)
     if key in _CHECKED:

@@ -23,8 +23,14 @@ import os
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
-from harness.errors import FMUBuildError, FMUNotFoundError, ScenarioValueError, nearest
-from harness.paths import output_dir
+from harness.errors import (
+    FMUBuildError,
+    FMUFileError,
+    FMUNotFoundError,
+    ScenarioValueError,
+    nearest,
+)
+from harness.paths import input_kind, output_dir
 from harness.registry import FMU_NAMES
 
 __all__ = [
@@ -150,8 +156,12 @@ def fmu_path(
         path = Path(name)
     else:
         path = _version_dir(resolve_fmu_dir(fmu_dir), fmi_version, edition) / f"{name}.fmu"
-    if path.is_file():
+    kind = input_kind(path)
+    if kind == "":
         return path
+    if kind:  # a folder or a FIFO named NAME.fmu: named for what it is, never opened
+        where = "" if str(path) == name else f"{path} "
+        raise FMUFileError(f"{name}: {where}is {kind}; expected an FMU file (a zip archive)")
     folder = path.parent
     present = sorted(p.stem for p in folder.glob("*.fmu")) if folder.is_dir() else []
     hint = nearest(name, list(FMU_NAMES) + present)

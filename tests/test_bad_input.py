@@ -316,3 +316,12 @@ def test_a_bench_of_too_many_steps(fmu_dir, capsys):
     code = main(["bench", "--steps", "1000000000000", "--repeat", "1", "--fmu-dir", str(fmu_dir)])
     one_line(code, capsys.readouterr().err, "mbss bench: 1,000,000,000,001 rows (--steps",
              "MBSS_MAX_ROWS")
+
+
+@pytest.mark.parametrize("kind", ["folder", "fifo"])
+def test_an_fmu_that_is_not_a_file(kind, tmp_path, capsys):
+    """``mbss fmu X.fmu`` where X.fmu is a folder or a FIFO: named for what it is, not opened."""
+    path = tmp_path / "Odd.fmu"
+    path.mkdir() if kind == "folder" else os.mkfifo(path)
+    what = "is a folder" if kind == "folder" else "is a FIFO (named pipe)"
+    one_line(main(["fmu", str(path)]), capsys.readouterr().err, f"{path}: {what}")

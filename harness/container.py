@@ -263,6 +263,7 @@ def plan_container(scenario: Scenario, *, overrides: Mapping[str, object] | None
     first = run_session(scenario, dict(overrides or {}), stop_time=scenario.start_time
                         + scenario.step, fmu_paths={getattr(scenario, r).fmu: paths[r]
                                                     for r in ROLES})
+    first.raise_if_refused()  # a parameter an FMU refused: the one line mbss run gives
     if not first.ok:
         raise _first_step_error(scenario, first.message)
     scenario = apply_overrides(scenario, dict(overrides or {})).with_overrides(

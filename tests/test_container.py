@@ -13,6 +13,7 @@ import pytest
 
 from harness.cli import main
 from harness.errors import (
+    FMURefusedError,
     MissingExtraError,
     ScenarioValueError,
     UnknownScenarioError,
@@ -230,8 +231,10 @@ def test_cli_bad_set_exits_2_as_run_does(fmu_dir, capsys):
 
 
 def test_bad_design_is_refused_before_building(fmu_dir, tmp_path):
-    with pytest.raises(ScenarioValueError, match="^linear_lqr: the first communication step "
-                                                 "fails in the harness .*Ru must be > 0"):
+    # the line mbss run gives for a parameter an FMU refuses at initialisation
+    with pytest.raises(FMURefusedError, match=r"^linear_lqr: MaglevLQR \(controller\) refused "
+                                              "its configuration at initialisation: .*Ru must "
+                                              "be > 0"):
         write_container("linear_lqr", output=tmp_path / "x.fmu", overrides={"controller.Ru": 0.0},
                         fmu_dir=fmu_dir, build=False)
     assert not (tmp_path / "x.fmu").exists()

@@ -18,7 +18,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness import build_cli, cli_args, container_cli
+from harness import build_cli, cli_args, container_cli, paths
 from harness.cli_args import loop_args, positive_float, positive_int
 from harness.errors import UsageError
 from harness.fmus import FMU_DIR_HELP, ensure_fmus, resolve_fmu_dir
@@ -97,14 +97,10 @@ def run_scenario(
     Raises
     ------
     ConfigurationError
-        (subclasses of) for a bad scenario name/file, override, FMU, parameter or connection;
-        FMURefusedError when an FMU refuses its configuration at initialisation.
+        (subclasses of) for a bad scenario name/file, override, FMU, parameter or connection.
     """
-    from harness import paths
     from harness.runs import describe_roles, run_session
 
-    paths.output_dir(output_dir, "-o")  # a file there, or a stem that is a path: refused
-    paths.file_stem(name, "--name")  # before the run, not after it
     base = load_scenario(name_or_file)
     scenario = base.with_overrides(fmi_version=fmi_version, edition=edition)
     folder = resolve_fmu_dir(fmu_dir)
@@ -114,7 +110,6 @@ def run_scenario(
     overrides = dict(overrides or {})
     result = run_session(scenario, overrides, fmu_dir=folder, algorithm=algorithm, step=step,
                          stop_time=stop_time, engine=engine)
-    result.raise_if_refused()  # a parameter an FMU refused at initialisation: exit 2
     fmus = describe_roles(scenario, fmu_dir=folder)
     summary = summarize(result, scenario, calculated=_calculated(result, fmus),
                         overrides=overrides, fmus=fmus, expect=expect)
@@ -205,6 +200,7 @@ def _run_args(parser: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    paths.run_outputs(args.output_dir, args.name)  # -o a file, --name a path: refused first
     folder, overrides = _prepared(args.scenario, args)
     with stop_on_signals():  # SIGINT/SIGTERM: the run stops, what it computed is written
         out = run_scenario(args.scenario, output_dir=args.output_dir, overrides=overrides,
@@ -212,6 +208,7 @@ def _run(args: argparse.Namespace) -> int:
                            name=args.name, plot=args.plot, fmu_dir=folder, build=False,
                            fmi_version=args.fmi_version, edition=args.edition,
                            engine=args.engine, expect=not args.no_expect)
+    out.result.raise_if_refused()  # a parameter an FMU refused at initialisation: exit 2
     print(format_summary(out.summary))
     if out.csv is not None:
         written = [p for p in (out.csv, out.json, out.png) if p is not None]
@@ -284,9 +281,7 @@ def _check(args) -> int:
         raise UsageError("mbss check: name scenarios or give --all (not both)")
     names = scenario_names() if args.all else args.scenarios
     if args.output_dir:  # a file there: refused before any scenario runs
-        from harness.paths import output_dir
-
-        output_dir(args.output_dir, "-o")
+        paths.output_dir(args.output_dir, "-o")
     if (args.set or args.design) and len(names) > 1:
         raise UsageError("mbss check: --set and --design apply to one scenario; name exactly one")
     folder = _ensure_fmus_for(names, args.fmu_dir, args.fmi_version, args.edition)

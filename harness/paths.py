@@ -24,7 +24,7 @@ from harness.errors import OutputError, ScenarioSyntaxError
 from harness.limits import limit
 
 __all__ = ["MAX_TOML_BYTES", "WRITE_ERRNOS", "file_stem", "input_kind", "os_error_message",
-           "output_dir", "output_file", "read_toml", "resolve_input"]
+           "output_dir", "output_file", "read_toml", "resolve_input", "run_outputs"]
 
 #: Bytes a scenario file or a sweep spec may have (ours have a few kB); ``$MBSS_MAX_TOML_BYTES``.
 MAX_TOML_BYTES = 16 << 20
@@ -158,6 +158,13 @@ def file_stem(name: str | None, option: str) -> str | None:
         raise OutputError(f"{option} {name!r}: expected a file stem (a name without a folder, "
                           "e.g. run2); the folder is -o DIR")
     return name
+
+
+def run_outputs(folder: str | Path, stem: str | None) -> None:
+    """``mbss run -o DIR --name STEM``: refused before the run if DIR is a file (or below one)
+    or STEM is a path (:func:`output_dir`, :func:`file_stem`)."""
+    output_dir(folder, "-o")
+    file_stem(stem, "--name")
 
 
 def os_error_message(exc: OSError) -> str | None:

@@ -206,25 +206,24 @@ class Session:
         used, library = self._engine if engine is None else resolve_engine(
             engine, self._insts.values(), self._fmu_dir)
         t_start, lp, parameters = time.perf_counter(), self._new_loop(scenario), {}
-        refused = ""  # why an FMU refused the configuration at initialisation
         try:
             self._begin(scenario, lp, parameters)
             end = run_loop(lp, jacobi=scenario.algorithm == "jacobi", library=library)
-        except FMUFailureError as failure:
-            end = lp.rows, "error", failure.message()
-            refused = failure.refusal() if failure.initialisation else ""
-        return self._result(scenario, lp, end, parameters, t_start=t_start, engine=used,
-                            refused=refused)
+        except FMUFailureError as failure:  # at initialisation: refused, a configuration error
+            end = (lp.rows, "error", failure.message(),
+                   failure.refusal() if failure.initialisation else "")
+        return self._result(scenario, lp, end, parameters, t_start=t_start, engine=used)
 
     def _result(self, scenario: Scenario, lp: Loop, end: tuple, parameters: dict, *,
-                t_start: float, engine: str, refused: str = "") -> SimulationResult:
-        """The result of a run that ended with ``end`` = (n_rows, status, message)."""
-        n_rows, status, message = end
+                t_start: float, engine: str) -> SimulationResult:
+        """The result of a run that ended with ``end`` = (n_rows, status, message[, why an
+        FMU refused the configuration at initialisation])."""
+        n_rows, status, message, *refused = end
         return SimulationResult(
             array=self._to_array(lp, n_rows), status=status, message=message,
             scenario=scenario.name, parameters=parameters,
             log=tuple(line for inst in self._insts.values() for line in inst.formatted_log()),
-            wall_time=time.perf_counter() - t_start, engine=engine, refused=refused,
+            wall_time=time.perf_counter() - t_start, engine=engine, refused="".join(refused),
             **{key: getattr(scenario, key) for key in ("algorithm", *_SETTINGS)},
         )
 

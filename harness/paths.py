@@ -51,6 +51,8 @@ def input_kind(path: str | Path) -> str | None:
         return None
     except OSError as exc:  # a permission, a loop of links, a name too long
         return f"unreadable ({exc.strerror or exc})"
+    except ValueError as exc:  # a NUL character in the name
+        return f"not a usable file name ({exc})"
     if stat.S_ISREG(mode):
         return ""
     return next((what for test, what in _KINDS if test(mode)), "not a regular file")

@@ -325,3 +325,12 @@ def test_an_fmu_that_is_not_a_file(kind, tmp_path, capsys):
     path.mkdir() if kind == "folder" else os.mkfifo(path)
     what = "is a folder" if kind == "folder" else "is a FIFO (named pipe)"
     one_line(main(["fmu", str(path)]), capsys.readouterr().err, f"{path}: {what}")
+
+
+def test_a_nul_in_a_scenario_name(fmu_dir, tmp_path, capsys):
+    """TOML strings may hold U+0000; a file name may not (os.stat raises ValueError)."""
+    spec = tmp_path / "nul.toml"
+    spec.write_text(SWEEP.replace('"linear_state_feedback"', '"a\\u0000b"'))
+    code = main(["sweep", str(spec), "-o", str(tmp_path / "out"), "--workers", "0",
+                 "--fmu-dir", str(fmu_dir)])
+    one_line(code, capsys.readouterr().err, "is not a usable file name (embedded null byte)")

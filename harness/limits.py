@@ -34,7 +34,7 @@ def limit(name: str, default: int) -> int:
         return default
     try:
         value = int(float(text)) if "e" in text.lower() else int(text)
-    except ValueError:
+    except (ValueError, OverflowError):  # not a number; 1e400 (inf)
         value = 0
     if value <= 0:
         raise LimitError(f"{name}={text!r}: expected a whole number > 0")

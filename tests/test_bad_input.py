@@ -334,3 +334,22 @@ def test_a_nul_in_a_scenario_name(fmu_dir, tmp_path, capsys):
     code = main(["sweep", str(spec), "-o", str(tmp_path / "out"), "--workers", "0",
                  "--fmu-dir", str(fmu_dir)])
     one_line(code, capsys.readouterr().err, "is not a usable file name (embedded null byte)")
+
+
+@pytest.mark.parametrize(("argv", "env", "says"), [
+    (["--step", "1e-320"], {}, "step: expected a step that gives a finite number of steps"),
+    ([], {"MBSS_MAX_ROWS": "1e400"}, "MBSS_MAX_ROWS='1e400': expected a whole number > 0"),
+])
+def test_numbers_that_overflow(argv, env, says, fmu_dir, tmp_path, capsys, monkeypatch):
+    for key, value in env.items():
+        monkeypatch.setenv(key, value)
+    code = main(["run", "linear_lqr", "--stop", "0.1", "-o", str(tmp_path / "out"), *argv,
+                 "--fmu-dir", str(fmu_dir)])
+    one_line(code, capsys.readouterr().err, says)
+
+
+def test_a_scheduler_timeout_past_the_platforms_clock(fmu_dir, tmp_path, capsys):
+    code = main(["sweep", str(_sweep_spec(tmp_path)), "-o", str(tmp_path / "out"),
+                 "--scheduler", "tcp://127.0.0.1:1", "--scheduler-timeout", "1e308",
+                 "--fmu-dir", str(fmu_dir)])
+    one_line(code, capsys.readouterr().err, "--scheduler-timeout 1e+308: expected at most")

@@ -28,6 +28,8 @@ __all__ = ["LOOPBACK", "PROBE_TIMEOUT", "SCHEMES", "local_cluster", "probe_sched
 LOOPBACK = "127.0.0.1"
 #: Seconds a ``--scheduler`` address has to accept a connection and say its first word.
 PROBE_TIMEOUT = 20.0
+#: The longest ``--scheduler-timeout`` [s].
+MAX_TIMEOUT = 86400.0
 #: The address schemes of Dask's network transports (``tcp`` first: the one probed here).
 SCHEMES = ("tcp", "tls", "ws", "wss")
 _HEADER = 24  # a Dask TCP message: total length, frame count, first frame length (uint64 each)
@@ -40,6 +42,9 @@ def probe_scheduler(address: str, *, timeout: float | None = None) -> None:
     other schemes are left to the Client (their handshake is the transport's).
     """
     timeout = PROBE_TIMEOUT if timeout is None else timeout
+    if not 0 < timeout <= MAX_TIMEOUT:  # a socket's timeout must fit the platform's time_t
+        raise SchedulerError(f"--scheduler-timeout {timeout:g}: expected at most "
+                             f"{MAX_TIMEOUT:g} s (a day)")
     try:
         parts = urlsplit(address if "://" in address else f"tcp://{address}")
     except ValueError as exc:  # an unclosed IPv6 bracket

@@ -159,6 +159,9 @@ def run_setting_problems(*, start_time: float, stop_time: float, step: float,
     if not math.isfinite(steps):  # a subnormal step: (stop - t0) / step overflows
         return [Problem("value", "step", "expected a step that gives a finite number of steps",
                         f", got {step!r} ({steps!r} steps)")]
+    if round(steps) < 1:  # stop_time within 1e-9 of start_time: no step at all
+        return [Problem("value", "stop_time", f"expected at least one step of {step!r} s "
+                        f"after start_time = {start_time!r}", f", got {stop_time!r}")]
     # The grid must end exactly at stop_time: (stop - t0) must be a whole number of steps.
     if abs(round(steps) * step - (stop_time - start_time)) > 1e-9 * max(1.0, abs(stop_time)):
         return [Problem("value", "step", "expected (stop_time - start_time) to be a whole "

@@ -353,3 +353,18 @@ def test_a_scheduler_timeout_past_the_platforms_clock(fmu_dir, tmp_path, capsys)
                  "--scheduler", "tcp://127.0.0.1:1", "--scheduler-timeout", "1e308",
                  "--fmu-dir", str(fmu_dir)])
     one_line(code, capsys.readouterr().err, "--scheduler-timeout 1e+308: expected at most")
+
+
+def test_a_run_of_no_step(fmu_dir, tmp_path, capsys):
+    """stop_time within the grid's 1e-9 slack of start_time gave a trace of one row."""
+    code = main(["run", "linear_lqr", "--stop", "1e-12", "-o", str(tmp_path / "out"),
+                 "--fmu-dir", str(fmu_dir)])
+    one_line(code, capsys.readouterr().err, "stop_time: expected at least one step of 0.001 s")
+
+
+def test_a_sweep_range_to_infinity(fmu_dir, tmp_path, capsys):
+    spec = tmp_path / "inf.toml"
+    spec.write_text(SWEEP.replace("[-5.0, -6.0, -7.0]", "{ start = -5.0, stop = -inf, num = 3 }"))
+    code = main(["sweep", str(spec), "-o", str(tmp_path / "out"), "--workers", "0",
+                 "--fmu-dir", str(fmu_dir)])
+    one_line(code, capsys.readouterr().err, "grid.controller.p1.stop: expected a finite number")

@@ -322,8 +322,11 @@ def _linspace(full: str, table: Mapping, where: str, most: int | None) -> list[f
     for k in ("start", "stop", "num"):
         if k not in table:
             raise SweepSpecError(f"{full}.{k}: missing in {where} (a range is start, stop, num)")
-    _kind(table["start"], "number", f"{full}.start", where)
-    _kind(table["stop"], "number", f"{full}.stop", where)
+    for k in ("start", "stop"):
+        _kind(table[k], "number", f"{full}.{k}", where)
+        if not math.isfinite(table[k]):
+            raise SweepSpecError(f"{full}.{k}: expected a finite number in {where}, "
+                                 f"got {table[k]!r}")
     num = table["num"]
     if isinstance(num, bool) or not isinstance(num, int):
         raise ScenarioTypeError(f"{full}.num: expected an integer in {where}, got {num!r}")

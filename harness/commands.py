@@ -17,7 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness import build_cli, container_cli
+from harness import build_cli, container_cli, paths
 from harness.cli_args import fmu_folder, positive_float, positive_int, prepare
 from harness.errors import UsageError
 from harness.interrupt import exit_code, signal_name
@@ -89,11 +89,13 @@ def _run_args(parser: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    paths.run_outputs(args.output_dir, args.name)  # -o a file, --name a path: refused first
     prep = prepare(args, args.scenario)
     out = run_scenario(prep.scenario, output_dir=args.output_dir, overrides=prep.overrides,
                        algorithm=args.algorithm, step=args.step, stop_time=args.stop,
                        name=args.name, plot=args.plot, fmu_dir=prep.fmu_dir, build=False,
                        engine=args.engine, expect=not args.no_expect, signals=True)
+    out.result.raise_if_refused()  # a parameter an FMU refused at initialisation: exit 2
     print(format_summary(out.summary))
     if out.csv is not None:
         written = [p for p in (out.csv, out.json, out.png) if p is not None]
@@ -128,6 +130,8 @@ def _check(args) -> int:
     if args.all == bool(args.scenarios):
         raise UsageError("mbss check: name scenarios or give --all (not both)")
     names = scenario_names() if args.all else args.scenarios
+    if args.output_dir:  # a file there: refused before any scenario runs
+        paths.output_dir(args.output_dir, "-o")
     if (args.set or args.design) and len(names) > 1:
         raise UsageError("mbss check: --set and --design apply to one scenario; name exactly one")
     if args.set or args.design:  # one scenario
@@ -144,6 +148,8 @@ def _check(args) -> int:
     print("\n".join([*lines, format_table(checks)]))  # the verdict line stays last
     if args.output_dir:
         print(f"overlay figures: {args.output_dir}/<scenario>_check.png")
+    for run in runs:  # an FMU refused a parameter: a configuration error (exit 2), table kept
+        run.result.raise_if_refused()
     return EXIT_OK if all(c.passed for c in checks) and not unmet else EXIT_FAILED
 
 

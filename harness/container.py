@@ -41,6 +41,7 @@ from harness.container_md import restore_model_description
 from harness.errors import MissingExtraError, ScenarioValueError, UsageError
 from harness.fmu_archive import read_model_description
 from harness.fmus import ensure_fmus, fmu_path, resolve_fmu_dir
+from harness.paths import output_file
 from harness.registry import declared
 from harness.result import atomic_output
 from harness.scenario import ALGORITHMS, Scenario, load_scenario
@@ -216,6 +217,7 @@ def write_container(
                              log=log, edition=scenario.edition)
     plan = plan_container(scenario, overrides=overrides, algorithm=algorithm, fmu_dir=folder)
     target = Path(output) if output is not None else Path("out") / f"{scenario.name}.fmu"
+    output_file(target, "-o")  # a folder there, or a file where the folder should be: refused
     return _build(node_class, plan, target, fmu_dir=folder)
 
 
@@ -257,6 +259,7 @@ def plan_container(scenario: Scenario, *, overrides: Mapping[str, object] | None
     # the overrides checked as `mbss run --set` checks them (not as the file's own values)
     first = simulate(scenario, overrides, stop_time=scenario.start_time + scenario.step,
                      fmu_paths={getattr(scenario, r).fmu: paths[r] for r in ROLES})
+    first.raise_if_refused()  # a parameter an FMU refused: the one line mbss run gives
     if not first.ok:
         raise _first_step_error(scenario, first.message)
     # the scenario that ran (overrides and [design] in its tables), over the whole run

@@ -48,8 +48,8 @@ from fmpy.fmi2 import (
 )
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
 
-from harness.errors import ScenarioTypeError, ScenarioValueError
-from harness.fmu_archive import extract_fmu, read_model_description
+from harness.errors import FMUFileError, ScenarioTypeError, ScenarioValueError
+from harness.fmu_archive import check_binary, extract_fmu, read_model_description
 from harness.fmus import install_exit_guard, track_library
 from harness.wiring import FMUInterface, kind
 
@@ -183,12 +183,15 @@ class Instance:
     def load(self) -> None:
         """Extract and load the FMU and instantiate it (logging on, messages captured)."""
         install_exit_guard()  # before loading: see harness.fmus on pythonfmu and exit
-        self.slave = self._SLAVE(
-            guid=self.md.guid,
-            unzipDirectory=extracted(self.path),
-            modelIdentifier=self.name,
-            instanceName=self.role,
-        )
+        check_binary(self.path, self.md)  # this platform's, and a library: before extracting
+        cwd = os.getcwd()  # fmpy changes into the binary's folder and, if loading fails, stays
+        try:
+            self.slave = self._SLAVE(guid=self.md.guid, unzipDirectory=extracted(self.path),
+                                     modelIdentifier=self.name, instanceName=self.role)
+        except Exception as exc:  # noqa: BLE001 - fmpy wraps the loader's OSError in Exception
+            os.chdir(cwd)  # relative output paths keep meaning what the user meant
+            raise FMUFileError(f"{self.path}: its binary cannot be loaded "
+                               f"({' '.join(str(exc).split())})") from None
         track_library(self.slave.dll)
         self.env = next(_ENV_IDS)
         _LOG_TARGETS[self.env] = self
@@ -385,6 +388,7 @@ class FMUFailureError(Exception):
     def __init__(self, inst: Instance, what: str, t: float, *, from_log: bool = False):
         super().__init__(what)
         self.inst, self.what, self.t, self.from_log = inst, what, t, from_log
+        self.initialisation = False  # raised by harness.loop.initialise: a refused setting
 
     def message(self) -> str:
         """One line: the FMU, its role, the time, what failed and what the FMU logged."""
@@ -395,6 +399,16 @@ class FMUFailureError(Exception):
             m for _, m in self.inst.messages[-1:]
         ]
         return text + (f"; FMU log: {' | '.join(logged)}" if logged else "; the FMU logged nothing")
+
+    def refusal(self) -> str:
+        """One line for a failure at initialisation: the FMU, its role and the reason it gave
+        (which names the parameter), e.g. ``MaglevPlant (plant) refused its configuration at
+        initialisation: exitInitializationMode: M must be > 0, got -1.0``."""
+        logged = [m for s, m in self.inst.messages if s >= fmi2Error]
+        reason = (self.what.removeprefix("logged an error: ") if self.from_log else
+                  " | ".join(logged) or f"{self.what}; the FMU logged nothing")
+        return f"{self.inst.name} ({self.inst.role}) refused its configuration at " \
+               f"initialisation: {reason}"
 
 
 def failure(inst: Instance, exc: FMICallException, t: float) -> FMUFailureError:

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from harness.errors import OutputError
+from harness.errors import FMURefusedError, OutputError
 from reference import atomic, schema
 
 if TYPE_CHECKING:
@@ -69,6 +69,11 @@ class SimulationResult:
         What ran: the scenario with the run's overrides and settings applied
         (:func:`harness.overrides.configure`; ``configured.changes`` what they changed over
         its file); None for a result not made by a :class:`~harness.session.Session`.
+    refused : str
+        Set when the run failed at initialisation (status ``error``, no row): one line saying
+        which FMU refused the configuration (a parameter, a start value, a design) and why.
+        That is a configuration error (:meth:`raise_if_refused`; the command line exits 2),
+        not a run that failed on its way (exit 1). Empty otherwise.
     """
 
     array: np.ndarray
@@ -84,11 +89,19 @@ class SimulationResult:
     wall_time: float = 0.0
     engine: str = "python"
     configured: Scenario | None = field(default=None, repr=False, compare=False)
+    refused: str = ""
 
     @property
     def ok(self) -> bool:
         """True if the run did not fail (status ``ok``, ``bound`` or ``contact``)."""
         return self.status != "error"
+
+    def raise_if_refused(self) -> None:
+        """Raise :class:`~harness.errors.FMURefusedError` (a configuration error) if an FMU
+        refused the configuration at initialisation (:attr:`refused`); its message is the
+        run's: the FMU, its role and what it logged (the parameter and the reason)."""
+        if self.refused:
+            raise FMURefusedError(f"{self.scenario}: {self.refused}")
 
     @property
     def complete(self) -> bool:
@@ -124,14 +137,27 @@ def atomic_output(path: str | Path) -> Iterator[Path]:
     Raises
     ------
     OutputError
-        The folder or the temporary file cannot be created there.
+        The folder or the temporary file cannot be created there, or writing it failed for a
+        reason of the place (:data:`harness.paths.WRITE_ERRNOS`: a full disk, a quota, a
+        read-only file system, ...): the temporary file is removed, ``path`` is untouched.
     """
+    from harness.paths import WRITE_ERRNOS
+
     with contextlib.ExitStack() as stack:
         try:
             tmp = stack.enter_context(atomic.atomic_output(path))
         except OSError as exc:
-            raise OutputError(f"{path}: cannot write there ({exc.strerror or exc})") from None
-        yield tmp
+            blocker = next((p for p in Path(path).parents if p.exists() and not p.is_dir()),
+                           None)  # a file where a folder should be
+            why = f"{blocker} is a file, not a folder" if blocker else exc.strerror or exc
+            raise OutputError(f"{path}: cannot write there ({why})") from None
+        try:
+            yield tmp
+        except OSError as exc:
+            if exc.errno not in WRITE_ERRNOS:
+                raise
+            raise OutputError(f"{path}: cannot write there ({exc.strerror or exc}); nothing "
+                              "of it was written (the partial file removed)") from None
 
 
 def write_csv(result: SimulationResult, path: str | Path) -> Path:

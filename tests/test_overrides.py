@@ -204,7 +204,12 @@ def test_summary_prints_the_designed_gains(fmus_env, tmp_path, capsys):
     assert re.search(r"G1 = -33\.8 1/s, G2 = -605\.7\d* 1/s2, G3 = 28\.3\d* A/\(m\.s\)", out)
 
 
-def test_a_failed_runs_summary_has_no_nan_lines(fmus_env, tmp_path, capsys):
+def test_a_failed_runs_summary_has_no_nan_lines(fmus_env, tmp_path, capsys, monkeypatch):
+    # A design error is refused at initialisation (exit 2, tests/test_bad_input.py); with that
+    # refusal off, the summary of the failed run (no row) is what a run failed at t0 prints.
+    from harness.result import SimulationResult
+
+    monkeypatch.setattr(SimulationResult, "raise_if_refused", lambda self: None)
     argv = ["run", "linear_state_feedback", "-o", str(tmp_path), "--set", "controller.p2=-5",
             "--set", "controller.p3=-5"]
     assert main(argv) == 1

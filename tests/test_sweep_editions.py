@@ -15,9 +15,9 @@ from pathlib import Path
 
 import pytest
 
-from harness.session import simulate
 from harness.overrides import configure
 from harness.scenario import SCENARIO_DIR, load_scenario
+from harness.session import simulate
 from harness.sweep import validate
 from harness.sweep.engine import SweepOptions, run_sweep
 from harness.sweep.metrics import point_metrics

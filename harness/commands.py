@@ -217,6 +217,8 @@ def _ssp(args) -> int:
                          "of --all")
     if not args.all and not args.output.endswith(".ssp"):
         raise UsageError(f"mbss ssp: -o {args.output}: expected a file name ending in .ssp")
+    if args.all:
+        paths.output_dir(args.output, "-o")  # a file of that name: refused before any build
     jobs = {name: Path(args.output) / f"{name}.ssp" for name in PAPER_SCENARIOS} if args.all \
         else {args.scenarios[0]: Path(args.output)}
     for name, target in jobs.items():

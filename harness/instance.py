@@ -402,7 +402,7 @@ class FMUFailureError(Exception):
 
     def refusal(self) -> str:
         """One line for a failure at initialisation: the FMU, its role and the reason it gave
-        (which names the parameter), e.g. ``MaglevPlant (plant) refused its configuration at
+        (which names the parameter), e.g. ``<model> (plant) refused its configuration at
         initialisation: exitInitializationMode: M must be > 0, got -1.0``."""
         logged = [m for s, m in self.inst.messages if s >= fmi2Error]
         reason = (self.what.removeprefix("logged an error: ") if self.from_log else

@@ -10,15 +10,15 @@ paper drops MATLAB's scale factor and writes u* = -K x).
 from __future__ import annotations
 
 import mbss_lqr
-from mbss_controller_core import COMMON_VARIABLES, StateFeedbackSlave, gain_variables
+from mbss_controller_core import COMMON_VARIABLES, StateFeedbackModel, gain_variables
 from mbss_fmu_base import PARAMETER, Var
 
 
-class MaglevLQR(StateFeedbackSlave):
+class MaglevLQR(StateFeedbackModel):
     """LQR state feedback (paper sec. III.c)."""
 
     description = "MBSS LQR state feedback (sec. III.c), e = e_op + K (x - x_op)"
-    VARIABLES = StateFeedbackSlave.IO_VARIABLES + (
+    VARIABLES = StateFeedbackModel.IO_VARIABLES + (
         Var("Q1", PARAMETER, "V2/m2", "State weight on (y - y_op)^2", 9.0),
         Var("Q2", PARAMETER, "V2.s2/m2", "State weight on v^2", 0.0),
         Var("Q3", PARAMETER, "V2/A2", "State weight on (i - i_op)^2", 0.0),

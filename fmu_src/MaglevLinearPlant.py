@@ -19,12 +19,12 @@ from mbss_plant_core import (
     PHYSICAL_VARIABLES,
     PLANT_IO_VARIABLES,
     START_VARIABLES,
-    PlantSlave,
+    PlantModel,
     locate_contact,
 )
 
 
-class MaglevLinearPlant(PlantSlave):
+class MaglevLinearPlant(PlantModel):
     """Linearised MBSS plant (eq. 20), exact zero-order-hold stepping."""
 
     description = "Magnetic ball suspension system, linearised model of eq. (20)"

@@ -17,11 +17,11 @@ import math
 
 import mbss_design
 import numpy as np
-from mbss_controller_core import COMMON_VARIABLES, ControllerSlave, gain_variables, pole_variables
+from mbss_controller_core import COMMON_VARIABLES, ControllerModel, gain_variables, pole_variables
 from mbss_fmu_base import CALCULATED, INPUT, OUTPUT, PARAMETER, Var
 
 
-class MaglevObserverController(ControllerSlave):
+class MaglevObserverController(ControllerModel):
     """Luenberger observer on y with state feedback on the estimate (paper sec. III.b)."""
 
     description = "MBSS full-order observer + state feedback (sec. III.b), measures y only"
@@ -45,7 +45,7 @@ class MaglevObserverController(ControllerSlave):
             "(eq. 32 convention: x_hat' = (A + G C) x_hat + B u - G y)")
         for j, unit in enumerate(("1/s", "1/s2", "A/(m.s)"))
     )
-    STATE = ControllerSlave.STATE + ("z", "observer_gain")
+    STATE = ControllerModel.STATE + ("z", "observer_gain")
 
     def __init__(self, **kwargs):
         self.z = (0.0, 0.0, 0.0)

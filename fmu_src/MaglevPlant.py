@@ -19,7 +19,7 @@ from mbss_plant_core import (
     PHYSICAL_VARIABLES,
     PLANT_IO_VARIABLES,
     START_VARIABLES,
-    PlantSlave,
+    PlantModel,
     locate_contact,
 )
 
@@ -41,7 +41,7 @@ ATOL = (1e-15, 1e-15, 1e-15)
 _MAX_SUBSTEPS = 200_000
 
 
-class MaglevPlant(PlantSlave):
+class MaglevPlant(PlantModel):
     """Nonlinear MBSS plant (eq. 9) with a magnet-face stop at ``y_min``."""
 
     description = "Magnetic ball suspension system, nonlinear model of eq. (9)"
@@ -49,7 +49,7 @@ class MaglevPlant(PlantSlave):
         Var("rtol", PARAMETER, "1", "Relative error tolerance of the internal integrator", RTOL),
         FORCE_INPUT,
     )
-    STATE = PlantSlave.STATE + ("h_sub",)
+    STATE = PlantModel.STATE + ("h_sub",)
 
     def __init__(self, **kwargs):
         self.h_sub = 0.0

@@ -30,7 +30,7 @@ import math
 
 import mbss_design
 import mbss_lqr
-from mbss_controller_core import STATE_INPUTS, ControllerSlave
+from mbss_controller_core import STATE_INPUTS, ControllerModel
 from mbss_fmu_base import CALCULATED, INPUT, OUTPUT, PARAMETER, Var
 
 _POLES = (-5.0, -10.0, -20.0, -3.0)
@@ -40,7 +40,7 @@ def _flag(name, description, start=True):
     return Var(name, PARAMETER, "", description, start, kind="Boolean")
 
 
-class MaglevServoController(ControllerSlave):
+class MaglevServoController(ControllerModel):
     """Servo controller: augmented state feedback with feedforward and anti-windup."""
 
     description = ("MBSS servo controller: state feedback + integral of the gap error, "
@@ -84,7 +84,7 @@ class MaglevServoController(ControllerSlave):
                                  ("K3", "V/A", "i - i_r"),
                                  ("Kz", "V/(m.s)", "the integral z of y - y_ref"))
     )
-    STATE = ControllerSlave.STATE + ("z",)
+    STATE = ControllerModel.STATE + ("z",)
     GAIN_SIZE = 4  # K1, K2, K3, Kz
 
     def __init__(self, **kwargs):

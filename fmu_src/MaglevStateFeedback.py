@@ -12,17 +12,17 @@ from __future__ import annotations
 import mbss_design
 from mbss_controller_core import (
     COMMON_VARIABLES,
-    StateFeedbackSlave,
+    StateFeedbackModel,
     gain_variables,
     pole_variables,
 )
 
 
-class MaglevStateFeedback(StateFeedbackSlave):
+class MaglevStateFeedback(StateFeedbackModel):
     """Pole-placement state feedback, u = K x (paper sec. III.a)."""
 
     description = "MBSS pole-placement state feedback (sec. III.a), e = e_op + K (x - x_op)"
-    VARIABLES = (StateFeedbackSlave.IO_VARIABLES + pole_variables("p", "closed-loop")
+    VARIABLES = (StateFeedbackModel.IO_VARIABLES + pole_variables("p", "closed-loop")
                  + COMMON_VARIABLES + gain_variables("pole placement"))
 
     def design(self) -> None:

@@ -21,11 +21,11 @@ from mbss_fmu_base import (
     OPERATING_POINT_VARIABLES,
     OUTPUT,
     PARAMETER,
-    MbssSlave,
+    MbssModel,
     Var,
 )
 
-__all__ = ["ControllerSlave", "StateFeedbackSlave", "COMMON_VARIABLES", "STATE_INPUTS",
+__all__ = ["ControllerModel", "StateFeedbackModel", "COMMON_VARIABLES", "STATE_INPUTS",
            "gain_variables", "pole_variables"]
 
 STATE_INPUTS = (
@@ -66,7 +66,7 @@ def pole_variables(prefix: str, what: str):
                      pole) for j, pole in enumerate((-5.0, -10.0, -20.0)))
 
 
-class ControllerSlave(MbssSlave):
+class ControllerModel(MbssModel):
     """Controller base: the design is done by ``design()`` at the end of initialisation."""
 
     ROLE = "controller"
@@ -183,7 +183,7 @@ class ControllerSlave(MbssSlave):
         raise NotImplementedError
 
 
-class StateFeedbackSlave(ControllerSlave):
+class StateFeedbackModel(ControllerModel):
     """A controller that measures the full state: inputs y, v, i and a feedthrough output e.
 
     The base of MaglevStateFeedback and MaglevLQR; they differ in ``design()`` only.

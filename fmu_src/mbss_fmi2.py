@@ -19,7 +19,7 @@ the script whose ``__mro__`` holds pythonfmu's ``Fmi2Slave`` and is the longest.
 from __future__ import annotations
 
 from mbss_fmi_states import Status
-from mbss_fmu_base import DEFAULT_EXPERIMENT, MbssSlave, Var, description_attributes
+from mbss_fmu_base import DEFAULT_EXPERIMENT, MbssModel, Var, description_attributes
 from mbss_fmu_base import edition as _edition
 from pythonfmu import Boolean, DefaultExperiment, Real
 from pythonfmu import Fmi2Slave as _PythonFmuSlave
@@ -40,12 +40,12 @@ class Fmi2Slave(_PythonFmuSlave):
     default_experiment = DefaultExperiment(**DEFAULT_EXPERIMENT)
 
     # the model's guarded reads and writes are the FMI 2 calls themselves (no extra call)
-    get_real = MbssSlave.read_real
-    set_real = MbssSlave.write_real
-    get_boolean = MbssSlave.read_boolean
-    set_boolean = MbssSlave.write_boolean
+    get_real = MbssModel.read_real
+    set_real = MbssModel.write_real
+    get_boolean = MbssModel.read_boolean
+    set_boolean = MbssModel.write_boolean
 
-    PER_STEP_CALLS = ("get_real", "set_real", "get_boolean", "do_step")  # MbssSlave hoists them
+    PER_STEP_CALLS = ("get_real", "set_real", "get_boolean", "do_step")  # MbssModel hoists them
 
     def register_table_variable(self, var: Var, getter, setter):
         """Register ``var`` with pythonfmu; returns the getter it keeps."""

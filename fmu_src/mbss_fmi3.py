@@ -26,7 +26,7 @@ class attributes): the front end sets them again from the class.
 from __future__ import annotations
 
 from mbss_fmi_states import Status
-from mbss_fmu_base import DEFAULT_EXPERIMENT, INDEPENDENT, MbssSlave, Var, description_attributes
+from mbss_fmu_base import DEFAULT_EXPERIMENT, INDEPENDENT, MbssModel, Var, description_attributes
 from mbss_fmu_base import edition as _edition
 from pythonfmu3 import Boolean, DefaultExperiment, Float64, Fmi3StepResult
 from pythonfmu3 import Fmi3Slave as _PythonFmu3Slave
@@ -51,12 +51,12 @@ class Fmi3Slave(_PythonFmu3Slave):
     # simulation cannot go on (pythonfmu3 reads status and terminateSimulation from it)
     DISCARDED = Fmi3StepResult(Fmi3Status.discard, terminateSimulation=True)
 
-    get_float64 = MbssSlave.read_real
-    set_float64 = MbssSlave.write_real
-    get_boolean = MbssSlave.read_boolean
-    set_boolean = MbssSlave.write_boolean
+    get_float64 = MbssModel.read_real
+    set_float64 = MbssModel.write_real
+    get_boolean = MbssModel.read_boolean
+    set_boolean = MbssModel.write_boolean
 
-    PER_STEP_CALLS = ("get_float64", "set_float64", "get_boolean", "do_step")  # see MbssSlave
+    PER_STEP_CALLS = ("get_float64", "set_float64", "get_boolean", "do_step")  # see MbssModel
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

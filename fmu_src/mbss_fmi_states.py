@@ -31,7 +31,7 @@ from __future__ import annotations
 import math
 from enum import IntEnum
 
-__all__ = ["INITIALISATION", "INSTANTIATED", "STEPPING", "TERMINATED", "Fmi2States", "Status",
+__all__ = ["INITIALISATION", "INSTANTIATED", "STEPPING", "TERMINATED", "FmiStateMachine", "Status",
            "reason", "step_call"]
 
 
@@ -47,7 +47,7 @@ class Status(IntEnum):
 
 _INF = math.inf
 
-# The FMI 2 co-simulation states (``Fmi2States.phase``); the error state is ``failure`` being
+# The FMI 2 co-simulation states (``FmiStateMachine.phase``); the error state is ``failure`` being
 # set, in any of them.
 INSTANTIATED = "instantiated"
 INITIALISATION = "initialization mode"
@@ -55,8 +55,8 @@ STEPPING = "initialized"  # stepComplete: doStep allowed
 TERMINATED = "terminated"
 
 
-class Fmi2States:
-    """Mixin of :class:`mbss_fmu_base.MbssSlave`: the calls that change the FMI state.
+class FmiStateMachine:
+    """Mixin of :class:`mbss_fmu_base.MbssModel`: the calls that change the FMI state.
 
     (The name is the FMI 2 one it had first; the FMI 3 front end runs the same machine.)
     The front end sets ``FMI``, the prefix of the calls in the messages, ``SETUP_CALL``, the

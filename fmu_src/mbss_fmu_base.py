@@ -2,9 +2,9 @@
 
 Each FMU script defines its model under its own name, FMI-independent::
 
-    from mbss_plant_core import PlantSlave
+    from mbss_plant_core import PlantModel
 
-    class MaglevPlant(PlantSlave):
+    class MaglevPlant(PlantModel):
         ...
 
 and each FMI edition puts its front end behind it: :mod:`mbss_fmi2` (pythonfmu 0.7.0, FMI 2.0)
@@ -29,9 +29,9 @@ import operator
 from dataclasses import dataclass
 
 import mbss_host_exit
-from mbss_fmi_states import INSTANTIATED, TERMINATED, Fmi2States, Status, reason
+from mbss_fmi_states import INSTANTIATED, TERMINATED, FmiStateMachine, Status, reason
 
-__all__ = ["MbssSlave", "Var", "PARAMETER", "INPUT", "OUTPUT", "CALCULATED", "INDEPENDENT",
+__all__ = ["MbssModel", "Var", "PARAMETER", "INPUT", "OUTPUT", "CALCULATED", "INDEPENDENT",
            "OPERATING_POINT_VARIABLES", "DEFAULT_EXPERIMENT", "description_attributes",
            "edition"]
 
@@ -94,13 +94,13 @@ def description_attributes(var: Var) -> tuple[str, str | None]:
     return variability, initial
 
 
-class MbssSlave(Fmi2States):
+class MbssModel(FmiStateMachine):
     """Common machinery: variable table, guarded callbacks, full FMU state.
 
     A front end (:mod:`mbss_fmi2`, :mod:`mbss_fmi3`) follows it in the method resolution order:
     it provides ``log(msg, status)``, ``register_table_variable(var, getter, setter)`` (returns
     the getter its package keeps), ``EXTRA_VARIABLES`` (variables of its edition only, after the
-    table's: FMI 3's ``time``), ``FMI``, ``SETUP_CALL`` (:class:`~mbss_fmi_states.Fmi2States`)
+    table's: FMI 3's ``time``), ``FMI``, ``SETUP_CALL`` (:class:`~mbss_fmi_states.FmiStateMachine`)
     ``TYPE_NAMES`` (the FMI type name of each ``Var.kind`` in its messages) and
     ``PER_STEP_CALLS`` (its names of the calls a master makes at every step, :func:`hoist`-ed
     into each FMU class).  ``table`` is ``VARIABLES + EXTRA_VARIABLES``: a value reference is

@@ -16,9 +16,9 @@ from __future__ import annotations
 import math
 
 from mbss_fmi_states import Status
-from mbss_fmu_base import INPUT, OUTPUT, PARAMETER, MbssSlave, Var
+from mbss_fmu_base import INPUT, OUTPUT, PARAMETER, MbssModel, Var
 
-__all__ = ["PlantSlave", "FORCE_INPUT", "PHYSICAL_VARIABLES", "PLANT_IO_VARIABLES",
+__all__ = ["PlantModel", "FORCE_INPUT", "PHYSICAL_VARIABLES", "PLANT_IO_VARIABLES",
            "START_VARIABLES",
            "contact_phase", "hold_current", "locate_contact"]
 
@@ -116,7 +116,7 @@ def hold_current(i0, a, b, tau):
     return i_inf + (i0 - i_inf) * math.exp(a * tau)
 
 
-class PlantSlave(MbssSlave):
+class PlantModel(MbssModel):
     """Plant base: start values, contact handling, the communication step."""
 
     ROLE = "plant"

@@ -271,7 +271,7 @@ def complete_model_description(xml: bytes, slave) -> bytes:
     ----------
     xml : bytes
         The modelDescription.xml pythonfmu wrote.
-    slave : mbss_fmu_base.MbssSlave
+    slave : mbss_fmu_base.MbssModel
         An instance of the FMU's slave class (its ``VARIABLES`` table is the authority).
     """
     return completed(xml, slave, slave.VARIABLES, real=lambda sv: sv.find("Real"),

@@ -34,7 +34,14 @@ from harness.check_text import (
     regenerate,
     scenario_argument,
 )
-from harness.errors import ReferenceFormatError, ReferenceNotFoundError
+from harness.errors import ReferenceNotFoundError
+from harness.reference_files import (
+    REFERENCE_DIR,
+    StoredReference,
+    load_reference,
+    read_reference,
+    reference_paths,
+)
 from harness.result import SimulationResult
 from harness.scenario import Scenario
 from reference.opt import format_overrides
@@ -42,9 +49,6 @@ from reference.opt import format_overrides
 __all__ = ["REFERENCE_DIR", "CheckedRun", "ScenarioCheck", "SignalCheck", "StoredReference",
            "check_result", "format_table", "load_reference", "plot_overlay", "read_reference",
            "reference_paths", "run_and_check"]
-
-
-REFERENCE_DIR = Path(__file__).resolve().parents[1] / "reference"
 
 
 @dataclass(frozen=True)
@@ -90,79 +94,6 @@ class ScenarioCheck:
     @property
     def passed(self) -> bool:
         return not self.problems and bool(self.signals) and all(s.passed for s in self.signals)
-
-
-@dataclass(frozen=True)
-class StoredReference:
-    """A scenario's reference as stored: its ``_ref.opt`` fields and its ``_ref.csv`` rows
-    (a structured array, ``time`` first, then the sidecar's ``Signals``)."""
-
-    name: str
-    opt: dict
-    ref: np.ndarray
-
-
-def reference_paths(scenario: str, ref_dir: Path | None = None) -> dict[str, Path]:
-    """``{"ref", "ct", "opt"}`` paths of a scenario's reference files (default folder:
-    :data:`REFERENCE_DIR`)."""
-    ref_dir = REFERENCE_DIR if ref_dir is None else Path(ref_dir)
-    return {"ref": ref_dir / f"{scenario}_ref.csv", "ct": ref_dir / f"{scenario}_ct.csv",
-            "opt": ref_dir / f"{scenario}_ref.opt"}
-
-
-def read_reference(name: str, kind: str, ref_dir: Path | None = None, *,
-                   source: Path | str | None = None):
-    """The stored reference ``kind`` ("ref" or "ct") of a scenario, or None if there is none.
-
-    Raises
-    ------
-    ReferenceFormatError
-        The file exists but is not a CSV that ``fmpy.util.read_csv`` reads.
-    """
-    from fmpy.util import read_csv
-
-    path = reference_paths(name, ref_dir)[kind]
-    if not path.is_file():
-        return None
-    try:
-        return read_csv(str(path))
-    except (OSError, ValueError, IndexError) as exc:  # IndexError: fewer than two lines
-        raise ReferenceFormatError(f"{path}: not a reference CSV ({exc}); run "
-                                   f"{regenerate(name, ref_dir, source)}") from None
-
-
-def load_reference(name: str, ref_dir: Path | None = None, *,
-                   source: Path | str | None = None) -> StoredReference:
-    """Read a scenario's ``_ref.opt`` and ``_ref.csv`` and check that they match each other
-    (``source``: the scenario's file, named by the hints of the errors).
-
-    Raises
-    ------
-    ReferenceNotFoundError
-        Either file is missing.
-    ReferenceFormatError
-        Either file does not read, or the CSV's columns or rows are not the sidecar's.
-    """
-    from reference.errors import SidecarError
-    from reference.opt import read_opt
-
-    paths = reference_paths(name, ref_dir)
-    missing = [p for p in (paths["ref"], paths["opt"]) if not p.is_file()]
-    if missing:
-        raise ReferenceNotFoundError(f"{name}: no reference file {missing[0]}; run "
-                                     f"{regenerate(name, ref_dir, source)}")
-    try:
-        opt = read_opt(paths["opt"])
-    except SidecarError as exc:
-        raise ReferenceFormatError(str(exc)) from None  # the sidecar's own words
-    ref = read_reference(name, "ref", ref_dir, source=source)
-    columns = ("time", *opt["Signals"])
-    if ref.dtype.names != columns or len(ref) != opt["Rows"]:
-        raise ReferenceFormatError(
-            f"{paths['ref']}: expected the columns {', '.join(columns)} and {opt['Rows']} rows "
-            f"of its sidecar, got {', '.join(ref.dtype.names)} and {len(ref)} rows; run "
-            f"{regenerate(name, ref_dir, source)}")
-    return StoredReference(name, opt, ref)
 
 
 def check_result(result: SimulationResult, *, scenario: Scenario | None = None,

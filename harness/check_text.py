@@ -68,7 +68,7 @@ def regenerate(name: str, ref_dir: Path | str | None, source: Path | str | None 
                overrides: Mapping[str, object] | None = None) -> str:
     """The command that (re)makes a scenario's reference in ``ref_dir`` (None: the package's
     folder), in backquotes."""
-    from harness.check import REFERENCE_DIR
+    from harness.reference_layer import REFERENCE_DIR
 
     package = ref_dir is None or Path(ref_dir).resolve() == REFERENCE_DIR.resolve()
     out = (OVERRIDES_DIR if overrides else None) if package else ref_dir

@@ -26,7 +26,7 @@ from harness.interrupt import exit_code, interrupted, signal_name, stop_on_signa
 from harness.result import SimulationResult, write_csv
 from harness.scenario import ALGORITHMS, list_scenarios, load_scenario
 from harness.summary import RUN_EPILOG, Summary, format_summary, summarize
-from harness.sweep import cli as sweep_cli
+from harness.sweep import subcommand as sweep_cli
 
 __all__ = ["COMMANDS", "EXIT_FAILED", "EXIT_OK", "EXIT_USAGE", "RunOutput", "Subcommand",
            "list_lines", "run_scenario"]

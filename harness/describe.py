@@ -4,8 +4,9 @@
 (GUID, model identifier, description, every variable with causality, type, unit, start value and
 description) and the docstring of the model's own script in ``resources/<Name>.py`` (which
 states the model's equations). Nothing is loaded or instantiated. :func:`format_description`
-renders it as text. The run records (:mod:`harness.record`), the ``--set`` typing
-(:mod:`harness.overrides`) and the summaries use the same description.
+renders it as text; :func:`describe_roles` describes a scenario's two FMUs. The run records
+(:mod:`harness.record`), the ``--set`` typing (:mod:`harness.overrides`) and the summaries use
+the same description.
 """
 
 from __future__ import annotations
@@ -16,11 +17,15 @@ import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from harness.fmus import fmu_path
-from harness.wiring import kind
+from harness.wiring import ROLES, kind
 
-__all__ = ["FMUDescription", "Variable", "describe_fmu", "format_description"]
+if TYPE_CHECKING:
+    from harness.scenario import Scenario
+
+__all__ = ["FMUDescription", "Variable", "describe_fmu", "describe_roles", "format_description"]
 
 
 @dataclass(frozen=True)
@@ -137,3 +142,12 @@ def format_description(fmu: FMUDescription) -> str:
 
     table = [line([h for h, _ in _COLUMNS]), line(["-" * w for w in widths])]
     return "\n".join(head + body + table + [line(r) for r in rows])
+
+
+def describe_roles(scenario: Scenario, *, fmu_dir: str | Path | None = None,
+                   fmu_paths: Mapping[str, Path] | None = None) -> dict[str, FMUDescription]:
+    """``{"plant": ..., "controller": ...}``: the descriptions of the scenario's two FMUs."""
+    return {role: describe_fmu(getattr(scenario, role).fmu, fmu_dir=fmu_dir,
+                               fmu_paths=fmu_paths, fmi_version=scenario.fmi_version,
+                               edition=scenario.edition)
+            for role in ROLES}

@@ -125,7 +125,7 @@ def defaults_of(variables) -> dict[str, object]:
 
 def fmu_defaults(scenario: Scenario, *, fmu_dir=None) -> dict[str, dict[str, object]]:
     """``{role: {name: start value}}`` of the scenario's two FMUs (from their descriptions)."""
-    from harness.runs import describe_roles
+    from harness.describe import describe_roles
 
     return {role: defaults_of(fmu.variables)
             for role, fmu in describe_roles(scenario, fmu_dir=fmu_dir).items()}

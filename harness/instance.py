@@ -48,8 +48,8 @@ from fmpy.fmi2 import (
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
 
 from harness.errors import ScenarioTypeError, ScenarioValueError
+from harness.exit_guard import install_exit_guard, track_library
 from harness.fmu_archive import extract_fmu, read_model_description
-from harness.fmus import install_exit_guard, track_library
 from harness.wiring import FMUInterface, kind
 
 __all__ = ["INSTANCES", "FMUFailureError", "Instance", "Instance3", "call",
@@ -180,7 +180,7 @@ class Instance:
 
     def load(self) -> None:
         """Extract and load the FMU and instantiate it (logging on, messages captured)."""
-        install_exit_guard()  # before loading: see harness.fmus on pythonfmu and exit
+        install_exit_guard()  # before loading: see harness.exit_guard
         self.slave = self._SLAVE(
             guid=self.md.guid,
             unzipDirectory=extracted(self.path),
@@ -275,7 +275,7 @@ class Instance:
         loaded and the extraction is cached per FMU file (:func:`extracted`), so a second
         instance of the same FMU reuses the same handle instead of loading yet another copy.
         The exit problem of pythonfmu libraries left loaded is handled by
-        :func:`harness.fmus.install_exit_guard`.
+        :func:`harness.exit_guard.install_exit_guard`.
         """
         try:
             self._free()

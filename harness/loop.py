@@ -367,9 +367,7 @@ def run_loop(lp: Loop, *, jacobi: bool, library=None) -> tuple[int, str, str]:
     The sides must be bound (:func:`bind`) and the initial exchange done.
     """
     if library is not None:  # the engine hook: the compiled loop
-        from harness.cloop import run_compiled
-
-        return run_compiled(lp, jacobi=jacobi, library=library)
+        return library.run_loop(lp, jacobi=jacobi)
     return _python_loop(lp, jacobi=jacobi)
 
 

@@ -47,7 +47,7 @@ def measure(name: str, *, steps: int, repeat: int, fmu_dir: Path) -> list[dict]:
     """``[{contender, unit, python_us, native_us, ratio, worst_python, worst_native}]``."""
     from harness.bench.cases import worst_difference
     from harness.bench.contenders import harness_contenders
-    from harness.bench.run import _timed
+    from harness.bench.measure import _timed
 
     todo = [c for c in harness_contenders()]
     opened = {e: _case(name, steps, fmu_dir, e) for e in ("python", "native")}

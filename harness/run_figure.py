@@ -17,7 +17,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from harness.plot import trace
+from harness.drawing import trace
 from harness.result import SimulationResult
 
 __all__ = ["ROWS", "draw_run", "transient_window", "wrap_title"]

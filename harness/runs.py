@@ -14,7 +14,7 @@ import time
 from collections.abc import Mapping
 from pathlib import Path
 
-from harness.describe import FMUDescription, describe_fmu
+from harness.describe import describe_roles
 from harness.errors import ConfigurationError
 from harness.result import SimulationResult
 from harness.scenario import Scenario
@@ -66,12 +66,3 @@ def scenario_table(message: str, scenario: Scenario) -> str:
         tables.append("[bounds]")
     where = f"{tables[0]} of " if tables else ""
     return f" (in {where}{scenario.path})"
-
-
-def describe_roles(scenario: Scenario, *, fmu_dir: str | Path | None = None,
-                   fmu_paths: Mapping[str, Path] | None = None) -> dict[str, FMUDescription]:
-    """``{"plant": ..., "controller": ...}``: the descriptions of the scenario's two FMUs."""
-    return {role: describe_fmu(getattr(scenario, role).fmu, fmu_dir=fmu_dir,
-                               fmu_paths=fmu_paths, fmi_version=scenario.fmi_version,
-                               edition=scenario.edition)
-            for role in ROLES}

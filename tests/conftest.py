@@ -18,7 +18,7 @@ if str(ROOT) not in sys.path:
 
 # pythonfmu 0.7.0 binaries still loaded at process exit release their PyState twice and abort
 # the process in about one run in five, after every test has passed (see harness.fmus).
-from harness.fmus import install_exit_guard  # noqa: E402
+from harness.exit_guard import install_exit_guard  # noqa: E402
 
 install_exit_guard()
 

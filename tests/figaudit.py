@@ -14,7 +14,7 @@ from harness.paper.figcheck import figure_problems
 @contextlib.contextmanager
 def audited():
     """``[(file name, problems)]``, filled while the block draws figures in this process."""
-    import harness.paper.figures
+    import harness.paper.response_figures
     import harness.plot
     import harness.sweep.figures
 
@@ -28,6 +28,6 @@ def audited():
             found.append((Path(path).name, figure_problems(fig, dpi=dpi)))
 
     with pytest.MonkeyPatch.context() as mp:
-        for module in (harness.sweep.figures, harness.paper.figures):
+        for module in (harness.sweep.figures, harness.paper.response_figures):
             mp.setattr(module, "png_figure", recording)
         yield found

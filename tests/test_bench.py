@@ -13,7 +13,7 @@ import pytest
 
 from harness.bench.cases import BENCH_SCENARIOS
 from harness.bench.contenders import Contender
-from harness.bench.run import contenders, skip_reason
+from harness.bench.measure import contenders, skip_reason
 from harness.cli import main
 
 pytestmark = pytest.mark.slow  # benchmarks of every contender: .ci/run runs them

@@ -27,7 +27,7 @@ def by_role(role):
 
 
 def test_the_registry_is_every_script_that_defines_its_own_slave_class():
-    from mbss_fmu_base import MbssSlave
+    from mbss_fmu_base import MbssModel
 
     assert (ROOT / "fmu_src").resolve() == SOURCE_DIR
     assert tuple(sorted(FMU_NAMES)) == FMU_NAMES and "MaglevPlant" in FMU_NAMES
@@ -35,7 +35,7 @@ def test_the_registry_is_every_script_that_defines_its_own_slave_class():
         module = __import__(path.stem) if path.stem != "__init__" else None
         cls = getattr(module, path.stem, None)
         # what the source reading found agrees with what importing finds
-        is_slave = isinstance(cls, type) and issubclass(cls, MbssSlave)
+        is_slave = isinstance(cls, type) and issubclass(cls, MbssModel)
         assert is_slave == (path.stem in FMU_NAMES), path.name
     for name, source in FMU_SOURCES.items():
         cls = source.slave_class()

@@ -325,7 +325,7 @@ def test_unknown_format_is_refused():
 def test_table_integrates_each_claim_loop_once(monkeypatch):
     # The cost of the table is its six continuous-time runs (three claims x two linearisations);
     # counted, not timed, so that the test cannot fail on a busy machine.
-    from harness.paper import loops
+    from harness.paper import nonlinear_loops
 
     calls = []
 
@@ -333,9 +333,9 @@ def test_table_integrates_each_claim_loop_once(monkeypatch):
         calls.append(args[1])
         return solve_ivp(*args, **kwargs)
 
-    monkeypatch.setattr(loops, "solve_ivp", counted)
+    monkeypatch.setattr(nonlinear_loops, "solve_ivp", counted)
     paper.paper_table()
-    assert calls == [(0.0, max(loops.CHECK_TIMES))] * 6
+    assert calls == [(0.0, max(nonlinear_loops.CHECK_TIMES))] * 6
 
 
 # --- the transcription against the paper text ----------------------------------------------

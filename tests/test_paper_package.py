@@ -15,7 +15,7 @@ import pytest
 from harness import paper
 from harness.cli import main
 from harness.errors import ConfigurationError, PaperDataError, PaperRecomputationError, UsageError
-from harness.paper import claims, loops, model, table
+from harness.paper import model, nonlinear_loops, settling_claims, table
 from harness.plot import png_figure
 
 try:
@@ -150,15 +150,16 @@ def test_failed_integration_names_the_claim(monkeypatch):
     def failing(*args, **kwargs):
         return types.SimpleNamespace(status=-1, message="Required step size is less than spacing")
 
-    monkeypatch.setattr(loops, "solve_ivp", failing)
-    with pytest.raises(PaperRecomputationError, match=r"^artefact 'nl_state_feedback': simulate: "
-                                                      r"solve_ivp failed: Required step size"):
+    monkeypatch.setattr(nonlinear_loops, "solve_ivp", failing)
+    with pytest.raises(PaperRecomputationError,
+                       match=r"^artefact 'nl_state_feedback': run_continuous: "
+                             r"solve_ivp failed: Required step size"):
         paper.paper_table()
 
 
 def test_unknown_claim_kind_is_refused():
     with pytest.raises(PaperDataError, match=r"^claim kind 'pid': expected one of state_feedback"):
-        claims.claim_row("pid")
+        settling_claims.claim_row("pid")
 
 
 def test_unknown_format_is_a_usage_error():
@@ -198,7 +199,7 @@ def test_every_figure_of_the_report_and_the_check_is_made_by_png_figure(monkeypa
                                                                          tmp_path):
     import harness.plot
     from harness.check import plot_overlay
-    from harness.paper.figures import paper_figures
+    from harness.paper.response_figures import paper_figures
 
     made = []
     real = harness.plot.png_figure
@@ -208,7 +209,7 @@ def test_every_figure_of_the_report_and_the_check_is_made_by_png_figure(monkeypa
         return real(path, **kwargs)
 
     monkeypatch.setattr(harness.plot, "png_figure", counted)
-    monkeypatch.setattr("harness.paper.figures.png_figure", counted)
+    monkeypatch.setattr("harness.paper.response_figures.png_figure", counted)
     result = harness_run("linear_lqr")
     plot_overlay(result, tmp_path / "overlay.png")
     paper_figures(result, tmp_path, 16)

@@ -42,7 +42,7 @@ def test_the_report_module_does_not_import_python_control():
 
 def test_the_paper_package_still_exports_its_names():
     import harness.paper as paper
-    from harness.paper.loops import Y_MIN
+    from harness.paper.nonlinear_loops import Y_MIN
     from harness.paper.rows import PaperRow
     from harness.paper.table import paper_table
 

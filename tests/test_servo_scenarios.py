@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from harness.scenario import load_scenario
-from harness.servo_compare import step_response
 from harness.session import Session
+from harness.sweep.servo_study import step_response
 
 STEADY_TOL = 1e-6  # m
 

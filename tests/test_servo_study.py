@@ -10,19 +10,19 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from harness import servo_compare
 from harness.scenario import load_scenario
-from harness.servo_compare import (
+from harness.session import Session
+from harness.summary import format_summary, summarize
+from harness.sweep import servo_study
+from harness.sweep.engine import SweepOptions, run_sweep
+from harness.sweep.metrics import point_metrics
+from harness.sweep.servo_study import (
     COARSE_CASES,
     case_label,
     meaning,
     offsets_table,
     set_point_step,
 )
-from harness.session import Session
-from harness.summary import format_summary, summarize
-from harness.sweep.engine import SweepOptions, run_sweep
-from harness.sweep.metrics import point_metrics
 from harness.sweep.spec import load_spec, parse_spec, points
 from harness.sweep.store import read_results
 from harness.sweep.studies import STUDIES, coarse_of
@@ -80,7 +80,7 @@ def test_a_sweep_of_set_point_steps_reports_no_offset(tmp_path, fmu_dir):
 
 
 def test_the_parameter_error_spec_covers_every_case_for_every_design():
-    spec = load_spec(servo_compare.ERRORS)
+    spec = load_spec(servo_study.ERRORS)
     labels = [case_label(p.values) for p in points(spec)]
     designs = [p.values["scenario"] for p in points(spec)]
     assert sorted(set(labels)) == sorted(CASES) and len(labels) == 3 * len(CASES)
@@ -90,22 +90,22 @@ def test_the_parameter_error_spec_covers_every_case_for_every_design():
 
 
 def test_the_servo_monte_carlo_uses_the_draws_of_the_papers_designs():
-    servo, lqr = load_spec(servo_compare.MONTE_CARLO), load_spec("monte_carlo_lqr")
+    servo, lqr = load_spec(servo_study.MONTE_CARLO), load_spec("monte_carlo_lqr")
     assert servo.n_samples == lqr.n_samples and servo.settings == lqr.settings
     assert [dict(p.values) for p in points(servo)] == [dict(p.values) for p in points(lqr)]
 
 
 def test_coarse_versions_keep_every_design_and_the_chosen_cases():
-    errors = coarse_of(servo_compare.ERRORS, max_points=4)
-    assert errors.settings["stop_time"] == servo_compare.COARSE_STOP
+    errors = coarse_of(servo_study.ERRORS, max_points=4)
+    assert errors.settings["stop_time"] == servo_study.COARSE_STOP
     labels = [case_label(p.values) for p in points(errors)]
     assert errors.n_points == 9 and sorted(set(labels)) == sorted(COARSE_CASES)
-    assert errors.digest != load_spec(servo_compare.ERRORS).digest
-    mc = coarse_of(servo_compare.MONTE_CARLO, max_points=4)
+    assert errors.digest != load_spec(servo_study.ERRORS).digest
+    mc = coarse_of(servo_study.MONTE_CARLO, max_points=4)
     assert mc.n_points == 4
     # the other studies keep the generic thinning
     assert coarse_of("monte_carlo_lqr", max_points=4).n_points == 4
-    assert STUDIES["servo"].specs == (servo_compare.ERRORS, servo_compare.MONTE_CARLO)
+    assert STUDIES["servo"].specs == (servo_study.ERRORS, servo_study.MONTE_CARLO)
 
 
 @pytest.mark.parametrize("values, label", [
@@ -138,7 +138,7 @@ def test_offsets_table_cells():
     assert list(table.index) == ["state feedback, keep gap", "servo, keep gap"]
     assert list(table.iloc[0]) == ["+0.000 mm", "+23.600 mm", "lost (fell past y_max)"]
     assert list(table.iloc[1]) == ["+0.000 mm", "-0.000 mm", "still moving, +2.000 mm"]
-    assert servo_compare.markdown(table).splitlines()[2].startswith(
+    assert servo_study.markdown(table).splitlines()[2].startswith(
         "| state feedback, keep gap | +0.000 mm | +23.600 mm |")
 
 
@@ -162,7 +162,7 @@ def test_meaning_counts_the_cases():
 @pytest.mark.slow
 def test_the_papers_designs_keep_an_offset_where_the_servo_keeps_none(tmp_path, fmu_dir):
     """The full parameter-error study (30 runs of 50 s)."""
-    run_sweep(load_spec(servo_compare.ERRORS), tmp_path,
+    run_sweep(load_spec(servo_study.ERRORS), tmp_path,
               options=SweepOptions(workers=0, fmu_dir=fmu_dir, progress=False))
     f = read_results(tmp_path)
     rows = {(s.split("_")[1] if s.startswith("nonlinear") else "servo",
@@ -187,7 +187,7 @@ def test_set_point_step_reads_the_gains_back_from_the_fmu(fmu_dir):
     from reference.servo import servo_gain
 
     step = set_point_step(fmu_dir=fmu_dir)
-    with Session(load_scenario(servo_compare.STEP_SCENARIO), fmu_dir=fmu_dir) as session:
+    with Session(load_scenario(servo_study.STEP_SCENARIO), fmu_dir=fmu_dir) as session:
         params = session.run(stop_time=0.01).parameters["controller"]
     p = dict(params, use_lqr=True, consistent_operating_point=True)
     np.testing.assert_allclose(list(step.gains.values()), servo_gain(p, 0.06, who="servo"),
@@ -232,12 +232,12 @@ def test_the_report_runs_the_servo_study_coarse_and_says_so(tmp_path, built_fmus
 @pytest.mark.slow
 def test_the_report_reads_the_servo_study_from_the_sweep_folder(tmp_path, built_fmus):
     sweep_dir = tmp_path / "sweep"
-    tiny = coarse_of(servo_compare.MONTE_CARLO, max_points=2)
-    run_sweep(tiny, sweep_dir / servo_compare.MONTE_CARLO,
+    tiny = coarse_of(servo_study.MONTE_CARLO, max_points=2)
+    run_sweep(tiny, sweep_dir / servo_study.MONTE_CARLO,
               options=SweepOptions(workers=0, fmu_paths=built_fmus, progress=False))
     part, report = _servo_part(tmp_path, built_fmus, sweep_dir)
     assert "Full results of <code>mbss sweep</code>" in part and "coarse" not in part.lower()
-    assert f"Not run yet: <code>mbss sweep {servo_compare.ERRORS}</code>." in part
+    assert f"Not run yet: <code>mbss sweep {servo_study.ERRORS}</code>." in part
     assert '<table class="study">' not in part  # no parameter-error results: no table
     assert ("<td>servo: 2 draws</td><td>recovered 2 of 2 (100.0%, 95 % interval 34%-100%); "
             "suspended 2 of 2 (100.0%") in part
@@ -256,9 +256,9 @@ def test_the_built_fmu_declares_feedthrough_from_all_four_inputs(built_fmus):
 
 @pytest.mark.slow
 def test_sweep_studies_prints_the_offsets_table(tmp_path, fmu_dir):
-    from harness.sweep.cli import studies_lines
+    from harness.sweep.subcommand import studies_lines
 
-    run_sweep(coarse_of(servo_compare.ERRORS, max_points=4), tmp_path / servo_compare.ERRORS,
+    run_sweep(coarse_of(servo_study.ERRORS, max_points=4), tmp_path / servo_study.ERRORS,
               options=SweepOptions(workers=0, fmu_dir=fmu_dir, progress=False))
     lines = studies_lines(str(tmp_path), fmu_dir=fmu_dir)
     start = lines.index("## Servo controller against the paper's designs")

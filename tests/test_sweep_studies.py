@@ -176,8 +176,8 @@ def test_fractions_and_pairs_are_decided_only_when_the_data_can_tell():
 from figaudit import audited  # noqa: E402
 from synthetic_studies import write_results  # noqa: E402
 
-from harness.sweep.cli import studies_lines  # noqa: E402
 from harness.sweep.studies import study_sections  # noqa: E402
+from harness.sweep.subcommand import studies_lines  # noqa: E402
 
 NOT_A_NUMBER = re.compile(r"(?<![\w.])(nan|inf|n/a)(?![\w])", re.IGNORECASE)
 

@@ -35,7 +35,7 @@ import json
 
 import numpy as np
 
-from harness.bench.run import BenchReport, Row, measure_session, measure_startup, run_bench
+from harness.bench.measure import BenchReport, Row, measure_session, measure_startup, run_bench
 
 __all__ = ["BenchReport", "Row", "format_report", "main", "measure", "measure_session",
            "measure_startup", "run_bench"]

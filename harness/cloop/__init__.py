@@ -19,8 +19,8 @@ import os
 from collections.abc import Iterable
 from pathlib import Path
 
+from harness.cloop.call import ErrorList, python_hosted, run_compiled
 from harness.cloop.library import LoopLibrary, build_loop, loop_library, source_hash
-from harness.cloop.run import ErrorList, python_hosted, run_compiled
 from harness.errors import ScenarioValueError
 
 __all__ = ["ENGINES", "ErrorList", "LoopLibrary", "build_loop", "loop_library",

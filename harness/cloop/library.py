@@ -130,18 +130,25 @@ class LoopLibrary:
                 "sizeof_side": lib.mbss_loop_sizeof_side(),
                 "source_hash": lib.mbss_loop_source_hash().decode()}
 
+    def run_loop(self, lp, *, jacobi: bool) -> tuple[int, str, str]:
+        """:func:`harness.loop.run_loop` of ``lp`` in this library
+        (:func:`harness.cloop.call.run_compiled`)."""
+        from harness.cloop.call import run_compiled
+
+        return run_compiled(lp, jacobi=jacobi, library=self)
+
 
 def _user_dir() -> Path:
     from platformdirs import user_data_path
 
-    from harness.fmus import package_version
+    from harness.version import package_version
 
     return user_data_path("mbss", appauthor=False, version=package_version()) / "cloop"
 
 
 def _usable(path: Path) -> LoopLibrary | None:
     """The library at ``path`` if it exists and was built from the shipped source, else None."""
-    from harness.cloop.run import layout_matches
+    from harness.cloop.call import layout_matches
 
     if not path.is_file():
         return None

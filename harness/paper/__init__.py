@@ -19,12 +19,12 @@ One job per module, each importing only the ones before it:
 * :mod:`~harness.paper.verdict` -- the comparison rule (:func:`classify`);
 * :mod:`~harness.paper.model` -- eq. (9), its Jacobian and the designs (from
   :mod:`reference.models`, see there why);
-* :mod:`~harness.paper.loops` -- the nonlinear closed loops of sec. IV, equilibria, runs;
-* :mod:`~harness.paper.rows`, :mod:`~harness.paper.linear`, :mod:`~harness.paper.claims`,
+* :mod:`~harness.paper.nonlinear_loops` -- the nonlinear closed loops of sec. IV, equilibria, runs;
+* :mod:`~harness.paper.rows`, :mod:`~harness.paper.linear`, :mod:`~harness.paper.settling_claims`,
   :mod:`~harness.paper.table` -- one row per artefact (:func:`paper_table`);
 * :mod:`~harness.paper.render` -- markdown and JSON;
-* :mod:`~harness.paper.figures`, :mod:`~harness.paper.sections` -- the report's Figs. 8-19 and
-  its sections;
+* :mod:`~harness.paper.response_figures`, :mod:`~harness.paper.sections` -- the report's
+  Figs. 8-19 and its sections;
 * :mod:`~harness.paper.report` -- the HTML report (:func:`~harness.paper.report.write_report`).
 """
 
@@ -37,7 +37,7 @@ from harness.paper.verdict import VERDICTS, classify
 #: name -> the module of this package that defines it, imported when first asked for (PEP 562):
 #: the report's processes import this package for its sections and figures, which need neither
 #: python-control nor scipy (about 1.5 s to import; the paper table needs them).
-_LAZY = {"Y_MIN": "loops", "PaperRow": "rows", "paper_table": "table"}
+_LAZY = {"Y_MIN": "nonlinear_loops", "PaperRow": "rows", "paper_table": "table"}
 
 
 def __getattr__(name: str):

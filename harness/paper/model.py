@@ -14,7 +14,7 @@ What stays here is what only the paper asks for: the physical parameters *as pri
 nominal voltage E; from the transcription, not from the FMUs' defaults), eq. (9) in the
 paper's grouping (:func:`plant_rhs` says why it is not the reference's), the paper's own route
 to the gain through the controllable canonical form (A_c, T_c, K_c), the Riccati solution S of
-the LQR (the reference returns only the gain) and, in :mod:`harness.paper.loops`, the
+the LQR (the reference returns only the gain) and, in :mod:`harness.paper.nonlinear_loops`, the
 continuous closed loops whose equilibria sec. IV claims.
 
 Sign conventions are the paper's: state feedback ``u = K x`` (so ``K = -place(A, B, p)``),

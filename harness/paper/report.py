@@ -6,8 +6,9 @@ page: :mod:`harness.paper.site`) and the pages of
 
 * the paper's printed numbers beside their live recomputation (:func:`harness.paper.paper_table`),
   the rows that the rest of the page cites by name;
-* the paper's Figs. 8-19 regenerated from the co-simulation (:mod:`harness.paper.figures`), each
-  with what it shows and what it means (the measured outcome and its reason);
+* the paper's Figs. 8-19 regenerated from the co-simulation
+  (:mod:`harness.paper.response_figures`), each with what it shows and what it means (the
+  measured outcome and its reason);
 * every scenario in one line (status, check, declared outcome, designed gains, wall time, its
   TOML text), the per-signal check folded away;
 * the gap between the sampled-data co-simulation and the continuous design;
@@ -42,7 +43,7 @@ from harness.check import (
     read_reference,
 )
 from harness.check import progress_line as check_progress
-from harness.paper.figures import paper_figures
+from harness.paper.response_figures import paper_figures
 from harness.paper.sections import (
     ScenarioEntry,
     Section,

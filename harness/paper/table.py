@@ -9,7 +9,6 @@ from collections.abc import Mapping
 from typing import Any
 
 from harness.errors import PaperDataError, PaperRecomputationError
-from harness.paper.claims import claim_row
 from harness.paper.linear import (
     Builder,
     design_row,
@@ -23,6 +22,7 @@ from harness.paper.linear import (
 )
 from harness.paper.printed import load_printed
 from harness.paper.rows import PaperRow, context
+from harness.paper.settling_claims import claim_row
 
 __all__ = ["BUILDERS", "paper_table"]
 

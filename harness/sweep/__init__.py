@@ -9,5 +9,5 @@
   coarse run (built on :mod:`~harness.sweep.analysis`, :mod:`~harness.sweep.headlines`,
   :mod:`~harness.sweep.figures`, :mod:`~harness.sweep.claims` and the exact sampled-data loops
   of the linear plant, :mod:`~harness.sweep.zoh`);
-* :mod:`harness.sweep.bench` - throughput and per-point overhead (a benchmark, not a test).
+* :mod:`harness.sweep.throughput` - throughput and per-point overhead (a benchmark, not a test).
 """

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from harness.plot import png_figure
+from harness.drawing import png_figure
 from harness.sweep.analysis import OUTCOMES, outcome, suspended
 
 __all__ = ["gap_figure", "heatmaps", "histograms", "observer_figure", "resolves_map",

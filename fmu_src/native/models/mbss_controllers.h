@@ -30,10 +30,10 @@ typedef struct {
     (c).limit_voltage = (d)->limit_voltage; (c).e_min = (d)->e_min; (c).e_max = (d)->e_max; \
 } while (0)
 
-/* ControllerSlave.check_limits: e_min, e_max not NaN, e_min <= e_max; 0 or 1 with why */
+/* ControllerModel.check_limits: e_min, e_max not NaN, e_min <= e_max; 0 or 1 with why */
 int mbss_check_limits(double e_min, double e_max, char *why, size_t whylen);
 
-/* ControllerSlave.designed: 0 when every gain is finite, else 1 with "the design gives gains
+/* ControllerModel.designed: 0 when every gain is finite, else 1 with "the design gives gains
    that are not finite ((...)): the parameters are out of range" */
 int mbss_check_gains(const double *gains, int n, char *why, size_t whylen);
 
@@ -45,13 +45,13 @@ void mbss_warn_unused(MbssLogger *log, const char *name, int value, int used_whe
                       int n);
 
 /* the error message of a failed initialisation: the reason and "; without a design the
-   calculated parameters <names> are not a number" (ControllerSlave.initialisation_failed) */
+   calculated parameters <names> are not a number" (ControllerModel.initialisation_failed) */
 void mbss_log_no_design(MbssLogger *log, const char *why, const char *calculated);
 
-/* e within [e_min, e_max] (ControllerSlave.clip; a NaN e passes through) */
+/* e within [e_min, e_max] (ControllerModel.clip; a NaN e passes through) */
 double mbss_clip(double e, double e_min, double e_max);
 
-/* the output law for the deviations dx = (dy, dv, di) with the gains k (ControllerSlave.voltage):
+/* the output law for the deviations dx = (dy, dv, di) with the gains k (ControllerModel.voltage):
    e_op + k1 dy + k2 dv + k3 di, clipped when limit_voltage */
 double mbss_voltage(const MbssControllerCommon *c, const double k[3], double dy, double dv,
                     double di);

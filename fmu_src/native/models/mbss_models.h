@@ -39,7 +39,7 @@ int mbss_linearise(double y_op, double i_op, double e_op, const MbssPhysical *p,
 
 /* the (A, B) a controller's design or the linear plant uses: eq. (20) as printed when paper
    is true, else mbss_linearise; first y_op, i_op, e_op, M, K, R, L, g must be finite
-   (ControllerSlave.plant_matrices); 0, or 1 with the reason in why */
+   (ControllerModel.plant_matrices); 0, or 1 with the reason in why */
 int mbss_plant_matrices(int paper, double y_op, double i_op, double e_op, const MbssPhysical *p,
                         double A[9], double B[3], char *why, size_t whylen);
 

@@ -25,7 +25,7 @@ typedef struct {
     void (*release_interval)(const void *data, double *lo, double *hi);
 } MbssPlantOps;
 
-/* the parameters both plants check at the end of initialisation (PlantSlave.initialise) */
+/* the parameters both plants check at the end of initialisation (PlantModel.initialise) */
 typedef struct {
     double M, K, R, L, g, y_start, v_start, i_start, y_min, e, f_d;
 } MbssPlantStart;
@@ -38,7 +38,7 @@ int mbss_plant_check(const MbssPlantStart *s, char *why, size_t whylen);
 void mbss_plant_start(const MbssPlantOps *ops, const void *data, const MbssPlantStart *s,
                       double x[3], int *contact);
 
-/* the step [t, t + h] with e held: free flight and contact phases (PlantSlave.step after its
+/* the step [t, t + h] with e held: free flight and contact phases (PlantModel.step after its
    input checks); x and *contact updated only on success; MBSS_ERROR (reason logged) when the
    integration fails or the state becomes non-finite */
 MbssStatus mbss_plant_step(const MbssPlantOps *ops, void *data, double y_min, double x[3],

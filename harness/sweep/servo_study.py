@@ -146,7 +146,7 @@ def markdown(table: pd.DataFrame) -> str:
 def coarse_version(spec: SweepSpec, *, max_points: int) -> SweepSpec:
     """The coarse run of a servo spec: the Monte Carlo's first ``max_points`` draws; the
     parameter errors' :data:`COARSE_CASES` for every design, :data:`COARSE_STOP` s long."""
-    from harness.sweep.studies import coarse_spec
+    from harness.sweep.coarse import coarse_spec
 
     coarse = coarse_spec(spec, max_points=max_points)
     if spec.name != ERRORS:

@@ -11,8 +11,15 @@ from typing import Any
 
 from harness.errors import PaperDataError
 from harness.paper.linear import Builder
-from harness.paper.loops import INITIAL_GAP, Loop, equilibria, observer_loop, simulate, static_loop
 from harness.paper.model import Design
+from harness.paper.nonlinear_loops import (
+    INITIAL_GAP,
+    NonlinearLoop,
+    equilibria,
+    observer_loop,
+    run_continuous,
+    static_loop,
+)
 from harness.paper.printed import Printed, parse_printed
 from harness.paper.rows import Context, PaperRow, make_row
 
@@ -22,15 +29,15 @@ __all__ = ["CLAIM_KINDS", "claim_row", "judge_claim"]
 CLAIM_KINDS = ("state_feedback", "observer", "lqr")
 
 
-def _loop(kind: str, cx: Context, d: Design, matrices) -> Loop:
+def _loop(kind: str, cx: Context, d: Design, matrices) -> NonlinearLoop:
     if kind == "observer":
         return observer_loop(cx.plant, cx.x_op, d, *matrices)
     gain = -d.K_lqr if kind == "lqr" else d.K
     return static_loop(cx.plant, cx.x_op, gain)
 
 
-def _outcome(loop: Loop) -> dict[str, Any]:
-    return {"equilibria": equilibria(loop), "simulation": simulate(loop, INITIAL_GAP)}
+def _outcome(loop: NonlinearLoop) -> dict[str, Any]:
+    return {"equilibria": equilibria(loop), "simulation": run_continuous(loop, INITIAL_GAP)}
 
 
 def claim_row(kind: str) -> Builder:

@@ -1,6 +1,6 @@
 """Benchmark (not a test): sweep throughput and the per-point overhead over a single run.
 
-    python -m harness.sweep.bench [--points N] [--stop T] [--workers 1 2] [--fmu-dir DIR]
+    python -m harness.sweep.throughput [--points N] [--stop T] [--workers 1 2] [--fmu-dir DIR]
 
 Runs N points of a 5 s scenario at 1 ms (state feedback at the keep-gap point, y_start spread
 over +-2 mm so every point is a full run) in this process, then on local clusters of the given
@@ -113,7 +113,7 @@ def _sweep(points: int, stop: float, workers: int, fmu_dir) -> tuple[float, floa
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m harness.sweep.bench")
+    parser = argparse.ArgumentParser(prog="python -m harness.sweep.throughput")
     parser.add_argument("--points", type=int, default=40)
     parser.add_argument("--stop", type=float, default=5.0)
     parser.add_argument("--workers", type=int, nargs="*", default=[1, 2])

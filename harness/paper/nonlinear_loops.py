@@ -1,7 +1,7 @@
 """The nonlinear closed loops of sec. IV: their equilibria and their continuous-time runs.
 
-Each of the paper's controllers around eq. (9) is a :class:`Loop`; :func:`equilibria` finds
-where it can rest (by root finding, with stability) and :func:`simulate` runs it from off the
+Each of the paper's controllers around eq. (9) is a :class:`NonlinearLoop`; :func:`equilibria` finds
+where it can rest (by root finding, with stability) and :func:`run_continuous` runs it from off the
 operating point, as the project's scenarios start.
 """
 
@@ -19,8 +19,8 @@ from scipy.optimize import brentq
 from harness.errors import PaperRecomputationError
 from harness.paper.model import Design, Plant, plant_rhs
 
-__all__ = ["CHECK_TIMES", "INITIAL_GAP", "Y_MIN", "Loop", "equilibria", "observer_loop",
-           "simulate", "static_loop"]
+__all__ = ["CHECK_TIMES", "INITIAL_GAP", "Y_MIN", "NonlinearLoop", "equilibria", "observer_loop",
+           "run_continuous", "static_loop"]
 
 # Physical setting not printed in the paper: the magnet face (harness/CONTRACT.md, y_min). A
 # closed-loop equilibrium closer to the magnet than this is inside the magnet, not physical.
@@ -35,7 +35,7 @@ _Y_GRID = (1e-6, 400)  # smallest gap [m] and number of points of the equilibriu
 
 
 @dataclass(frozen=True)
-class Loop:
+class NonlinearLoop:
     """A controller around eq. (9): full state s = [y, v, i, z...] (z: observer deviation).
 
     ``voltage(s)`` is the applied e [V]; ``controller(s, e)`` is z' (empty for static feedback);
@@ -53,9 +53,9 @@ class Loop:
         return np.concatenate([plant_rhs(s[:3], e, self.plant), self.controller(s, e)])
 
 
-def static_loop(plant: Plant, x_op: np.ndarray, K: np.ndarray) -> Loop:
+def static_loop(plant: Plant, x_op: np.ndarray, K: np.ndarray) -> NonlinearLoop:
     """e = E + K (x - x_op): the paper's state feedback and LQR (with K = -K_lqr)."""
-    return Loop(
+    return NonlinearLoop(
         plant,
         x_op,
         voltage=lambda s: plant.E + float(K @ (s[:3] - x_op)),
@@ -64,7 +64,7 @@ def static_loop(plant: Plant, x_op: np.ndarray, K: np.ndarray) -> Loop:
     )
 
 
-def observer_loop(plant: Plant, x_op: np.ndarray, d: Design, A, B, C) -> Loop:
+def observer_loop(plant: Plant, x_op: np.ndarray, d: Design, A, B, C) -> NonlinearLoop:
     """e = E + K z, z' = (A + G C) z + B (e - E) - G (y - y_op): eq. (37) in deviations."""
     F = A + np.outer(d.G, C[0])
     closed = F + np.outer(B[:, 0], d.K)
@@ -72,7 +72,7 @@ def observer_loop(plant: Plant, x_op: np.ndarray, d: Design, A, B, C) -> Loop:
     def controller(s: np.ndarray, e: float) -> np.ndarray:
         return F @ s[3:] + B[:, 0] * (e - plant.E) - d.G * (s[0] - x_op[0])
 
-    return Loop(
+    return NonlinearLoop(
         plant,
         x_op,
         voltage=lambda s: plant.E + float(d.K @ s[3:]),
@@ -87,7 +87,7 @@ def _numeric_jacobian(f: Callable[[np.ndarray], np.ndarray], s: np.ndarray) -> n
     return np.column_stack(cols)
 
 
-def _equilibrium(loop: Loop, s: np.ndarray) -> dict[str, Any]:
+def _equilibrium(loop: NonlinearLoop, s: np.ndarray) -> dict[str, Any]:
     """One rest state ``s`` of the loop with its residual and stability."""
     y = float(s[0])
     eig = np.linalg.eigvals(_numeric_jacobian(loop.rhs, s))
@@ -102,7 +102,7 @@ def _equilibrium(loop: Loop, s: np.ndarray) -> dict[str, Any]:
     }
 
 
-def equilibria(loop: Loop, y_max: float = 100.0) -> list[dict[str, Any]]:
+def equilibria(loop: NonlinearLoop, y_max: float = 100.0) -> list[dict[str, Any]]:
     """Closed-loop equilibria with 0 < y < y_max [m], by root finding, with their stability.
 
     At an equilibrium v = 0 and K i^2 = M g y^2, so i = +-y sqrt(M g / K); on each branch the
@@ -129,7 +129,7 @@ def equilibria(loop: Loop, y_max: float = 100.0) -> list[dict[str, Any]]:
     return found
 
 
-def simulate(loop: Loop, y_start: float) -> dict[str, Any]:
+def run_continuous(loop: NonlinearLoop, y_start: float) -> dict[str, Any]:
     """Continuous-time loop from (y_start, 0, i_op), z = 0, to CHECK_TIMES[-1] [s].
 
     Stops at the magnet face (y = Y_MIN). Returns y [m] at CHECK_TIMES (None after contact).
@@ -156,7 +156,7 @@ def simulate(loop: Loop, y_start: float) -> dict[str, Any]:
         events=contact,
     )
     if sol.status < 0:
-        raise PaperRecomputationError(f"simulate: solve_ivp failed: {sol.message}")
+        raise PaperRecomputationError(f"run_continuous: solve_ivp failed: {sol.message}")
     t_end = float(sol.t[-1])
     return {
         "t": list(CHECK_TIMES),

@@ -14,7 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from harness.check import read_reference
-from harness.plot import png_figure, trace
+from harness.drawing import png_figure, trace
 from harness.result import SIGNAL_UNITS, SimulationResult
 from harness.summary import settling_time
 

@@ -1,28 +1,14 @@
 """``mbss container``: a scenario's closed loop as ONE FMI 2.0 co-simulation FMU.
 
-:func:`write_container` builds, with fmu-manipulation-toolbox's Python API (the optional extra
-``container``), an FMU container that embeds the scenario's plant and controller FMUs, links them
-as the harness connects them (:func:`harness.wiring.plan_connections`), sets the scenario's
-parameters (with overrides) as the embedded FMUs' start values, steps them every ``h`` and exposes
-
-* every output of both FMUs (``y, v, i, contact, e`` and the observer's ``y_hat, v_hat, i_hat``)
-  as an output of the container, named as the harness's trace columns;
-* every Real input that no connection feeds (``y_ref`` of the servo controller, ``f_d`` of the
-  plants) as an input of the container, whose start value is the scenario's first ``[inputs]``
-  value (else the FMU's own start).
-
-The toolbox's default mode steps both FMUs with the values of the previous exchange: the
-harness's ``jacobi``; its sequential mode steps them one after the other in the order they are
-declared, plant first, so the controller reads the plant's new outputs: the harness's
-``gauss-seidel`` for a controller with direct feedthrough and no state
-(:func:`sequential_schedule`: the observer keeps the default mode, the servo's Gauss-Seidel is
-refused). The container's trace (``fmpy.simulate_fmu`` with ``output_interval = h``, its inputs
-from :func:`input_signals`) is the harness's, bit for bit (tests/test_container.py).
-
-The toolbox's own model description drops the units; :mod:`harness.container_md` writes them
-back (the embedded FMUs' ``UnitDefinitions`` and each variable's ``unit``) and sets the
-``DefaultExperiment`` to the scenario's start, stop and step. The subcommand is
-:mod:`harness.container_cli`.
+:func:`write_container` builds it with fmu-manipulation-toolbox's Python API (the extra
+``container``): the scenario's plant and controller embedded, linked as the harness connects
+them (:func:`harness.wiring.plan_connections`), started at the scenario's parameters with the
+overrides, with the interface and the schedule harness/CONTRACT.md specifies ("The closed-loop
+FMU"): :func:`sequential_schedule` picks the toolbox's mode for the scenario's algorithm, and
+:func:`input_signals` gives a host the ``[inputs]`` values. Its trace is the harness's, bit for
+bit (tests/test_container.py). The toolbox's model description drops the units;
+:mod:`harness.container_md` writes them back and sets the ``DefaultExperiment``. The subcommand
+is :mod:`harness.container_cli`.
 """
 
 from __future__ import annotations

@@ -1,13 +1,9 @@
-"""Time-varying inputs of a scenario (``[inputs]``): which FMU input they drive, and their values
-on the communication grid.
+"""Time-varying inputs of a scenario (``[inputs]``): which FMU input no connection feeds each
+signal drives, and its values on the communication grid.
 
-A signal ``"role.input" = { steps = [[t, value], ...] }`` drives an input that no connection
-feeds; over ``[t_k, t_k + h]`` the input holds the value of the last step whose time is at or
-before t_k (before the first step time, the first value), so it is held like every other input
-of the sampled-data loop (harness/CONTRACT.md, "Sampled-data semantics"); the loop sets it with
-one fmi2SetReal of its own at each t_k, before the FMU's connected inputs.  The value at t0 is also
-set in initialisation mode, so an FMU that designs from an input's start value (the servo
-controller's ``y_ref``) designs from the scenario's first value.
+The values are held over each step as harness/CONTRACT.md specifies ("Sampled-data semantics
+of the harness", the [inputs] paragraph); :mod:`harness.loop` sets them with the connected
+inputs, and the value at t0 also in initialisation mode.
 """
 
 from __future__ import annotations

@@ -1,31 +1,13 @@
-"""The stepping loop of the harness: initialisation, the initial exchange, Gauss-Seidel or Jacobi.
+"""The stepping loop in Python: initialisation, the initial exchange, Gauss-Seidel or Jacobi.
 
-Semantics (harness/CONTRACT.md, "Sampled-data semantics of the harness"):
-
-* grid t_k = t0 + k h, k = 0..N, N = round((stop - t0)/h), computed from k (never t += h);
-* initialisation: setupExperiment(t0, stop), enterInitializationMode, parameters set by name
-  with the FMU's type, exitInitializationMode, then one initial exchange (plant outputs ->
-  controller inputs, controller outputs -> plant inputs);
-* ``gauss-seidel``: at t_k read the plant, set the controller inputs, read the controller,
-  set the plant inputs, step both; ``jacobi``: read both, then set both, then step both;
-* row k records the plant outputs and the controller outputs as read at t_k; at t_N the same
-  exchange is done without a step;
-* the end conditions (:func:`end_conditions`, the one place they are written): a non-finite
-  value ends the run with status "error", a contact with "contact", y > y_max with "bound";
-  an FMU error, discard or error-status log message ends it with "error".
-
-The loop is deliberately lean. Each FMU is a :class:`Side`: its Real outputs are a slice of one
-buffer shared by both FMUs (so a row is recorded with one copy), its connected inputs (the
-others keep their start values) are read straight from that buffer when they are one contiguous
-block of it (the default wiring), and per step it makes one ``fmi2GetReal`` (plus one
-``fmi2GetBoolean`` if it has Boolean outputs), one ``fmi2SetReal`` (plus one for the scenario's
-``[inputs]`` that drive it, if any: see :mod:`harness.inputs`) and one ``fmi2DoStep``. Each is a
-:class:`Call`: the FMU's C function with its
-arguments built once per run, called without ctypes argument conversion and without releasing
-the GIL (the FMU's own Python takes it right back), its status checked here. An FMI 3.0 FMU
-(:class:`harness.instance.Instance3`) makes the same calls, each its fmi3 counterpart
-(``fmi3GetFloat64``, ``fmi3GetBoolean``, ``fmi3SetFloat64``, ``fmi3DoStep``): the instance
-names its C functions and builds their arguments (``C_CALLS``, ``array_args``, ``step_args``).
+It computes what harness/CONTRACT.md specifies ("Sampled-data semantics of the harness");
+:func:`end_conditions` is the one place a run's end is decided and worded, and the compiled
+loop (:mod:`harness.cloop`) makes the same calls. Each FMU is a :class:`Side`: its Real outputs
+a slice of one buffer both FMUs share (a row is one copy), its connected inputs read straight
+from that buffer when they are one block of it, and per step one get of its Reals (and of its
+Booleans, if any), one set of its connected inputs (one more per ``[inputs]`` signal driving it:
+:mod:`harness.inputs`) and one step, each a :class:`Call` whose arguments are built once per run
+(the FMI 3.0 functions and arguments come from :class:`harness.instance.Instance3`).
 """
 
 from __future__ import annotations
@@ -63,7 +45,9 @@ class Call(NamedTuple):
 
     ``fn`` is the FMU's C function (or, for a gathered input, a Python function doing the copy
     and the call); ``args`` are ctypes objects made once per run, mutated in place where a value
-    changes per step (the time of ``fmi2DoStep``). ``inst`` and ``name`` say who failed.
+    changes per step (the time of ``fmi2DoStep``), passed without ctypes argument conversion
+    and without releasing the GIL (a pythonfmu FMU takes it right back). ``inst`` and ``name``
+    say who failed.
     """
 
     fn: Callable[..., int]

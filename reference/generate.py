@@ -14,58 +14,24 @@ Usage (one command, deterministic; run from the repository root)::
                                    # check a run with the same --set against it:
                                    # mbss check NAME --set controller.p1=-3 --references DIR)
 
-This is a second implementation of harness/CONTRACT.md, written without importing ``fmu_src`` or
-``harness`` (the scenario TOML files are read directly), so that a wrong equation in an FMU
-cannot agree with itself.
+A second implementation of harness/CONTRACT.md that imports neither ``fmu_src`` nor ``harness``
+(the scenario files are read directly), so that a wrong equation in an FMU cannot agree with
+itself. For each scenario it writes
 
-What is computed
-----------------
 ``<name>_ref.csv``
-    The exact sampled-data response (:func:`reference.loops.simulate_sampled`) under the
-    scenario's master algorithm, on the grid t_k = t0 + k h (k = 0..N): at t_k the plant outputs
-    x_k and the controller outputs read at t_k (e_k = the voltage held over [t_k, t_k + h]).
-    gauss-seidel: e_k = f(x_k); jacobi with a feedthrough controller (state feedback, LQR):
-    e_0 = f(x_0), e_k = f(x_{k-1}); the observer controller has no feedthrough, so both
-    algorithms coincide.  The row at t_N is recorded without a step; the run ends at the first
-    t_k with y > y_max (that row is the last one).
-    MaglevLinearPlant is stepped by its exact zero-order hold (expm of the augmented matrix);
-    MaglevPlant by ``solve_ivp`` (DOP853, rtol 1e-11, atol 1e-14) over every hold interval with
-    e held.  The observer estimate is always advanced exactly (expm), with y and e held.
-    Voltages are clipped to [e_min, e_max] when limit_voltage = true.  A scenario's ``[inputs]``
-    (the plants' force f_d, the servo controller's set point y_ref) hold the value of their last
-    step at or before t_k over [t_k, t_k + h] and are recorded as columns after the outputs; the
-    servo controller's integral is advanced exactly, z + h (y_k - y_ref_k), unless its anti-windup
-    holds it.  Contact as in MaglevPlant: an interval that ends within 0.1 mm of the magnet face
-    (or whose free flight fails) is integrated again with a terminal event at y = y_min; from the
-    hit on the ball is held (y = y_min, v = 0) and the current follows its exact held ODE; the row
-    at that t_k is the last one (status contact).
-    Not modelled, and raising :class:`~reference.errors.ContactError`: release from the face
-    within the same interval, and contact of MaglevLinearPlant.
+    the sampled-data loop of the contract ("Sampled-data semantics of the harness"):
+    :func:`reference.loops.simulate_sampled`, the plants stepped by :mod:`reference.models`;
 ``<name>_ct.csv``
-    The continuous-time loop (:func:`reference.loops.simulate_continuous`; the paper's
-    Simulink semantics: e(t) = f(x(t)), observer continuous), one ``solve_ivp`` (DOP853, rtol
-    1e-11, atol 1e-14), evaluated at the same stored time points, so the sampled-vs-continuous
-    gap is known.  If the continuous ball reaches the face first it is held there the same way
-    (a release raises ContactError).
+    the continuous-time loop (the paper's Simulink semantics) at the same time points:
+    :func:`reference.loops.simulate_continuous`;
 ``<name>_ref.opt``
-    The sidecar, FMI Cross-Check style, one ``Key, value`` per line (details and an example in
-    :mod:`reference.opt`; ``reference.read_opt(path) -> dict`` parses it): ``StartTime``,
-    ``StopTime``, ``StepSize``, ``RelTol`` (of the solve_ivp integrations), ``Algorithm``,
-    ``Plant``, ``Controller``, ``Status`` (ok / bound / contact, the harness's words), ``EndTime``
-    (time of the last row), ``Steps`` (communication steps done), ``Stride`` and ``Rows`` (stored
-    grid), ``Signals``, then per signal ``rtol.<s>``, ``atol.<s>`` (from the scenario's [check],
-    defaults by plant FMU in ``reference/scenario_schema.toml``; rtol relative to the range),
-    ``range.<s>`` (max - min of the stored reference) and ``tol.<s>`` = atol + rtol * range;
-    ``ScenarioSha256`` (of the scenario file: a mismatch means the reference is stale),
-    ``Overrides`` (only with ``--set``: the parameters set over the file's, in the canonical
-    form of :func:`reference.opt.format_overrides`), ``Generator`` (version) and ``Libraries``
-    (informational).
+    the sidecar: the run, the tolerances per signal, the scenario file's hash (format:
+    :mod:`reference.opt`).
 
-CSV files: columns ``time, y, v, i, e`` (+ ``y_hat, v_hat, i_hat`` for the observer; + ``contact``
-(0/1, after ``i`` as in the harness) only when the ball reaches the magnet face), written by
-``fmpy.util.write_csv`` (so ``fmpy.util.read_csv`` reads them) with shortest repr-exact float
-literals.  The computation always runs on the full grid; to keep every file below 1 MB only
-every ``Stride``-th row is stored (always t0 and the last row); the stride is in the .opt.
+The CSV columns are the harness's trace columns (``contact`` only when the ball reaches the
+magnet face), written by ``fmpy.util.write_csv`` with shortest repr-exact floats. Every run is
+computed on the full grid; every ``Stride``-th row is stored (t0 and the last row always), so
+that each file stays below 1 MB.
 """
 
 from __future__ import annotations

@@ -1,11 +1,9 @@
 """The two loops a reference records: the sampled-data loop and the continuous-time loop.
 
-:func:`simulate_sampled` is the exact sampled-data loop of the harness (harness/CONTRACT.md,
-"Sampled-data semantics"): gauss-seidel u_k = f(x_k); jacobi with a feedthrough controller
-u_0 = f(x_0), u_k = f(x_{k-1}); the row at t_N recorded without a step; the run ends at the first
-t_k with y > y_max (status ``bound``) or with the ball at the magnet face (``contact``).
+:func:`simulate_sampled` is the harness's loop as harness/CONTRACT.md specifies it
+("Sampled-data semantics of the harness"), written from the contract alone;
 :func:`simulate_continuous` is the continuous-time loop (the paper's Simulink semantics) at the
-same time points.  Both are written from the contract alone (see :mod:`reference.generate`).
+same time points.
 """
 
 from __future__ import annotations

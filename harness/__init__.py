@@ -1,12 +1,56 @@
-"""mbss harness: scenarios, a fixed-step co-simulation master on fmpy, CSV, plots and a CLI.
+"""mbss: the magnetic ball suspension system as FMUs, a co-simulation harness, its references.
 
-The pieces, each usable from Python (the CLI ``mbss`` is a thin layer over them):
+Installed, this package is ``mbss`` (the repository's ``harness/``; harness/CONTRACT.md,
+"Layout and imports"); its public API is importable from it directly::
 
-* :func:`harness.scenario.load_scenario` - a validated :class:`~harness.scenario.Scenario`;
-* :func:`harness.master.simulate` - run it, get one :class:`~harness.result.SimulationResult`;
-* :class:`harness.session.Session` - the FMUs instantiated once, then many runs with other
-  parameters and start values, reset between them (sweeps, benchmarks);
-* :func:`harness.result.write_csv`, :func:`harness.plot.plot_result`,
-  :func:`harness.summary.summarize`, :func:`harness.expect.check_expectation` and the
-  reference check :func:`harness.check.check_result` - all take that one result type.
+    import mbss
+    scenario = mbss.load_scenario("linear_state_feedback")
+    result = mbss.simulate(scenario)                  # one run: a SimulationResult
+    with mbss.Session(scenario) as session:           # FMUs instantiated once, many runs
+        other = session.run({"controller.p1": -4.0})
+    mbss.check_result(result).passed                  # against the stored reference
+
+* :func:`load_scenario`, :class:`Scenario` - a validated scenario (:mod:`harness.scenario`);
+* :func:`simulate` - one run (:mod:`harness.master`); :class:`Session` - many runs
+  (:mod:`harness.session`); both give one :class:`SimulationResult` (:mod:`harness.result`);
+* :func:`write_csv`, :func:`plot_result`, :func:`summarize`, :func:`check_expectation` and the
+  reference check :func:`check_result` - all take that result;
+* :class:`MbssError` - the base of every error mbss raises on purpose (:mod:`harness.errors`).
+
+The names are imported on first use, so that ``import mbss`` itself costs nothing.
 """
+
+from __future__ import annotations
+
+import importlib
+
+#: public name -> the module that defines it
+_API = {
+    "MbssError": "errors",
+    "Scenario": "scenario",
+    "Session": "session",
+    "SimulationResult": "result",
+    "check_expectation": "expect",
+    "check_result": "check",
+    "load_scenario": "scenario",
+    "plot_result": "plot",
+    "simulate": "master",
+    "summarize": "summary",
+    "write_csv": "result",
+}
+
+__all__ = ["__version__", *sorted(_API)]
+
+
+def __getattr__(name: str):
+    if name == "__version__":
+        return importlib.import_module(f"{__name__}.version").package_version()
+    if name in _API:
+        value = getattr(importlib.import_module(f"{__name__}.{_API[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

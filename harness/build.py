@@ -90,7 +90,7 @@ class Edition:
     builder: str
     front: str
     options: dict = field(default_factory=dict)
-    complete: str = "harness.build:complete_model_description"
+    complete: str = f"{__name__}:complete_model_description"
 
     def dest(self, dest: Path) -> Path:
         return dest / self.folder if self.folder else dest
@@ -108,7 +108,7 @@ EDITIONS = {
     3: Edition(3, "fmi3", "pythonfmu3.builder", "Fmi3Slave",
                {"needsExecutionTool": False, "canGetAndSetFMUState": True,
                 "canSerializeFMUState": True, "canHandleVariableCommunicationStepSize": True},
-               "harness.build_fmi3:complete_model_description"),
+               f"{__package__}.build_fmi3:complete_model_description"),
 }
 _SCRIPT = '''"""{name} as an FMI {version}.0 co-simulation FMU: the model of {name}.py behind
 the FMI {version} front end of {front_module} (this script is written by the build).

@@ -35,6 +35,7 @@ from harness.check_text import (
     scenario_argument,
 )
 from harness.errors import ReferenceNotFoundError
+from harness.layers import format_overrides
 from harness.reference_files import (
     REFERENCE_DIR,
     StoredReference,
@@ -44,7 +45,6 @@ from harness.reference_files import (
 )
 from harness.result import SimulationResult
 from harness.scenario import Scenario
-from reference.opt import format_overrides
 
 __all__ = ["REFERENCE_DIR", "CheckedRun", "ScenarioCheck", "SignalCheck", "StoredReference",
            "check_result", "format_table", "load_reference", "plot_overlay", "read_reference",

@@ -12,7 +12,7 @@ import shlex
 from collections.abc import Mapping
 from pathlib import Path
 
-from reference.opt import format_overrides
+from harness.layers import REFERENCE, format_overrides
 
 __all__ = ["OVERRIDES_DIR", "check_command", "format_table", "generate_command",
            "pair_of_commands", "regenerate", "scenario_argument"]
@@ -46,7 +46,7 @@ def generate_command(scenario: str, *, out: Path | str | None = None,
                      overrides: Mapping[str, object] | None = None) -> str:
     """``python -m reference.generate SCENARIO [--set ROLE.NAME=VALUE ...] [--out DIR]``
     (no ``--out``: the package's folder)."""
-    args = ["python", "-m", "reference.generate", scenario, *_sets(overrides)]
+    args = ["python", "-m", f"{REFERENCE}.generate", scenario, *_sets(overrides)]
     return _join(args + ([] if out is None else ["--out", str(out)]))
 
 
@@ -68,7 +68,7 @@ def regenerate(name: str, ref_dir: Path | str | None, source: Path | str | None 
                overrides: Mapping[str, object] | None = None) -> str:
     """The command that (re)makes a scenario's reference in ``ref_dir`` (None: the package's
     folder), in backquotes."""
-    from harness.reference_layer import REFERENCE_DIR
+    from harness.layers import REFERENCE_DIR
 
     package = ref_dir is None or Path(ref_dir).resolve() == REFERENCE_DIR.resolve()
     out = (OVERRIDES_DIR if overrides else None) if package else ref_dir

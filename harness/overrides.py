@@ -23,9 +23,9 @@ from types import MappingProxyType
 
 from harness.describe import describe_fmu
 from harness.errors import UsageError, nearest
+from harness.layers import format_overrides
 from harness.scenario import FMUSpec, Scenario
 from harness.wiring import ROLES
-from reference.opt import format_overrides
 
 __all__ = ["apply_overrides", "changed_overrides", "overrides_text", "parse_sets",
            "typed_overrides"]

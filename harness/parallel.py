@@ -24,7 +24,7 @@ from typing import Any
 __all__ = ["default_workers", "run_parallel", "start_workers"]
 
 #: Modules the fork server imports once, so that every worker starts with them loaded.
-PRELOAD = ["numpy", "fmpy", "fmpy.fmi2", "harness.check", "harness.session",
+PRELOAD = ["numpy", "fmpy", "fmpy.fmi2", f"{__package__}.check", f"{__package__}.session",
            "matplotlib.figure", "matplotlib.backends.backend_agg"]
 
 

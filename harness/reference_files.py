@@ -10,7 +10,7 @@ import numpy as np
 
 from harness.check_text import regenerate
 from harness.errors import ReferenceFormatError, ReferenceNotFoundError
-from harness.reference_layer import REFERENCE_DIR
+from harness.layers import REFERENCE_DIR, SidecarError, read_opt
 
 __all__ = ["REFERENCE_DIR", "StoredReference", "load_reference", "read_reference",
            "reference_paths"]
@@ -67,8 +67,6 @@ def load_reference(name: str, ref_dir: Path | None = None, *,
     ReferenceFormatError
         Either file does not read, or the CSV's columns or rows are not the sidecar's.
     """
-    from reference.errors import SidecarError
-    from reference.opt import read_opt
 
     paths = reference_paths(name, ref_dir)
     missing = [p for p in (paths["ref"], paths["opt"]) if not p.is_file()]

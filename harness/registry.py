@@ -27,12 +27,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from harness.errors import FMUBuildError
+from harness.layers import FMU_SRC_DIR
 
 __all__ = ["FMI_VERSIONS", "FMU_NAMES", "FMU_SOURCES", "FRONT_ENDS", "REQUIREMENTS", "SOURCE_DIR",
            "FMUSource", "discover"]
 
 #: The folder of the FMU scripts (the ``fmu_src`` package: in the clone or in site-packages).
-SOURCE_DIR = Path(importlib.util.find_spec("fmu_src").origin).resolve().parent
+SOURCE_DIR = FMU_SRC_DIR
 #: Packages an FMU module may import at run time -> its line in ``resources/requirements.txt``.
 REQUIREMENTS = {"numpy": "numpy>=1.24", "scipy": "scipy>=1.10"}
 #: Imports that need no requirement: pythonfmu (FMI 2) and pythonfmu3 (FMI 3) copy themselves

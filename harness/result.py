@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from harness.errors import OutputError
-from reference import atomic, schema
+from harness.layers import atomic, schema
 
 __all__ = ["SIGNAL_UNITS", "STATUSES", "SimulationResult", "atomic_output", "write_csv"]
 

@@ -29,7 +29,7 @@ from harness.errors import (
     UnknownScenarioError,
     nearest,
 )
-from reference import schema
+from harness.layers import schema
 
 __all__ = [
     "ALGORITHMS",

@@ -81,8 +81,10 @@ SIZE_LIMIT = 1_000_000  # bytes, per file
 SIZE_BUDGET = 500_000  # bytes; the stride is chosen so that each CSV stays below this
 STRIDES = (1, 2, 4, 5, 10, 20, 25, 50, 100, 200, 250, 500, 1000)
 
-REPO = Path(__file__).resolve().parents[1]
-SCENARIO_DIR = REPO / "harness" / "scenarios"
+#: The shipped scenarios: harness/scenarios/ of a clone; installed (mbss.reference), the
+#: package's scenarios/ above this folder.
+SCENARIO_DIR = Path(__file__).resolve().parents[1] / (
+    "harness/scenarios" if __package__ == "reference" else "scenarios")
 OUT_DIR = Path(__file__).resolve().parent
 
 

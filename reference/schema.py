@@ -42,7 +42,7 @@ __all__ = [
 ]
 
 SCHEMA: dict = tomllib.loads(
-    resources.files("reference").joinpath("scenario_schema.toml").read_text(encoding="utf-8")
+    resources.files(__package__).joinpath("scenario_schema.toml").read_text(encoding="utf-8")
 )
 ALGORITHMS: tuple[str, ...] = tuple(SCHEMA["choices"]["algorithm"])
 OUTCOMES: tuple[str, ...] = tuple(SCHEMA["choices"]["expect.outcome"])

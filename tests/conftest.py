@@ -15,9 +15,14 @@ if str(FMU_SRC) not in sys.path:
     sys.path.insert(0, str(FMU_SRC))
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
+# The tests import the clone's top-level packages (harness, reference, fmu_src), which an install
+# names mbss, mbss.reference and mbss.fmu_src: the Python processes they start find them too.
+_PATH = os.environ.get("PYTHONPATH", "")
+if str(ROOT) not in _PATH.split(os.pathsep):
+    os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT), _PATH) if p)
 
 # pythonfmu 0.7.0 binaries still loaded at process exit release their PyState twice and abort
-# the process in about one run in five, after every test has passed (see harness.fmus).
+# the process in about one run in five, after every test has passed (see harness.exit_guard).
 from harness.exit_guard import install_exit_guard  # noqa: E402
 
 install_exit_guard()

@@ -82,31 +82,44 @@ def test_twine_accepts_the_sdist_and_the_wheel(dists):
     assert out.count("PASSED") == 2
 
 
+#: the clone's folders -> where the wheel puts them (the one import name mbss)
+INSTALLED = {"harness": "mbss", "reference": "mbss/reference", "fmu_src": "mbss/fmu_src"}
+
+
+def installed_path(path: Path) -> str:
+    """Where the wheel puts the clone's file ``path`` (relative to the clone)."""
+    top, *rest = path.parts
+    return "/".join((INSTALLED[top], *rest))
+
+
 def test_the_wheel_carries_the_fmu_sources_references_and_license(dists):
     import zipfile
 
     names = set(zipfile.ZipFile(dists[1]).namelist())
-    assert {"fmu_src/MaglevPlant.py", "fmu_src/mbss_fmu_base.py", "harness/CONTRACT.md",
-            f"reference/{SCENARIO}_ref.csv", f"reference/{SCENARIO}_ref.opt",
-            f"harness/scenarios/{SCENARIO}.toml", "harness/cloop/mbss_loop.c"} <= names
+    assert {"mbss/fmu_src/MaglevPlant.py", "mbss/fmu_src/mbss_fmu_base.py", "mbss/CONTRACT.md",
+            f"mbss/reference/{SCENARIO}_ref.csv", f"mbss/reference/{SCENARIO}_ref.opt",
+            f"mbss/scenarios/{SCENARIO}.toml", "mbss/cloop/mbss_loop.c"} <= names
     assert any(n.endswith("licenses/LICENSE") for n in names)
-    assert "build_fmu.py" not in names
+    # one import name: nothing but mbss and its metadata at the top level
+    assert {n.split("/")[0] for n in names} == {"mbss", "mbss-0.1.0.dist-info"}
     # every module of the source tree's packages, so that no subcommand is lost in an install
-    sources = {p.relative_to(ROOT).as_posix() for top in ("harness", "reference", "fmu_src")
+    sources = {installed_path(p.relative_to(ROOT)) for top in INSTALLED
                for p in (ROOT / top).rglob("*.py")}
     assert sources - names == set()
     # and the native editions' C sources, which mbss build compiles
-    native = {p.relative_to(ROOT).as_posix() for p in (ROOT / "fmu_src" / "native").rglob("*")
+    native = {installed_path(p.relative_to(ROOT)) for p in (ROOT / "fmu_src" / "native").rglob("*")
               if p.suffix in (".c", ".h") or p.name == "LICENSE.txt"}
     assert native and native - names == set()
 
 
 def test_the_installed_package_resolves_into_the_new_venv(venv, outside):
     cwd, env = outside
-    code = "import fmu_src, harness, reference; print(harness.__file__, fmu_src.__file__, " \
-           "reference.__file__)"
-    paths = run([venv / "bin" / "python", "-c", code], cwd=cwd, env=env).stdout.split()
-    assert all(Path(p).resolve().is_relative_to(venv.resolve()) for p in paths), paths
+    code = ("import importlib.util, mbss, mbss.fmu_src, mbss.reference; "
+            "print(mbss.__file__, mbss.fmu_src.__file__, mbss.reference.__file__); "
+            "print(*(importlib.util.find_spec(n) for n in ('harness', 'reference', 'fmu_src')))")
+    paths, others = run([venv / "bin" / "python", "-c", code], cwd=cwd, env=env).stdout.splitlines()
+    assert all(Path(p).resolve().is_relative_to(venv.resolve()) for p in paths.split()), paths
+    assert others == "None None None"
     version = run([venv / "bin" / "mbss", "--version"], cwd=cwd, env=env).stdout
     assert version.strip() == "mbss 0.1.0"
 

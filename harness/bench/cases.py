@@ -137,9 +137,11 @@ def _stored(scenario: Scenario, kind: str, label: str) -> Reference:
 
 def _jacobi(name: str, steps: int) -> Reference:
     """The Jacobi loop on the first ``steps`` steps, from the independent reference generator."""
-    from reference.generate import with_horizon
-    from reference.loops import simulate_sampled
-    from reference.scenario import load_scenario as load_reference_scenario
+    from harness.layers import load
+
+    with_horizon = load("generate").with_horizon
+    simulate_sampled = load("loops").simulate_sampled
+    load_reference_scenario = load("scenario").load_scenario
 
     sc = load_reference_scenario(SCENARIO_DIR / f"{name}.toml")
     sc = dataclasses.replace(with_horizon(sc, sc.start_time + steps * sc.step),

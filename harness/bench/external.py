@@ -136,7 +136,9 @@ def _ecos(*, record: bool):
 
 def _closed_loop(case: Case):
     """``(rhs(t, x), x0, f(y, v, i) -> e, plant equations f(x, e))`` of the continuous loop."""
-    from reference.scenario import load_scenario
+    from harness.layers import load
+
+    load_scenario = load("scenario").load_scenario
 
     sc = load_scenario(SCENARIO_DIR / f"{case.name}.toml")
     plant, ctrl, p = sc.plant, sc.controller, sc.plant.params

@@ -33,8 +33,9 @@ import control as ct
 import numpy as np
 
 from harness.errors import PaperDataError, PaperRecomputationError
-from reference import models
-from reference.errors import ReferenceGeneratorError
+from harness.layers import ReferenceGeneratorError, load
+
+models = load("models")  # the reference's models (control, scipy): imported with the paper
 
 __all__ = ["Design", "Plant", "design", "jacobian", "output_matrix", "plant_rhs"]
 

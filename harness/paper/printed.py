@@ -45,7 +45,7 @@ def load_printed() -> dict[str, Any]:
     PaperDataError
         If the file is not valid TOML or lacks what :func:`check_printed` asks for.
     """
-    text = resources.files("harness.paper").joinpath(PRINTED_FILE).read_text("utf-8")
+    text = resources.files(__package__).joinpath(PRINTED_FILE).read_text("utf-8")
     try:
         printed = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

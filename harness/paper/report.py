@@ -76,7 +76,7 @@ PAPER_ROWS = {"nonlinear_state_feedback": "nl_state_feedback",
 #: What every job needs beyond :data:`harness.parallel.PRELOAD`, imported once by the fork
 #: server instead of once per worker: this module, scipy for the checks (fmpy's
 #: ``validate_signal``) and for the LQR FMUs' design.
-_PRELOAD = ("harness.paper.report", "scipy.interpolate", "scipy.ndimage", "scipy.linalg")
+_PRELOAD = (__name__, "scipy.interpolate", "scipy.ndimage", "scipy.linalg")
 #: The paper table's job costs about as much as a 50 s linear run (see CheckTask.cost).
 _PAPER_COST = 50_000.0
 
@@ -214,7 +214,7 @@ def _write_pages(out: Path, rows, entries, study_runs, studies, extra_sections,
 
 def _import_verdicts() -> None:
     """The Studies section's imports (pandas, scipy: about 1 s), made while the jobs run."""
-    import harness.sweep.claims  # noqa: F401
+    from harness.sweep import claims  # noqa: F401
 
 
 def _progress(done: int, total: int, outcome) -> str:

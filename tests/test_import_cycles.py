@@ -122,7 +122,8 @@ def test_the_graph_sees_imports():
     assert "harness.sweep.servo_study" in graph["harness.sweep.studies"]
     assert "harness.sweep.coarse" in graph["harness.sweep.servo_study"]  # a lazy import
     assert "fmu_src.mbss_fmu_base" in graph["fmu_src.mbss_plant_core"]  # a flat import
-    assert any(m.startswith("reference.") for m in graph["harness.scenario"])
+    assert "harness.layers" in graph["harness.scenario"]  # a relative import
+    assert any(m.startswith("reference.") for m in graph["harness.layers"])
 
 
 @pytest.mark.parametrize("edges, cycle", [

@@ -113,8 +113,8 @@ scenario = dataclasses.replace(mbss.load_scenario(sys.argv[1]), stop_time=0.2)
 result = mbss.simulate(scenario, fmu_dir=sys.argv[2])
 from mbss.registry import SOURCE_DIR, FMU_SOURCES
 from mbss import layers
-print(json.dumps({"mbss": mbss.__file__, "status": result.status, "rows": len(result.data),
-                  "y0": float(result.data["y"][0]), "api": sorted(mbss.__all__),
+print(json.dumps({"mbss": mbss.__file__, "status": result.status, "rows": len(result.array),
+                  "y0": float(result.array["y"][0]), "api": sorted(mbss.__all__),
                   "sources": str(SOURCE_DIR), "fmus": sorted(FMU_SOURCES),
                   "reference": layers.REFERENCE, "reference_dir": str(layers.REFERENCE_DIR)}))
 """
@@ -149,7 +149,7 @@ def test_installed_mbss_is_the_only_top_level_name(target, built_fmus, tmp_path)
     assert tops == {"mbss", "mbss-0.1.0.dist-info", "bin"}, tops
     assert (target / "mbss" / "reference" / f"{SCENARIO}_ref.csv").is_file()
     assert (target / "mbss" / "scenarios" / f"{SCENARIO}.toml").is_file()
-    fmu_dir = next(iter(built_fmus.values())).parent
+    fmu_dir = next(iter(built_fmus.values())).resolve().parent
     proc = _run([sys.executable, "-c", _API, SCENARIO, fmu_dir], target, tmp_path)
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)

@@ -45,11 +45,8 @@ def test_transcription_is_package_data_of_harness_paper():
     res = resources.files("harness.paper").joinpath("paper_printed.toml")
     assert res.is_file()
     config = tomllib.loads((ROOT / "pyproject.toml").read_text("utf-8"))["tool"]["setuptools"]
-    from setuptools import find_packages
-
-    found = find_packages(str(ROOT), include=config["packages"]["find"]["include"])
-    assert "harness.paper" in found  # a non-editable install gets the modules
-    assert "paper_printed.toml" in config["package-data"]["harness.paper"]  # and the data
+    assert "mbss.paper" in config["packages"]  # an install gets the modules (as mbss.paper)
+    assert "paper_printed.toml" in config["package-data"]["mbss.paper"]  # and the data
 
 
 # --- the model is the reference's -------------------------------------------------------------

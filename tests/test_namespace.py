@@ -128,9 +128,10 @@ def target(tmp_path_factory):
     shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(
         ".venv", ".git", "dist", "out", "build", "*.egg-info", "__pycache__", ".*_cache"))
     folder = tmp / "site"
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}  # not the clone's
     proc = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "--no-index",
                            "--no-build-isolation", "--quiet", "--target", str(folder),
-                           str(source)], capture_output=True, text=True, timeout=600)
+                           str(source)], capture_output=True, text=True, timeout=600, env=env)
     assert proc.returncode == 0, proc.stderr
     return folder
 

@@ -30,6 +30,9 @@ _NOT_SOURCES = shutil.ignore_patterns(".venv", ".git", "dist", "out", "build", "
 
 
 def run(args, **kwargs):
+    # never the clone on the path (conftest gives it to the tests' processes): pip would take
+    # its mbss.egg-info for an installed mbss and skip the wheel
+    kwargs.setdefault("env", {k: v for k, v in os.environ.items() if k != "PYTHONPATH"})
     proc = subprocess.run([str(a) for a in args], capture_output=True, text=True, timeout=300,
                           **kwargs)
     assert proc.returncode == 0, f"{args}: exit {proc.returncode}\n{proc.stdout}\n{proc.stderr}"

@@ -81,10 +81,11 @@ SIZE_LIMIT = 1_000_000  # bytes, per file
 SIZE_BUDGET = 500_000  # bytes; the stride is chosen so that each CSV stays below this
 STRIDES = (1, 2, 4, 5, 10, 20, 25, 50, 100, 200, 250, 500, 1000)
 
-#: The shipped scenarios: harness/scenarios/ of a clone; installed (mbss.reference), the
-#: package's scenarios/ above this folder.
-SCENARIO_DIR = Path(__file__).resolve().parents[1] / (
-    "harness/scenarios" if __package__ == "reference" else "scenarios")
+_ABOVE = Path(__file__).resolve().parents[1]
+#: The shipped scenarios: harness/scenarios/ of the clone this file is in (also under the
+#: editable install), else, installed as mbss/reference/, mbss/scenarios/.
+SCENARIO_DIR = next((d for d in (_ABOVE / "harness" / "scenarios", _ABOVE / "scenarios")
+                     if d.is_dir()), _ABOVE / "harness" / "scenarios")
 OUT_DIR = Path(__file__).resolve().parent
 
 

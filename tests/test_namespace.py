@@ -116,7 +116,8 @@ from mbss import layers
 print(json.dumps({"mbss": mbss.__file__, "status": result.status, "rows": len(result.array),
                   "y0": float(result.array["y"][0]), "api": sorted(mbss.__all__),
                   "sources": str(SOURCE_DIR), "fmus": sorted(FMU_SOURCES),
-                  "reference": layers.REFERENCE, "reference_dir": str(layers.REFERENCE_DIR)}))
+                  "reference": layers.REFERENCE, "reference_dir": str(layers.REFERENCE_DIR),
+                  "scenario_dir": str(layers.load("generate").SCENARIO_DIR)}))
 """
 
 
@@ -162,6 +163,7 @@ def test_installed_mbss_is_the_only_top_level_name(target, built_fmus, tmp_path)
     assert len(out["fmus"]) >= 6 and "MaglevPlant" in out["fmus"]
     assert out["reference"] == "mbss.reference"
     assert Path(out["reference_dir"]) == target / "mbss" / "reference"
+    assert Path(out["scenario_dir"]) == target / "mbss" / "scenarios"  # the reference's --all
 
 
 @pytest.mark.slow

@@ -1,6 +1,6 @@
 """The FMU registry: the scripts in ``fmu_src/`` are the one list of FMUs.
 
-A model is a file ``fmu_src/<Name>.py`` that defines the slave class ``<Name>`` (the model
+A model is a file ``fmu_src/<Name>.py`` that defines the model class ``<Name>`` (the model
 identifier, the ``.fmu`` file name and the class name are one name). The build, the harness, the
 README tables and the cross-checks of the independent reference all read this registry; nothing
 else lists the FMUs. The other modules of ``fmu_src/`` (``mbss_*.py``) are shared helpers: each
@@ -52,7 +52,7 @@ class FMUSource:
     Attributes
     ----------
     name : str
-        Model identifier = script stem = slave class name.
+        Model identifier = script stem = model class name.
     script : Path
         ``fmu_src/<name>.py``.
     modules : tuple of Path

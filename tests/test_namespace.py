@@ -3,7 +3,8 @@ mbss.fmu_src inside it, and nothing else at the top level of site-packages (issu
 
 The fast tests read the sources: every package folder is in pyproject's list, and no library
 module imports harness, reference, fmu_src or mbss by an absolute name (the intra-package
-imports are relative; harness/layers.py alone names the reference, for both layouts). The slow
+imports are relative; harness/layers.py alone names the reference, for both layouts) or gives
+importlib a module name of the clone's layout. The slow
 one installs the source tree with ``pip install --target`` and runs mbss from there: the public
 API, ``python -m mbss``, the entry point and a build from the installed FMU sources.
 """
@@ -88,6 +89,35 @@ def test_the_lint_sees_an_absolute_import(tmp_path):
                      "    import reference.opt\n    import mbss\n")
     assert absolute_imports(probe, tmp_path) == [
         "probe.py:4: harness.errors", "probe.py:5: reference.opt", "probe.py:6: mbss"]
+
+
+_BY_NAME = ("import_module", "files", "find_spec")
+
+
+def named_modules(path: Path, root: Path = ROOT) -> list[str]:
+    """``file:line: text`` of every literal module name of the clone's layout given to
+    importlib (``import_module``, ``resources.files``, ``find_spec``) in ``path``: installed,
+    it would name a package that is not there (use ``__package__`` or ``__name__``)."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), filename=str(path))):
+        func = getattr(node, "func", None)
+        name = getattr(func, "attr", getattr(func, "id", None))
+        if isinstance(node, ast.Call) and name in _BY_NAME and node.args:
+            arg = node.args[0]
+            if isinstance(arg, ast.Constant) and isinstance(arg.value, str) and \
+                    arg.value.split(".")[0] in LAYOUT:
+                found.append(f"{path.relative_to(root).as_posix()}:{node.lineno}: {arg.value}")
+    return found
+
+
+def test_no_module_is_named_by_its_clone_name_at_run_time(tmp_path):
+    hits = [h for top in LAYOUT for p in sorted((ROOT / top).rglob("*.py"))
+            for h in named_modules(p)]
+    assert hits == []
+    probe = tmp_path / "probe.py"
+    probe.write_text("import importlib\nimportlib.import_module('harness.build')\n"
+                     "importlib.import_module(f'{__package__}.build')\n")
+    assert named_modules(probe, tmp_path) == ["probe.py:2: harness.build"]
 
 
 def test_the_router_is_the_only_module_naming_the_reference():

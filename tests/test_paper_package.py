@@ -194,17 +194,19 @@ def test_png_figure_writes_nothing_when_the_drawing_fails(tmp_path):
 @pytest.mark.slow
 def test_every_figure_of_the_report_and_the_check_is_made_by_png_figure(monkeypatch, harness_run,
                                                                          tmp_path):
+    import harness.drawing
     import harness.plot
     from harness.check import plot_overlay
     from harness.paper.response_figures import paper_figures
 
     made = []
-    real = harness.plot.png_figure
+    real = harness.drawing.png_figure
 
     def counted(path, **kwargs):
         made.append(Path(path).name)
         return real(path, **kwargs)
 
+    monkeypatch.setattr(harness.drawing, "png_figure", counted)  # its home (the check overlay)
     monkeypatch.setattr(harness.plot, "png_figure", counted)
     monkeypatch.setattr("harness.paper.response_figures.png_figure", counted)
     result = harness_run("linear_lqr")

@@ -24,7 +24,7 @@ from harness.interrupt import exit_code, signal_name
 from harness.runs import RunOutput, run_scenario
 from harness.scenario import ALGORITHMS, list_scenarios
 from harness.summary import RUN_EPILOG, format_summary
-from harness.sweep import cli as sweep_cli
+from harness.sweep import subcommand as sweep_cli
 
 __all__ = ["COMMANDS", "EXIT_FAILED", "EXIT_OK", "EXIT_USAGE", "RunOutput", "Subcommand",
            "list_lines", "run_scenario"]

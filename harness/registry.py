@@ -1,6 +1,6 @@
 """The FMU registry: the scripts in ``fmu_src/`` are the one list of FMUs.
 
-A model is a file ``fmu_src/<Name>.py`` that defines the slave class ``<Name>`` (the model
+A model is a file ``fmu_src/<Name>.py`` that defines the model class ``<Name>`` (the model
 identifier, the ``.fmu`` file name and the class name are one name), or such a file in a folder
 of ``$MBSS_MODEL_PATH`` (:data:`MODEL_PATH_VARIABLE`: extra model folders, ``os.pathsep``
 separated; their scripts import the helpers of ``fmu_src/`` as the shipped ones do). The build,
@@ -35,12 +35,13 @@ from pathlib import Path
 
 from harness.declared import declared_properties
 from harness.errors import FMUBuildError
+from harness.layers import FMU_SRC_DIR
 
 __all__ = ["FMI_VERSIONS", "FMU_NAMES", "FMU_SOURCES", "FRONT_ENDS", "MODEL_PATH_VARIABLE",
            "REQUIREMENTS", "SOURCE_DIR", "FMUSource", "declared", "discover", "model_folders"]
 
 #: The folder of the FMU scripts (the ``fmu_src`` package: in the clone or in site-packages).
-SOURCE_DIR = Path(importlib.util.find_spec("fmu_src").origin).resolve().parent
+SOURCE_DIR = FMU_SRC_DIR
 #: Packages an FMU module may import at run time -> its line in ``resources/requirements.txt``.
 REQUIREMENTS = {"numpy": "numpy>=1.24", "scipy": "scipy>=1.10"}
 #: Imports that need no requirement: pythonfmu (FMI 2) and pythonfmu3 (FMI 3) copy themselves
@@ -65,7 +66,7 @@ class FMUSource:
     Attributes
     ----------
     name : str
-        Model identifier = script stem = slave class name.
+        Model identifier = script stem = model class name.
     script : Path
         ``fmu_src/<name>.py``.
     modules : tuple of Path

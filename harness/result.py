@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from harness.errors import FMURefusedError, OutputError
-from reference import atomic, schema
+from harness.layers import atomic, schema
 
 if TYPE_CHECKING:
     from harness.scenario import Scenario

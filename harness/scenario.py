@@ -31,8 +31,8 @@ from harness.errors import (
     UnknownScenarioError,
     nearest,
 )
+from harness.layers import schema
 from harness.paths import read_toml, resolve_input
-from reference import schema
 
 __all__ = [
     "ALGORITHMS",

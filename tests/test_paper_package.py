@@ -15,7 +15,7 @@ import pytest
 from harness import paper
 from harness.cli import main
 from harness.errors import ConfigurationError, PaperDataError, PaperRecomputationError, UsageError
-from harness.paper import claims, loops, model, table
+from harness.paper import model, nonlinear_loops, settling_claims, table
 from harness.plot import png_figure
 
 try:
@@ -45,11 +45,8 @@ def test_transcription_is_package_data_of_harness_paper():
     res = resources.files("harness.paper").joinpath("paper_printed.toml")
     assert res.is_file()
     config = tomllib.loads((ROOT / "pyproject.toml").read_text("utf-8"))["tool"]["setuptools"]
-    from setuptools import find_packages
-
-    found = find_packages(str(ROOT), include=config["packages"]["find"]["include"])
-    assert "harness.paper" in found  # a non-editable install gets the modules
-    assert "paper_printed.toml" in config["package-data"]["harness.paper"]  # and the data
+    assert "mbss.paper" in config["packages"]  # an install gets the modules (as mbss.paper)
+    assert "paper_printed.toml" in config["package-data"]["mbss.paper"]  # and the data
 
 
 # --- the model is the reference's -------------------------------------------------------------
@@ -150,15 +147,16 @@ def test_failed_integration_names_the_claim(monkeypatch):
     def failing(*args, **kwargs):
         return types.SimpleNamespace(status=-1, message="Required step size is less than spacing")
 
-    monkeypatch.setattr(loops, "solve_ivp", failing)
-    with pytest.raises(PaperRecomputationError, match=r"^artefact 'nl_state_feedback': simulate: "
-                                                      r"solve_ivp failed: Required step size"):
+    monkeypatch.setattr(nonlinear_loops, "solve_ivp", failing)
+    with pytest.raises(PaperRecomputationError,
+                       match=r"^artefact 'nl_state_feedback': run_continuous: "
+                             r"solve_ivp failed: Required step size"):
         paper.paper_table()
 
 
 def test_unknown_claim_kind_is_refused():
     with pytest.raises(PaperDataError, match=r"^claim kind 'pid': expected one of state_feedback"):
-        claims.claim_row("pid")
+        settling_claims.claim_row("pid")
 
 
 def test_unknown_format_is_a_usage_error():
@@ -196,19 +194,21 @@ def test_png_figure_writes_nothing_when_the_drawing_fails(tmp_path):
 @pytest.mark.slow
 def test_every_figure_of_the_report_and_the_check_is_made_by_png_figure(monkeypatch, harness_run,
                                                                          tmp_path):
+    import harness.drawing
     import harness.plot
     from harness.check import plot_overlay
-    from harness.paper.figures import paper_figures
+    from harness.paper.response_figures import paper_figures
 
     made = []
-    real = harness.plot.png_figure
+    real = harness.drawing.png_figure
 
     def counted(path, **kwargs):
         made.append(Path(path).name)
         return real(path, **kwargs)
 
+    monkeypatch.setattr(harness.drawing, "png_figure", counted)  # its home (the check overlay)
     monkeypatch.setattr(harness.plot, "png_figure", counted)
-    monkeypatch.setattr("harness.paper.figures.png_figure", counted)
+    monkeypatch.setattr("harness.paper.response_figures.png_figure", counted)
     result = harness_run("linear_lqr")
     plot_overlay(result, tmp_path / "overlay.png")
     paper_figures(result, tmp_path, 16)

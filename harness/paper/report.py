@@ -6,8 +6,9 @@ page: :mod:`harness.paper.site`) and the pages of
 
 * the paper's printed numbers beside their live recomputation (:func:`harness.paper.paper_table`),
   the rows that the rest of the page cites by name;
-* the paper's Figs. 8-19 regenerated from the co-simulation (:mod:`harness.paper.figures`), each
-  with what it shows and what it means (the measured outcome and its reason);
+* the paper's Figs. 8-19 regenerated from the co-simulation
+  (:mod:`harness.paper.response_figures`), each with what it shows and what it means (the
+  measured outcome and its reason);
 * every scenario in one line (status, check, declared outcome, designed gains, wall time, its
   TOML text), the per-signal check folded away;
 * the gap between the sampled-data co-simulation and the continuous design;
@@ -42,7 +43,7 @@ from harness.check import (
     read_reference,
 )
 from harness.check import progress_line as check_progress
-from harness.paper.figures import paper_figures
+from harness.paper.response_figures import paper_figures
 from harness.paper.sections import (
     ScenarioEntry,
     Section,
@@ -76,7 +77,7 @@ PAPER_ROWS = {"nonlinear_state_feedback": "nl_state_feedback",
 #: What every job needs beyond :data:`harness.parallel.PRELOAD`, imported once by the fork
 #: server instead of once per worker: this module, scipy for the checks (fmpy's
 #: ``validate_signal``) and for the LQR FMUs' design.
-_PRELOAD = ("harness.paper.report", "scipy.interpolate", "scipy.ndimage", "scipy.linalg")
+_PRELOAD = (__name__, "scipy.interpolate", "scipy.ndimage", "scipy.linalg")
 #: The paper table's job costs about as much as a 50 s linear run (see CheckTask.cost).
 _PAPER_COST = 50_000.0
 
@@ -215,7 +216,7 @@ def _write_pages(out: Path, rows, entries, study_runs, studies, extra_sections,
 
 def _import_verdicts() -> None:
     """The Studies section's imports (pandas, scipy: about 1 s), made while the jobs run."""
-    import harness.sweep.claims  # noqa: F401
+    from harness.sweep import claims  # noqa: F401
 
 
 def _progress(done: int, total: int, outcome) -> str:

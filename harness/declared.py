@@ -2,8 +2,8 @@
 
 A model class of ``fmu_src/`` declares what the harness, the build and the reference's
 cross-check need to know about it as class attributes with literal values (harness/CONTRACT.md,
-"Add an FMU"); the defaults are ``MbssSlave``'s (``mbss_fmu_base``) and a base class may set
-its own (``ControllerSlave.DESIGN``). :func:`declared_properties` follows the class's bases
+"Add an FMU"); the defaults are ``MbssModel``'s (``mbss_fmu_base``) and a base class may set
+its own (``ControllerModel.DESIGN``). :func:`declared_properties` follows the class's bases
 through the ``from <module> import <Base>`` statements of the sources, as Python's attribute
 lookup would (first base first), so the registry can answer without importing the scripts under
 the top-level names the FMUs themselves use inside the same interpreter.
@@ -42,7 +42,7 @@ def declared_properties(script: Path, name: str, folders: Sequence[Path]) -> dic
     missing = [key for key in PROPERTIES if key not in found]
     if missing:
         raise FMUBuildError(f"{name}: no class of its chain declares {missing[0]}; expected "
-                            "it on the model class or a base (mbss_fmu_base.MbssSlave)")
+                            "it on the model class or a base (mbss_fmu_base.MbssModel)")
     for key, value in found.items():
         allowed = PROPERTIES[key]
         ok = any(value is a or value == a if not isinstance(a, type) else isinstance(value, a)

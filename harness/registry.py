@@ -55,8 +55,8 @@ FMI_VERSIONS = tuple(FRONT_ENDS)
 MODEL_PATH_VARIABLE = "MBSS_MODEL_PATH"
 #: The base class of each role, whose declared properties an FMU outside the registry (a path
 #: to an ``.fmu``) is taken to have.
-_ROLE_BASES = {"plant": ("mbss_plant_core", "PlantSlave"),
-               "controller": ("mbss_controller_core", "ControllerSlave")}
+_ROLE_BASES = {"plant": ("mbss_plant_core", "PlantModel"),
+               "controller": ("mbss_controller_core", "ControllerModel")}
 
 
 @dataclass(frozen=True)

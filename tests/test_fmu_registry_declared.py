@@ -67,8 +67,8 @@ def test_an_fmu_outside_the_registry_has_its_roles_defaults():
 
 def _model(tmp_path, body: str) -> Path:
     (tmp_path / "NewModel.py").write_text(
-        "from mbss_controller_core import ControllerSlave\n\n\n"
-        f"class NewModel(ControllerSlave):\n{body}")
+        "from mbss_controller_core import ControllerModel\n\n\n"
+        f"class NewModel(ControllerModel):\n{body}")
     return tmp_path / "NewModel.py"
 
 
@@ -113,7 +113,7 @@ def test_no_harness_module_names_an_fmu_but_in_examples():
 def test_the_model_path_adds_folders_and_cannot_replace_a_shipped_fmu(tmp_path, monkeypatch):
     (tmp_path / "MaglevPlant.py").write_text("class MaglevPlant:\n    pass\n")
     (tmp_path / "Extra.py").write_text(
-        "from mbss_plant_core import PlantSlave\n\n\nclass Extra(PlantSlave):\n    pass\n")
+        "from mbss_plant_core import PlantModel\n\n\nclass Extra(PlantModel):\n    pass\n")
     monkeypatch.setenv("MBSS_MODEL_PATH", f"{tmp_path / 'missing'}{os.pathsep}{tmp_path}")
     with pytest.warns(UserWarning, match=r"MaglevPlant\.py: MaglevPlant is .*fmu_src.*"
                                          r"MaglevPlant\.py already; this one is left out"):

@@ -13,10 +13,10 @@ from __future__ import annotations
 import math
 
 from mbss_controller_core import STATE_INPUTS
-from mbss_fmu_base import OUTPUT, PARAMETER, MbssSlave, Var
+from mbss_fmu_base import OUTPUT, PARAMETER, MbssModel, Var
 
 
-class ToyPI(MbssSlave):
+class ToyPI(MbssModel):
     """PI control of the gap, with damping from v and i."""
 
     description = "Toy PI controller of the gap (an example of an added FMU)"

@@ -1,5 +1,5 @@
 """``python -m harness`` is the ``mbss`` command line."""
 
-from harness.cli import main
+from .cli import main
 
 raise SystemExit(main())

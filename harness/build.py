@@ -29,9 +29,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from harness.errors import FMUBuildError
-from harness.registry import FMI_VERSIONS, FMU_SOURCES, FMUSource
-from harness.xsd import xs_double
+from .errors import FMUBuildError
+from .registry import FMI_VERSIONS, FMU_SOURCES, FMUSource
+from .xsd import xs_double
 
 __all__ = ["EDITIONS", "UNITS", "Edition", "build_all", "build_compiled_loop", "build_editions",
            "build_one", "complete_model_description", "edition_script", "markdown_tables"]
@@ -197,7 +197,7 @@ def build_editions(
 def build_compiled_loop(dest: Path, log: Callable[[str], None] | None = None) -> None:
     """The compiled stepping loop (:mod:`harness.cloop`) into ``dest/native/``, beside the
     FMUs; where no C compiler is found, one line says so and the harness runs its Python loop."""
-    from harness.cloop import build_loop
+    from .cloop import build_loop
 
     build_loop(dest, log=log or (lambda line: None))
 
@@ -256,7 +256,7 @@ def build_one(source: FMUSource, dest: Path, *, edition: Edition = EDITIONS[2]) 
 
 def edition_script(source: FMUSource, edition: Edition) -> str:
     """The text of the script of ``source``'s edition ``edition`` (what its loader imports)."""
-    from harness.registry import FRONT_ENDS
+    from .registry import FRONT_ENDS
 
     return _SCRIPT.format(name=source.name, version=edition.version, front=edition.front,
                           front_module=FRONT_ENDS[edition.version])

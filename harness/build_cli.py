@@ -10,14 +10,14 @@ builds what the build always built.
 
 from __future__ import annotations
 
-from harness.fmus import FMU_DIR_LOOKUP, resolve_fmu_dir
-from harness.paths import output_dir
+from .fmus import FMU_DIR_LOOKUP, resolve_fmu_dir
+from .paths import output_dir
 
 __all__ = ["add_arguments", "build_requested", "handle"]
 
 
 def add_arguments(parser) -> None:
-    from harness.registry import FMU_NAMES
+    from .registry import FMU_NAMES
 
     parser.add_argument("--dest", metavar="DIR",
                         help=f"folder for the .fmu files (default: {FMU_DIR_LOOKUP})")
@@ -41,9 +41,9 @@ def build_requested(dest, only=None, *, fmi_versions=(2, 3), edition: str = "all
 
     Raises FMUBuildError for a failed build, UsageError for ``native`` without a compiler.
     """
-    from harness.build import build_compiled_loop, build_editions
-    from harness.errors import UsageError
-    from harness.native_build import build_native, find_compiler, no_compiler_line
+    from .build import build_compiled_loop, build_editions
+    from .errors import UsageError
+    from .native_build import build_native, find_compiler, no_compiler_line
 
     built = {}
     if edition in ("python", "all"):
@@ -61,7 +61,7 @@ def build_requested(dest, only=None, *, fmi_versions=(2, 3), edition: str = "all
 
 
 def handle(args) -> int:
-    from harness.build import markdown_tables
+    from .build import markdown_tables
 
     if args.markdown:
         print(markdown_tables())

@@ -14,7 +14,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from xml.etree import ElementTree as ET
 
-from harness.build import completed
+from .build import completed
 
 __all__ = ["complete_model_description"]
 

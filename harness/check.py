@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.band import Outlier, band, breakpoints, first_and_worst
-from harness.check_plot import plot_overlay
-from harness.check_text import (
+from .band import Outlier, band, breakpoints, first_and_worst
+from .check_plot import plot_overlay
+from .check_text import (
     OVERRIDES_DIR,
     check_command,
     format_table,
@@ -34,18 +34,18 @@ from harness.check_text import (
     regenerate,
     scenario_argument,
 )
-from harness.errors import ReferenceFormatError, ReferenceNotFoundError
-from harness.layers import format_overrides
-from harness.reference_files import (
+from .errors import ReferenceNotFoundError
+from .layers import format_overrides
+from .reference_files import (
     REFERENCE_DIR,
     StoredReference,
     load_reference,
     read_reference,
     reference_paths,
 )
-from harness.registry import declared
-from harness.result import SimulationResult
-from harness.scenario import Scenario
+from .registry import declared
+from .result import SimulationResult
+from .scenario import Scenario
 
 __all__ = ["REFERENCE_DIR", "CheckedRun", "ScenarioCheck", "SignalCheck", "StoredReference",
            "check_result", "format_table", "load_reference", "plot_overlay", "read_reference",
@@ -293,8 +293,8 @@ class CheckTask:
 
 def check_one(task: CheckTask) -> tuple[SimulationResult, ScenarioCheck]:
     """Run one scenario and check it (and draw its overlay); for :func:`run_and_check`."""
-    from harness.scenario import load_scenario
-    from harness.session import simulate
+    from .scenario import load_scenario
+    from .session import simulate
 
     scenario = load_scenario(task.scenario).with_overrides(fmi_version=task.fmi_version,
                                                            edition=task.edition)
@@ -312,7 +312,7 @@ def check_tasks(names, *, ref_dir: Path | None = None, **options) -> list[CheckT
     """A :class:`CheckTask` per scenario; every scenario and reference is read here, so a bad
     name or a missing or broken reference fails before anything is simulated. ``options``
     are the other fields of :class:`CheckTask`."""
-    from harness.scenario import load_scenario
+    from .scenario import load_scenario
 
     scenarios = [load_scenario(name) for name in names]
     ref_dir = REFERENCE_DIR if ref_dir is None else Path(ref_dir)  # as seen here, for workers
@@ -353,8 +353,8 @@ def run_and_check(names, *, fmu_dir=None, fmu_paths=None, figures_dir=None, ref_
     simulation, so a bad name or a missing or broken reference fails at once (the typed errors
     of :func:`~harness.scenario.load_scenario` and :func:`load_reference`).
     """
-    from harness.parallel import run_parallel
-    from harness.scenario import load_scenario
+    from .parallel import run_parallel
+    from .scenario import load_scenario
 
     tasks = check_tasks(names, ref_dir=ref_dir, fmu_dir=fmu_dir, fmu_paths=fmu_paths,
                         figures_dir=figures_dir, overrides=overrides, fmi_version=fmi_version,

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.result import SIGNAL_UNITS, SimulationResult
+from .result import SIGNAL_UNITS, SimulationResult
 
 __all__ = ["plot_overlay"]
 
@@ -14,8 +14,8 @@ __all__ = ["plot_overlay"]
 def plot_overlay(result: SimulationResult, path: Path, *,
                  ref_dir: Path | None = None) -> Path | None:
     """Trace, reference and their difference for every signal of the reference."""
-    from harness.drawing import png_figure, trace
-    from harness.reference_files import read_reference
+    from .drawing import png_figure, trace
+    from .reference_files import read_reference
 
     ref = read_reference(result.scenario, "ref", ref_dir)
     if ref is None:

@@ -12,7 +12,7 @@ import shlex
 from collections.abc import Mapping
 from pathlib import Path
 
-from harness.layers import REFERENCE, format_overrides
+from .layers import REFERENCE, format_overrides
 
 __all__ = ["OVERRIDES_DIR", "check_command", "format_table", "generate_command",
            "pair_of_commands", "regenerate", "scenario_argument"]
@@ -24,7 +24,7 @@ OVERRIDES_DIR = "refs-set"
 def scenario_argument(name: str, path: Path | str | None) -> str:
     """How a command names the scenario: its file as given for one of one's own, its name for
     a shipped one (``reference.generate`` and ``mbss`` read both)."""
-    from harness.scenario import SCENARIO_DIR
+    from .scenario import SCENARIO_DIR
 
     if path is None or Path(path).resolve().parent == SCENARIO_DIR.resolve():
         return name
@@ -68,7 +68,7 @@ def regenerate(name: str, ref_dir: Path | str | None, source: Path | str | None 
                overrides: Mapping[str, object] | None = None) -> str:
     """The command that (re)makes a scenario's reference in ``ref_dir`` (None: the package's
     folder), in backquotes."""
-    from harness.layers import REFERENCE_DIR
+    from .layers import REFERENCE_DIR
 
     package = ref_dir is None or Path(ref_dir).resolve() == REFERENCE_DIR.resolve()
     out = (OVERRIDES_DIR if overrides else None) if package else ref_dir

@@ -17,11 +17,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from harness.cli_args import shared_options
-from harness.commands import COMMANDS, EXIT_OK, EXIT_USAGE
-from harness.errors import MbssError, UsageError
-from harness.fmus import package_version
-from harness.paths import os_error_message
+from .cli_args import shared_options
+from .commands import COMMANDS, EXIT_OK, EXIT_USAGE
+from .errors import MbssError, UsageError
+from .fmus import package_version
+from .paths import os_error_message
 
 __all__ = ["build_parser", "main"]
 

@@ -21,10 +21,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from harness.fmus import FMU_DIR_HELP
+from .fmus import FMU_DIR_HELP
 
 if TYPE_CHECKING:
-    from harness.scenario import Scenario
+    from .scenario import Scenario
 
 __all__ = ["SHARED", "Prepared", "fmu_folder", "positive_float", "positive_int", "prepare",
            "shared_options"]
@@ -113,10 +113,10 @@ def prepare(args: argparse.Namespace, scenario, *, build: bool = True,
     parsed (syntax errors before anything is built), the scenario loaded once, FMUs built in
     the folder if missing (``build``; ``log`` is told, default stderr), ``--set`` typed by the
     FMUs' variables, ``--design`` made. Options the subcommand lacks count as not given."""
-    from harness.design_point import with_design
-    from harness.fmus import ensure_fmus, resolve_fmu_dir
-    from harness.overrides import parse_sets, typed_overrides
-    from harness.scenario import Scenario, load_scenario
+    from .design_point import with_design
+    from .fmus import ensure_fmus, resolve_fmu_dir
+    from .overrides import parse_sets, typed_overrides
+    from .scenario import Scenario, load_scenario
 
     sets = parse_sets(getattr(args, "set", None) or [])
     loaded = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
@@ -136,8 +136,8 @@ def fmu_folder(args: argparse.Namespace, names: Iterable[str],
                log: Callable[[str], None] | None = None) -> Path:
     """The FMU folder (``--fmu-dir``'s lookup) with the FMUs the named scenarios need built if
     missing, of their FMI version and edition (``--fmi-version``, ``--edition`` if given)."""
-    from harness.fmus import ensure_fmus, resolve_fmu_dir
-    from harness.scenario import load_scenario
+    from .fmus import ensure_fmus, resolve_fmu_dir
+    from .scenario import load_scenario
 
     scenarios = [load_scenario(n).with_overrides(fmi_version=getattr(args, "fmi_version", None),
                                                  edition=getattr(args, "edition", None))

@@ -17,14 +17,14 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness import build_cli, container_cli, paths
-from harness.cli_args import fmu_folder, positive_float, positive_int, prepare
-from harness.errors import UsageError
-from harness.interrupt import exit_code, signal_name
-from harness.runs import RunOutput, run_scenario
-from harness.scenario import ALGORITHMS, list_scenarios
-from harness.summary import RUN_EPILOG, format_summary
-from harness.sweep import subcommand as sweep_cli
+from . import build_cli, container_cli, paths
+from .cli_args import fmu_folder, positive_float, positive_int, prepare
+from .errors import UsageError
+from .interrupt import exit_code, signal_name
+from .runs import RunOutput, run_scenario
+from .scenario import ALGORITHMS, list_scenarios
+from .summary import RUN_EPILOG, format_summary
+from .sweep import subcommand as sweep_cli
 
 __all__ = ["COMMANDS", "EXIT_FAILED", "EXIT_OK", "EXIT_USAGE", "RunOutput", "Subcommand",
            "list_lines", "run_scenario"]
@@ -123,9 +123,9 @@ def _check_args(parser):
 
 
 def _check(args) -> int:
-    from harness.check import format_table, run_and_check
-    from harness.expect import expectation_lines
-    from harness.scenario import scenario_names
+    from .check import format_table, run_and_check
+    from .expect import expectation_lines
+    from .scenario import scenario_names
 
     if args.all == bool(args.scenarios):
         raise UsageError("mbss check: name scenarios or give --all (not both)")
@@ -159,7 +159,7 @@ def _paper_args(parser):
 
 
 def _paper(args) -> int:
-    from harness import paper
+    from . import paper
 
     print(paper.render(paper.paper_table(), args.format))
     return EXIT_OK
@@ -182,9 +182,9 @@ def _report_args(parser):
 
 
 def _report(args) -> int:
-    from harness.paper.report import write_report
-    from harness.paper.study_page import StudyPlan
-    from harness.scenario import scenario_names
+    from .paper.report import write_report
+    from .paper.study_page import StudyPlan
+    from .scenario import scenario_names
 
     names = scenario_names()
     studies = None if args.no_studies else StudyPlan(sweep_dir=Path(args.sweep_dir))
@@ -207,8 +207,8 @@ def _ssp_args(parser):
 
 
 def _ssp(args) -> int:
-    from harness.scenario import PAPER_SCENARIOS
-    from harness.ssp import write_ssp
+    from .scenario import PAPER_SCENARIOS
+    from .ssp import write_ssp
 
     if args.all == bool(args.scenarios) or len(args.scenarios) > 1:
         raise UsageError("mbss ssp: name one scenario (-o FILE.ssp) or give --all (-o DIR)")
@@ -230,8 +230,8 @@ def _ssp(args) -> int:
 
 def _configured(prep):
     """The prepared scenario with its overrides (and [design]) in its tables."""
-    from harness.design_point import fmu_defaults
-    from harness.overrides import configure
+    from .design_point import fmu_defaults
+    from .overrides import configure
 
     scenario = prep.scenario
     defaults = fmu_defaults(scenario, fmu_dir=prep.fmu_dir) if scenario.design else None
@@ -244,10 +244,10 @@ def _fmu_args(parser):
 
 
 def _fmu(args) -> int:
-    from harness.describe import describe_fmu, format_description
-    from harness.fmus import ensure_fmus, resolve_fmu_dir
-    from harness.registry import FMU_NAMES
-    from harness.scenario import FMI_VERSIONS
+    from .describe import describe_fmu, format_description
+    from .fmus import ensure_fmus, resolve_fmu_dir
+    from .registry import FMU_NAMES
+    from .scenario import FMI_VERSIONS
 
     version, edition = args.fmi_version or 2, args.edition or "python"
     if version not in FMI_VERSIONS:
@@ -272,8 +272,8 @@ def _bench_args(parser):
 
 
 def _bench(args) -> int:
-    from harness import bench
-    from harness.bench.cases import BENCH_SCENARIOS
+    from . import bench
+    from .bench.cases import BENCH_SCENARIOS
 
     folder = fmu_folder(args, [*BENCH_SCENARIOS, "nonlinear_state_feedback_keep_gap"])
     print(bench.main(steps=args.steps, repeat=args.repeat, fmu_dir=folder, as_json=args.json,

@@ -22,15 +22,15 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness.container_md import restore_model_description
-from harness.errors import MissingExtraError, ScenarioValueError, UsageError
-from harness.fmu_archive import read_model_description
-from harness.fmus import ensure_fmus, fmu_path, resolve_fmu_dir
-from harness.paths import output_file
-from harness.registry import declared
-from harness.result import atomic_output
-from harness.scenario import ALGORITHMS, Scenario, load_scenario
-from harness.wiring import ROLES, FMUInterface, column_names, plan_connections
+from .container_md import restore_model_description
+from .errors import MissingExtraError, ScenarioValueError, UsageError
+from .fmu_archive import read_model_description
+from .fmus import ensure_fmus, fmu_path, resolve_fmu_dir
+from .paths import output_file
+from .registry import declared
+from .result import atomic_output
+from .scenario import ALGORITHMS, Scenario, load_scenario
+from .wiring import ROLES, FMUInterface, column_names, plan_connections
 
 __all__ = ["EXTRA", "ContainerFMU", "ContainerPlan", "assembly_node",
            "input_signals", "plan_container", "sequential_schedule", "write_container"]
@@ -120,7 +120,7 @@ def input_signals(scenario: Scenario, container: ContainerFMU, *,
     """
     import numpy as np
 
-    from harness.inputs import step_values
+    from .inputs import step_values
 
     if not container.inputs:
         return None
@@ -232,7 +232,7 @@ def plan_container(scenario: Scenario, *, overrides: Mapping[str, object] | None
     the harness (:func:`harness.session.simulate`), whose first row is also what the loop gives
     every linked input at t0 (see :func:`_loop_starts`).
     """
-    from harness.session import simulate
+    from .session import simulate
 
     if algorithm is not None and algorithm not in ALGORITHMS:
         raise _algorithm_error(algorithm)

@@ -7,9 +7,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from harness.cli_args import prepare
-from harness.container import assembly_node, write_container
-from harness.scenario import ALGORITHMS
+from .cli_args import prepare
+from .container import assembly_node, write_container
+from .scenario import ALGORITHMS
 
 __all__ = ["add_arguments", "handle"]
 

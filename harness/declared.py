@@ -16,7 +16,7 @@ import functools
 from collections.abc import Sequence
 from pathlib import Path
 
-from harness.errors import FMUBuildError
+from .errors import FMUBuildError
 
 __all__ = ["PROPERTIES", "declared_properties"]
 

@@ -17,13 +17,8 @@ import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
-
-from harness.fmus import fmu_path
-from harness.wiring import ROLES, kind
-
-if TYPE_CHECKING:
-    from harness.scenario import Scenario
+from .fmus import fmu_path
+from .wiring import ROLES, kind
 
 __all__ = ["FMUDescription", "Variable", "describe_fmu", "describe_roles", "format_description"]
 
@@ -95,7 +90,7 @@ def describe_roles(scenario, *, fmu_dir: str | Path | None = None,
 @functools.lru_cache(maxsize=32)
 def _describe(path: Path, mtime_ns: int) -> FMUDescription:
     """Read once per file version (``mtime_ns`` is part of the cache key)."""
-    from harness.fmu_archive import read_model_description
+    from .fmu_archive import read_model_description
 
     del mtime_ns
     md = read_model_description(str(path))
@@ -153,11 +148,3 @@ def format_description(fmu: FMUDescription) -> str:
     table = [line([h for h, _ in _COLUMNS]), line(["-" * w for w in widths])]
     return "\n".join(head + body + table + [line(r) for r in rows])
 
-
-def describe_roles(scenario: Scenario, *, fmu_dir: str | Path | None = None,
-                   fmu_paths: Mapping[str, Path] | None = None) -> dict[str, FMUDescription]:
-    """``{"plant": ..., "controller": ...}``: the descriptions of the scenario's two FMUs."""
-    return {role: describe_fmu(getattr(scenario, role).fmu, fmu_dir=fmu_dir,
-                               fmu_paths=fmu_paths, fmi_version=scenario.fmi_version,
-                               edition=scenario.edition)
-            for role in ROLES}

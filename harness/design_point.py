@@ -25,9 +25,9 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
-from harness.errors import ScenarioValueError, UsageError
-from harness.registry import declared
-from harness.scenario import Design, Scenario
+from .errors import ScenarioValueError, UsageError
+from .registry import declared
+from .scenario import Design, Scenario
 
 __all__ = ["MODEL_PARAMETERS", "DesignError", "defaults_of", "derive",
            "design_overrides", "designed_parameters", "fmu_defaults",
@@ -132,7 +132,7 @@ def defaults_of(variables) -> dict[str, object]:
 
 def fmu_defaults(scenario: Scenario, *, fmu_dir=None) -> dict[str, dict[str, object]]:
     """``{role: {name: start value}}`` of the scenario's two FMUs (from their descriptions)."""
-    from harness.describe import describe_roles
+    from .describe import describe_roles
 
     return {role: defaults_of(fmu.variables)
             for role, fmu in describe_roles(scenario, fmu_dir=fmu_dir).items()}

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.result import atomic_output
+from .result import atomic_output
 
 __all__ = ["column_index", "decimate", "png_figure", "trace"]
 

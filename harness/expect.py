@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import math
 
-from harness.layers import OUTCOME_STATUS
-from harness.result import SimulationResult
-from harness.scenario import Expectation
+from .layers import OUTCOME_STATUS
+from .result import SimulationResult
+from .scenario import Expectation
 
 __all__ = ["check_expectation", "expectation_lines"]
 

@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.errors import MbssError
-from harness.result import SimulationResult
+from .errors import MbssError
+from .result import SimulationResult
 
 __all__ = ["TOLERANCE", "VersionDifference", "compare", "compare_results", "main", "markdown"]
 
@@ -114,8 +114,8 @@ def compare(name: str, *, fmu_dir: str | Path | None = None) -> VersionDifferenc
         (subclasses of) as :func:`harness.session.simulate` raises them, e.g. an FMI 3.0 edition
         that is not built (:class:`~harness.errors.FMUNotFoundError`).
     """
-    from harness.scenario import load_scenario
-    from harness.session import simulate
+    from .scenario import load_scenario
+    from .session import simulate
 
     scenario = load_scenario(name)
     fmi2, fmi3 = (simulate(scenario.with_overrides(fmi_version=v), fmu_dir=fmu_dir)
@@ -145,8 +145,8 @@ def _compare_one(job: tuple[str, str | None]) -> VersionDifference:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m harness.fmi3_compare``: print the table; 1 if a scenario is not the same."""
-    from harness.parallel import run_parallel
-    from harness.scenario import scenario_names
+    from .parallel import run_parallel
+    from .scenario import scenario_names
 
     parser = argparse.ArgumentParser(prog="python -m harness.fmi3_compare",
                                      description=__doc__.splitlines()[0])

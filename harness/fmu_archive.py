@@ -33,8 +33,8 @@ import tempfile
 import zipfile
 from pathlib import Path, PurePosixPath
 
-from harness.errors import FMUFileError, FMUNotFoundError
-from harness.limits import limit
+from .errors import FMUFileError, FMUNotFoundError
+from .limits import limit
 
 __all__ = ["MAX_UNPACKED", "check_binary", "check_fmu_archive", "extract_fmu",
            "read_model_description", "temp_root"]

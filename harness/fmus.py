@@ -23,17 +23,17 @@ import os
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
-from harness.errors import (
+from .errors import (
     FMUBuildError,
     FMUFileError,
     FMUNotFoundError,
     ScenarioValueError,
     nearest,
 )
-from harness.paths import input_kind, output_dir
-from harness.exit_guard import install_exit_guard, release_pythonfmu_libraries, track_library
-from harness.registry import FMU_NAMES
-from harness.version import package_version
+from .exit_guard import install_exit_guard, release_pythonfmu_libraries, track_library
+from .paths import input_kind, output_dir
+from .registry import FMU_NAMES
+from .version import package_version
 
 __all__ = [
     "FMU_DIR_HELP",
@@ -227,7 +227,7 @@ def ensure_fmus(
             f"{' --edition native' if edition == 'native' else ''})")
     try:
         if edition == "native":
-            from harness.native_build import build_native
+            from .native_build import build_native
 
             build_native(folder)  # both FMI versions
         else:
@@ -239,6 +239,6 @@ def ensure_fmus(
 
 def _import_build_fmu():
     """The build code, :mod:`harness.build` (imported on first use: it pulls in pythonfmu)."""
-    from harness import build
+    from . import build
 
     return build

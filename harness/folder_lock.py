@@ -18,7 +18,7 @@ import sys
 import time
 from pathlib import Path
 
-from harness.errors import FolderInUseError
+from .errors import FolderInUseError
 
 __all__ = ["LOCK_NAME", "hold"]
 

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harness.errors import UnknownVariableError, nearest
-from harness.wiring import ROLES, Connection, FMUInterface
+from .errors import UnknownVariableError, nearest
+from .wiring import ROLES, Connection, FMUInterface
 
 __all__ = ["Feed", "plan_inputs", "step_values"]
 

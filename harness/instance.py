@@ -48,10 +48,10 @@ from fmpy.fmi2 import (
 )
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
 
-from harness.errors import FMUFileError, ScenarioTypeError, ScenarioValueError
-from harness.exit_guard import install_exit_guard, track_library
-from harness.fmu_archive import check_binary, extract_fmu, read_model_description
-from harness.wiring import FMUInterface, kind
+from .errors import FMUFileError, ScenarioTypeError, ScenarioValueError
+from .exit_guard import install_exit_guard, track_library
+from .fmu_archive import check_binary, extract_fmu, read_model_description
+from .wiring import FMUInterface, kind
 
 __all__ = ["INSTANCES", "FMUFailureError", "Instance", "Instance3", "call",
            "check_logged_errors", "extracted", "failure", "instance_class"]

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 
-from harness.errors import LimitError
+from .errors import LimitError
 
 __all__ = ["MAX_POINTS", "MAX_ROWS", "check_points", "check_rows", "check_workers", "limit",
            "max_workers"]

@@ -23,10 +23,10 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Boolean, fmi2Real, fmi2ValueReference, fmi2Warning
 
-from harness.instance import FMUFailureError, Instance, call, check_logged_errors, failure
-from harness.interrupt import REQUESTED, signal_name
-from harness.scenario import Scenario
-from harness.wiring import Connection
+from .instance import FMUFailureError, Instance, call, check_logged_errors, failure
+from .interrupt import REQUESTED, signal_name
+from .scenario import Scenario
+from .wiring import Connection
 
 __all__ = ["Call", "Loop", "Side", "bind", "c_library", "end_conditions", "initial_exchange",
            "initialise", "make_sides", "run_loop"]

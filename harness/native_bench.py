@@ -25,10 +25,10 @@ SCENARIOS = ("linear_state_feedback", "nonlinear_state_feedback_keep_gap")
 
 def _case(name: str, steps: int, fmu_dir: Path, edition: str):
     """:func:`harness.bench.cases.open_case` for the FMUs of ``edition``."""
-    from harness.bench import cases
-    from harness.fmus import fmu_path
-    from harness.scenario import load_scenario
-    from harness.session import Session
+    from .bench import cases
+    from .fmus import fmu_path
+    from .scenario import load_scenario
+    from .session import Session
 
     base = load_scenario(name).with_overrides(edition=edition)
     scenario = base.with_overrides(stop_time=base.start_time + steps * base.step)
@@ -45,9 +45,9 @@ def _case(name: str, steps: int, fmu_dir: Path, edition: str):
 
 def measure(name: str, *, steps: int, repeat: int, fmu_dir: Path) -> list[dict]:
     """``[{contender, unit, python_us, native_us, ratio, worst_python, worst_native}]``."""
-    from harness.bench.cases import worst_difference
-    from harness.bench.contenders import harness_contenders
-    from harness.bench.measure import _timed
+    from .bench.cases import worst_difference
+    from .bench.contenders import harness_contenders
+    from .bench.measure import _timed
 
     todo = [c for c in harness_contenders()]
     opened = {e: _case(name, steps, fmu_dir, e) for e in ("python", "native")}
@@ -82,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeat", type=int, default=5, metavar="R")
     parser.add_argument("--fmu-dir", metavar="DIR", help="FMU folder (default: mbss's)")
     args = parser.parse_args(argv)
-    from harness.fmus import resolve_fmu_dir
+    from .fmus import resolve_fmu_dir
 
     folder = resolve_fmu_dir(args.fmu_dir)
     for name in args.scenarios:

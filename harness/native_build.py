@@ -29,8 +29,8 @@ import zipfile
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
-from harness.errors import FMUBuildError
-from harness.native_sources import (
+from .errors import FMUBuildError
+from .native_sources import (
     build_description,
     documentation,
     generated_sources,
@@ -40,7 +40,7 @@ from harness.native_sources import (
     no_native_line,
     source_files,
 )
-from harness.registry import FMU_SOURCES
+from .registry import FMU_SOURCES
 
 __all__ = ["CFLAGS", "NATIVE_FOLDERS", "build_native", "build_native_one", "compile_sources",
            "find_compiler", "no_compiler_line", "platform_folder"]

@@ -27,9 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.errors import MbssError
-from harness.fmi3_compare import _scale
-from harness.result import SimulationResult
+from .errors import MbssError
+from .fmi3_compare import _scale
+from .result import SimulationResult
 
 __all__ = ["PAIRS", "RUNS", "EditionDifference", "compare", "main", "markdown",
            "signal_differences"]
@@ -90,8 +90,8 @@ class EditionDifference:
 
 def compare(name: str, *, fmu_dir: str | Path | None = None) -> EditionDifference:
     """Run the scenario ``name`` four times (:data:`RUNS`) and measure the :data:`PAIRS`."""
-    from harness.scenario import load_scenario
-    from harness.session import simulate
+    from .scenario import load_scenario
+    from .session import simulate
 
     scenario = load_scenario(name)
     runs = {run: simulate(scenario.with_overrides(edition=run[0], fmi_version=run[1]),
@@ -142,8 +142,8 @@ def _compare_one(job: tuple[str, str | None]) -> EditionDifference:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m harness.native_compare``: print the table; 1 if a scenario differs."""
-    from harness.parallel import run_parallel
-    from harness.scenario import scenario_names
+    from .parallel import run_parallel
+    from .scenario import scenario_names
 
     parser = argparse.ArgumentParser(prog="python -m harness.native_compare",
                                      description=__doc__.splitlines()[0])

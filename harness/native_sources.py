@@ -18,9 +18,9 @@ import uuid
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from harness.build import EDITIONS
-from harness.errors import FMUBuildError
-from harness.registry import FMU_SOURCES, SOURCE_DIR, FMUSource
+from .build import EDITIONS
+from .errors import FMUBuildError
+from .registry import FMU_SOURCES, SOURCE_DIR, FMUSource
 
 __all__ = ["GENERATION_TOOL", "NATIVE_DIR", "build_description", "documentation",
            "fmu_header", "instantiation_token", "model_description", "native_names",

@@ -21,11 +21,11 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from types import MappingProxyType
 
-from harness.describe import describe_fmu
-from harness.errors import UsageError, nearest
-from harness.layers import format_overrides
-from harness.scenario import FMUSpec, Scenario
-from harness.wiring import ROLES
+from .describe import describe_fmu
+from .errors import UsageError, nearest
+from .layers import format_overrides
+from .scenario import FMUSpec, Scenario
+from .wiring import ROLES
 
 __all__ = ["configure", "overrides_text", "parse_sets", "typed_overrides"]
 
@@ -136,7 +136,7 @@ def configure(scenario: Scenario, overrides: Mapping[str, object] | None = None,
         if defaults is None:
             raise UsageError(f"scenario '{scenario.name}': its [design] needs the FMUs' "
                              "defaults (configure(..., defaults=...))")
-        from harness.design_point import designed_parameters
+        from .design_point import designed_parameters
 
         params = designed_parameters(scenario, params, defaults)
     specs = {role: FMUSpec(getattr(scenario, role).fmu, MappingProxyType(params[role]))

@@ -113,7 +113,7 @@ def _run_here(fn, tasks, order, on_done, meanwhile) -> list:
 
 
 def _context(preload: Sequence[str] = ()):
-    from harness.fmu_archive import temp_root
+    from .fmu_archive import temp_root
 
     temp_root()  # before any worker (or the fork server) starts: they inherit it
     if "forkserver" in multiprocessing.get_all_start_methods():

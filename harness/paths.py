@@ -20,8 +20,8 @@ import os
 import stat
 from pathlib import Path
 
-from harness.errors import OutputError, ScenarioSyntaxError
-from harness.limits import limit
+from .errors import OutputError, ScenarioSyntaxError
+from .limits import limit
 
 __all__ = ["MAX_TOML_BYTES", "WRITE_ERRNOS", "file_stem", "input_kind", "os_error_message",
            "output_dir", "output_file", "read_toml", "resolve_input", "run_outputs"]

@@ -11,9 +11,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-from harness.drawing import column_index, decimate, png_figure, trace
-from harness.result import SimulationResult
-from harness.run_figure import draw_run
+from .drawing import column_index, decimate, png_figure, trace
+from .result import SimulationResult
+from .run_figure import draw_run
 
 __all__ = ["column_index", "decimate", "design_text", "parameter_text", "png_figure", "plot_result",
            "run_title", "trace"]

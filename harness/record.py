@@ -23,10 +23,10 @@ import subprocess
 from collections.abc import Mapping
 from pathlib import Path
 
-from harness.describe import FMUDescription
-from harness.fmus import clone_root, package_version
-from harness.result import SimulationResult, atomic_output
-from harness.wiring import ROLES
+from .describe import FMUDescription
+from .fmus import clone_root, package_version
+from .result import SimulationResult, atomic_output
+from .wiring import ROLES
 
 __all__ = ["SETTINGS", "calculated_parameters", "effective_parameters", "output_stem",
            "run_record", "version_text", "write_record"]

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.check_text import regenerate
-from harness.errors import ReferenceFormatError, ReferenceNotFoundError
-from harness.layers import REFERENCE_DIR, SidecarError, read_opt
+from .check_text import regenerate
+from .errors import ReferenceFormatError, ReferenceNotFoundError
+from .layers import REFERENCE_DIR, SidecarError, read_opt
 
 __all__ = ["REFERENCE_DIR", "StoredReference", "load_reference", "read_reference",
            "reference_paths"]

@@ -33,9 +33,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness.declared import declared_properties
-from harness.errors import FMUBuildError
-from harness.layers import FMU_SRC_DIR
+from .declared import declared_properties
+from .errors import FMUBuildError
+from .layers import FMU_SRC_DIR
 
 __all__ = ["FMI_VERSIONS", "FMU_NAMES", "FMU_SOURCES", "FRONT_ENDS", "MODEL_PATH_VARIABLE",
            "REQUIREMENTS", "SOURCE_DIR", "FMUSource", "declared", "discover", "model_folders"]

@@ -16,11 +16,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from harness.errors import FMURefusedError, OutputError
-from harness.layers import atomic, schema
+from .errors import FMURefusedError, OutputError
+from .layers import atomic, schema
 
 if TYPE_CHECKING:
-    from harness.scenario import Scenario
+    from .scenario import Scenario
 
 __all__ = ["SIGNAL_UNITS", "STATUSES", "SimulationResult", "atomic_output", "write_csv"]
 
@@ -141,7 +141,7 @@ def atomic_output(path: str | Path) -> Iterator[Path]:
         reason of the place (:data:`harness.paths.WRITE_ERRNOS`: a full disk, a quota, a
         read-only file system, ...): the temporary file is removed, ``path`` is untouched.
     """
-    from harness.paths import WRITE_ERRNOS
+    from .paths import WRITE_ERRNOS
 
     with contextlib.ExitStack() as stack:
         try:
@@ -170,7 +170,7 @@ def write_csv(result: SimulationResult, path: str | Path) -> Path:
     numpy scalar, which for float64 is Python's shortest round-trip ``repr``), by
     :func:`harness.csvtext.write_rows` (pyarrow's C++ formatter where it is installed).
     """
-    from harness.csvtext import write_rows
+    from .csvtext import write_rows
 
     arr = result.array
     with atomic_output(path) as tmp, open(tmp, "wb") as csv:

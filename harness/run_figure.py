@@ -17,8 +17,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from harness.drawing import trace
-from harness.result import SimulationResult
+from .drawing import trace
+from .result import SimulationResult
 
 __all__ = ["ROWS", "draw_run", "transient_window", "wrap_title"]
 

@@ -20,11 +20,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from harness.design_point import MODEL_PARAMETERS, y_ref_start
-from harness.overrides import configure
-from harness.registry import declared
-from harness.result import SimulationResult
-from harness.scenario import Scenario
+from .design_point import MODEL_PARAMETERS, y_ref_start
+from .overrides import configure
+from .registry import declared
+from .result import SimulationResult
+from .scenario import Scenario
 
 __all__ = ["NO_EFFECT", "RunNotes", "in_force", "run_notes"]
 

@@ -15,13 +15,13 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness.describe import FMUDescription, describe_roles
-from harness.fmus import ensure_fmus, resolve_fmu_dir
-from harness.interrupt import interrupted, stop_on_signals
-from harness.result import SimulationResult, write_csv
-from harness.scenario import Scenario, load_scenario
-from harness.session import simulate
-from harness.summary import Summary, summarize
+from .describe import FMUDescription, describe_roles
+from .fmus import ensure_fmus, resolve_fmu_dir
+from .interrupt import interrupted, stop_on_signals
+from .result import SimulationResult, write_csv
+from .scenario import Scenario, load_scenario
+from .session import simulate
+from .summary import Summary, summarize
 
 __all__ = ["RunOutput", "run_scenario", "write_outputs"]
 
@@ -96,14 +96,14 @@ def run_scenario(
 def write_outputs(out: RunOutput, fmus: Mapping[str, FMUDescription], folder: Path, *,
                   name: str | None = None, plot: bool = False) -> RunOutput:
     """``out`` with its CSV, JSON sidecar (and PNG) written into ``folder``."""
-    from harness.record import output_stem, run_record, write_record
+    from .record import output_stem, run_record, write_record
 
     result = out.result
     ran = result.configured
     stem = output_stem(ran.name, ran.changes, name=name)  # may hold dots: "--name run.v2"
     files = {"csv": write_csv(result, folder / f"{stem}.csv")}
     if plot:
-        from harness.plot import plot_result
+        from .plot import plot_result
 
         files["png"] = plot_result(result, folder / f"{stem}.png", overrides=ran.overrides,
                                    summary=out.summary)
@@ -115,7 +115,7 @@ def write_outputs(out: RunOutput, fmus: Mapping[str, FMUDescription], folder: Pa
 
 def _calculated(result, fmus) -> dict[str, tuple[float, str]]:
     """``{name: (value, unit)}`` of the calculated parameters read back (for the summary)."""
-    from harness.record import calculated_parameters
+    from .record import calculated_parameters
 
     units = {v.name: v.unit for fmu in fmus.values() for v in fmu.variables}
     return {name: (value, units.get(name, "")) for values in

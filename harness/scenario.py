@@ -23,7 +23,7 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-from harness.errors import (
+from .errors import (
     ScenarioSyntaxError,
     ScenarioTypeError,
     ScenarioValueError,
@@ -31,8 +31,8 @@ from harness.errors import (
     UnknownScenarioError,
     nearest,
 )
-from harness.layers import schema
-from harness.paths import read_toml, resolve_input
+from .layers import schema
+from .paths import read_toml, resolve_input
 
 __all__ = [
     "ALGORITHMS",

@@ -33,9 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.cloop import ErrorList, resolve_engine
-from harness.design_point import defaults_of
-from harness.errors import (
+from .cloop import ErrorList, resolve_engine
+from .design_point import defaults_of
+from .errors import (
     ConfigurationError,
     ScenarioTypeError,
     SessionClosedError,
@@ -43,15 +43,15 @@ from harness.errors import (
     UnknownVariableError,
     nearest,
 )
-from harness.fmus import fmu_path, resolve_fmu_dir
-from harness.inputs import plan_inputs
-from harness.instance import FMUFailureError, Instance, call, instance_class
-from harness.limits import check_rows
-from harness.loop import Loop, bind, initial_exchange, initialise, make_sides, run_loop
-from harness.overrides import configure
-from harness.result import SimulationResult
-from harness.scenario import Scenario
-from harness.wiring import ROLES, check_parameters, column_names, plan_connections
+from .fmus import fmu_path, resolve_fmu_dir
+from .inputs import plan_inputs
+from .instance import FMUFailureError, Instance, call, instance_class
+from .limits import check_rows
+from .loop import Loop, bind, initial_exchange, initialise, make_sides, run_loop
+from .overrides import configure
+from .result import SimulationResult
+from .scenario import Scenario
+from .wiring import ROLES, check_parameters, column_names, plan_connections
 
 __all__ = ["Session", "scenario_table", "simulate"]
 

@@ -34,14 +34,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from harness.errors import ScenarioValueError
-from harness.fmu_archive import read_model_description
-from harness.fmus import fmu_path
-from harness.paths import output_dir, output_file
-from harness.result import atomic_output
-from harness.scenario import PAPER_SCENARIOS, Scenario, load_scenario
-from harness.wiring import ROLES, FMUInterface, check_parameters, plan_connections
-from harness.xsd import xs_double
+from .errors import ScenarioValueError
+from .fmu_archive import read_model_description
+from .fmus import fmu_path
+from .paths import output_dir, output_file
+from .result import atomic_output
+from .scenario import PAPER_SCENARIOS, Scenario, load_scenario
+from .wiring import ROLES, FMUInterface, check_parameters, plan_connections
+from .xsd import xs_double
 
 __all__ = [
     "OSP_NS",

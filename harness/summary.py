@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from harness.expect import check_expectation
-from harness.result import SIGNAL_UNITS, SimulationResult
-from harness.scenario import Scenario
+from .expect import check_expectation
+from .result import SIGNAL_UNITS, SimulationResult
+from .scenario import Scenario
 
 __all__ = ["RUN_EPILOG", "Summary", "format_summary", "set_point", "settling_time", "summarize"]
 
@@ -176,11 +176,11 @@ def summarize(result: SimulationResult, scenario: Scenario | None = None, *,
 
 
 def _notes(result, scenario, fmus):
-    from harness.run_notes import RunNotes, run_notes
+    from .run_notes import RunNotes, run_notes
 
     if scenario is None or not fmus or not result.parameters:
         return RunNotes()
-    from harness.design_point import defaults_of
+    from .design_point import defaults_of
 
     defaults = {role: defaults_of(fmu.variables) for role, fmu in fmus.items()}
     return run_notes(result, scenario, defaults)

@@ -15,8 +15,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from harness.errors import ScenarioTypeError, UnknownParameterError, UnknownVariableError, nearest
-from harness.scenario import accepts
+from .errors import ScenarioTypeError, UnknownParameterError, UnknownVariableError, nearest
+from .scenario import accepts
 
 __all__ = [
     "ROLES",

@@ -6,6 +6,6 @@
 layer, and it imports nothing from ``harness`` or ``fmu_src``.
 """
 
-from reference.opt import read_opt
+from .opt import read_opt
 
 __all__ = ["read_opt"]

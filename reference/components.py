@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from reference import models
-from reference.errors import DivergenceError
+from . import models
+from .errors import DivergenceError
 
 __all__ = ["Controller", "Plant"]
 

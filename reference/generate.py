@@ -55,14 +55,14 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-from reference.atomic import atomic_output
-from reference.errors import ReferenceGeneratorError
-from reference.loops import CT_RTOL, simulate_continuous, simulate_sampled
-from reference.models import INTERVAL_RTOL
-from reference.opt import format_opt, format_overrides
-from reference.scenario import Scenario, load_scenario, parse_scenario
-from reference.schema import OUTCOME_STATUS
-from reference.stale import check_files, last_bits_measured
+from .atomic import atomic_output
+from .errors import ReferenceGeneratorError
+from .loops import CT_RTOL, simulate_continuous, simulate_sampled
+from .models import INTERVAL_RTOL
+from .opt import format_opt, format_overrides
+from .scenario import Scenario, load_scenario, parse_scenario
+from .schema import OUTCOME_STATUS
+from .stale import check_files, last_bits_measured
 
 __all__ = [
     "GENERATOR_VERSION",

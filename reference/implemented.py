@@ -24,10 +24,10 @@ from functools import partial
 from pathlib import Path
 from types import MappingProxyType
 
-from reference import models
-from reference.components import Controller, Plant
-from reference.errors import ScenarioError
-from reference.servo import Y_REF_START, ServoController
+from . import models
+from .components import Controller, Plant
+from .errors import ScenarioError
+from .servo import Y_REF_START, ServoController
 
 __all__ = ["MODELS", "MODEL_PATH_VARIABLE", "PLANT_OUTPUTS", "Model", "controllers", "plants"]
 

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.integrate
 
-from reference import models
-from reference.errors import ContactError, DivergenceError
-from reference.scenario import Scenario
+from . import models
+from .errors import ContactError, DivergenceError
+from .scenario import Scenario
 
 __all__ = ["CT_ATOL", "CT_RTOL", "Trajectory", "simulate_continuous", "simulate_sampled"]
 

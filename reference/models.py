@@ -18,7 +18,7 @@ import numpy as np
 import scipy.integrate
 import scipy.linalg
 
-from reference.errors import ContactError, DivergenceError, ScenarioError
+from .errors import ContactError, DivergenceError, ScenarioError
 
 __all__ = [
     "FMU_PARAMETERS",

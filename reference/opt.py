@@ -33,8 +33,8 @@ from __future__ import annotations
 
 from os import PathLike
 
-from reference.errors import SidecarError
-from reference.schema import STATUSES
+from .errors import SidecarError
+from .schema import STATUSES
 
 __all__ = ["SIGNAL_FIELDS", "format_opt", "format_overrides", "read_opt"]
 

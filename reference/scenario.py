@@ -25,11 +25,11 @@ try:
 except ModuleNotFoundError:  # Python 3.10 (pyproject allows it)
     import tomli as tomllib
 
-from reference import schema
-from reference.components import Controller, Plant
-from reference.errors import ScenarioError
-from reference.implemented import MODELS, PLANT_OUTPUTS, Model, controllers, plants
-from reference.servo import Y_REF_START
+from . import schema
+from .components import Controller, Plant
+from .errors import ScenarioError
+from .implemented import MODELS, PLANT_OUTPUTS, Model, controllers, plants
+from .servo import Y_REF_START
 
 __all__ = [
     "ALGORITHMS",

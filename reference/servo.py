@@ -21,8 +21,8 @@ from dataclasses import dataclass, field
 import control
 import numpy as np
 
-from reference import models
-from reference.errors import ScenarioError
+from . import models
+from .errors import ScenarioError
 
 __all__ = ["Y_REF_START", "ServoController", "augmented", "servo_gain"]
 

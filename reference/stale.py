@@ -13,12 +13,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 from fmpy.util import read_csv
 
-from reference.errors import SidecarError
-from reference.opt import read_opt
-from reference.tolerance import LAST_BITS_ULPS, file_kind, last_bit_problems, worst_ulps
+from .errors import SidecarError
+from .opt import read_opt
+from .tolerance import LAST_BITS_ULPS, file_kind, last_bit_problems, worst_ulps
 
 if TYPE_CHECKING:
-    from reference.generate import Reference
+    from .generate import Reference
 
 __all__ = ["check_files", "last_bits_measured"]
 

@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from reference.implemented import MODELS
+from .implemented import MODELS
 
 __all__ = [
     "LAST_BITS_ULPS",

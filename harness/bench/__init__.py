@@ -35,7 +35,7 @@ import json
 
 import numpy as np
 
-from harness.bench.measure import BenchReport, Row, measure_session, measure_startup, run_bench
+from .measure import BenchReport, Row, measure_session, measure_startup, run_bench
 
 __all__ = ["BenchReport", "Row", "format_report", "main", "measure", "measure_session",
            "measure_startup", "run_bench"]
@@ -89,7 +89,7 @@ def format_report(report: BenchReport) -> str:
 def main(*, steps: int, repeat: int, fmu_dir, as_json: bool, log=None) -> str:
     """Run the bench and return its report (text, or JSON with ``as_json``); ``steps`` over the
     trace limit (:func:`harness.limits.check_rows`) is refused before anything runs."""
-    from harness.limits import check_rows
+    from ..limits import check_rows
 
     check_rows("mbss bench", stop_time=float(steps), start_time=0.0, step=1.0,
                n_rows=steps + 1, n_columns=8,  # every contender's trace: time + 8 columns
@@ -106,11 +106,11 @@ def measure(scenario_name: str = "linear_state_feedback", *, steps: int = 20_000
     ``ratio`` (naive / lean), ``overhead_ratio`` ((naive - floor) / (lean - floor)) and
     ``steps``. Raises RuntimeError if the lean and the naive loop give different traces.
     """
-    from harness.bench.contenders import naive_loop
-    from harness.fmus import resolve_fmu_dir
-    from harness.loop import run_loop
-    from harness.scenario import load_scenario
-    from harness.session import Session
+    from ..fmus import resolve_fmu_dir
+    from ..loop import run_loop
+    from ..scenario import load_scenario
+    from ..session import Session
+    from .contenders import naive_loop
 
     base = load_scenario(scenario_name)
     scenario = base.with_overrides(stop_time=base.start_time + steps * base.step)

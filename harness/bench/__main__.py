@@ -2,6 +2,6 @@
 
 import sys
 
-from harness.cli import main
+from ..cli import main
 
 sys.exit(main(["bench", *sys.argv[1:]]))

@@ -24,11 +24,11 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.check import read_reference
-from harness.errors import ReferenceNotFoundError
-from harness.fmus import fmu_path
-from harness.scenario import SCENARIO_DIR, Scenario, load_scenario
-from harness.session import Session
+from ..check import read_reference
+from ..errors import ReferenceNotFoundError
+from ..fmus import fmu_path
+from ..scenario import SCENARIO_DIR, Scenario, load_scenario
+from ..session import Session
 
 __all__ = ["BENCH_SCENARIOS", "SIGNALS", "Case", "Reference", "open_case", "worst_difference"]
 
@@ -137,7 +137,7 @@ def _stored(scenario: Scenario, kind: str, label: str) -> Reference:
 
 def _jacobi(name: str, steps: int) -> Reference:
     """The Jacobi loop on the first ``steps`` steps, from the independent reference generator."""
-    from harness.layers import load
+    from ..layers import load
 
     with_horizon = load("generate").with_horizon
     simulate_sampled = load("loops").simulate_sampled

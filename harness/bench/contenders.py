@@ -24,8 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 from fmpy.fmi2 import fmi2Real, fmi2ValueReference
 
-from harness.bench.cases import SIGNALS, Case
-from harness.loop import c_library
+from ..loop import c_library
+from .cases import SIGNALS, Case
 
 __all__ = ["Contender", "Job", "harness_contenders", "naive_loop", "native_contenders"]
 

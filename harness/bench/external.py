@@ -20,10 +20,10 @@ import math
 
 import numpy as np
 
-from harness.bench.cases import SIGNALS, Case
-from harness.bench.contenders import Contender, Job
-from harness.scenario import SCENARIO_DIR
-from harness.wiring import FMUInterface, plan_connections
+from ..scenario import SCENARIO_DIR
+from ..wiring import FMUInterface, plan_connections
+from .cases import SIGNALS, Case
+from .contenders import Contender, Job
 
 __all__ = ["RTOL", "ATOL", "external_contenders"]
 
@@ -136,7 +136,7 @@ def _ecos(*, record: bool):
 
 def _closed_loop(case: Case):
     """``(rhs(t, x), x0, f(y, v, i) -> e, plant equations f(x, e))`` of the continuous loop."""
-    from harness.layers import load
+    from ..layers import load
 
     load_scenario = load("scenario").load_scenario
 

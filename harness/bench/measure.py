@@ -24,9 +24,9 @@ from dataclasses import asdict, dataclass, field
 from datetime import date
 from pathlib import Path
 
-from harness.bench.cases import BENCH_SCENARIOS, Case, open_case, worst_difference
-from harness.bench.contenders import Contender, harness_contenders, native_contenders
-from harness.bench.external import external_contenders
+from .cases import BENCH_SCENARIOS, Case, open_case, worst_difference
+from .contenders import Contender, harness_contenders, native_contenders
+from .external import external_contenders
 
 __all__ = ["BenchReport", "Row", "contenders", "machine", "measure_session", "measure_startup",
            "run_bench", "skip_reason"]
@@ -179,10 +179,10 @@ def measure_session(scenario_name: str = "nonlinear_state_feedback_keep_gap", *,
     ``loop_ms`` (the stepping loop alone), ``overhead_ms`` (``run_ms - loop_ms``: what a point
     costs above its steps), ``steps`` and ``scenario``.
     """
-    from harness.fmus import resolve_fmu_dir
-    from harness.loop import run_loop
-    from harness.scenario import load_scenario
-    from harness.session import Session, simulate
+    from ..fmus import resolve_fmu_dir
+    from ..loop import run_loop
+    from ..scenario import load_scenario
+    from ..session import Session, simulate
 
     scenario = load_scenario(scenario_name).with_overrides(stop_time=stop_time)
     folder, jacobi = resolve_fmu_dir(fmu_dir), scenario.algorithm == "jacobi"

@@ -19,9 +19,9 @@ import os
 from collections.abc import Iterable
 from pathlib import Path
 
-from harness.cloop.call import ErrorList, python_hosted, run_compiled
-from harness.cloop.library import LoopLibrary, build_loop, loop_library, source_hash
-from harness.errors import ScenarioValueError
+from ..errors import ScenarioValueError
+from .call import ErrorList, python_hosted, run_compiled
+from .library import LoopLibrary, build_loop, loop_library, source_hash
 
 __all__ = ["ENGINES", "ErrorList", "LoopLibrary", "build_loop", "loop_library",
            "python_hosted", "requested_engine", "resolve_engine", "run_compiled",

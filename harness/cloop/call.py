@@ -22,7 +22,7 @@ import ctypes
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
-from harness.instance import check_logged_errors, failure
+from ..instance import check_logged_errors, failure
 
 __all__ = ["ErrorList", "MbssRun", "MbssSide", "layout_matches", "python_hosted", "run_compiled"]
 
@@ -164,7 +164,7 @@ def run_compiled(lp, *, jacobi: bool, library) -> tuple[int, str, str]:
     ``library`` is a :class:`harness.cloop.library.LoopLibrary`. The C call keeps the GIL when
     an FMU runs Python itself (pythonfmu), else releases it for the run.
     """
-    from harness.loop import end_conditions
+    from ..loop import end_conditions
 
     keep: list = []
     r = _describe(lp, jacobi=jacobi, keep=keep)

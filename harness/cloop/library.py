@@ -27,7 +27,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from harness.errors import FMUBuildError
+from ..errors import FMUBuildError
 
 __all__ = ["SOURCE", "LoopLibrary", "build_loop", "compile_loop", "compiler", "library_name",
            "loop_library", "source_hash"]
@@ -133,7 +133,7 @@ class LoopLibrary:
     def run_loop(self, lp, *, jacobi: bool) -> tuple[int, str, str]:
         """:func:`harness.loop.run_loop` of ``lp`` in this library
         (:func:`harness.cloop.call.run_compiled`)."""
-        from harness.cloop.call import run_compiled
+        from .call import run_compiled
 
         return run_compiled(lp, jacobi=jacobi, library=self)
 
@@ -141,14 +141,14 @@ class LoopLibrary:
 def _user_dir() -> Path:
     from platformdirs import user_data_path
 
-    from harness.version import package_version
+    from ..version import package_version
 
     return user_data_path("mbss", appauthor=False, version=package_version()) / "cloop"
 
 
 def _usable(path: Path) -> LoopLibrary | None:
     """The library at ``path`` if it exists and was built from the shipped source, else None."""
-    from harness.cloop.call import layout_matches
+    from .call import layout_matches
 
     if not path.is_file():
         return None

@@ -30,9 +30,9 @@ One job per module, each importing only the ones before it:
 
 import importlib
 
-from harness.paper.printed import Printed, load_printed, parse_printed
-from harness.paper.render import FORMATS, format_cell, render
-from harness.paper.verdict import VERDICTS, classify
+from .printed import Printed, load_printed, parse_printed
+from .render import FORMATS, format_cell, render
+from .verdict import VERDICTS, classify
 
 #: name -> the module of this package that defines it, imported when first asked for (PEP 562):
 #: the report's processes import this package for its sections and figures, which need neither

@@ -13,10 +13,10 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from harness.paper.model import plant_rhs
-from harness.paper.printed import printed_floats, printed_values
-from harness.paper.rows import Context, PaperRow, make_row
-from harness.paper.verdict import EXACT_RTOL
+from .model import plant_rhs
+from .printed import printed_floats, printed_values
+from .rows import Context, PaperRow, make_row
+from .verdict import EXACT_RTOL
 
 __all__ = ["Builder", "design_row", "eq20_row", "rank_row", "row_G", "row_lqr_u_gain",
            "row_x0", "row_x0_is_equilibrium", "symbolic_row"]

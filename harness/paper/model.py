@@ -32,8 +32,8 @@ from typing import Any
 import control as ct
 import numpy as np
 
-from harness.errors import PaperDataError, PaperRecomputationError
-from harness.layers import ReferenceGeneratorError, load
+from ..errors import PaperDataError, PaperRecomputationError
+from ..layers import ReferenceGeneratorError, load
 
 models = load("models")  # the reference's models (control, scipy): imported with the paper
 

@@ -16,8 +16,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from harness.errors import PaperRecomputationError
-from harness.paper.model import Design, Plant, plant_rhs
+from ..errors import PaperRecomputationError
+from .model import Design, Plant, plant_rhs
 
 __all__ = ["CHECK_TIMES", "INITIAL_GAP", "Y_MIN", "NonlinearLoop", "equilibria", "observer_loop",
            "run_continuous", "static_loop"]

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from importlib import resources
 from typing import Any
 
-from harness.errors import PaperDataError
+from ..errors import PaperDataError
 
 try:
     import tomllib

@@ -12,10 +12,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from harness.errors import UsageError
+from ..errors import UsageError
 
 if TYPE_CHECKING:  # (rows imports python-control: not needed to render)
-    from harness.paper.rows import PaperRow
+    from .rows import PaperRow
 
 __all__ = ["FORMATS", "format_cell", "render"]
 

@@ -34,7 +34,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness.check import (
+from ..check import (
     CheckedRun,
     CheckTask,
     ScenarioCheck,
@@ -42,17 +42,21 @@ from harness.check import (
     check_tasks,
     read_reference,
 )
-from harness.check import progress_line as check_progress
-from harness.paper.response_figures import paper_figures
-from harness.paper.sections import (
+from ..check import progress_line as check_progress
+from ..paths import output_dir
+from ..result import SimulationResult, atomic_output
+from ..scenario import PAPER_SCENARIOS, load_scenario
+from ..summary import summarize
+from .response_figures import paper_figures
+from .sections import (
     ScenarioEntry,
     Section,
     gaps,
     numbers_section,
     scenario_figures,
 )
-from harness.paper.site import site_pages
-from harness.paper.study_page import (
+from .site import site_pages
+from .study_page import (
     StudyJob,
     StudyPlan,
     StudyRun,
@@ -61,10 +65,6 @@ from harness.paper.study_page import (
     study_job,
     study_pages,
 )
-from harness.paths import output_dir
-from harness.result import SimulationResult, atomic_output
-from harness.scenario import PAPER_SCENARIOS, load_scenario
-from harness.summary import summarize
 
 __all__ = ["PAPER_FIGURES", "PAPER_ROWS", "Report", "ReportRun", "write_report"]
 
@@ -133,7 +133,7 @@ def _job(job):
     """One job, in a worker process: the paper table, or one scenario run, checked and drawn."""
     wall, cpu = time.perf_counter(), time.process_time()
     if isinstance(job, _PaperJob):
-        from harness.paper.table import paper_table
+        from .table import paper_table
 
         return paper_table(), time.perf_counter() - wall, time.process_time() - cpu
     if isinstance(job, StudyJob):
@@ -164,8 +164,8 @@ def write_report(out_dir: str | Path, *, fmu_dir=None, fmu_paths=None,
     pool). ``extra_sections`` are ``(title, html)`` pairs shown after the gap (and studies)
     section.
     """
-    from harness.parallel import run_parallel, start_workers
-    from harness.scenario import scenario_names
+    from ..parallel import run_parallel, start_workers
+    from ..scenario import scenario_names
 
     wall, cpu = time.perf_counter(), time.process_time()
     output_dir(out_dir, "-o")  # a file there: refused before any scenario runs
@@ -216,7 +216,7 @@ def _write_pages(out: Path, rows, entries, study_runs, studies, extra_sections,
 
 def _import_verdicts() -> None:
     """The Studies section's imports (pandas, scipy: about 1 s), made while the jobs run."""
-    from harness.sweep import claims  # noqa: F401
+    from ..sweep import claims  # noqa: F401
 
 
 def _progress(done: int, total: int, outcome) -> str:
@@ -272,8 +272,8 @@ def _machine() -> str:
 
 def _made(jobs: int, workers: int | None, wall: float, cpu: float, job_cpu: float) -> str:
     """The page's provenance line."""
-    from harness.parallel import default_workers
-    from harness.record import version_text
+    from ..parallel import default_workers
+    from ..record import version_text
 
     stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     used = min(jobs, workers or default_workers())

@@ -13,10 +13,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from harness.check import read_reference
-from harness.drawing import png_figure, trace
-from harness.result import SIGNAL_UNITS, SimulationResult
-from harness.summary import settling_time
+from ..check import read_reference
+from ..drawing import png_figure, trace
+from ..result import SIGNAL_UNITS, SimulationResult
+from ..summary import settling_time
 
 __all__ = ["paper_figures", "zoom_window"]
 

@@ -13,10 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from harness.errors import PaperDataError
-from harness.paper.model import Design, Plant, design, jacobian, output_matrix
-from harness.paper.printed import check_printed, printed_floats, printed_values
-from harness.paper.verdict import classify
+from ..errors import PaperDataError
+from .model import Design, Plant, design, jacobian, output_matrix
+from .printed import check_printed, printed_floats, printed_values
+from .verdict import classify
 
 __all__ = ["Context", "PaperRow", "context", "make_row"]
 

@@ -15,10 +15,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from harness.paper.render import format_cell
-from harness.plot import parameter_text
-from harness.scenario import Scenario
-from harness.summary import Summary
+from ..plot import parameter_text
+from ..scenario import Scenario
+from ..summary import Summary
+from .render import format_cell
 
 __all__ = ["ScenarioEntry", "Section", "gap_section", "gaps", "linked", "numbers_section",
            "scenario_figures", "scenarios_section", "sections_html", "status_text"]

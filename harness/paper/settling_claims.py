@@ -9,10 +9,10 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from harness.errors import PaperDataError
-from harness.paper.linear import Builder
-from harness.paper.model import Design
-from harness.paper.nonlinear_loops import (
+from ..errors import PaperDataError
+from .linear import Builder
+from .model import Design
+from .nonlinear_loops import (
     INITIAL_GAP,
     NonlinearLoop,
     equilibria,
@@ -20,8 +20,8 @@ from harness.paper.nonlinear_loops import (
     run_continuous,
     static_loop,
 )
-from harness.paper.printed import Printed, parse_printed
-from harness.paper.rows import Context, PaperRow, make_row
+from .printed import Printed, parse_printed
+from .rows import Context, PaperRow, make_row
 
 __all__ = ["CLAIM_KINDS", "claim_row", "judge_claim"]
 

@@ -22,8 +22,8 @@ import re
 from collections import Counter
 from collections.abc import Mapping, Sequence
 
-from harness.paper.sections import ScenarioEntry, Section, gap_section, scenarios_section
-from harness.scenario import PAPER_SCENARIOS
+from ..scenario import PAPER_SCENARIOS
+from .sections import ScenarioEntry, Section, gap_section, scenarios_section
 
 __all__ = ["GROUPS", "retarget", "scenario_group", "site_pages"]
 
@@ -67,7 +67,7 @@ def retarget(pages: Mapping[str, tuple[str, str]]) -> dict[str, tuple[str, str]]
 
 
 def _page_body(title: str, sections: Sequence[Section]) -> str:
-    from harness.paper.sections import sections_html
+    from .sections import sections_html
 
     return ('<p><a href="index.html">Back to the report</a></p>'
             f"<h1>{html.escape(title)}</h1>{sections_html(sections)}")
@@ -95,7 +95,7 @@ def site_pages(intro: str, rows, entries: Sequence[ScenarioEntry], figures: Sect
                study_pages: Mapping[str, tuple[str, str]],
                extra: Sequence[Section]) -> dict[str, tuple[str, str]]:
     """``{file name: (title, body)}`` of every page; ``intro`` heads the index."""
-    from harness.paper.sections import sections_html
+    from .sections import sections_html
 
     groups: dict[str, list] = {}
     for e in entries:

@@ -19,7 +19,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness.paper.sections import Section, linked
+from .sections import Section, linked
 
 __all__ = ["COARSE_POINTS", "StudyJob", "StudyPlan", "StudyRun", "plan_jobs", "studies_section",
            "study_file", "study_job", "study_pages"]
@@ -59,7 +59,7 @@ class StudyJob:
     fmu_paths: Mapping[str, Path] | None = None
 
     def cost(self) -> float:
-        from harness.sweep.studies import STUDIES, coarse_of
+        from ..sweep.studies import STUDIES, coarse_of
 
         if not self.coarse:
             return _POINT_COST  # figures only
@@ -84,7 +84,7 @@ class StudyRun:
 def plan_jobs(plan: StudyPlan, out: Path, *, fmu_dir=None,
               fmu_paths: Mapping[str, Path] | None = None) -> list[StudyJob]:
     """One job per shipped study; coarse where ``plan.sweep_dir`` has none of its results."""
-    from harness.sweep.studies import STUDIES, load_frames
+    from ..sweep.studies import STUDIES, load_frames
 
     full = load_frames(plan.sweep_dir)
     return [StudyJob(key, Path(plan.sweep_dir), out / "studies" / key,
@@ -96,8 +96,8 @@ def plan_jobs(plan: StudyPlan, out: Path, *, fmu_dir=None,
 
 def study_job(job: StudyJob) -> StudyRun:
     """Run one study job (in a worker process): its coarse sweeps if needed, its figures."""
-    from harness.sweep.engine import SweepOptions
-    from harness.sweep.studies import STUDIES, run_coarse, study_sections
+    from ..sweep.engine import SweepOptions
+    from ..sweep.studies import STUDIES, run_coarse, study_sections
 
     wall, cpu = time.perf_counter(), time.process_time()
     if job.coarse:
@@ -123,8 +123,8 @@ def study_job(job: StudyJob) -> StudyRun:
 def studies_section(runs: Sequence[StudyRun], out: Path, plan: StudyPlan) -> Section:
     """The Studies section of the index: what the studies are, one line per study linking its
     own page (:func:`study_pages`), then the claims table."""
-    from harness.sweep.claims import verdicts
-    from harness.sweep.studies import STUDIES, load_frames
+    from ..sweep.claims import verdicts
+    from ..sweep.studies import STUDIES, load_frames
 
     frames = {}
     for run in runs:
@@ -172,7 +172,7 @@ def study_pages(runs: Sequence[StudyRun], out: Path) -> dict[str, tuple[str, str
 
 def _csv_links(run: StudyRun, out: Path) -> str:
     """Links to each spec's results.csv (copied beside the page when the results are not)."""
-    from harness.sweep.store import RESULTS
+    from ..sweep.store import RESULTS
 
     links = []
     for name in _specs(run.key):
@@ -192,8 +192,8 @@ def _cost(run: StudyRun) -> str:
     """What the full study costs, estimated from the coarse run's own points: their mean
     ``wall_s`` (the time a point took in its worker) times the full study's points, in minutes
     of one worker (divide by the workers of ``mbss sweep``, one per core by default)."""
-    from harness.sweep.spec import load_spec
-    from harness.sweep.store import RESULTS, read_results
+    from ..sweep.spec import load_spec
+    from ..sweep.store import RESULTS, read_results
 
     walls, points = [], 0
     for name in _specs(run.key):
@@ -264,6 +264,6 @@ def claims_html(claims, note: str = "") -> str:
 
 
 def _specs(key: str) -> tuple[str, ...]:
-    from harness.sweep.studies import STUDIES
+    from ..sweep.studies import STUDIES
 
     return STUDIES[key].specs

@@ -8,8 +8,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from harness.errors import PaperDataError, PaperRecomputationError
-from harness.paper.linear import (
+from ..errors import PaperDataError, PaperRecomputationError
+from .linear import (
     Builder,
     design_row,
     eq20_row,
@@ -20,9 +20,9 @@ from harness.paper.linear import (
     row_x0_is_equilibrium,
     symbolic_row,
 )
-from harness.paper.printed import load_printed
-from harness.paper.rows import PaperRow, context
-from harness.paper.settling_claims import claim_row
+from .printed import load_printed
+from .rows import PaperRow, context
+from .settling_claims import claim_row
 
 __all__ = ["BUILDERS", "paper_table"]
 

@@ -6,8 +6,8 @@ from typing import Any
 
 import numpy as np
 
-from harness.errors import PaperDataError
-from harness.paper.printed import Printed, parse_printed
+from ..errors import PaperDataError
+from .printed import Printed, parse_printed
 
 __all__ = ["EXACT_RTOL", "VERDICTS", "classify"]
 

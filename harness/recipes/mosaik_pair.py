@@ -34,13 +34,13 @@ import sys
 import tempfile
 from pathlib import Path
 
-from harness.container import sequential_schedule
-from harness.errors import MbssError, UsageError
-from harness.fmu_archive import read_model_description
-from harness.fmus import fmu_path
-from harness.scenario import ALGORITHMS, Scenario, load_scenario
-from harness.session import simulate
-from harness.wiring import ROLES
+from ..container import sequential_schedule
+from ..errors import MbssError, UsageError
+from ..fmu_archive import read_model_description
+from ..fmus import fmu_path
+from ..scenario import ALGORITHMS, Scenario, load_scenario
+from ..session import simulate
+from ..wiring import ROLES
 
 try:
     import mosaik

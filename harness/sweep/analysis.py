@@ -27,7 +27,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from harness.sweep.zoh import last_good
+from .zoh import last_good
 
 __all__ = ["OUTCOMES", "RECOVERABLE", "RECOVERED_FRACTION", "RECOVERED_SPEED", "RESTING_SPEED",
            "Y_MIN", "design_label", "extent_text", "fraction_text", "largest_stable", "outcome",

@@ -19,8 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from harness.sweep import headlines, zoh
-from harness.sweep.analysis import extent_text, outcome, suspended, wilson
+from . import headlines, zoh
+from .analysis import extent_text, outcome, suspended, wilson
 
 __all__ = ["CLAIMS", "UNDECIDED", "Verdict", "compare_fractions", "paired_sign", "verdicts"]
 

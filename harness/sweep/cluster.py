@@ -21,7 +21,7 @@ import socket
 import struct
 from urllib.parse import urlsplit
 
-from harness.errors import SchedulerError
+from ..errors import SchedulerError
 
 __all__ = ["LOOPBACK", "PROBE_TIMEOUT", "SCHEMES", "local_cluster", "probe_scheduler"]
 
@@ -97,7 +97,7 @@ def local_cluster(n_workers: int, *, dashboard: bool = False, log=None):
     """
     from distributed import Client, LocalCluster
 
-    from harness.fmu_archive import temp_root
+    from ..fmu_archive import temp_root
 
     temp_root()  # the workers inherit it: what they extract is removed with this process's
     with LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,

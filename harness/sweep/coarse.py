@@ -6,7 +6,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from harness.sweep.spec import Axis, SweepSpec
+from .spec import Axis, SweepSpec
 
 __all__ = ["coarse_spec"]
 

@@ -30,15 +30,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from harness.errors import SchedulerError
-from harness.folder_lock import hold
-from harness.limits import check_workers
-from harness.paths import output_dir
-from harness.scenario import SCENARIO_DIR, Bounds, Scenario, load_scenario
-from harness.sweep.metrics import METRICS, point_metrics
-from harness.sweep.spec import RUN_KEYS, Point, SweepSpec, load_spec
-from harness.sweep.store import ResultsStore
-from harness.sweep.validate import CheckedSweep, check_sweep
+from ..errors import SchedulerError
+from ..folder_lock import hold
+from ..limits import check_workers
+from ..paths import output_dir
+from ..scenario import SCENARIO_DIR, Bounds, Scenario, load_scenario
+from .metrics import METRICS, point_metrics
+from .spec import RUN_KEYS, Point, SweepSpec, load_spec
+from .store import ResultsStore
+from .validate import CheckedSweep, check_sweep
 
 __all__ = ["SweepJob", "SweepOptions", "SweepOutcome", "run_batch", "run_point", "run_sweep"]
 
@@ -141,7 +141,7 @@ def _base_scenario(source: str, y_max: float | None, fmi_version: int | None = N
 def _session(job: SweepJob, name: str, y_max: float | None):
     """This worker's Session for (scenario ``name``, bound, its FMU files), opened on first
     use."""
-    from harness.session import Session
+    from ..session import Session
 
     source, files = dict(job.sources)[name], dict(job.fmu_paths)[name]
     key = (source, y_max, files)
@@ -241,7 +241,7 @@ def _client(options: SweepOptions):
     import dask
     from distributed import Client
 
-    from harness.sweep.cluster import PROBE_TIMEOUT, local_cluster
+    from .cluster import PROBE_TIMEOUT, local_cluster
 
     if options.scheduler:
         timeout = options.scheduler_timeout or PROBE_TIMEOUT
@@ -343,7 +343,7 @@ def run_sweep(spec: SweepSpec | str | Path, out_dir: str | Path, *,
                           overrides=options.overrides, max_points=options.max_points,
                           edition=options.edition, fmi_version=options.fmi_version)
     if options.scheduler is not None:  # refused before the results folder is touched ("" too)
-        from harness.sweep.cluster import probe_scheduler
+        from .cluster import probe_scheduler
 
         probe_scheduler(options.scheduler, timeout=options.scheduler_timeout)
     columns = ["point", *checked.spec.columns, *METRICS]

@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from harness.drawing import png_figure
-from harness.sweep.analysis import OUTCOMES, outcome, suspended
+from ..drawing import png_figure
+from .analysis import OUTCOMES, outcome, suspended
 
 __all__ = ["gap_figure", "heatmaps", "histograms", "observer_figure", "resolves_map",
            "sampling_figure"]

@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from harness.summary import settling_time
-from harness.sweep import figures, zoh
-from harness.sweep.analysis import (
+from ..summary import settling_time
+from . import figures, zoh
+from .analysis import (
     design_label,
     fraction_text,
     largest_stable,

@@ -28,8 +28,8 @@ import math
 
 import numpy as np
 
-from harness.result import SimulationResult
-from harness.summary import set_point, settling_time
+from ..result import SimulationResult
+from ..summary import set_point, settling_time
 
 __all__ = ["METRICS", "SETTLED_FRACTION", "point_metrics"]
 

@@ -28,8 +28,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from harness.sweep.analysis import RECOVERED_SPEED, design_label, suspended_stats
-from harness.sweep.spec import SweepSpec
+from .analysis import RECOVERED_SPEED, design_label, suspended_stats
+from .spec import SweepSpec
 
 __all__ = ["COARSE_CASES", "ERRORS", "MONTE_CARLO", "NOMINAL", "SetPointStep", "StepResponse",
            "case_label", "coarse_version", "markdown", "meaning", "offsets_table", "servo_headline",
@@ -85,8 +85,8 @@ def step_response(time: np.ndarray, y: np.ndarray, *, t_step: float, y0: float, 
 
 def set_point_step(*, fmu_dir=None, fmu_paths=None) -> SetPointStep:
     """Run :data:`STEP_SCENARIO` up to its second set-point step and measure the first one."""
-    from harness.scenario import load_scenario
-    from harness.session import Session
+    from ..scenario import load_scenario
+    from ..session import Session
 
     scenario = load_scenario(STEP_SCENARIO)
     steps = scenario.inputs["controller.y_ref"]
@@ -146,7 +146,7 @@ def markdown(table: pd.DataFrame) -> str:
 def coarse_version(spec: SweepSpec, *, max_points: int) -> SweepSpec:
     """The coarse run of a servo spec: the Monte Carlo's first ``max_points`` draws; the
     parameter errors' :data:`COARSE_CASES` for every design, :data:`COARSE_STOP` s long."""
-    from harness.sweep.coarse import coarse_spec
+    from .coarse import coarse_spec
 
     coarse = coarse_spec(spec, max_points=max_points)
     if spec.name != ERRORS:
@@ -163,7 +163,7 @@ def servo_headline(frames: Mapping[str, pd.DataFrame], folder: Path, *, fmu_dir=
                    fmu_paths=None):
     """The servo study's ``(text, figures, numbers, table)`` (no figures; ``table``: the
     offsets as rows of strings, the header first)."""
-    from harness.sweep.headlines import monte_carlo_number
+    from .headlines import monte_carlo_number
 
     step = set_point_step(fmu_dir=fmu_dir, fmu_paths=fmu_paths)
     r = step.response

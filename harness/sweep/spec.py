@@ -43,7 +43,7 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-from harness.errors import (
+from ..errors import (
     EmptyGridError,
     ScenarioSyntaxError,
     ScenarioTypeError,
@@ -54,9 +54,9 @@ from harness.errors import (
     UnknownSweepError,
     nearest,
 )
-from harness.limits import check_points
-from harness.paths import read_toml, resolve_input
-from harness.scenario import ALGORITHMS
+from ..limits import check_points
+from ..paths import read_toml, resolve_input
+from ..scenario import ALGORITHMS
 
 __all__ = ["DISTRIBUTIONS", "ROLES", "RUN_KEYS", "STUDY_DIR", "Axis", "Distribution", "Point",
            "SweepSpec", "load_spec", "parse_spec", "points", "spec_names"]  # fmt: skip

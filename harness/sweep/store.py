@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.errors import OutputError, SweepResultsMismatchError
-from harness.result import STATUSES, atomic_output
-from harness.sweep.metrics import METRICS
+from ..errors import OutputError, SweepResultsMismatchError
+from ..result import STATUSES, atomic_output
+from .metrics import METRICS
 
 __all__ = ["MANIFEST", "RESULTS", "ResultsStore", "format_cell", "read_results"]
 

@@ -20,10 +20,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness.sweep import headlines, servo_study
-from harness.sweep.coarse import coarse_spec
-from harness.sweep.spec import SweepSpec, load_spec
-from harness.sweep.store import RESULTS, read_results
+from . import headlines, servo_study
+from .coarse import coarse_spec
+from .spec import SweepSpec, load_spec
+from .store import RESULTS, read_results
 
 __all__ = ["STUDIES", "Study", "StudySection", "claim_verdicts", "coarse_of", "coarse_spec",
            "load_frames", "run_coarse", "study_sections"]  # fmt: skip
@@ -134,7 +134,7 @@ def study_sections(results_root: str | Path, *, figures_dir: str | Path | None =
 
 def claim_verdicts(results_root: str | Path) -> list:
     """The paper's qualitative claims judged from the results (:func:`claims.verdicts`)."""
-    from harness.sweep.claims import verdicts
+    from .claims import verdicts
 
     return verdicts(load_frames(results_root))
 
@@ -163,7 +163,7 @@ def run_coarse(out_root: str | Path, *, max_points: int = 8, options=None,
     run is too small to pay for starting a cluster). About 100 points in all with the default
     ``max_points`` (the designs of the region-of-attraction specs are never thinned).
     """
-    from harness.sweep.engine import SweepOptions, run_sweep
+    from .engine import SweepOptions, run_sweep
 
     options = options or SweepOptions(workers=0, progress=False)
     root = Path(out_root)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from harness.errors import UsageError
+from ..errors import UsageError
 
 __all__ = ["add_arguments", "handle", "list_lines", "studies_lines"]
 
@@ -22,7 +22,7 @@ EXIT_OK = 0
 
 def list_lines() -> list[str]:
     """One line per shipped spec: name, number of points, first line of its description."""
-    from harness.sweep.spec import load_spec, spec_names
+    from .spec import load_spec, spec_names
 
     specs = [load_spec(name) for name in spec_names()]
     width = max((len(s.name) for s in specs), default=0)
@@ -32,7 +32,7 @@ def list_lines() -> list[str]:
 def studies_lines(root: str, *, fmu_dir=None) -> list[str]:
     """The studies' sections (figures written under ROOT/figures) and the verdicts, as text
     (``fmu_dir``: the FMUs of a study that runs a scenario of its own)."""
-    from harness.sweep.studies import claim_verdicts, study_sections
+    from .studies import claim_verdicts, study_sections
 
     lines = []
     for section in study_sections(root, fmu_dir=fmu_dir):
@@ -121,10 +121,10 @@ def handle(args: argparse.Namespace) -> int:
     if args.scheduler and args.dashboard:
         raise UsageError("mbss sweep: --dashboard is for a local cluster; a --scheduler "
                          "cluster serves its own")
-    from harness.cli_args import prepare
-    from harness.fmus import ensure_fmus
-    from harness.sweep.engine import SweepOptions, run_sweep
-    from harness.sweep.spec import load_spec
+    from ..cli_args import prepare
+    from ..fmus import ensure_fmus
+    from .engine import SweepOptions, run_sweep
+    from .spec import load_spec
 
     spec = load_spec(args.spec, max_points=args.max_points)
     prep = prepare(args, spec.scenario)  # the base scenario: --set typed, --design made

@@ -21,12 +21,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from harness.scenario import load_scenario
-from harness.session import Session, simulate
-from harness.sweep.engine import SweepOptions, make_job, run_point, run_sweep
-from harness.sweep.spec import parse_spec
-from harness.sweep.store import read_results
-from harness.sweep.validate import check_sweep
+from ..scenario import load_scenario
+from ..session import Session, simulate
+from .engine import SweepOptions, make_job, run_point, run_sweep
+from .spec import parse_spec
+from .store import read_results
+from .validate import check_sweep
 
 SCENARIO = "nonlinear_state_feedback_keep_gap"
 
@@ -59,7 +59,7 @@ def _single_runs(points: int, stop: float, fmu_dir) -> tuple[float, float]:
 def interleaved(job, pts) -> list[float]:
     """Per point: seconds of run_point minus seconds of the bare Session.run, back to back
     on the same process (so that a busy machine slows both alike)."""
-    from harness.sweep import engine
+    from . import engine
 
     run_point(job, pts[0])  # opens this process's Session
     session = next(iter(engine._SESSIONS.values()))
@@ -75,7 +75,7 @@ def interleaved(job, pts) -> list[float]:
 
 def _overheads(points: int, stop: float, fmu_dir) -> tuple[float, float]:
     """Median per-point overhead of run_point over Session.run: here and on a Dask worker."""
-    from harness.sweep.cluster import local_cluster
+    from .cluster import local_cluster
 
     checked = check_sweep(_spec(points, stop), fmu_dir=fmu_dir)
     job = make_job(checked)
@@ -90,7 +90,7 @@ def _cluster_start(workers: int) -> float:
     """Seconds to start and stop a local cluster of ``workers`` processes (0: none)."""
     if workers == 0:
         return 0.0
-    from harness.sweep.engine import _client
+    from .engine import _client
 
     t0 = time.perf_counter()
     with _client(SweepOptions(workers=workers)):

@@ -17,15 +17,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from harness.errors import ScenarioTypeError, UnknownParameterError, nearest
-from harness.fmu_archive import check_binary, read_model_description
-from harness.fmus import fmu_path
-from harness.limits import check_points
-from harness.overrides import overrides_text
-from harness.scenario import Scenario, accepts, load_scenario
-from harness.sweep.metrics import METRICS
-from harness.sweep.spec import RUN_KEYS, Axis, Point, SweepSpec, points
-from harness.wiring import kind
+from ..errors import ScenarioTypeError, UnknownParameterError, nearest
+from ..fmu_archive import check_binary, read_model_description
+from ..fmus import fmu_path
+from ..limits import check_points
+from ..overrides import overrides_text
+from ..scenario import Scenario, accepts, load_scenario
+from ..wiring import kind
+from .metrics import METRICS
+from .spec import RUN_KEYS, Axis, Point, SweepSpec, points
 
 __all__ = ["CheckedSweep", "check_sweep", "run_settings"]
 

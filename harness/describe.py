@@ -17,6 +17,7 @@ import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+
 from .fmus import fmu_path
 from .wiring import ROLES, kind
 

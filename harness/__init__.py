@@ -34,7 +34,7 @@ _API = {
     "check_result": "check",
     "load_scenario": "scenario",
     "plot_result": "plot",
-    "simulate": "master",
+    "simulate": "session",
     "summarize": "summary",
     "write_csv": "result",
 }

@@ -36,8 +36,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .implemented import MODELS
-
 __all__ = [
     "LAST_BITS_ULPS",
     "allowed",
@@ -55,6 +53,8 @@ def file_kind(plant: str, fname: str) -> str:
     """The kind of computation behind a stored file: ``_ct.csv`` or the plant FMU's stepper."""
     if fname.endswith("_ct.csv"):
         return "continuous"
+    from .implemented import MODELS  # its models import scipy and control: on first use
+
     model = MODELS.get(plant)
     return "exact" if model is not None and model.linear else "stepwise"
 

@@ -420,7 +420,7 @@ def run_and_check(names, *, fmu_dir=None, fmu_paths=None, figures_dir=None, ref_
     (:func:`harness.parallel.run_parallel`; None: every core); ``progress`` gets one line per
     scenario as it finishes. Every scenario and its reference are read before the first
     simulation, so a bad name or a missing or broken reference fails at once (the typed errors
-    of :func:`load_scenario` and :func:`load_reference`).
+    of :func:`load_scenario` and :func:`load_reference`). Stopped by a signal, only those run.
     """
     from harness.parallel import run_parallel
     from harness.scenario import load_scenario
@@ -437,9 +437,9 @@ def run_and_check(names, *, fmu_dir=None, fmu_paths=None, figures_dir=None, ref_
             progress(progress_line(len(done), len(tasks), *outcome))
 
     outcomes = run_parallel(check_one, tasks, workers=workers, cost=CheckTask.cost,
-                            on_done=tell)
-    return [CheckedRun(load_scenario(task.scenario), result, check)
-            for task, (result, check) in zip(tasks, outcomes, strict=True)]
+                            on_done=tell)  # None: not finished, a signal asked to stop
+    return [CheckedRun(load_scenario(task.scenario), *outcome)
+            for task, outcome in zip(tasks, outcomes, strict=True) if outcome is not None]
 
 
 def progress_line(done: int, total: int, result: SimulationResult, check: ScenarioCheck) -> str:

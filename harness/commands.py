@@ -6,7 +6,8 @@ parse and format: the work is done by functions that Python and the tests call d
 Exit codes: :data:`EXIT_OK` (0) success, :data:`EXIT_FAILED` (1) a failed simulation or check
 (including an unmet expectation), :data:`EXIT_USAGE` (2) bad usage, configuration or input (any
 :class:`~harness.errors.MbssError`: one line on stderr, ``mbss: error: <message>``), 128 + the
-signal (130, 143) a run stopped by SIGINT or SIGTERM, its trace so far written.
+signal (130, 143) a run, check, sweep or report stopped by SIGINT or SIGTERM, what it had
+computed written (:mod:`harness.interrupt`).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from harness import build_cli, cli_args, container_cli
 from harness.cli_args import loop_args, positive_float, positive_int
 from harness.errors import UsageError
 from harness.fmus import FMU_DIR_HELP, ensure_fmus, resolve_fmu_dir
-from harness.interrupt import exit_code, interrupted, signal_name, stop_on_signals
+from harness.interrupt import exit_code, interrupted, signal_name, stop_on_signals, stopped
 from harness.result import SimulationResult, write_csv
 from harness.scenario import ALGORITHMS, list_scenarios, load_scenario
 from harness.summary import RUN_EPILOG, Summary, format_summary, summarize
@@ -282,15 +283,19 @@ def _check(args) -> int:
         raise UsageError("mbss check: --set and --design apply to one scenario; name exactly one")
     folder = _ensure_fmus_for(names, args.fmu_dir, args.fmi_version, args.edition)
     overrides = _prepared(names[0], args)[1] if args.set or args.design else None
-    runs = run_and_check(names, fmu_dir=folder, figures_dir=args.output_dir,
-                         ref_dir=args.references, overrides=overrides, workers=None,
-                         progress=_stderr, fmi_version=args.fmi_version, edition=args.edition,
-                         engine=args.engine)
+    with stop_on_signals():  # SIGINT/SIGTERM: the runs stop, the verdicts so far are printed
+        runs = run_and_check(names, fmu_dir=folder, figures_dir=args.output_dir,
+                             ref_dir=args.references, overrides=overrides, workers=None,
+                             progress=_stderr, fmi_version=args.fmi_version,
+                             edition=args.edition, engine=args.engine)
     checks = [run.check for run in runs]
     lines, unmet = expectation_lines(runs, applied=not args.no_expect)
     print("\n".join([*lines, format_table(checks)]))  # the verdict line stays last
     if args.output_dir:
         print(f"overlay figures: {args.output_dir}/<scenario>_check.png")
+    if signum := interrupted():
+        return stopped("check", signum, f"{len(runs)} of {len(names)} scenarios run (the "
+                       "interrupted ones checked as far as they went), their verdicts above")
     return EXIT_OK if all(c.passed for c in checks) and not unmet else EXIT_FAILED
 
 
@@ -330,9 +335,13 @@ def _report(args) -> int:
 
     names = scenario_names()
     studies = None if args.no_studies else StudyPlan(sweep_dir=Path(args.sweep_dir))
-    report = write_report(args.output_dir, fmu_dir=_ensure_fmus_for(names, args.fmu_dir),
-                          names=names, workers=args.workers, progress=_stderr,
-                          overlays=args.overlays, studies=studies)
+    folder = _ensure_fmus_for(names, args.fmu_dir)
+    with stop_on_signals():  # SIGINT/SIGTERM: the jobs stop, no page is written from a part
+        report = write_report(args.output_dir, fmu_dir=folder, names=names,
+                              workers=args.workers, progress=_stderr, overlays=args.overlays,
+                              studies=studies)
+    if signum := interrupted():
+        return stopped("report", signum, report.unfinished)
     print(f"wrote {report.path} (open it in a browser); {report.wall_time:.1f} s wall time, "
           f"{report.cpu_time:.1f} s CPU time")
     if not report.passed:

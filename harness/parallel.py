@@ -10,18 +10,35 @@ imported the harness once, forked for each worker: no FMU library and no thread 
 is inherited), else ``spawn``. They leave through ``os._exit``, so the pythonfmu exit problem of
 :mod:`harness.fmus` cannot abort them. As with any such pool, a script that starts one needs the
 ``if __name__ == "__main__":`` guard (the workers import the main module; ``mbss`` and
-``python -m harness`` have it).
+``python -m harness`` have it). In a worker, SIGINT and SIGTERM end the job's run at its next
+communication point (:func:`harness.interrupt.worker_stops_on_signals`), never with an
+exception inside an FMU.
 """
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any
 
-__all__ = ["default_workers", "run_parallel", "start_workers"]
+from harness.interrupt import REQUESTED, worker_stops_on_signals
+
+__all__ = ["NOT_RUN", "default_workers", "run_parallel", "start_workers"]
+
+
+
+class _NotRun:
+    """What a worker returns for a job it did not start because a signal asked it to stop
+    (one object per process: compared by type, since it comes back pickled)."""
+
+    def __repr__(self) -> str:
+        return "NOT_RUN"
+
+
+NOT_RUN = _NotRun()
 
 #: Modules the fork server imports once, so that every worker starts with them loaded.
 PRELOAD = ["numpy", "fmpy", "fmpy.fmi2", "harness.check", "harness.session",
@@ -74,6 +91,14 @@ def run_parallel(fn: Callable[[Any], Any], tasks: Sequence[Any], *, workers: int
         ``meanwhile()`` in this process once the tasks are handed out, before waiting for them
         (work that needs none of their results; with one worker, before the tasks).
 
+    Returns
+    -------
+    list
+        The results in task order. Once SIGINT or SIGTERM asked to stop (within
+        :func:`harness.interrupt.stop_on_signals`), no job starts, the running ones end at
+        their next communication point (their results kept: status ``interrupted``), and
+        the entries of the jobs that did not finish are None.
+
     Raises
     ------
     Exception
@@ -81,31 +106,72 @@ def run_parallel(fn: Callable[[Any], Any], tasks: Sequence[Any], *, workers: int
     """
     workers = min(default_workers() if workers is None else workers, len(tasks))
     order = sorted(range(len(tasks)), key=lambda k: -cost(tasks[k])) if cost else range(len(tasks))
-    results: list = [None] * len(tasks)
     if workers <= 1:
         return _run_here(fn, tasks, order, on_done, meanwhile)
-    with ProcessPoolExecutor(max_workers=workers, mp_context=_context()) as pool:
-        futures = {pool.submit(fn, tasks[k]): k for k in order}
+    with ProcessPoolExecutor(max_workers=workers, mp_context=_context(),
+                             initializer=worker_stops_on_signals) as pool:
+        futures = {pool.submit(_guarded, fn, tasks[k]): k for k in order}
         try:
             if meanwhile is not None:
                 meanwhile()
-            for future in as_completed(futures):
-                k = futures[future]
-                results[k] = future.result()
-                if on_done is not None:
-                    on_done(k, results[k])
+            return _collect(pool, futures, len(tasks), on_done)
         except BaseException:
             pool.shutdown(wait=True, cancel_futures=True)  # the jobs not yet started never run
             raise
+
+
+def _guarded(fn, task):
+    """``fn(task)`` in a worker, unless a signal asked it to stop before (:data:`NOT_RUN`)."""
+    return NOT_RUN if REQUESTED[0] else fn(task)
+
+
+def _collect(pool, futures: dict, n: int, on_done) -> list:
+    """The results of ``futures`` (``{future: task index}``) as they finish; once a signal
+    asks to stop (:data:`harness.interrupt.REQUESTED`, set in this process by
+    :func:`harness.interrupt.stop_on_signals`), the jobs not started are cancelled, the signal
+    is passed on to the workers (their runs end at the next communication point), and what
+    the running jobs return is still collected; what never finished stays None."""
+    results: list = [None] * n
+    pending, stopping = set(futures), False
+    while pending:
+        done, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
+        for future in done:
+            if future.cancelled():
+                continue
+            try:
+                value = future.result()
+            except BaseException:
+                if REQUESTED[0]:  # a worker stopped, or died, on the signal: not finished
+                    continue
+                raise
+            if not isinstance(value, _NotRun):
+                results[futures[future]] = value
+                if on_done is not None:
+                    on_done(futures[future], value)
+        if REQUESTED[0] and not stopping:
+            stopping = True
+            for future in pending:
+                future.cancel()
+            _forward(pool, REQUESTED[0])
     return results
 
 
+def _forward(pool, signum: int) -> None:
+    """Send ``signum`` to the pool's worker processes (a ``kill`` reached this process only)."""
+    for pid in list(getattr(pool, "_processes", None) or {}):
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.kill(pid, signum)
+
+
 def _run_here(fn, tasks, order, on_done, meanwhile) -> list:
-    """:func:`run_parallel` with one worker: every task in this process, in ``order``."""
+    """:func:`run_parallel` with one worker: every task in this process, in ``order``; none
+    is started once a signal asked to stop."""
     if meanwhile is not None:
         meanwhile()
     results: list = [None] * len(tasks)
     for k in order:
+        if REQUESTED[0]:
+            break
         results[k] = fn(tasks[k])
         if on_done is not None:
             on_done(k, results[k])

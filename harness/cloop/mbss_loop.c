@@ -14,6 +14,8 @@
  *     record row k; end on a non-finite value (row k dropped), contact or y > y_max (row k
  *     kept); at k = N stop (no step); else doStep(plant), doStep(controller) over
  *     [t_k, t_k + h]; then end if the host's logger has seen an error-status message.
+ *   After row k is recorded (and before its step), end (row k kept) once the host's stop flag
+ *   is set: SIGINT or SIGTERM asked to stop (harness/interrupt.py).
  *   A call whose status is above Warning ends the run, naming the side, the call, the status.
  *
  * The FMUs are called through their FMI functions (addresses the host looked up in the FMUs'
@@ -36,7 +38,7 @@
 #define MBSS_LOOP_HASH "unknown"
 #endif
 
-#define MBSS_LOOP_ABI 1
+#define MBSS_LOOP_ABI 2
 
 #if defined(_WIN32)
 #define MBSS_EXPORT __declspec(dllexport)
@@ -62,7 +64,7 @@ enum { CALL_GET_REAL = 0, CALL_GET_BOOLEAN = 1, CALL_SET_REAL = 2, CALL_DO_STEP 
 
 /* How the run ended (mbss_run.end). */
 enum { END_OK = 0, END_NONFINITE = 1, END_CONTACT = 2, END_BOUND = 3, END_CALL = 4,
-       END_LOGGED = 5 };
+       END_LOGGED = 5, END_INTERRUPTED = 6 };
 
 #define STATUS_WARNING 1 /* fmi2Warning = fmi3Warning */
 
@@ -104,6 +106,7 @@ typedef struct {
     int64_t ic;           /* index of the plant's contact in shared_bool, -1: none */
     double y_max;         /* +inf: no bound */
     const volatile int32_t *log_flag; /* non-zero once an error-status message was logged */
+    const volatile int32_t *stop_flag; /* non-zero once SIGINT or SIGTERM asked to stop */
     /* results */
     int64_t rows;         /* rows recorded */
     int64_t k;            /* the k at which the run ended */
@@ -237,6 +240,8 @@ MBSS_EXPORT int mbss_run_loop(mbss_run *r)
         int end = record(r, k);
         r->rows = k + 1;
         r->k = k;
+        if (end == END_OK && *r->stop_flag)
+            end = END_INTERRUPTED;
         if (end != END_OK) {
             r->end = end;
             return end;

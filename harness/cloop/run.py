@@ -10,6 +10,10 @@ as after the Python loop), the trace arrays of the :class:`~harness.loop.Loop` a
 the messages) stays in Python; the end messages are made by :func:`harness.loop.end_conditions`,
 the one place they are written, from the same buffers.
 
+SIGINT and SIGTERM reach the C loop through :data:`harness.interrupt.STOP_FLAG`, a C int it
+reads after every row (set at once, also while the loop runs native FMUs without the GIL):
+the run ends there with status ``interrupted``, as the Python loop's would.
+
 Error-status log messages reach Python through the FMU's logger callback; the run's error list
 (:class:`ErrorList`, the :class:`harness.session.Session`'s) also sets a C int that the loop reads
 after every step, where the Python loop checks its list.
@@ -23,13 +27,14 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from harness.instance import check_logged_errors, failure
+from harness.interrupt import REQUESTED, STOP_FLAG
 
 __all__ = ["ErrorList", "MbssRun", "MbssSide", "layout_matches", "python_hosted", "run_compiled"]
 
-ABI = 1
+ABI = 2
 _I64, _P, _D = ctypes.c_int64, ctypes.c_void_p, ctypes.c_double
 # mbss_run.end
-END_OK, END_NONFINITE, END_CONTACT, END_BOUND, END_CALL, END_LOGGED = range(6)
+END_OK, END_NONFINITE, END_CONTACT, END_BOUND, END_CALL, END_LOGGED, END_INTERRUPTED = range(7)
 _CALLS = ("get_real", "get_boolean", "set_real", "do_step")  # mbss_run.fail_call
 
 
@@ -51,7 +56,8 @@ class MbssRun(ctypes.Structure):
                 ("side", MbssSide * 2), ("shared", _P), ("n_shared", _I64),
                 ("shared_bool", _P), ("n_shared_bool", _I64), ("data", _P), ("bdata", _P),
                 ("t0", _D), ("h", _D), ("n", _I64), ("iy", _I64), ("ic", _I64),
-                ("y_max", _D), ("log_flag", _P), ("rows", _I64), ("k", _I64),
+                ("y_max", _D), ("log_flag", _P), ("stop_flag", _P), ("rows", _I64),
+                ("k", _I64),
                 ("end", ctypes.c_int32), ("fail_side", ctypes.c_int32),
                 ("fail_call", ctypes.c_int32), ("fail_status", ctypes.c_int32)]
 
@@ -155,6 +161,7 @@ def _describe(lp, *, jacobi: bool, keep: list) -> MbssRun:
         raise TypeError("the compiled loop needs the run's errors as a harness.cloop.ErrorList")
     flag.value = int(len(lp.errors) > 0)
     r.log_flag = _addr(flag)
+    r.stop_flag = _addr(STOP_FLAG)  # SIGINT/SIGTERM (harness.interrupt)
     return r
 
 
@@ -181,7 +188,9 @@ def run_compiled(lp, *, jacobi: bool, library) -> tuple[int, str, str]:
     if end == END_LOGGED:
         check_logged_errors(lp.errors, t)
         raise RuntimeError("the compiled loop saw a logged error the run's list does not hold")
-    if end in (END_NONFINITE, END_CONTACT, END_BOUND):
+    if end == END_INTERRUPTED and not REQUESTED[0]:  # the watcher saw it; the handler is next
+        REQUESTED[0] = STOP_FLAG.value
+    if end in (END_NONFINITE, END_CONTACT, END_BOUND, END_INTERRUPTED):
         found = end_conditions(lp)(r.k, t)
         if found is None:
             raise RuntimeError(f"the compiled loop ended at t = {t:.9g} s (end {end}) where "

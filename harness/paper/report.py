@@ -19,7 +19,9 @@ page: :mod:`harness.paper.site`) and the pages of
 
 The scenarios (and the paper table, and each study) are jobs of a process pool on every core
 (:func:`harness.parallel.run_parallel`); each job runs, checks and draws one scenario, and
-``progress`` hears one line per job as it finishes.
+``progress`` hears one line per job as it finishes. Stopped by SIGINT or SIGTERM (within
+:func:`harness.interrupt.stop_on_signals`), the jobs end at their next communication point, no
+page is written (an earlier report's stay whole) and :attr:`Report.unfinished` says so.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ from harness.check import (
     read_reference,
 )
 from harness.check import progress_line as check_progress
+from harness.interrupt import interrupted
 from harness.paper.figures import paper_figures
 from harness.paper.sections import (
     ScenarioEntry,
@@ -106,6 +109,8 @@ class Report:
     cpu_time: float = 0.0
     studies: tuple[StudyRun, ...] = ()
     pages: tuple[Path, ...] = ()
+    #: what a report stopped by SIGINT or SIGTERM did (no page written), "" when complete
+    unfinished: str = ""
 
     @property
     def passed(self) -> bool:
@@ -140,7 +145,7 @@ def _job(job):
     ct = read_reference(result.scenario, "ct", job.task.ref_dir)
     figures = ()
     number = PAPER_FIGURES.get(result.scenario)
-    if number is not None and len(result.array):
+    if number is not None and len(result.array) and result.status != "interrupted":
         figures = tuple(p.name for p in paper_figures(result, job.img, number, ct=ct))
     found = gaps(job.task.stored.ref, ct)
     return ReportRun(result, check, figures, job.task.figures_dir is not None, found,
@@ -184,6 +189,8 @@ def write_report(out_dir: str | Path, *, fmu_dir=None, fmu_paths=None,
 
     rows, *runs = run_parallel(_job, jobs, workers=workers, cost=lambda j: j.cost(), on_done=tell,
                                meanwhile=_import_verdicts if studies is not None else None)
+    if interrupted():  # SIGINT/SIGTERM: the jobs stopped; no page is made of a part of them
+        return _unfinished(out, [rows, *runs], wall, cpu)
     runs, study_runs = runs[:len(tasks)], tuple(runs[len(tasks):])
     entries = [_entry(load_scenario(name), run, out) for name, run in zip(names, runs)]
     job_cpu = rows[2] + sum(run.cpu for run in runs) + sum(r.cpu for r in study_runs)
@@ -193,6 +200,21 @@ def write_report(out_dir: str | Path, *, fmu_dir=None, fmu_paths=None,
     return Report(out / "index.html", checked, time.perf_counter() - wall,
                   time.process_time() - cpu + job_cpu, study_runs,
                   tuple(out / name for name in pages))
+
+
+def _unfinished(out: Path, outcomes: list, wall: float, cpu: float) -> Report:
+    """The :class:`Report` of a report stopped by a signal: which jobs finished, and that no
+    page was written (the pages of an earlier report, if any, are as they were)."""
+    done = sum(o is not None and not _cut_short(o) for o in outcomes)
+    index = out / "index.html"
+    kept = f"{index} as it was" if index.is_file() else f"no {index}"
+    return Report(index, (), time.perf_counter() - wall, time.process_time() - cpu,
+                  unfinished=f"{done} of {len(outcomes)} jobs finished; no page written "
+                             f"({kept}); the figures of the finished jobs are in {out / 'img'}")
+
+
+def _cut_short(outcome) -> bool:
+    return isinstance(outcome, ReportRun) and outcome.result.status == "interrupted"
 
 
 def _write_pages(out: Path, rows, entries, study_runs, studies, extra_sections,

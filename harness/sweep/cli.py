@@ -16,6 +16,7 @@ import sys
 from harness.cli_args import design_arg, edition_arg, engine_arg
 from harness.errors import UsageError
 from harness.fmus import FMU_DIR_HELP
+from harness.interrupt import interrupted, stop_on_signals, stopped
 
 __all__ = ["add_arguments", "handle", "list_lines", "studies_lines"]
 
@@ -148,7 +149,8 @@ def handle(args: argparse.Namespace) -> int:
                            dashboard=args.dashboard, scheduler_timeout=args.scheduler_timeout,
                            max_points=args.max_points, edition=args.edition,
                            engine=args.engine)
-    outcome = run_sweep(spec, out, options=options)
+    with stop_on_signals():  # SIGINT/SIGTERM: the rows so far kept, for --resume
+        outcome = run_sweep(spec, out, options=options)
     if args.resume:
         dropped = (f"; {len(outcome.dropped)} row(s) of it dropped and run again:"
                    if outcome.dropped else "")
@@ -157,4 +159,8 @@ def handle(args: argparse.Namespace) -> int:
         for why in outcome.dropped:
             print(f"  {why}")
     print(outcome.summary_line())
+    if signum := interrupted():
+        done = outcome.reused + outcome.ran
+        return stopped("sweep", signum, f"{done} of {outcome.n_points} points written to "
+                       f"{outcome.files[0]}; go on with: mbss sweep {args.spec} -o {out} --resume")
     return EXIT_OK

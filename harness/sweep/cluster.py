@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import os
 import socket
 import struct
 from urllib.parse import urlsplit
@@ -82,15 +83,21 @@ def local_cluster(n_workers: int, *, dashboard: bool = False, log=None):
     scheduler's HTTP server (which Dask always starts, for ``/health``) serves no dashboard.
     Either way on 127.0.0.1, on a free port.
     """
+    import dask
     from distributed import Client, LocalCluster
 
     from harness.fmu_archive import temp_root
+    from harness.interrupt import worker_stops_on_signals
 
-    temp_root()  # the workers inherit it: what they extract is removed with this process's
-    with LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                      host=LOOPBACK, dashboard_address=f"{LOOPBACK}:0",
-                      scheduler_kwargs={"dashboard": dashboard},
-                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+    # the workers inherit it: what they extract, and Dask's scratch space, go with it
+    scratch = os.path.join(temp_root(), "dask")
+    with dask.config.set({"temporary-directory": scratch}), \
+            LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                         host=LOOPBACK, dashboard_address=f"{LOOPBACK}:0",
+                         scheduler_kwargs={"dashboard": dashboard}, local_directory=scratch,
+                         silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+        # a Ctrl-C reaches the workers too: their runs stop as the sweep's (harness.interrupt)
+        client.run(worker_stops_on_signals, watch=False)
         if dashboard and log is not None:
             log(f"dashboard: {cluster.dashboard_link}")
         yield client

@@ -13,6 +13,12 @@ run once more elsewhere (a local cluster's scheduler has ``allowed-failures = 1`
 death ends the task with ``KilledWorker``; a running cluster keeps its own setting, Dask's
 default is 3) and a batch whose task raises is resubmitted once (``retries=1``); if it fails
 again its points become rows with status ``error`` naming what happened.
+
+SIGINT or SIGTERM (within :func:`harness.interrupt.stop_on_signals`) stops the sweep: the rows
+already appended stay (each batch's are fsynced as it finishes); a local cluster's workers end
+their runs at the next communication point and their batches return the points done (the one
+cut short is left out), within :data:`STOP_GRACE` seconds, else they are cancelled; no batch
+starts, and ``--resume`` goes on from the rows written.
 """
 
 from __future__ import annotations
@@ -31,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from harness.folder_lock import hold
+from harness.interrupt import REQUESTED
 from harness.scenario import SCENARIO_DIR, Bounds, Scenario, load_scenario
 from harness.sweep.metrics import METRICS, point_metrics
 from harness.sweep.spec import RUN_KEYS, Point, SweepSpec, load_spec
@@ -43,6 +50,8 @@ __all__ = ["SweepJob", "SweepOptions", "SweepOutcome", "run_batch", "run_point",
 MAX_BATCH = 64
 #: Aim for this many batches per worker, so that fast workers take more of them.
 BATCHES_PER_WORKER = 4
+#: Seconds an interrupted sweep waits for its local workers' batches to return their rows.
+STOP_GRACE = 2.0
 
 
 @dataclass(frozen=True)
@@ -178,8 +187,15 @@ def run_point(job: SweepJob, point: Point) -> dict[str, Any]:
 
 
 def run_batch(job: SweepJob, batch: Sequence[Point]) -> list[dict[str, Any]]:
-    """Rows of the points of one batch, in order (the Dask task)."""
-    return [run_point(job, p) for p in batch]
+    """Rows of the points of one batch, in order (the Dask task); once a stop is asked for
+    (:mod:`harness.interrupt`), the rows so far (the point cut short has status
+    ``interrupted``)."""
+    rows = []
+    for point in batch:
+        if REQUESTED[0]:
+            break
+        rows.append(run_point(job, point))
+    return rows
 
 
 def _error_metrics(message: str) -> dict[str, Any]:
@@ -259,23 +275,54 @@ def _run_on_dask(job, todo, store, progress, options, task) -> tuple[int, str]:
         groups = batches(todo, n_workers)
         futures = {client.submit(task, job, b, retries=1, pure=False): b for b in groups}
         pending = as_completed(futures)
-        for future in pending:
+        stop_by = math.inf
+        while not pending.is_empty():
+            if REQUESTED[0] and stop_by == math.inf:  # SIGINT/SIGTERM
+                stop_by = time.monotonic() + _stop_workers(client, options)
+            if time.monotonic() > stop_by:  # the rows so far are kept, the rest never run
+                client.cancel(list(futures), force=True)
+                break
+            if not pending.has_ready():
+                time.sleep(0.05)  # (a blocking next() would not see the signal)
+                continue
+            future = next(pending)
             rows = _batch_rows(future, futures[future])
             if rows is None:
                 pending.add(future)  # yielded again once it is recomputed
                 continue
             lost += future.status == "error"
             del futures[future]
-            store.append(rows)
-            progress(len(rows))
+            _append(store, rows, progress)
     return lost, where
+
+
+def _stop_workers(client, options) -> float:
+    """Tell a local cluster's workers to stop their runs (at the next communication point,
+    their batches then return the rows done); the seconds to wait for them. A cluster of the
+    user's own (``--scheduler``) is not told: its tasks are cancelled at once."""
+    if options.scheduler:
+        return 0.0
+    from harness.interrupt import request_stop
+
+    try:
+        client.run(request_stop, REQUESTED[0])
+    except Exception:  # noqa: BLE001 - a worker gone or not answering: cancel at once
+        return 0.0
+    return STOP_GRACE
+
+
+def _append(store, rows, progress) -> None:
+    """The complete rows into ``store``: a point a signal cut short is run again on --resume."""
+    rows = [row for row in rows if row.get("status") != "interrupted"]
+    store.append(rows)
+    progress(len(rows))
 
 
 def _run_here(job, todo, store, progress, task) -> tuple[int, str]:
     for batch in batches(todo, 1):
-        rows = task(job, batch)
-        store.append(rows)
-        progress(len(rows))
+        if REQUESTED[0]:  # SIGINT/SIGTERM
+            break
+        _append(store, task(job, batch), progress)
     return 0, " in this process"
 
 
@@ -334,9 +381,10 @@ def run_sweep(spec: SweepSpec | str | Path, out_dir: str | Path, *,
         lost, where = _run_points(job, todo, store, options, task,
                                   total=len(checked.points), reused=reused)
         files = store.finish()
-    statuses = Counter(store.done[p.index][columns.index("status")] for p in todo)
+    ran = [p for p in todo if p.index in store.done]  # all of them, unless interrupted
+    statuses = Counter(store.done[p.index][columns.index("status")] for p in ran)
     return SweepOutcome(name=spec.name, folder=Path(out_dir), files=files,
-                        n_points=len(checked.points), reused=reused, ran=len(todo),
+                        n_points=len(checked.points), reused=reused, ran=len(ran),
                         statuses=dict(statuses), wall_s=time.perf_counter() - t0,
                         lost_batches=lost, where=where, spec=checked.spec,
                         dropped=tuple(store.dropped))

@@ -18,8 +18,11 @@ exception inside an FMU.
 from __future__ import annotations
 
 import contextlib
+import math
 import multiprocessing
 import os
+import signal
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any
@@ -39,6 +42,8 @@ class _NotRun:
 
 
 NOT_RUN = _NotRun()
+#: Seconds the jobs under way have, once a signal asked to stop, to return what they computed.
+STOP_GRACE = 2.0
 
 #: Modules the fork server imports once, so that every worker starts with them loaded.
 PRELOAD = ["numpy", "fmpy", "fmpy.fmi2", "harness.check", "harness.session",
@@ -130,10 +135,15 @@ def _collect(pool, futures: dict, n: int, on_done) -> list:
     asks to stop (:data:`harness.interrupt.REQUESTED`, set in this process by
     :func:`harness.interrupt.stop_on_signals`), the jobs not started are cancelled, the signal
     is passed on to the workers (their runs end at the next communication point), and what
-    the running jobs return is still collected; what never finished stays None."""
+    the running jobs return within :data:`STOP_GRACE` seconds is still collected; then the
+    workers still busy (with work that is not a run: a table, a figure) are killed. What
+    never finished stays None."""
     results: list = [None] * n
-    pending, stopping = set(futures), False
+    pending, stop_by = set(futures), math.inf
     while pending:
+        if time.monotonic() > stop_by:  # a job that is no run (a table, a figure) goes on
+            _forward(pool, signal.SIGKILL)
+            break
         done, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
         for future in done:
             if future.cancelled():
@@ -148,8 +158,8 @@ def _collect(pool, futures: dict, n: int, on_done) -> list:
                 results[futures[future]] = value
                 if on_done is not None:
                     on_done(futures[future], value)
-        if REQUESTED[0] and not stopping:
-            stopping = True
+        if REQUESTED[0] and stop_by == math.inf:
+            stop_by = time.monotonic() + STOP_GRACE
             for future in pending:
                 future.cancel()
             _forward(pool, REQUESTED[0])

@@ -208,9 +208,10 @@ def _unfinished(out: Path, outcomes: list, wall: float, cpu: float) -> Report:
     done = sum(o is not None and not _cut_short(o) for o in outcomes)
     index = out / "index.html"
     kept = f"{index} as it was" if index.is_file() else f"no {index}"
+    figures = f"; the figures of the finished jobs are in {out / 'img'}" if done else ""
     return Report(index, (), time.perf_counter() - wall, time.process_time() - cpu,
                   unfinished=f"{done} of {len(outcomes)} jobs finished; no page written "
-                             f"({kept}); the figures of the finished jobs are in {out / 'img'}")
+                             f"({kept}){figures}")
 
 
 def _cut_short(outcome) -> bool:

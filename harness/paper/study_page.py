@@ -107,6 +107,10 @@ def study_job(job: StudyJob) -> StudyRun:
         sections = run_coarse(job.root, max_points=job.max_points, options=options,
                               specs=STUDIES[job.key].specs, figures_dir=job.figures,
                               keys=(job.key,))
+        if not sections:  # stopped by SIGINT/SIGTERM (harness.interrupt)
+            from harness.parallel import NOT_RUN
+
+            return NOT_RUN
         root = job.root
     else:
         sections = study_sections(job.sweep_dir, figures_dir=job.figures, keys=(job.key,),

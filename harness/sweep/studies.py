@@ -193,7 +193,9 @@ def run_coarse(out_root: str | Path, *, max_points: int = 8, options=None,
     :class:`harness.sweep.engine.SweepOptions` (default: in this process, no Dask; a coarse
     run is too small to pay for starting a cluster). About 100 points in all with the default
     ``max_points`` (the designs of the region-of-attraction specs are never thinned).
+    Stopped by SIGINT or SIGTERM (:mod:`harness.interrupt`), it returns ``[]``.
     """
+    from harness.interrupt import REQUESTED
     from harness.sweep.engine import SweepOptions, run_sweep
 
     options = options or SweepOptions(workers=0, progress=False)
@@ -202,6 +204,8 @@ def run_coarse(out_root: str | Path, *, max_points: int = 8, options=None,
     for name in names:
         coarse = coarse_of(name, max_points=max_points)
         run_sweep(coarse, root / name, options=dataclasses.replace(options, resume=True))
+    if REQUESTED[0]:  # SIGINT/SIGTERM stopped the sweeps: no section is made of a part
+        return []
     return study_sections(root, figures_dir=figures_dir, keys=keys,
                           fmu_dir=options.fmu_dir, fmu_paths=options.fmu_paths,
                           source=f"a coarse run (at most about {max_points} points per "

@@ -371,7 +371,7 @@ def check_one(task: CheckTask) -> tuple[SimulationResult, ScenarioCheck]:
                          fmu_paths=task.fmu_paths, engine=task.engine)
     check = check_result(result, scenario=scenario, stored=task.stored, ref_dir=task.ref_dir,
                          overrides=task.overrides)
-    if task.figures_dir is not None:
+    if task.figures_dir is not None and result.status != "interrupted":  # (seconds lost)
         plot_overlay(result, Path(task.figures_dir) / f"{scenario.name}_check.png",
                      ref_dir=task.ref_dir)
     return result, check

@@ -15,7 +15,6 @@ import signal
 import time
 
 import pytest
-from fmpy.util import read_csv
 from interrupt_support import Command, report
 
 from harness.interrupt import exit_code
@@ -51,8 +50,11 @@ def test_ctrl_c_during_a_long_run_keeps_the_trace_so_far_20_times_out_of_20(tmp_
         out = tmp_path / f"run{k}"
         cmd = Command(["run", "nonlinear_state_feedback", "--stop", stop, "--engine", engine,
                        *extra, "-o", out, "--fmu-dir", fmu_dir], tmp_path / f"tmp{k}")
-        cmd.wait_until(_stepping(1.5), "stepping")  # start-up takes about 0.5 s of CPU
-        time.sleep(rng.uniform(0.3, 2.0))
+        # start-up takes about 0.5 s of CPU; the compiled loop on native FMUs writes about a
+        # million rows per second it runs (and its CSV takes seconds more): kept short
+        fastest = stop > 2000
+        cmd.wait_until(_stepping(0.8 if fastest else 1.5), "stepping")
+        time.sleep(rng.uniform(0.3, 0.8 if fastest else 2.0))
         cmd.signal(signal.SIGINT)
         done = cmd.finish()
         runs.append(done)
@@ -60,12 +62,21 @@ def test_ctrl_c_during_a_long_run_keeps_the_trace_so_far_20_times_out_of_20(tmp_
         assert "interrupted by SIGINT at t = " in done.stderr
         (csv_path,), (json_path,) = out.glob("*.csv"), out.glob("*.json")
         record = json.loads(json_path.read_text())["result"]
-        trace = read_csv(csv_path)
-        assert record["status"] == "interrupted" and record["rows"] == len(trace) > 1
-        assert trace["time"][-1] == record["end_time"] < stop
+        rows, last = _rows_and_last(csv_path)
+        assert record["status"] == "interrupted" and record["rows"] == rows > 1
+        assert last == record["end_time"] < stop
         assert record["message"] == f"interrupted by SIGINT at t = {record['end_time']:.9g} s"
         _clean(done)
     report("Ctrl-C during mbss run (python/compiled x FMI 2/3 x python/native)", runs)
+
+
+def _rows_and_last(path) -> tuple[int, float]:
+    """The data rows of a trace CSV and the time of its last row (a complete line)."""
+    with open(path, "rb") as f:
+        lines = f.read().split(b"\n")
+    assert lines[-1] == b"", "the trace does not end with a complete line"
+    assert len(lines[-2].split(b",")) == len(lines[0].split(b","))
+    return len(lines) - 2, float(lines[-2].split(b",")[0])
 
 
 def _verdicts(stdout: str) -> tuple[int, int]:
@@ -146,7 +157,7 @@ def test_a_signal_during_mbss_sweep_keeps_the_rows_done_for_resume(signum, worke
     report(f"{name} during mbss sweep --workers {workers} ({len(rows)} of 24 rows kept)", [done])
 
 
-@pytest.mark.parametrize("signum", SIGNALS)
+@pytest.mark.parametrize("signum", [signal.SIGINT])  # (a kill of the parent alone: as check's)
 def test_a_signal_during_mbss_report_writes_no_half_page(signum, tmp_path, fmu_dir):
     rng = random.Random(2424 + signum)
     out = tmp_path / "report"

@@ -121,6 +121,8 @@ def run_parallel(fn: Callable[[Any], Any], tasks: Sequence[Any], *, workers: int
                 meanwhile()
             return _collect(pool, futures, len(tasks), on_done)
         except BaseException:
+            if REQUESTED[0]:  # a second signal: the user insists, no job is waited for
+                _forward(pool, signal.SIGKILL)
             pool.shutdown(wait=True, cancel_futures=True)  # the jobs not yet started never run
             raise
 

@@ -88,20 +88,21 @@ def _verdicts(stdout: str) -> tuple[int, int]:
 @pytest.mark.parametrize("signum", SIGNALS)
 def test_a_signal_during_mbss_check_prints_the_verdicts_so_far(signum, tmp_path, fmu_dir):
     rng = random.Random(24 + signum)
-    names = ["nonlinear_lqr_keep_gap", "nonlinear_lqr_keep_voltage", "linear_state_feedback"]
-    cmd = Command(["check", *names, "-o", tmp_path / "fig", "--fmu-dir", fmu_dir],
-                  tmp_path / "tmp")
+    # every scenario: the dearest first (50 000 steps of the nonlinear plant, seconds of CPU)
+    cmd = Command(["check", "--all", "--fmu-dir", fmu_dir], tmp_path / "tmp")
     cmd.wait_until(lambda c: c.cpu(workers=True) > 1.0, "a worker stepping")
-    time.sleep(rng.uniform(0.3, 1.5))
+    time.sleep(rng.uniform(0.3, 1.0))
     cmd.signal(signum)
     done = cmd.finish()
     name = signal.Signals(signum).name
     assert done.code == exit_code(signum), done.stderr[-2000:]
     last = done.stderr.strip().splitlines()[-1]
-    found = re.fullmatch(rf"mbss check: interrupted by {name}; (\d+) of 3 scenarios run .*", last)
+    found = re.fullmatch(rf"mbss check: interrupted by {name}; (\d+) of (\d+) scenarios run .*",
+                         last)
     assert found, last
     passed, failed = _verdicts(done.stdout)
     assert passed + failed == int(found[1]) >= 1  # the runs under way end, and are checked
+    assert int(found[1]) < int(found[2])  # and the rest are not started
     assert f"FAIL: status: trace ended 'interrupted' (interrupted by {name} at t = " in done.stdout
     _clean(done)
     report(f"{name} during mbss check", [done])

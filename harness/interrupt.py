@@ -40,6 +40,7 @@ REQUESTED = [0]
 STOP_FLAG = ctypes.c_int32(0)
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 _HANDLED = [0]  # signals the handler has seen in this block (the second one insists)
+_LAST = [0]  # the signal that stopped the last block, for the caller after it
 _WORKER = [False]  # set in a worker process: the handler never raises there
 
 
@@ -88,7 +89,7 @@ class _Watcher:
 
 
 def _reset() -> None:
-    REQUESTED[0] = 0
+    REQUESTED[0] = _LAST[0] = 0
     STOP_FLAG.value = 0
     _HANDLED[0] = 0
 
@@ -98,9 +99,9 @@ def stop_on_signals():
     """SIGINT and SIGTERM stop the loop (see the module docstring) within the block.
 
     Outside the main thread (where Python cannot set signal handlers) this does nothing.
-    The handlers (and wakeup descriptor) in force before are restored at the end;
-    :data:`REQUESTED` is kept for the caller to read (:func:`interrupted`) until the next
-    block starts.
+    The handlers (and wakeup descriptor) in force before are restored at the end, and
+    :data:`REQUESTED` is cleared (a later run outside a block is not stopped); the signal
+    stays for the caller to read with :func:`interrupted` until the next block starts.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -114,8 +115,8 @@ def stop_on_signals():
         for s, h in before.items():
             signal.signal(s, h)
         watcher.close()
-        if STOP_FLAG.value and not REQUESTED[0]:  # seen by the watcher only (a race at the end)
-            REQUESTED[0] = STOP_FLAG.value
+        _LAST[0] = REQUESTED[0] or STOP_FLAG.value  # (the watcher's alone: a race at the end)
+        REQUESTED[0] = STOP_FLAG.value = _HANDLED[0] = 0
 
 
 def worker_stops_on_signals(*, watch: bool = True) -> bool:
@@ -143,8 +144,9 @@ def request_stop(signum: int) -> None:
 
 
 def interrupted() -> int:
-    """The signal that asked the last :func:`stop_on_signals` block to stop (0: none)."""
-    return REQUESTED[0]
+    """The signal that asked the running or last :func:`stop_on_signals` block (or this
+    worker) to stop (0: none)."""
+    return REQUESTED[0] or _LAST[0]
 
 
 def stopped(command: str, signum: int, what: str) -> int:

@@ -7,11 +7,15 @@ a run of the same scenario stopped at the same time."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import os
 import random
+import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -19,7 +23,7 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv
 
-from harness.interrupt import REQUESTED, exit_code, stop_on_signals
+from harness.interrupt import REQUESTED, STOP_FLAG, exit_code, interrupted, stop_on_signals
 
 ROOT = Path(__file__).resolve().parents[1]
 TRIES = 6
@@ -96,3 +100,61 @@ def test_a_second_signal_raises_at_once_and_the_handlers_are_restored():
     assert signal.getsignal(signal.SIGINT) is before
     with stop_on_signals():
         assert REQUESTED[0] == 0  # a new block starts with no request
+
+
+def test_after_a_block_the_request_is_cleared_and_still_told():
+    """A run outside a block, later in the same process (a notebook), is not stopped by a
+    signal that came in an earlier one; the caller still reads which signal came."""
+    with stop_on_signals():
+        signal.raise_signal(signal.SIGTERM)
+        assert STOP_FLAG.value == signal.SIGTERM  # the compiled loop's flag too
+    assert (REQUESTED[0], STOP_FLAG.value, interrupted()) == (0, 0, signal.SIGTERM)
+    with stop_on_signals():
+        assert interrupted() == 0
+
+
+@pytest.fixture(scope="module")
+def native_pair(tmp_path_factory):
+    from cloop_native import build_native_pair
+
+    if shutil.which("cc") is None:
+        pytest.skip("no C compiler (cc) here to build the tiny native FMUs")
+    return build_native_pair(tmp_path_factory.mktemp("native"))
+
+
+def _native_scenario(stop_time: float):
+    from harness.scenario import FMUSpec, load_scenario
+
+    base = load_scenario("nonlinear_state_feedback")
+    return dataclasses.replace(base, plant=FMUSpec("CloopPlant", {}),
+                               controller=FMUSpec("CloopController", {}), stop_time=stop_time)
+
+
+def test_the_compiled_loop_stops_where_the_python_loop_does(native_pair):
+    """A stop asked for before the loop: both engines keep row 0 alone, the same message."""
+    from harness.session import Session
+
+    with Session(_native_scenario(1.0), fmu_paths=native_pair) as session, stop_on_signals():
+        signal.raise_signal(signal.SIGINT)
+        a = session.run(engine="python")
+        b = session.run(engine="compiled")
+    assert (a.status, a.message, len(a.array)) == (b.status, b.message, len(b.array))
+    assert (b.status, len(b.array)) == ("interrupted", 1)
+    assert a.array.tobytes() == b.array.tobytes()
+
+
+def test_a_signal_reaches_the_compiled_loop_while_it_runs_without_the_gil(native_pair):
+    """The C loop holds no GIL on native FMUs, so no Python handler can run until it returns;
+    the wakeup watcher sets its stop flag at once: the run ends long before its stop time."""
+    from harness.session import Session
+
+    scenario = _native_scenario(4999.0)  # about 5 million steps: seconds of C
+    timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
+    with Session(scenario, fmu_paths=native_pair) as session, stop_on_signals():
+        assert session.engine == "compiled"
+        timer.start()
+        result = session.run()
+    timer.join()
+    assert interrupted() == signal.SIGINT
+    assert result.status == "interrupted" and 1 < len(result.array) < scenario.n_steps + 1
+    assert result.message == f"interrupted by SIGINT at t = {result.end_time:.9g} s"

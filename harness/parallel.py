@@ -99,10 +99,7 @@ def run_parallel(fn: Callable[[Any], Any], tasks: Sequence[Any], *, workers: int
     Returns
     -------
     list
-        The results in task order. Once SIGINT or SIGTERM asked to stop (within
-        :func:`harness.interrupt.stop_on_signals`), no job starts, the running ones end at
-        their next communication point (their results kept: status ``interrupted``), and
-        the entries of the jobs that did not finish are None.
+        The results in task order; after SIGINT or SIGTERM, None where a job never ended.
 
     Raises
     ------

@@ -160,7 +160,5 @@ def handle(args: argparse.Namespace) -> int:
             print(f"  {why}")
     print(outcome.summary_line())
     if signum := interrupted():
-        done = outcome.reused + outcome.ran
-        return stopped("sweep", signum, f"{done} of {outcome.n_points} points written to "
-                       f"{outcome.files[0]}; go on with: mbss sweep {args.spec} -o {out} --resume")
+        return stopped("sweep", signum, outcome.kept(f"mbss sweep {args.spec} -o {out} --resume"))
     return EXIT_OK

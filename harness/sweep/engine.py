@@ -115,6 +115,11 @@ class SweepOutcome:
     spec: SweepSpec | None = field(default=None, repr=False)
     dropped: tuple[str, ...] = ()  # rows of results.csv that --resume did not reuse, and why
 
+    def kept(self, resume: str) -> str:
+        """What a sweep stopped by a signal kept, and the command that goes on (``resume``)."""
+        return (f"{self.reused + self.ran} of {self.n_points} points written to "
+                f"{self.files[0]}; go on with: {resume}")
+
     def summary_line(self) -> str:
         """One line: points, reused, statuses, time, rate, where the results are."""
         counts = ", ".join(f"{k} {v}" for k, v in sorted(self.statuses.items()))

@@ -32,6 +32,7 @@ KINDS = [("python", []), ("compiled", []), ("python", ["--fmi-version", "3"]),
 
 
 def _clean(done, tmp_name: str = "tmp") -> None:
+    assert "Traceback" not in done.stderr, done.stderr[-3000:]  # no worker died of it either
     assert done.alive == [], f"processes left: {done.alive}"
     assert done.left == [], f"left in its {tmp_name}: {done.left}"
 

@@ -335,7 +335,7 @@ def _run_points(job, todo, store, options, task, *, total: int, reused: int) -> 
     """Run ``todo`` (here, or on Dask) into ``store``; (batches lost, where it ran)."""
     with _progress(total, reused, options.progress) as progress:
         try:
-            if not todo:
+            if not todo or REQUESTED[0]:  # (a signal while the spec was checked: no cluster)
                 return 0, ""
             if options.workers == 0 and not options.scheduler:
                 return _run_here(job, todo, store, progress, task)

@@ -109,7 +109,8 @@ def test_a_signal_during_mbss_check_prints_the_verdicts_so_far(signum, tmp_path,
     report(f"{name} during mbss check", [done])
 
 
-SPEC = ('[sweep]\nscenario = "nonlinear_state_feedback"\nstop_time = 2.0\n'
+#: 24 points of about 0.5 s each, in batches of 6 (the first row comes with the first batch)
+SPEC = ('[sweep]\nscenario = "nonlinear_state_feedback"\nstop_time = 6.0\n'
         '[grid]\n"plant.y_start" = {start = 0.056, stop = 0.064, num = 12}\n'
         '"controller.p1" = [-4.0, -6.0]\n')
 
@@ -146,6 +147,7 @@ def test_a_signal_during_mbss_sweep_keeps_the_rows_done_for_resume(signum, worke
     name = signal.Signals(signum).name
     assert done.code == exit_code(signum), done.stderr[-2000:]
     rows = _rows(results)
+    assert len(rows) < 24  # cut short
     last = done.stderr.strip().splitlines()[-1]
     assert re.fullmatch(rf"mbss sweep: interrupted by {name}; {len(rows)} of 24 points written "
                         rf"to .*results\.csv; go on with: mbss sweep .* --resume", last), last
@@ -175,8 +177,9 @@ def test_a_signal_during_mbss_report_writes_no_half_page(signum, tmp_path, fmu_d
     name = signal.Signals(signum).name
     assert done.code == exit_code(signum), done.stderr[-2000:]
     last = done.stderr.strip().splitlines()[-1]
-    assert re.fullmatch(rf"mbss report: interrupted by {name}; \d+ of \d+ jobs finished; no "
-                        rf"page written \({re.escape(str(index))} as it was\).*", last), last
+    found = re.fullmatch(rf"mbss report: interrupted by {name}; (\d+) of (\d+) jobs finished; "
+                         rf"no page written \({re.escape(str(index))} as it was\).*", last)
+    assert found and int(found[1]) < int(found[2]), last
     assert index.read_text() == "<html>an earlier report</html>"
     assert sorted(p.name for p in out.glob("*.html")) == ["index.html"]
     _clean(done)

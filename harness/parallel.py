@@ -22,6 +22,7 @@ import math
 import multiprocessing
 import os
 import signal
+import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -65,11 +66,7 @@ def start_workers(preload: Sequence[str] = ()) -> None:
     Without a fork server (``spawn``) this does nothing; once the server runs, a later
     ``preload`` is not imported by it.
     """
-    ctx = _context(preload)
-    if ctx.get_start_method() == "forkserver":
-        from multiprocessing import forkserver
-
-        forkserver.ensure_running()
+    _context(preload)
 
 
 def run_parallel(fn: Callable[[Any], Any], tasks: Sequence[Any], *, workers: int | None = None,
@@ -112,15 +109,17 @@ def run_parallel(fn: Callable[[Any], Any], tasks: Sequence[Any], *, workers: int
         return _run_here(fn, tasks, order, on_done, meanwhile)
     with ProcessPoolExecutor(max_workers=workers, mp_context=_context(),
                              initializer=worker_stops_on_signals) as pool:
-        futures = {pool.submit(_guarded, fn, tasks[k]): k for k in order}
         try:
+            futures = {pool.submit(_guarded, fn, tasks[k]): k for k in order}
             if meanwhile is not None:
                 meanwhile()
             return _collect(pool, futures, len(tasks), on_done)
-        except BaseException:
-            if REQUESTED[0]:  # a second signal: the user insists, no job is waited for
+        except BaseException as exc:
+            if REQUESTED[0]:  # a second signal (the user insists): no job is waited for
                 _forward(pool, signal.SIGKILL)
             pool.shutdown(wait=True, cancel_futures=True)  # the jobs not yet started never run
+            if REQUESTED[0] and isinstance(exc, Exception):  # the pool broke on the signal
+                return [None] * len(tasks)  # (a Ctrl-C killed the fork server as it started)
             raise
 
 
@@ -157,11 +156,12 @@ def _collect(pool, futures: dict, n: int, on_done) -> list:
                 results[futures[future]] = value
                 if on_done is not None:
                     on_done(futures[future], value)
-        if REQUESTED[0] and stop_by == math.inf:
-            stop_by = time.monotonic() + STOP_GRACE
-            for future in pending:
-                future.cancel()
-            _forward(pool, REQUESTED[0])
+        if REQUESTED[0]:
+            if stop_by == math.inf:
+                stop_by = time.monotonic() + STOP_GRACE
+                for future in pending:
+                    future.cancel()
+            _forward(pool, REQUESTED[0])  # again each time: a worker still starting ignores it
     return results
 
 
@@ -192,7 +192,19 @@ def _context(preload: Sequence[str] = ()):
 
     temp_root()  # before any worker (or the fork server) starts: they inherit it
     if "forkserver" in multiprocessing.get_all_start_methods():
+        from multiprocessing import forkserver
+
         ctx = multiprocessing.get_context("forkserver")
         ctx.set_forkserver_preload([*PRELOAD, *preload])
+        # Started with SIGINT ignored, which passes to the server and to every worker it
+        # forks: a Ctrl-C during its second of imports would kill it with a traceback, and a
+        # worker heeds the signal once its handler is in place (worker_stops_on_signals). In
+        # this process SIGINT is ignored only for the milliseconds of the spawn.
+        if threading.current_thread() is threading.main_thread():
+            before = signal.signal(signal.SIGINT, signal.SIG_IGN)
+            try:
+                forkserver.ensure_running()
+            finally:
+                signal.signal(signal.SIGINT, before)
         return ctx
     return multiprocessing.get_context("spawn")

@@ -109,6 +109,28 @@ def test_a_signal_during_mbss_check_prints_the_verdicts_so_far(signum, tmp_path,
     report(f"{name} during mbss check", [done])
 
 
+def _fork_server_started(cmd) -> bool:
+    import psutil
+
+    try:
+        kids = psutil.Process(cmd.proc.pid).children()
+        return any("forkserver" in " ".join(k.cmdline()) for k in kids)
+    except psutil.Error:
+        return False
+
+
+def test_ctrl_c_while_the_pool_starts_kills_no_worker(tmp_path, fmu_dir):
+    """The fork server imports for about a second and its workers start: a Ctrl-C then (to the
+    whole group) kills neither with a traceback; the command stops as ever."""
+    cmd = Command(["check", "--all", "--fmu-dir", fmu_dir], tmp_path / "tmp")
+    cmd.wait_until(_fork_server_started, "the fork server started")
+    cmd.signal(signal.SIGINT)
+    done = cmd.finish()
+    assert done.code == 130, done.stderr[-2000:]
+    assert done.stderr.strip().splitlines()[-1].startswith("mbss check: interrupted by SIGINT; ")
+    _clean(done)
+
+
 #: 24 points of about 0.5 s each, in batches of 6 (the first row comes with the first batch)
 SPEC = ('[sweep]\nscenario = "nonlinear_state_feedback"\nstop_time = 6.0\n'
         '[grid]\n"plant.y_start" = {start = 0.056, stop = 0.064, num = 12}\n'

@@ -115,12 +115,18 @@ def run_parallel(fn: Callable[[Any], Any], tasks: Sequence[Any], *, workers: int
                 meanwhile()
             return _collect(pool, futures, len(tasks), on_done)
         except BaseException as exc:
-            if REQUESTED[0]:  # a second signal (the user insists): no job is waited for
-                _forward(pool, signal.SIGKILL)
-            pool.shutdown(wait=True, cancel_futures=True)  # the jobs not yet started never run
+            _give_up(pool)
             if REQUESTED[0] and isinstance(exc, Exception):  # the pool broke on the signal
-                return [None] * len(tasks)  # (a Ctrl-C killed the fork server as it started)
+                return [None] * len(tasks)
             raise
+
+
+def _give_up(pool) -> None:
+    """Shut ``pool`` down after an exception: the jobs not yet started never run; after a
+    signal (a second one: the user insists) no job is waited for."""
+    if REQUESTED[0]:
+        _forward(pool, signal.SIGKILL)
+    pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _guarded(fn, task):

@@ -14,6 +14,7 @@ import argparse
 import sys
 
 from ..errors import UsageError
+from ..interrupt import interrupted, stop_on_signals, stopped
 
 __all__ = ["add_arguments", "handle", "list_lines", "studies_lines"]
 
@@ -137,7 +138,8 @@ def handle(args: argparse.Namespace) -> int:
                            dashboard=args.dashboard, scheduler_timeout=args.scheduler_timeout,
                            max_points=args.max_points, edition=args.edition,
                            fmi_version=args.fmi_version, engine=args.engine)
-    outcome = run_sweep(spec, out, options=options)
+    with stop_on_signals():  # SIGINT/SIGTERM: the rows so far kept, for --resume
+        outcome = run_sweep(spec, out, options=options)
     if args.resume:
         dropped = (f"; {len(outcome.dropped)} row(s) of it dropped and run again:"
                    if outcome.dropped else "")
@@ -146,4 +148,6 @@ def handle(args: argparse.Namespace) -> int:
         for why in outcome.dropped:
             print(f"  {why}")
     print(outcome.summary_line())
+    if signum := interrupted():
+        return stopped("sweep", signum, outcome.kept(f"mbss sweep {args.spec} -o {out} --resume"))
     return EXIT_OK

@@ -98,7 +98,7 @@ class SimulationResult:
 
     def raise_if_refused(self) -> None:
         """Raise :class:`~harness.errors.FMURefusedError` (a configuration error) if an FMU
-        refused the configuration at initialisation (:attr:`refused`); its message is the
+        refused the configuration at initialisation (its ``refused`` line); its message is the
         run's: the FMU, its role and what it logged (the parameter and the reason)."""
         if self.refused:
             raise FMURefusedError(f"{self.scenario}: {self.refused}")

@@ -124,7 +124,7 @@ def test_the_performance_page_is_the_bench_given_to_the_build(site):
 @SLOW
 def test_the_api_reference_documents_the_public_api(site):
     page = (site[0] / "api-reference.html").read_text(encoding="utf-8")
-    for name in ("harness.master.simulate", "harness.session.Session",
+    for name in ("harness.session.simulate", "harness.session.Session", "harness.runs.run_scenario",
                  "harness.result.SimulationResult", "harness.scenario.load_scenario",
                  "harness.check.run_and_check", "harness.check.check_result"):
         assert f'id="{name}"' in page, name

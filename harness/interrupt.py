@@ -29,7 +29,7 @@ import signal
 import sys
 import threading
 
-__all__ = ["REQUESTED", "STOP_FLAG", "exit_code", "interrupted", "signal_name",
+__all__ = ["REQUESTED", "STOP_FLAG", "exit_code", "interrupted", "signal_name", "stop_requested",
            "request_stop", "stop_on_signals", "stopped", "worker_stops_on_signals"]
 
 #: ``REQUESTED[0]``: the number of the signal that asked to stop, 0 while none did (a list, so
@@ -141,6 +141,14 @@ def request_stop(signum: int) -> None:
     """Ask the runs of this (worker) process to stop as ``signum`` would (a local Dask
     worker, told by the sweep that got the signal)."""
     _request(signum)
+
+
+def stop_requested() -> int:
+    """The signal asking the running block (or this worker) to stop now, 0 while none does;
+    unlike :func:`interrupted`, never the signal of a block that has ended (library code that
+    decides whether to finish its work asks this: a later call in the process is not a stopped
+    one)."""
+    return REQUESTED[0] or STOP_FLAG.value
 
 
 def interrupted() -> int:

@@ -45,7 +45,7 @@ from ..check import (
     read_reference,
 )
 from ..check import progress_line as check_progress
-from ..interrupt import interrupted
+from ..interrupt import stop_requested
 from ..paths import output_dir
 from ..result import SimulationResult, atomic_output
 from ..scenario import PAPER_SCENARIOS, load_scenario
@@ -192,7 +192,7 @@ def write_report(out_dir: str | Path, *, fmu_dir=None, fmu_paths=None,
 
     rows, *runs = run_parallel(_job, jobs, workers=workers, cost=lambda j: j.cost(), on_done=tell,
                                meanwhile=_import_verdicts if studies is not None else None)
-    if interrupted():  # SIGINT/SIGTERM: the jobs stopped; no page is made of a part of them
+    if stop_requested():  # SIGINT/SIGTERM: the jobs stopped; no page is made of a part of them
         return _unfinished(out, [rows, *runs], wall, cpu)
     runs, study_runs = runs[:len(tasks)], tuple(runs[len(tasks):])
     entries = [_entry(load_scenario(name), run, out) for name, run in zip(names, runs)]

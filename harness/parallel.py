@@ -193,11 +193,20 @@ def _run_here(fn, tasks, order, on_done, meanwhile) -> list:
     return results
 
 
+def _short_temp_dir() -> bool:
+    """Whether the fork server's socket fits under the temporary folder: its path (the folder,
+    ``pymp-XXXXXXXX/listener-XXXXXXXX``) must fit an AF_UNIX address (107 bytes on Linux); a
+    longer TMPDIR gets workers started by ``spawn`` instead of a traceback."""
+    import tempfile
+
+    return len(os.fsencode(tempfile.gettempdir())) + 34 <= 107
+
+
 def _context(preload: Sequence[str] = ()):
     from .fmu_archive import temp_root
 
     temp_root()  # before any worker (or the fork server) starts: they inherit it
-    if "forkserver" in multiprocessing.get_all_start_methods():
+    if "forkserver" in multiprocessing.get_all_start_methods() and _short_temp_dir():
         from multiprocessing import forkserver
 
         ctx = multiprocessing.get_context("forkserver")

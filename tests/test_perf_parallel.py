@@ -50,3 +50,19 @@ def test_the_paper_package_still_exports_its_names():
     assert set(paper.__all__) <= set(dir(paper)) | set(paper._LAZY)
     with pytest.raises(AttributeError, match="no_such_name"):
         paper.no_such_name  # noqa: B018
+
+
+def test_a_long_temporary_folder_gets_spawned_workers_not_an_af_unix_error(monkeypatch, tmp_path):
+    """The fork server's socket lives under TMPDIR; past the AF_UNIX limit the pool spawns."""
+    import tempfile
+
+    from harness import parallel
+
+    long = tmp_path / ("d" * 100)
+    long.mkdir()
+    monkeypatch.setenv("MBSS_TEMP_ROOT", str(tmp_path))  # the process's own root left alone
+    monkeypatch.setattr(tempfile, "tempdir", str(long))
+    assert not parallel._short_temp_dir()
+    assert parallel._context().get_start_method() == "spawn"
+    monkeypatch.setattr(tempfile, "tempdir", "/tmp")
+    assert parallel._short_temp_dir()

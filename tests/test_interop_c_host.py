@@ -28,6 +28,8 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
+from tests import fmu_error_hosts
+
 pytestmark = pytest.mark.slow  # a C host compiled and run against every FMU: .ci/run runs them
 
 HOST_SOURCE = Path(__file__).resolve().parent / "c_host" / "fmi2_host.c"
@@ -36,15 +38,13 @@ H = 1e-3  # s
 
 def libpython() -> Path:
     """This interpreter's shared libpython, or skip: a static Python cannot be preloaded."""
-    libdir = sysconfig.get_config_var("LIBDIR") or ""
-    for key in ("INSTSONAME", "LDLIBRARY"):
-        name = sysconfig.get_config_var(key) or ""
-        path = Path(libdir) / name
-        if (name.endswith(".so") or ".so." in name) and path.is_file():
-            return path
-    pytest.skip(f"{sys.executable} has no shared libpython (Py_ENABLE_SHARED = "
-                f"{sysconfig.get_config_var('Py_ENABLE_SHARED')}, LIBDIR = {libdir}): a non-Python "
-                "host cannot load pythonfmu FMUs with it")
+    path = fmu_error_hosts.libpython()
+    if path is None:
+        pytest.skip(f"{sys.executable} has no shared libpython (Py_ENABLE_SHARED = "
+                    f"{sysconfig.get_config_var('Py_ENABLE_SHARED')}, LIBDIR = "
+                    f"{sysconfig.get_config_var('LIBDIR')}): a non-Python host cannot load "
+                    "pythonfmu FMUs with it")
+    return path
 
 
 def host_env(*, preload: bool = True, verbose: bool = False) -> dict[str, str]:

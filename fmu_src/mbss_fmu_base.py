@@ -1,18 +1,12 @@
 """Base class shared by the MBSS FMU models: one variable table, one error policy, full state.
 
-Each FMU script defines its model under its own name, FMI-independent::
-
-    from mbss_plant_core import PlantModel
-
-    class MaglevPlant(PlantModel):
-        ...
-
-and each FMI edition puts its front end behind it: :mod:`mbss_fmi2` (pythonfmu 0.7.0, FMI 2.0)
-or :mod:`mbss_fmi3` (pythonfmu3 0.3.4, FMI 3.0), as in ``class MaglevPlant(model.MaglevPlant,
-Fmi2Slave)``.  The front end only maps the FMI calls: it registers the variables of the table
-with its package, names the get/set calls after its package and maps the log status.  Nothing
-here imports pythonfmu or pythonfmu3, so the FMI 2 and the FMI 3 edition of an FMU share these
-modules when both are loaded into one interpreter.
+Each FMU script defines its model under its own name, FMI-independent (``class
+MaglevPlant(PlantModel)``), and each FMI edition puts its front end behind it: :mod:`mbss_fmi2`
+(pythonfmu 0.7.0, FMI 2.0) or :mod:`mbss_fmi3` (pythonfmu3 0.3.4, FMI 3.0), as in ``class
+MaglevPlant(model.MaglevPlant, Fmi2Slave)``.  The front end only maps the FMI calls: it
+registers the variables of the table with its package, names the get/set calls after its
+package and maps the log status.  Nothing here imports pythonfmu or pythonfmu3, so the FMI 2
+and the FMI 3 edition of an FMU share these modules when both are loaded into one interpreter.
 
 The calls that change the FMI state, their refusals and the error state are
 :mod:`mbss_fmi_states`'s (neither package keeps an FMI state).  The get/set calls are here: a

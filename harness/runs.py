@@ -74,8 +74,7 @@ def run_scenario(
     ConfigurationError
         (subclasses of) for a bad scenario name/file, override, FMU, parameter or connection.
     """
-    if not isinstance(scenario, Scenario):
-        scenario = load_scenario(scenario)
+    scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     scenario = scenario.with_overrides(fmi_version=fmi_version, edition=edition)
     folder = resolve_fmu_dir(fmu_dir)
     if build:

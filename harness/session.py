@@ -18,10 +18,8 @@ Lifecycle::
   or the compiled :mod:`harness.cloop`, bit for bit the same: ``engine``). Every run starts
   from the FMUs' own defaults: overrides of one run do not carry over to the next, and a
   failed run (status ``"error"``) leaves the next one clean.
-* ``close()`` terminates and frees both instances; it is idempotent, and the context manager
-  calls it on every exit, also on an exception.
-
-The semantics of a run: harness/CONTRACT.md, "Sampled-data semantics of the harness".
+* ``close()`` terminates and frees both instances (idempotent; the context manager calls it
+  on every exit). The semantics of a run: harness/CONTRACT.md, "Sampled-data semantics".
 """
 
 from __future__ import annotations

@@ -388,6 +388,33 @@ def run_sweep(spec: SweepSpec | str | Path, out_dir: str | Path, *,
         different spec; nothing has run then.
     """
     t0 = time.perf_counter()
+    checked = _checked(spec, out_dir, options)
+    name = checked.spec.name
+    columns = ["point", *checked.spec.columns, *METRICS]
+    store = ResultsStore(out_dir, columns, {"name": name, "digest": checked.digest,
+                                            "points": len(checked.points),
+                                            "overrides": dict(checked.overrides)})
+    with hold(out_dir, f"mbss sweep {name}"):
+        reused = store.open(resume=options.resume, points=checked.points)
+        todo = [p for p in checked.points if p.index not in store.done]
+        job = dataclasses.replace(make_job(checked), engine=options.engine,
+                                  fmi_version=options.fmi_version)
+        lost, where = _run_points(job, todo, store, options, task,
+                                  total=len(checked.points), reused=reused)
+        files = store.finish()
+    ran = [p for p in todo if p.index in store.done]  # all of them, unless interrupted
+    statuses = Counter(store.done[p.index][columns.index("status")] for p in ran)
+    return SweepOutcome(name=name, folder=Path(out_dir), files=files,
+                        n_points=len(checked.points), reused=reused, ran=len(ran),
+                        statuses=dict(statuses), wall_s=time.perf_counter() - t0,
+                        lost_batches=lost, where=where, spec=checked.spec,
+                        dropped=tuple(store.dropped))
+
+
+def _checked(spec: SweepSpec | str | Path, out_dir: str | Path,
+             options: SweepOptions) -> CheckedSweep:
+    """Every refusal that comes before the results folder is touched: the output place, the
+    number of workers, the spec with its FMUs and overrides, the scheduler."""
     output_dir(out_dir, "-o")  # a file there: refused before anything is checked or run
     check_workers(options.workers)  # --workers 100000 would start as many processes
     spec = spec if isinstance(spec, SweepSpec) else load_spec(spec)
@@ -398,25 +425,7 @@ def run_sweep(spec: SweepSpec | str | Path, out_dir: str | Path, *,
         from .cluster import probe_scheduler
 
         probe_scheduler(options.scheduler, timeout=options.scheduler_timeout)
-    columns = ["point", *checked.spec.columns, *METRICS]
-    store = ResultsStore(out_dir, columns, {"name": spec.name, "digest": checked.digest,
-                                            "points": len(checked.points),
-                                            "overrides": dict(checked.overrides)})
-    with hold(out_dir, f"mbss sweep {spec.name}"):
-        reused = store.open(resume=options.resume, points=checked.points)
-        todo = [p for p in checked.points if p.index not in store.done]
-        job = dataclasses.replace(make_job(checked), engine=options.engine,
-                                  fmi_version=options.fmi_version)
-        lost, where = _run_points(job, todo, store, options, task,
-                                  total=len(checked.points), reused=reused)
-        files = store.finish()
-    ran = [p for p in todo if p.index in store.done]  # all of them, unless interrupted
-    statuses = Counter(store.done[p.index][columns.index("status")] for p in ran)
-    return SweepOutcome(name=spec.name, folder=Path(out_dir), files=files,
-                        n_points=len(checked.points), reused=reused, ran=len(ran),
-                        statuses=dict(statuses), wall_s=time.perf_counter() - t0,
-                        lost_batches=lost, where=where, spec=checked.spec,
-                        dropped=tuple(store.dropped))
+    return checked
 
 
 @contextlib.contextmanager

@@ -144,12 +144,13 @@ def _collect(pool, futures: dict, n: int, on_done) -> list:
     never finished stays None."""
     results: list = [None] * n
     pending, stop_by = set(futures), math.inf
+    rank = {future: i for i, future in enumerate(futures)}  # the order they were submitted
     while pending:
         if time.monotonic() > stop_by:  # a job that is no run (a table, a figure) goes on
             _forward(pool, signal.SIGKILL)
             break
         done, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
-        for future in done:
+        for future in sorted(done, key=rank.__getitem__):  # a set: report in submission order
             if future.cancelled():
                 continue
             try:
